@@ -1,0 +1,9 @@
+# apps: the `mocap` command line; argument parsing and wiring only.
+add_executable(mocap
+  src/main.cc
+  src/motion_commands.cc)
+target_include_directories(mocap PRIVATE src)
+target_link_libraries(mocap PRIVATE mocap::core mocap::calib mocap::capture
+  mocap::reconstruct mocap::simulators CLI11::CLI11 nlohmann_json::nlohmann_json
+  fmt::fmt)
+target_compile_options(mocap PRIVATE ${MOCAP_WARNING_FLAGS})

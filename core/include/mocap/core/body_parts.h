@@ -1,0 +1,52 @@
+// The body parts the analysis core works on, and which skeleton segment
+// carries each part's joint for the skeletons we read. The paper's tables use
+// eight parts (left/right wrist, elbow, knee, foot); the others are for
+// display and later stages.
+#pragma once
+
+#include <array>
+#include <optional>
+#include <string_view>
+
+#include "mocap/core/ids.h"
+#include "mocap/core/skeleton.h"
+
+namespace mocap {
+
+enum class BodyPart {
+  kPelvis, kChest, kHead,
+  kLeftShoulder, kLeftElbow, kLeftWrist, kLeftHip, kLeftKnee, kLeftAnkle, kLeftFoot,
+  kRightShoulder, kRightElbow, kRightWrist, kRightHip, kRightKnee, kRightAnkle, kRightFoot,
+};
+inline constexpr int kNumBodyParts = 17;
+
+// The eight parts of the paper's tables.
+inline constexpr std::array<BodyPart, 8> kPaperBodyParts = {
+    BodyPart::kLeftWrist, BodyPart::kRightWrist, BodyPart::kLeftElbow,
+    BodyPart::kRightElbow, BodyPart::kLeftKnee, BodyPart::kRightKnee,
+    BodyPart::kLeftFoot, BodyPart::kRightFoot};
+
+std::string_view BodyPartName(BodyPart part);  // "left_wrist", ...
+std::optional<BodyPart> ParseBodyPart(std::string_view name);
+
+// Skeleton naming conventions with a known part table.
+enum class SkeletonConvention {
+  kCmuAsf,  // CMU ASF/AMC (lhumerus, lradius, ...), also their HTR conversions
+  kCmuBvh,  // CMU BVH conversions (LeftShoulder, LeftElbow, ...)
+};
+std::string_view SkeletonConventionName(SkeletonConvention convention);
+
+// Segment whose origin is the part's joint centre, per part.
+struct BodyPartMap {
+  SkeletonConvention convention;
+  std::array<SegmentIndex, kNumBodyParts> segment;  // invalid if absent
+  SegmentIndex Segment(BodyPart part) const {
+    return segment[static_cast<int>(part)];
+  }
+};
+
+// Picks the convention whose names match the skeleton (all eight paper parts
+// must be present). nullopt if none matches.
+std::optional<BodyPartMap> DetectBodyPartMap(const Skeleton& skeleton);
+
+}  // namespace mocap

@@ -1,0 +1,56 @@
+// Text-parsing helpers shared by the motion-file readers. Every error they
+// produce names file:line.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "mocap/core/status.h"
+
+namespace mocap::internal {
+
+// Whole file as bytes (no encoding assumed: HDM05 comments are Latin-1).
+Result<std::string> ReadFileBytes(const std::filesystem::path& path);
+
+// Iterates the lines of a text, accepting LF, CRLF and lone CR line ends.
+class LineReader {
+ public:
+  LineReader(std::string_view text, std::string file_name)
+      : text_(text), file_name_(std::move(file_name)) {}
+
+  // Next line without its line end; false at end of text.
+  bool Next(std::string_view* line);
+  // Line number (1-based) of the line last returned by Next.
+  int line_number() const { return line_number_; }
+  const std::string& file_name() const { return file_name_; }
+  // A parse error at the current line.
+  Status Error(std::string_view what) const;
+  Status ErrorAt(int line, std::string_view what) const;
+
+ private:
+  std::string_view text_;
+  std::size_t pos_ = 0;
+  int line_number_ = 0;
+  std::string file_name_;
+};
+
+// Cuts the line at the first `marker` (comment start).
+std::string_view StripComment(std::string_view line, char marker);
+std::string_view Trim(std::string_view text);
+// Fields separated by spaces and tabs (and stray CR).
+std::vector<std::string_view> SplitFields(std::string_view line);
+
+// Whole-field number parsing: "1.5e3", "-.5", "+2". Rejects partial matches,
+// nan and inf.
+bool ParseDouble(std::string_view field, double* value);
+bool ParseInt(std::string_view field, long long* value);
+
+bool EqualsIgnoreCase(std::string_view a, std::string_view b);
+std::string ToLower(std::string_view text);
+// Quotes a field for an error message, shortened and with control bytes
+// escaped so that binary garbage cannot mess up a terminal.
+std::string Quote(std::string_view field);
+
+}  // namespace mocap::internal

@@ -1,0 +1,62 @@
+#include "mocap/core/status.h"
+
+namespace mocap {
+
+std::string_view ErrorCodeName(ErrorCode code) {
+  switch (code) {
+    case ErrorCode::kOk: return "OK";
+    case ErrorCode::kInvalidArgument: return "InvalidArgument";
+    case ErrorCode::kParseError: return "ParseError";
+    case ErrorCode::kNotFound: return "NotFound";
+    case ErrorCode::kIoError: return "IoError";
+    case ErrorCode::kFailedPrecondition: return "FailedPrecondition";
+    case ErrorCode::kUnavailable: return "Unavailable";
+    case ErrorCode::kTimeout: return "Timeout";
+    case ErrorCode::kNotConverged: return "NotConverged";
+    case ErrorCode::kUnsupported: return "Unsupported";
+    case ErrorCode::kInternal: return "Internal";
+  }
+  return "Unknown";
+}
+
+std::string Status::ToString() const {
+  if (ok()) return "OK";
+  return std::string(ErrorCodeName(code_)) + ": " + message_;
+}
+
+Status Status::WithContext(std::string_view context) const {
+  if (ok()) return *this;
+  return Status(code_, std::string(context) + ": " + message_);
+}
+
+std::ostream& operator<<(std::ostream& os, const Status& status) {
+  return os << status.ToString();
+}
+
+Status InvalidArgumentError(std::string message) {
+  return {ErrorCode::kInvalidArgument, std::move(message)};
+}
+Status NotFoundError(std::string message) {
+  return {ErrorCode::kNotFound, std::move(message)};
+}
+Status IoError(std::string message) {
+  return {ErrorCode::kIoError, std::move(message)};
+}
+Status FailedPreconditionError(std::string message) {
+  return {ErrorCode::kFailedPrecondition, std::move(message)};
+}
+Status UnsupportedError(std::string message) {
+  return {ErrorCode::kUnsupported, std::move(message)};
+}
+Status InternalError(std::string message) {
+  return {ErrorCode::kInternal, std::move(message)};
+}
+Status ParseError(std::string_view file, int line, std::string_view what) {
+  std::string message(file);
+  if (line > 0) message += ":" + std::to_string(line);
+  message += ": ";
+  message += what;
+  return {ErrorCode::kParseError, std::move(message)};
+}
+
+}  // namespace mocap

@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# Installs every build and test dependency of the motion-capture station from
+# Debian packages. Idempotent: packages already present are left alone, and
+# nothing is downloaded when everything is installed.
+set -euo pipefail
+
+packages=(
+  build-essential cmake ninja-build pkg-config
+  clang-14 libclang-rt-14-dev libfuzzer-14-dev  # fuzzers (libFuzzer) and sanitizers
+  libeigen3-dev          # linear algebra
+  libopencv-dev          # image processing, chessboard calibration
+  libceres-dev           # bundle adjustment
+  libusb-1.0-0-dev       # PS3 Eye driver
+  linux-libc-dev         # V4L2 headers (linux/videodev2.h)
+  libgtest-dev libgmock-dev  # tests
+  libbenchmark-dev       # benchmarks
+  libsqlite3-dev         # motion database
+  libcli11-dev           # command-line parsing
+  libyaml-cpp-dev        # rig and configuration files
+  nlohmann-json3-dev     # --json output
+  libspdlog-dev libfmt-dev  # logging and formatting
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  # dpkg-query prints "install ok installed" only for fully installed packages.
+  if [ "$(dpkg-query -W -f='${Status}' "$p" 2>/dev/null)" != "install ok installed" ]; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "setup: all ${#packages[@]} packages already installed"
+  exit 0
+fi
+
+sudo_cmd=()
+if [ "$(id -u)" -ne 0 ]; then
+  if command -v sudo >/dev/null 2>&1; then sudo_cmd=(sudo); else
+    echo "setup: need root (or sudo) to install: ${missing[*]}" >&2; exit 1
+  fi
+fi
+
+echo "setup: installing ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+"${sudo_cmd[@]}" apt-get update -q
+"${sudo_cmd[@]}" apt-get install -y -q --no-install-recommends "${missing[@]}"
+echo "setup: done"
