@@ -1,0 +1,5 @@
+# libFuzzer targets, one per parser of outside input (clang only).
+# scripts/test.sh runs each for a bounded number of inputs.
+mocap_add_fuzzer(htr SOURCES htr_fuzzer.cc DEPS mocap::core)
+mocap_add_fuzzer(bvh SOURCES bvh_fuzzer.cc DEPS mocap::core)
+mocap_add_fuzzer(asf_amc SOURCES asf_amc_fuzzer.cc DEPS mocap::core)

@@ -1,1 +1,23 @@
-int main() { return 0; }
+// The `mocap` command line: argument parsing and wiring only.
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "motion_commands.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "mocap: optical motion-capture station (capture, calibration, "
+      "reconstruction, motion analysis).\nConventions (frames, units, "
+      "transforms): see README.md#conventions."};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "mocap 0.1.0");
+  int exit_code = 0;
+  mocap::apps::AddMotionCommands(app, &exit_code);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  return exit_code;
+}

@@ -1,0 +1,229 @@
+#include "motion_commands.h"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "mocap/core/body_parts.h"
+#include "mocap/core/bvh.h"
+#include "mocap/core/htr.h"
+#include "mocap/core/kinematics.h"
+#include "mocap/core/motion_file.h"
+
+namespace mocap::apps {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Options shared by the commands that read a motion.
+struct InputOptions {
+  std::string path;
+  std::string skeleton;   // ASF for an AMC
+  std::string bvh_unit;   // BVH length unit override
+};
+
+void AddInputOptions(CLI::App* cmd, InputOptions* in, const char* what) {
+  cmd->add_option("input", in->path, what)->required()->check(CLI::ExistingFile);
+  cmd->add_option("--skeleton", in->skeleton, "ASF skeleton of an AMC motion")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--bvh-unit", in->bvh_unit,
+                  "length unit of a BVH file: m, cm, mm, in or cmu (default: "
+                  "guessed from the skeleton's height)")
+      ->check(CLI::IsMember({"m", "cm", "mm", "in", "cmu"}));
+}
+
+Result<LoadedMotion> Load(const InputOptions& in) {
+  const std::string ext = fs::path(in.path).extension().string();
+  if (!in.bvh_unit.empty()) {
+    if (ext != ".bvh" && ext != ".BVH") {
+      return InvalidArgumentError("--bvh-unit applies to BVH input only, not " + in.path);
+    }
+    BvhReadOptions options;
+    options.length_unit = ParseLengthUnit(in.bvh_unit);
+    return ReadBvh(in.path, options);
+  }
+  std::optional<fs::path> skeleton;
+  if (!in.skeleton.empty()) skeleton = in.skeleton;
+  return ReadMotionFile(in.path, skeleton);
+}
+
+int Fail(const Status& status) {
+  std::cerr << "mocap: error: " << status.ToString() << "\n";
+  return 1;
+}
+
+void PrintWarnings(const LoadedMotion& loaded) {
+  for (const std::string& w : loaded.warnings) std::cerr << "mocap: warning: " << w << "\n";
+}
+
+int RunInfo(const InputOptions& in, bool json) {
+  auto loaded = Load(in);
+  if (!loaded.ok()) return Fail(loaded.status());
+  const Motion& m = loaded->motion;
+  const Skeleton& s = m.skeleton();
+  int joints = 0;
+  for (const Segment& seg : s.segments()) joints += seg.end_site ? 0 : 1;
+  const auto parts = DetectBodyPartMap(s);
+  const double duration_s = m.frame_rate_hz() > 0 ? m.num_frames() / m.frame_rate_hz() : 0.0;
+  std::vector<std::string> roots;
+  for (SegmentIndex r : s.Roots()) roots.push_back(s.segment(r).name);
+  if (json) {
+    nlohmann::json j;
+    j["file"] = in.path;
+    j["format"] = std::string(MotionFormatName(loaded->format));
+    j["segments"] = s.size();
+    j["joints"] = joints;
+    j["end_sites"] = s.size() - joints;
+    j["roots"] = roots;
+    j["frames"] = m.num_frames();
+    j["frame_rate_hz"] = m.frame_rate_hz();
+    j["duration_s"] = duration_s;
+    j["length_unit"] = loaded->length_unit;
+    j["angle_unit"] = loaded->angle_unit;
+    j["up_axis"] = std::string(AxisName(m.up_axis()));
+    j["body_part_convention"] =
+        parts ? nlohmann::json(std::string(SkeletonConventionName(parts->convention)))
+              : nlohmann::json(nullptr);
+    j["warnings"] = loaded->warnings;
+    std::cout << j.dump(2) << "\n";
+    return 0;
+  }
+  PrintWarnings(*loaded);
+  std::printf("file:          %s\n", in.path.c_str());
+  std::printf("format:        %s\n", std::string(MotionFormatName(loaded->format)).c_str());
+  std::printf("segments:      %d (%d joints, %d end sites), roots: ", s.size(), joints,
+              s.size() - joints);
+  for (std::size_t i = 0; i < roots.size(); ++i) {
+    std::printf("%s%s", i ? ", " : "", roots[i].c_str());
+  }
+  std::printf("\nframes:        %d at %.6g Hz (%.3f s)\n", m.num_frames(), m.frame_rate_hz(),
+              duration_s);
+  std::printf("units:         length %s, angles %s (read as metres, radians)\n",
+              loaded->length_unit.c_str(), loaded->angle_unit.c_str());
+  std::printf("up axis:       %s\n", std::string(AxisName(m.up_axis())).c_str());
+  std::printf("body parts:    %s\n",
+              parts ? std::string(SkeletonConventionName(parts->convention)).c_str()
+                    : "no known naming convention");
+  return 0;
+}
+
+int RunConvert(const InputOptions& in, const std::string& out, const std::string& order,
+               const std::string& unit, bool radians) {
+  if (fs::path(out).extension() != ".htr") {
+    return Fail(InvalidArgumentError("output " + out + " must end in .htr"));
+  }
+  auto loaded = Load(in);
+  if (!loaded.ok()) return Fail(loaded.status());
+  PrintWarnings(*loaded);
+  HtrWriteOptions options;
+  options.euler_order = *ParseEulerOrder(order);
+  options.length_unit = *ParseLengthUnit(unit);
+  options.degrees = !radians;
+  const Status written = WriteHtr(loaded->motion, out, options);
+  if (!written.ok()) return Fail(written);
+  std::printf("wrote %s: %d segments, %d frames at %.6g Hz (%s)\n", out.c_str(),
+              loaded->motion.num_segments(), loaded->motion.num_frames(),
+              loaded->motion.frame_rate_hz(),
+              std::string(MotionFormatName(loaded->format)).c_str());
+  return 0;
+}
+
+int RunPositions(const InputOptions& in, const std::string& frame_name, const std::string& out) {
+  auto loaded = Load(in);
+  if (!loaded.ok()) return Fail(loaded.status());
+  PrintWarnings(*loaded);
+  auto trajectories = ComputeJointTrajectories(loaded->motion, *ParseTrajectoryFrame(frame_name));
+  if (!trajectories.ok()) return Fail(trajectories.status());
+  const fs::path tmp = out + ".partial";
+  {
+    std::ofstream csv(tmp);
+    if (!csv) return Fail(IoError(out + ": cannot open for writing"));
+    csv << "frame,time_s";
+    for (const std::string& name : trajectories->joint_names) {
+      csv << ',' << name << "_x," << name << "_y," << name << "_z";
+    }
+    csv << '\n';
+    char buffer[32];
+    for (int f = 0; f < trajectories->num_frames(); ++f) {
+      std::snprintf(buffer, sizeof(buffer), "%.6f",
+                    SampleTime(f, trajectories->frame_rate_hz).count());
+      csv << f << ',' << buffer;
+      for (Eigen::Index c = 0; c < trajectories->positions_m.cols(); ++c) {
+        const double v = trajectories->positions_m(f, c);
+        csv << ',';
+        if (std::isfinite(v)) {  // missing samples are empty cells
+          std::snprintf(buffer, sizeof(buffer), "%.9g", v);
+          csv << buffer;
+        }
+      }
+      csv << '\n';
+    }
+    if (!csv.flush()) return Fail(IoError(out + ": write failed"));
+  }
+  std::error_code ec;
+  fs::rename(tmp, out, ec);
+  if (ec) return Fail(IoError(out + ": " + ec.message()));
+  std::printf("wrote %s: %d joints x %d frames, %s frame, metres\n", out.c_str(),
+              trajectories->num_joints(), trajectories->num_frames(), frame_name.c_str());
+  return 0;
+}
+
+}  // namespace
+
+void AddMotionCommands(CLI::App& app, int* exit_code) {
+  {
+    auto in = std::make_shared<InputOptions>();
+    auto json = std::make_shared<bool>(false);
+    CLI::App* cmd = app.add_subcommand(
+        "info", "Print format, segment/joint count, frame count, frame rate and units of a "
+                "motion file (HTR, BVH, ASF, ASF/AMC)");
+    AddInputOptions(cmd, in.get(), "motion file (.htr, .bvh, .asf, .amc)");
+    cmd->add_flag("--json", *json, "machine-readable output");
+    cmd->callback([=] { *exit_code = RunInfo(*in, *json); });
+  }
+  {
+    auto in = std::make_shared<InputOptions>();
+    auto out = std::make_shared<std::string>();
+    auto order = std::make_shared<std::string>("ZYX");
+    auto unit = std::make_shared<std::string>("mm");
+    auto radians = std::make_shared<bool>(false);
+    CLI::App* cmd = app.add_subcommand(
+        "convert", "Convert a BVH, ASF/AMC or HTR motion to HTR");
+    AddInputOptions(cmd, in.get(), "motion file (.htr, .bvh, .amc with --skeleton)");
+    cmd->add_option("output", *out, "output .htr file")->required();
+    cmd->add_option("--euler-order", *order, "EulerRotationOrder of the output")
+        ->capture_default_str()
+        ->check(CLI::IsMember({"XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"}));
+    cmd->add_option("--units", *unit, "CalibrationUnits of the output")
+        ->capture_default_str()
+        ->check(CLI::IsMember({"mm", "cm", "m", "in"}));
+    cmd->add_flag("--radians", *radians, "write angles in radians (default degrees)");
+    cmd->callback([=] { *exit_code = RunConvert(*in, *out, *order, *unit, *radians); });
+  }
+  {
+    auto in = std::make_shared<InputOptions>();
+    auto frame = std::make_shared<std::string>("root");
+    auto out = std::make_shared<std::string>();
+    CLI::App* cmd = app.add_subcommand(
+        "positions",
+        "Write per-joint 3-D positions (metres) as CSV: frame,time_s,<joint>_x,_y,_z,...");
+    AddInputOptions(cmd, in.get(), "motion file (.htr, .bvh, .amc with --skeleton)");
+    cmd->add_option("--frame", *frame,
+                    "world: lab frame; root: body frame (root at origin, heading "
+                    "removed); parent: joint minus parent joint in the body frame")
+        ->capture_default_str()
+        ->check(CLI::IsMember({"world", "root", "parent"}));
+    cmd->add_option("-o,--output", *out, "output .csv file")->required();
+    cmd->callback([=] { *exit_code = RunPositions(*in, *frame, *out); });
+  }
+}
+
+}  // namespace mocap::apps

@@ -63,7 +63,14 @@ Eigen::Vector3d EulerFromRotation(EulerOrder order,
   double c = 0.0;
   if (cos_b > 1e-12) {
     a = std::atan2(-s * r(j, k), r(k, k));
-    c = std::atan2(-s * r(i, j), r(i, i));
+    // c from row j of R_i(-a) * R = R_j(b) * R_k(c), whose (j, i) and (j, j)
+    // entries are s * sin(c) and cos(c). Taking c from r(i, j) and r(i, i)
+    // instead (both ~cos_b) loses accuracy near the lock, and the errors of a
+    // and c then do not cancel.
+    const double sa = std::sin(a);
+    const double ca = std::cos(a);
+    c = std::atan2(s * ca * r(j, i) + sa * r(k, i),
+                   ca * r(j, j) + s * sa * r(k, j));
   } else {
     // Gimbal lock: only a +- c is defined; put it all in a.
     a = std::atan2(s * r(k, j), r(j, j));

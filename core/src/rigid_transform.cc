@@ -1,6 +1,5 @@
 #include "mocap/core/rigid_transform.h"
 
-#include <algorithm>
 #include <cmath>
 
 namespace mocap {
@@ -13,8 +12,11 @@ Eigen::Matrix4d RigidTransform::ToMatrix() const {
 }
 
 double RotationDistanceRad(const RigidTransform& a, const RigidTransform& b) {
-  const double w = std::abs((a.rotation().conjugate() * b.rotation()).w());
-  return 2.0 * std::acos(std::min(1.0, w));
+  // atan2 rather than acos(|w|): acos is ill-conditioned near 1 and cannot
+  // resolve angles below ~3e-8 rad (a rotation's distance to itself came out
+  // as 3e-8).
+  const Eigen::Quaterniond relative = a.rotation().conjugate() * b.rotation();
+  return 2.0 * std::atan2(relative.vec().norm(), std::abs(relative.w()));
 }
 
 }  // namespace mocap

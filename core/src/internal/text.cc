@@ -70,7 +70,10 @@ std::vector<std::string_view> SplitFields(std::string_view line) {
 }
 
 bool ParseDouble(std::string_view field, double* value) {
-  if (!field.empty() && field.front() == '+') field.remove_prefix(1);
+  if (!field.empty() && field.front() == '+') {
+    field.remove_prefix(1);
+    if (!field.empty() && field.front() == '-') return false;  // "+-3"
+  }
   if (field.empty()) return false;
   const char* end = field.data() + field.size();
   auto [ptr, ec] = std::from_chars(field.data(), end, *value);
@@ -78,7 +81,10 @@ bool ParseDouble(std::string_view field, double* value) {
 }
 
 bool ParseInt(std::string_view field, long long* value) {
-  if (!field.empty() && field.front() == '+') field.remove_prefix(1);
+  if (!field.empty() && field.front() == '+') {
+    field.remove_prefix(1);
+    if (!field.empty() && field.front() == '-') return false;  // "+-3"
+  }
   if (field.empty()) return false;
   const char* end = field.data() + field.size();
   auto [ptr, ec] = std::from_chars(field.data(), end, *value);

@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# Runs every fuzz target in BUILD_DIR for RUNS inputs, seeded with the real
+# sample files (read in place from ../shared/data when present).
+#   scripts/fuzz.sh BUILD_DIR [RUNS]
+set -euo pipefail
+build=${1:?usage: scripts/fuzz.sh BUILD_DIR [RUNS]}
+runs=${2:-20000}
+data=${MOCAP_SHARED_DIR:-$(cd "$(dirname "$0")/.." && pwd)/../shared}/data
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+
+seed() {  # seed <name> <files...>: a seed folder of the files that exist
+  mkdir -p "$work/seed_$1"
+  local name=$1; shift
+  for f in "$@"; do [ -f "$f" ] && cp "$f" "$work/seed_$name/"; done
+  return 0
+}
+seed htr "$data/htr/animal3D_egnaro_skel_anim.htr"
+seed bvh "$data/cmu_bvh/131_01.bvh"
+mkdir -p "$work/seed_asf_amc"
+if [ -f "$data/cmu_calisthenics/13.asf" ]; then
+  # One input holds both files, split at the marker the fuzzer looks for.
+  { cat "$data/cmu_calisthenics/13.asf"; printf '\n@@AMC@@\n';
+    head -n 300 "$data/cmu_calisthenics/13_29.amc"; } > "$work/seed_asf_amc/13_29"
+fi
+
+status=0
+for target in htr bvh asf_amc; do
+  exe="$build/fuzz/${target}_fuzzer"
+  mkdir -p "$work/corpus_$target"
+  echo "-- $target: $runs runs"
+  if ! "$exe" -runs="$runs" -max_len=65536 -timeout=20 -rss_limit_mb=2048 \
+      -print_final_stats=0 "$work/corpus_$target" "$work/seed_$target" \
+      >"$work/$target.log" 2>&1; then
+    tail -n 60 "$work/$target.log"
+    echo "fuzzer $target FAILED"
+    status=1
+  else
+    grep -E "^(Done|#[0-9]+ +DONE)" "$work/$target.log" | tail -n 1 || true
+  fi
+done
+[ $status = 0 ] && echo "fuzzers: all passed"
+exit $status
