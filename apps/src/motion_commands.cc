@@ -1,5 +1,6 @@
 #include "motion_commands.h"
 
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -12,6 +13,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "mocap/core/asf_amc.h"
 #include "mocap/core/body_parts.h"
 #include "mocap/core/bvh.h"
 #include "mocap/core/htr.h"
@@ -28,6 +30,7 @@ struct InputOptions {
   std::string path;
   std::string skeleton;   // ASF for an AMC
   std::string bvh_unit;   // BVH length unit override
+  double amc_rate_hz = 0;  // AMC frame rate; 0 = the reader's default
 };
 
 void AddInputOptions(CLI::App* cmd, InputOptions* in, const char* what) {
@@ -38,17 +41,33 @@ void AddInputOptions(CLI::App* cmd, InputOptions* in, const char* what) {
                   "length unit of a BVH file: m, cm, mm, in or cmu (default: "
                   "guessed from the skeleton's height)")
       ->check(CLI::IsMember({"m", "cm", "mm", "in", "cmu"}));
+  cmd->add_option("--amc-rate", in->amc_rate_hz,
+                  "frame rate of an AMC motion in Hz (AMC files do not say; default 120)")
+      ->check(CLI::PositiveNumber);
 }
 
 Result<LoadedMotion> Load(const InputOptions& in) {
-  const std::string ext = fs::path(in.path).extension().string();
+  std::string ext = fs::path(in.path).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   if (!in.bvh_unit.empty()) {
-    if (ext != ".bvh" && ext != ".BVH") {
+    if (ext != ".bvh") {
       return InvalidArgumentError("--bvh-unit applies to BVH input only, not " + in.path);
     }
     BvhReadOptions options;
     options.length_unit = ParseLengthUnit(in.bvh_unit);
     return ReadBvh(in.path, options);
+  }
+  if (in.amc_rate_hz > 0) {
+    if (ext != ".amc" || in.skeleton.empty()) {
+      return InvalidArgumentError("--amc-rate applies to AMC input with --skeleton only, not " +
+                                  in.path);
+    }
+    AsfAmcReadOptions options;
+    options.frame_rate_hz = in.amc_rate_hz;
+    return ReadAsfAmc(in.skeleton, in.path, options);
+  }
+  if (!in.skeleton.empty() && ext != ".amc") {
+    return InvalidArgumentError("--skeleton is for AMC motions only, not " + in.path);
   }
   std::optional<fs::path> skeleton;
   if (!in.skeleton.empty()) skeleton = in.skeleton;

@@ -904,7 +904,13 @@ Result<AmcData> ParseAmc(const AsfModel& model, int num_segments, std::string_vi
 }  // namespace
 
 Result<LoadedMotion> ParseAsfAmc(std::string_view asf_text, std::string_view asf_name,
-                                 std::string_view amc_text, std::string_view amc_name) {
+                                 std::string_view amc_text, std::string_view amc_name,
+                                 const AsfAmcReadOptions& options) {
+  if (options.frame_rate_hz &&
+      !(*options.frame_rate_hz > 0.0 && std::isfinite(*options.frame_rate_hz))) {
+    return InvalidArgumentError("AMC frame rate must be positive");
+  }
+  const double frame_rate_hz = options.frame_rate_hz.value_or(kAssumedFrameRateHz);
   AsfParser parser(asf_text, asf_name);
   MOCAP_ASSIGN_OR_RETURN(AsfModel model, parser.Parse());
   MOCAP_ASSIGN_OR_RETURN(Skeleton skeleton, BuildSkeleton(model, asf_name));
@@ -918,7 +924,7 @@ Result<LoadedMotion> ParseAsfAmc(std::string_view asf_text, std::string_view asf
     loaded.angle_unit = model.asf_degrees ? "degrees" : "radians";
     // A rate is set even without frames so that writers need no special
     // case; it is the rate an AMC for this skeleton would get.
-    loaded.motion = Motion(std::move(skeleton), 0, kAssumedFrameRateHz);
+    loaded.motion = Motion(std::move(skeleton), 0, frame_rate_hz);
     loaded.motion.set_up_axis(Axis::kY);
     return loaded;
   }
@@ -926,9 +932,12 @@ Result<LoadedMotion> ParseAsfAmc(std::string_view asf_text, std::string_view asf
   MOCAP_ASSIGN_OR_RETURN(AmcData amc,
                          ParseAmc(model, skeleton.size(), amc_text, amc_name, &loaded.warnings));
   loaded.angle_unit = amc.degrees ? "degrees" : "radians";
-  loaded.warnings.push_back("AMC files carry no frame rate; assuming 120 Hz");
+  if (!options.frame_rate_hz) {
+    loaded.warnings.push_back(
+        "AMC files carry no frame rate; assuming 120 Hz (override with --amc-rate)");
+  }
   const double amc_angle_scale = AngleScale(amc.degrees);
-  Motion motion(std::move(skeleton), amc.num_frames, kAssumedFrameRateHz);
+  Motion motion(std::move(skeleton), amc.num_frames, frame_rate_hz);
   for (int f = 0; f < amc.num_frames; ++f) {
     const double* row = amc.values.data() + static_cast<std::size_t>(f) * model.num_values;
     for (const Node& node : model.nodes) {
@@ -948,10 +957,11 @@ Result<LoadedMotion> ReadAsf(const std::filesystem::path& asf_path) {
 }
 
 Result<LoadedMotion> ReadAsfAmc(const std::filesystem::path& asf_path,
-                                const std::filesystem::path& amc_path) {
+                                const std::filesystem::path& amc_path,
+                                const AsfAmcReadOptions& options) {
   MOCAP_ASSIGN_OR_RETURN(std::string asf, internal::ReadFileBytes(asf_path));
   MOCAP_ASSIGN_OR_RETURN(std::string amc, internal::ReadFileBytes(amc_path));
-  return ParseAsfAmc(asf, asf_path.string(), amc, amc_path.string());
+  return ParseAsfAmc(asf, asf_path.string(), amc, amc_path.string(), options);
 }
 
 }  // namespace mocap

@@ -537,8 +537,7 @@ class BvhParser {
             "BVH files do not state their length unit; guessed '" +
             std::string(LengthUnitName(unit)) + "' from the base-pose height " +
             height_text +
-            " (file units, along Y); set BvhReadOptions::length_unit to "
-            "override");
+            " (file units, along Y); override with --bvh-unit (BvhReadOptions::length_unit)");
       } else {
         loaded.length_unit = std::string(LengthUnitName(unit)) +
                              " (default; height " + height_text +
@@ -548,7 +547,7 @@ class BvhParser {
             "height " +
             std::string(height_text) +
             " (file units, along Y) fits none of m, cm, mm or CMU units; "
-            "assumed 'cm'; set BvhReadOptions::length_unit to override");
+            "assumed 'cm'; override with --bvh-unit (BvhReadOptions::length_unit)");
       }
     }
     const double metres_per_unit = MetresPerUnit(unit);

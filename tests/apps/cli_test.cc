@@ -123,6 +123,17 @@ TEST(CliTest, PositionsWritesMetresPerJoint) {
   fs::remove_all(dir);
 }
 
+TEST(CliTest, AmcRateOverridesTheAssumedRate) {
+  MOCAP_SHARED_DATA_OR_SKIP(asf, "cmu_calisthenics/13.asf");
+  MOCAP_SHARED_DATA_OR_SKIP(amc, "cmu_calisthenics/13_30.amc");
+  const CommandResult run =
+      Mocap("info " + Quoted(amc) + " --skeleton " + Quoted(asf) + " --amc-rate 60 --json");
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  const auto j = nlohmann::json::parse(run.output);
+  EXPECT_DOUBLE_EQ(j["frame_rate_hz"].get<double>(), 60.0);
+  EXPECT_TRUE(j["warnings"].empty()) << j["warnings"];
+}
+
 TEST(CliTest, BadInputGivesClearErrors) {
   const fs::path dir = TempDir();
   const CommandResult missing = Mocap("info /nonexistent/file.htr");
@@ -145,6 +156,10 @@ TEST(CliTest, BadInputGivesClearErrors) {
   const CommandResult wrong_ext = Mocap("convert " + Quoted(bad) + " " + Quoted(dir / "x.csv"));
   EXPECT_EQ(wrong_ext.exit_code, 1);
   EXPECT_THAT(wrong_ext.output, HasSubstr(".htr"));
+
+  const CommandResult rate_on_htr = Mocap("info " + Quoted(bad) + " --amc-rate 60");
+  EXPECT_EQ(rate_on_htr.exit_code, 1);
+  EXPECT_THAT(rate_on_htr.output, HasSubstr("--amc-rate"));
 
   const CommandResult unknown = Mocap("info " + Quoted(bad) + " --frobnicate");
   EXPECT_NE(unknown.exit_code, 0);

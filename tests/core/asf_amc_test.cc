@@ -248,8 +248,18 @@ TEST(AsfAmcTest, FrameRateWarningAndUnits) {
   const LoadedMotion loaded = ParseOk(kChainAsf, ChainAmc("0 0 0 0 0 0", "0 0 0", "0"));
   EXPECT_DOUBLE_EQ(loaded.motion.frame_rate_hz(), 120.0);
   EXPECT_THAT(loaded.warnings,
-              ::testing::Contains("AMC files carry no frame rate; assuming 120 Hz"));
+              ::testing::Contains(::testing::HasSubstr("AMC files carry no frame rate; "
+                                                       "assuming 120 Hz")));
   EXPECT_EQ(loaded.length_unit, "in/1 (ASF :units length 1)");
+
+  auto at_60 = ParseAsfAmc(kChainAsf, "chain.asf", ChainAmc("0 0 0 0 0 0", "0 0 0", "0"),
+                           "chain.amc", AsfAmcReadOptions{60.0});
+  ASSERT_TRUE(at_60.ok()) << at_60.status();
+  EXPECT_DOUBLE_EQ(at_60->motion.frame_rate_hz(), 60.0);
+  EXPECT_THAT(at_60->warnings,
+              ::testing::Not(::testing::Contains(::testing::HasSubstr("frame rate"))));
+  auto bad_rate = ParseAsfAmc(kChainAsf, "chain.asf", "", "chain.amc", AsfAmcReadOptions{-1.0});
+  EXPECT_EQ(bad_rate.status().code(), ErrorCode::kInvalidArgument);
 }
 
 TEST(AsfAmcTest, LengthScaleFromUnits) {
