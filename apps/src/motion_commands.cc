@@ -135,19 +135,31 @@ int RunInfo(const InputOptions& in, bool json) {
 }
 
 int RunConvert(const InputOptions& in, const std::string& out, const std::string& order,
-               const std::string& unit, bool radians) {
+               const std::string& unit, bool radians, bool json) {
   if (fs::path(out).extension() != ".htr") {
     return Fail(InvalidArgumentError("output " + out + " must end in .htr"));
   }
   auto loaded = Load(in);
   if (!loaded.ok()) return Fail(loaded.status());
-  PrintWarnings(*loaded);
+  if (!json) PrintWarnings(*loaded);
   HtrWriteOptions options;
   options.euler_order = *ParseEulerOrder(order);
   options.length_unit = *ParseLengthUnit(unit);
   options.degrees = !radians;
   const Status written = WriteHtr(loaded->motion, out, options);
   if (!written.ok()) return Fail(written);
+  if (json) {
+    nlohmann::json j;
+    j["input"] = in.path;
+    j["input_format"] = std::string(MotionFormatName(loaded->format));
+    j["output"] = out;
+    j["segments"] = loaded->motion.num_segments();
+    j["frames"] = loaded->motion.num_frames();
+    j["frame_rate_hz"] = loaded->motion.frame_rate_hz();
+    j["warnings"] = loaded->warnings;
+    std::cout << j.dump(2) << "\n";
+    return 0;
+  }
   std::printf("wrote %s: %d segments, %d frames at %.6g Hz (%s)\n", out.c_str(),
               loaded->motion.num_segments(), loaded->motion.num_frames(),
               loaded->motion.frame_rate_hz(),
@@ -155,10 +167,11 @@ int RunConvert(const InputOptions& in, const std::string& out, const std::string
   return 0;
 }
 
-int RunPositions(const InputOptions& in, const std::string& frame_name, const std::string& out) {
+int RunPositions(const InputOptions& in, const std::string& frame_name, const std::string& out,
+                 bool json) {
   auto loaded = Load(in);
   if (!loaded.ok()) return Fail(loaded.status());
-  PrintWarnings(*loaded);
+  if (!json) PrintWarnings(*loaded);
   auto trajectories = ComputeJointTrajectories(loaded->motion, *ParseTrajectoryFrame(frame_name));
   if (!trajectories.ok()) return Fail(trajectories.status());
   const fs::path tmp = out + ".partial";
@@ -190,6 +203,19 @@ int RunPositions(const InputOptions& in, const std::string& frame_name, const st
   std::error_code ec;
   fs::rename(tmp, out, ec);
   if (ec) return Fail(IoError(out + ": " + ec.message()));
+  if (json) {
+    nlohmann::json j;
+    j["input"] = in.path;
+    j["output"] = out;
+    j["frame"] = frame_name;
+    j["joints"] = trajectories->joint_names;
+    j["frames"] = trajectories->num_frames();
+    j["frame_rate_hz"] = trajectories->frame_rate_hz;
+    j["unit"] = "m";
+    j["warnings"] = loaded->warnings;
+    std::cout << j.dump(2) << "\n";
+    return 0;
+  }
   std::printf("wrote %s: %d joints x %d frames, %s frame, metres\n", out.c_str(),
               trajectories->num_joints(), trajectories->num_frames(), frame_name.c_str());
   return 0;
@@ -225,7 +251,9 @@ void AddMotionCommands(CLI::App& app, int* exit_code) {
         ->capture_default_str()
         ->check(CLI::IsMember({"mm", "cm", "m", "in"}));
     cmd->add_flag("--radians", *radians, "write angles in radians (default degrees)");
-    cmd->callback([=] { *exit_code = RunConvert(*in, *out, *order, *unit, *radians); });
+    auto json = std::make_shared<bool>(false);
+    cmd->add_flag("--json", *json, "machine-readable summary");
+    cmd->callback([=] { *exit_code = RunConvert(*in, *out, *order, *unit, *radians, *json); });
   }
   {
     auto in = std::make_shared<InputOptions>();
@@ -241,7 +269,9 @@ void AddMotionCommands(CLI::App& app, int* exit_code) {
         ->capture_default_str()
         ->check(CLI::IsMember({"world", "root", "parent"}));
     cmd->add_option("-o,--output", *out, "output .csv file")->required();
-    cmd->callback([=] { *exit_code = RunPositions(*in, *frame, *out); });
+    auto json = std::make_shared<bool>(false);
+    cmd->add_flag("--json", *json, "machine-readable summary");
+    cmd->callback([=] { *exit_code = RunPositions(*in, *frame, *out, *json); });
   }
 }
 

@@ -107,8 +107,11 @@ TEST(CliTest, PositionsWritesMetresPerJoint) {
   const fs::path dir = TempDir();
   const fs::path csv = dir / "positions.csv";
   const CommandResult run = Mocap("positions " + Quoted(amc) + " --skeleton " + Quoted(asf) +
-                        " --frame root -o " + Quoted(csv));
+                                  " --frame root -o " + Quoted(csv) + " --json");
   ASSERT_EQ(run.exit_code, 0) << run.output;
+  const auto summary = nlohmann::json::parse(run.output);
+  EXPECT_EQ(summary["frames"], 2465);
+  EXPECT_EQ(summary["unit"], "m");
   std::ifstream in(csv);
   std::string header, first;
   std::getline(in, header);
