@@ -1,7 +1,9 @@
 # apps: the `mocap` command line; argument parsing and wiring only.
 add_executable(mocap
   src/main.cc
-  src/motion_commands.cc)
+  src/motion_commands.cc
+  src/dtw_command.cc
+  src/segment_command.cc)
 target_include_directories(mocap PRIVATE src)
 target_link_libraries(mocap PRIVATE mocap::core mocap::calib mocap::capture
   mocap::reconstruct mocap::simulators CLI11::CLI11 nlohmann_json::nlohmann_json

@@ -1,3 +1,4 @@
 # Google Benchmark executables (never timed tests). Build with the default
 # MOCAP_BENCHMARKS=ON and run e.g. build/release/benchmarks/motion_io_benchmark.
 mocap_add_benchmark(motion_io SOURCES motion_io_benchmark.cc DEPS mocap::core mocap_testing)
+mocap_add_benchmark(dtw SOURCES dtw_benchmark.cc DEPS mocap::core)

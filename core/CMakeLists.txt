@@ -14,4 +14,7 @@ mocap_add_library(core
     src/bvh.cc
     src/asf_amc.cc
     src/internal/text.cc
+    src/analysis/dtw.cc
+    src/analysis/segmentation.cc
+    src/analysis/clustering.cc
   DEPS Eigen3::Eigen)
