@@ -2,10 +2,14 @@
 add_executable(mocap
   src/main.cc
   src/motion_commands.cc
+  src/motion_input.cc
+  src/analysis_io.cc
+  src/analysis_commands.cc
+  src/report_command.cc
   src/dtw_command.cc
   src/segment_command.cc)
 target_include_directories(mocap PRIVATE src)
 target_link_libraries(mocap PRIVATE mocap::core mocap::calib mocap::capture
   mocap::reconstruct mocap::simulators CLI11::CLI11 nlohmann_json::nlohmann_json
-  fmt::fmt)
+  fmt::fmt opencv_core opencv_imgproc opencv_imgcodecs)
 target_compile_options(mocap PRIVATE ${MOCAP_WARNING_FLAGS})

@@ -2,3 +2,4 @@
 # MOCAP_BENCHMARKS=ON and run e.g. build/release/benchmarks/motion_io_benchmark.
 mocap_add_benchmark(motion_io SOURCES motion_io_benchmark.cc DEPS mocap::core mocap_testing)
 mocap_add_benchmark(dtw SOURCES dtw_benchmark.cc DEPS mocap::core)
+mocap_add_benchmark(analysis SOURCES analysis_benchmark.cc DEPS mocap::core)

@@ -17,4 +17,11 @@ mocap_add_library(core
     src/analysis/dtw.cc
     src/analysis/segmentation.cc
     src/analysis/clustering.cc
-  DEPS Eigen3::Eigen)
+    src/analysis/dtw_pairwise.cc
+    src/analysis/motion_library.cc
+    src/analysis/recognition.cc
+    src/analysis/labels.cc
+    src/analysis/motion_database.cc
+    src/analysis/evaluation.cc
+  DEPS Eigen3::Eigen
+  PRIVATE_DEPS SQLite::SQLite3)

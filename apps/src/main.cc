@@ -3,7 +3,11 @@
 
 #include <CLI/CLI.hpp>
 
+#include "analysis_commands.h"
+#include "dtw_command.h"
 #include "motion_commands.h"
+#include "report_command.h"
+#include "segment_command.h"
 
 int main(int argc, char** argv) {
   CLI::App app{
@@ -14,6 +18,10 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "mocap 0.1.0");
   int exit_code = 0;
   mocap::apps::AddMotionCommands(app, &exit_code);
+  mocap::apps::AddDtwCommand(app, &exit_code);
+  mocap::apps::AddSegmentCommand(app, &exit_code);
+  mocap::apps::AddAnalysisCommands(app, &exit_code);
+  mocap::apps::AddReportCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

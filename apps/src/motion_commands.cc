@@ -19,60 +19,24 @@
 #include "mocap/core/htr.h"
 #include "mocap/core/kinematics.h"
 #include "mocap/core/motion_file.h"
+#include "motion_input.h"
 
 namespace mocap::apps {
 namespace {
 
 namespace fs = std::filesystem;
 
-// Options shared by the commands that read a motion.
-struct InputOptions {
+// A motion file argument and the options for reading it.
+struct InputOptions : MotionInputOptions {
   std::string path;
-  std::string skeleton;   // ASF for an AMC
-  std::string bvh_unit;   // BVH length unit override
-  double amc_rate_hz = 0;  // AMC frame rate; 0 = the reader's default
 };
 
 void AddInputOptions(CLI::App* cmd, InputOptions* in, const char* what) {
   cmd->add_option("input", in->path, what)->required()->check(CLI::ExistingFile);
-  cmd->add_option("--skeleton", in->skeleton, "ASF skeleton of an AMC motion")
-      ->check(CLI::ExistingFile);
-  cmd->add_option("--bvh-unit", in->bvh_unit,
-                  "length unit of a BVH file: m, cm, mm, in or cmu (default: "
-                  "guessed from the skeleton's height)")
-      ->check(CLI::IsMember({"m", "cm", "mm", "in", "cmu"}));
-  cmd->add_option("--amc-rate", in->amc_rate_hz,
-                  "frame rate of an AMC motion in Hz (AMC files do not say; default 120)")
-      ->check(CLI::PositiveNumber);
+  AddMotionInputOptions(cmd, in);
 }
 
-Result<LoadedMotion> Load(const InputOptions& in) {
-  std::string ext = fs::path(in.path).extension().string();
-  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  if (!in.bvh_unit.empty()) {
-    if (ext != ".bvh") {
-      return InvalidArgumentError("--bvh-unit applies to BVH input only, not " + in.path);
-    }
-    BvhReadOptions options;
-    options.length_unit = ParseLengthUnit(in.bvh_unit);
-    return ReadBvh(in.path, options);
-  }
-  if (in.amc_rate_hz > 0) {
-    if (ext != ".amc" || in.skeleton.empty()) {
-      return InvalidArgumentError("--amc-rate applies to AMC input with --skeleton only, not " +
-                                  in.path);
-    }
-    AsfAmcReadOptions options;
-    options.frame_rate_hz = in.amc_rate_hz;
-    return ReadAsfAmc(in.skeleton, in.path, options);
-  }
-  if (!in.skeleton.empty() && ext != ".amc") {
-    return InvalidArgumentError("--skeleton is for AMC motions only, not " + in.path);
-  }
-  std::optional<fs::path> skeleton;
-  if (!in.skeleton.empty()) skeleton = in.skeleton;
-  return ReadMotionFile(in.path, skeleton);
-}
+Result<LoadedMotion> Load(const InputOptions& in) { return LoadMotionInput(in.path, in); }
 
 int Fail(const Status& status) {
   std::cerr << "mocap: error: " << status.ToString() << "\n";

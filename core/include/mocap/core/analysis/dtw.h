@@ -43,16 +43,22 @@ Result<double> Dtw(const PointSequence& a, const PointSequence& b,
 struct DtwQueryStats {
   std::int64_t queries = 0;
   std::int64_t decided_by_lower_bound = 0;  // answered before the DP ran
-  std::int64_t abandoned_early = 0;         // DP stopped when a row exceeded T
+  // Of those, answered "yes": a path of the band (or T = +inf) already costs
+  // at most T. The others were answered "no" by a lower bound above T.
+  std::int64_t decided_by_upper_bound = 0;
+  // The DP stopped early: no cell could still lead to a path within T.
+  std::int64_t abandoned_early = 0;
   std::int64_t cells_total = 0;             // cells a full DTW would fill
   std::int64_t cells_computed = 0;          // cells actually filled
 };
 
 // Exactly "Dtw(a, b, options) <= threshold" for valid input (same answer as
 // the full DTW, including ties), but faster: lower bounds first (endpoint
-// distances, which every path pays; per-dimension envelope bounds), then the
-// DP abandoned as soon as a whole row exceeds the threshold. `stats` may be
-// null. Input must satisfy ValidateDtwInput (checked only in debug builds).
+// distances, which every path pays; per-dimension envelope bounds), an upper
+// bound (the cost of the path nearest the diagonal), then the DP, pruned of
+// cells that cannot lie on a path within the threshold and abandoned when no
+// cell is left. `stats` may be null. Input must satisfy ValidateDtwInput
+// (checked only in debug builds).
 bool DtwWithin(const PointSequence& a, const PointSequence& b, double threshold,
                const DtwOptions& options = {}, DtwQueryStats* stats = nullptr);
 

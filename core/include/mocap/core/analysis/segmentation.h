@@ -25,6 +25,18 @@ struct SegmentationOptions {
   double variance_threshold_m2 = 0.0;
   // Steps 4-6 (spatial check over triples). The literal algorithm has it.
   bool spatial_check = true;
+  // When the spatial check takes the middle breakpoint M to "be" pmax (the
+  // frame farthest from the start, or from the end, of the triple).
+  enum class SpatialMatch {
+    // M is pmax itself (the paper as printed). In 3-D the farthest frame is
+    // rarely a frame where one axis turns, so on real data this removes
+    // nearly every breakpoint.
+    kExact,
+    // pmax is at least as near to M (in frames) as to the start and the end:
+    // M is the breakpoint that stands for the farthest point.
+    kNearestBreakpoint,
+  };
+  SpatialMatch spatial_match = SpatialMatch::kExact;
 };
 
 // Everything off: the paper's Fig. 4 as printed (with its typos read as the
@@ -38,8 +50,12 @@ struct Segmentation {
   // frame are always breakpoints, so consecutive pairs give the segments.
   std::vector<int> breakpoints;
   // Candidates after step 2 and after step 3, for reports (Fig. 2, Fig. 5).
+  // Both count the first and last frame, like `breakpoints`.
   int num_velocity_candidates = 0;
   int num_after_variance_check = 0;
+  // Step 2's candidate frames themselves (with the first and last frame),
+  // ascending, for Fig. 2 style plots.
+  std::vector<int> velocity_candidates;
 
   // Segment k covers frames [breakpoints[k], breakpoints[k+1]] inclusive;
   // returned as half-open ranges [bp_k, bp_{k+1} + 1).

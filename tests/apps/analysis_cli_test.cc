@@ -1,0 +1,147 @@
+// The analysis commands end to end on the real CMU calisthenics: build a
+// database on one sequence, index, recognise and search with the other.
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "mocap/testing/shared_data.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+struct CommandResult {
+  int exit_code = -1;
+  std::string out;  // stdout only
+  std::string all;  // stdout + stderr
+};
+
+CommandResult Mocap(const std::string& args) {
+  CommandResult r;
+  const fs::path err = fs::temp_directory_path() / ("mocap_err_" + std::to_string(getpid()));
+  FILE* pipe = popen((std::string(MOCAP_BINARY) + " " + args + " 2>'" + err.string() + "'").c_str(), "r");
+  if (pipe == nullptr) return r;
+  std::array<char, 4096> buffer;
+  std::size_t n = 0;
+  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) r.out.append(buffer.data(), n);
+  const int status = pclose(pipe);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream e(err);
+  r.all = r.out + std::string(std::istreambuf_iterator<char>(e), {});
+  fs::remove(err);
+  return r;
+}
+
+std::string Q(const fs::path& p) { return "'" + p.string() + "'"; }
+
+class AnalysisCliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("mocap_analysis_cli_" + std::to_string(getpid()));
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  fs::path dir_;
+};
+
+TEST_F(AnalysisCliTest, BuildIndexRecognizeSearchReport) {
+  MOCAP_SHARED_DATA_OR_SKIP(asf, "cmu_calisthenics/13.asf");
+  MOCAP_SHARED_DATA_OR_SKIP(train, "cmu_calisthenics/13_29.amc");
+  MOCAP_SHARED_DATA_OR_SKIP(train_labels, "cmu_calisthenics/13_29.labels.txt");
+  MOCAP_SHARED_DATA_OR_SKIP(test, "cmu_calisthenics/13_30.amc");
+  MOCAP_SHARED_DATA_OR_SKIP(test_labels, "cmu_calisthenics/13_30.labels.txt");
+  MOCAP_SHARED_DATA_OR_SKIP(names, "cmu_calisthenics/BehaviorNames.txt");
+  const fs::path db = dir_ / "motions.db";
+  const std::string skeleton = " --skeleton " + Q(asf);
+
+  const CommandResult build = Mocap("db build --db " + Q(db) + skeleton + " --labels " +
+                                    Q(train_labels) + " --label-names " + Q(names) + " " +
+                                    Q(train) + " --json");
+  ASSERT_EQ(build.exit_code, 0) << build.all;
+  const auto b = nlohmann::json::parse(build.out);
+  EXPECT_EQ(b["motions"], 1);
+  EXPECT_EQ(b["parts"].size(), 8u);
+  EXPECT_THAT(b["references"].get<std::vector<std::string>>(), ::testing::Contains("JumpJack"));
+
+  const CommandResult index = Mocap("index --db " + Q(db) + skeleton + " " + Q(test) + " --json");
+  ASSERT_EQ(index.exit_code, 0) << index.all;
+  const auto i = nlohmann::json::parse(index.out);
+  ASSERT_EQ(i["parts"].size(), 8u);
+  for (const auto& p : i["parts"]) {
+    EXPECT_LE(p["unknown_after_repair"].get<int>(), p["unknown_before_repair"].get<int>());
+    EXPECT_EQ(p["after"].size(), p["segments"].get<std::size_t>());
+  }
+
+  const CommandResult rec = Mocap("recognize --db " + Q(db) + skeleton + " " + Q(test) + " --json");
+  ASSERT_EQ(rec.exit_code, 0) << rec.all;
+  const auto r = nlohmann::json::parse(rec.out);
+  int next = 0;
+  for (const auto& interval : r["intervals"]) {
+    EXPECT_EQ(interval["start_frame"].get<int>(), next);
+    next = interval["end_frame"].get<int>() + 1;
+  }
+  EXPECT_EQ(next, 2465) << "intervals cover every frame in order";
+
+  const CommandResult arms = Mocap("recognize --db " + Q(db) + skeleton + " " + Q(test) +
+                                   " --parts left_wrist,right_wrist --method literal --json");
+  ASSERT_EQ(arms.exit_code, 0) << arms.all;
+  const CommandResult bad_part = Mocap("recognize --db " + Q(db) + skeleton + " " + Q(test) +
+                                       " --parts left_tail");
+  EXPECT_EQ(bad_part.exit_code, 1);
+  EXPECT_THAT(bad_part.all, HasSubstr("left_tail"));
+
+  const CommandResult search = Mocap("search --db " + Q(db) + skeleton + " " + Q(test) +
+                                     " --start-frame 0 --end-frame 359 --top 3 --json");
+  ASSERT_EQ(search.exit_code, 0) << search.all;
+  const auto s = nlohmann::json::parse(search.out);
+  EXPECT_EQ(s["hits"].size(), 3u);
+
+  const fs::path report = dir_ / "report";
+  const CommandResult paper = Mocap("report paper --db " + Q(db) + skeleton + " --test " + Q(test) +
+                                    " --test-labels " + Q(test_labels) + " --label-names " +
+                                    Q(names) + " -o " + Q(report) + " --json");
+  ASSERT_EQ(paper.exit_code, 0) << paper.all;
+  const auto p = nlohmann::json::parse(paper.out);
+  EXPECT_EQ(p["table1"].size(), 8u);
+  EXPECT_EQ(p["table2"].size(), 8u);
+  EXPECT_TRUE(p["recognition"].contains("literal"));
+  EXPECT_TRUE(fs::exists(report / "report.md"));
+  EXPECT_GT(fs::file_size(report / "symbol_table.png"), 1000u);
+  EXPECT_GT(fs::file_size(report / "segmented_trajectory.png"), 1000u);
+}
+
+TEST_F(AnalysisCliTest, BadDatabaseAndLabelsLeaveTheDatabaseUnchanged) {
+  MOCAP_SHARED_DATA_OR_SKIP(asf, "cmu_calisthenics/13.asf");
+  MOCAP_SHARED_DATA_OR_SKIP(train, "cmu_calisthenics/13_30.amc");
+  MOCAP_SHARED_DATA_OR_SKIP(labels, "cmu_calisthenics/13_29.labels.txt");
+  MOCAP_SHARED_DATA_OR_SKIP(names, "cmu_calisthenics/BehaviorNames.txt");
+  const fs::path db = dir_ / "motions.db";
+  // 13_29's labels do not cover 13_30: refused, and no database is written.
+  const CommandResult wrong = Mocap("db build --db " + Q(db) + " --skeleton " + Q(asf) +
+                                    " --labels " + Q(labels) + " --label-names " + Q(names) + " " +
+                                    Q(train));
+  EXPECT_EQ(wrong.exit_code, 1);
+  EXPECT_THAT(wrong.all, HasSubstr("13_29.labels.txt"));
+  EXPECT_FALSE(fs::exists(db));
+
+  const fs::path text = dir_ / "notes.db";
+  std::ofstream(text) << "hello, this is not an SQLite database but a text file of some length\n";
+  const CommandResult not_db = Mocap("index --db " + Q(text) + " --skeleton " + Q(asf) + " " + Q(train));
+  EXPECT_EQ(not_db.exit_code, 1);
+  EXPECT_THAT(not_db.all, HasSubstr("notes.db"));
+  const CommandResult absent = Mocap("recognize --db " + Q(dir_ / "absent.db") + " --skeleton " +
+                                     Q(asf) + " " + Q(train));
+  EXPECT_EQ(absent.exit_code, 1);
+  EXPECT_THAT(absent.all, HasSubstr("db build"));
+}
+
+}  // namespace
