@@ -21,10 +21,10 @@ for variant in improved literal; do
     rm -f "$db"
     "$mocap" db build --db "$db" --skeleton "$data/13.asf" $flag \
       --labels "$data/$train.labels.txt" --label-names "$data/BehaviorNames.txt" \
-      "$data/$train.amc" >/dev/null
+      "$data/$train.amc" >/dev/null 2>"$out/$variant-$train.build.log"
     "$mocap" report paper --db "$db" --skeleton "$data/13.asf" --test "$data/$test.amc" \
       --test-labels "$data/$test.labels.txt" --label-names "$data/BehaviorNames.txt" \
-      -o "$out/$variant-train-$train-test-$test" >/dev/null
+      -o "$out/$variant-train-$train-test-$test" >/dev/null 2>>"$out/$variant-$train.build.log"
     echo "== $variant: built on $train, tested on $test ($out/$variant-train-$train-test-$test/report.md)"
     sed -n '/## Table 1/,$p' "$out/$variant-train-$train-test-$test/report.md" | grep -v '^!\['
   done

@@ -186,16 +186,18 @@ int RunReport(const ReportArgs& a) {
                            {"threshold", r.threshold}});
   }
   md += "\n## Table 2: automatic indexing of the held-out motion\n\n";
-  md += "| part | N_Seg | N_A | R_A % | N_B | R_B % |\n|---|---|---|---|---|---|\n";
+  md += "R_B (trained): R_B over the segments whose exercise the library has as a reference.\n\n";
+  md += "| part | N_Seg | N_A | R_A % | N_B | R_B % | R_B (trained) % |\n|---|---|---|---|---|---|---|\n";
   for (const IndexingRow& r : *table2) {
     char line[256];
-    std::snprintf(line, sizeof(line), "| %s | %d | %d | %.1f | %d | %.1f |\n",
+    std::snprintf(line, sizeof(line), "| %s | %d | %d | %.1f | %d | %.1f | %.1f |\n",
                   std::string(BodyPartName(r.part)).c_str(), r.segments, r.known_before,
-                  r.rate_before(), r.known_after, r.rate_after());
+                  r.rate_before(), r.known_after, r.rate_after(), r.rate_after_trained());
     md += line;
     j["table2"].push_back({{"part", std::string(BodyPartName(r.part))}, {"n_seg", r.segments},
                            {"n_a", r.known_before}, {"r_a", r.rate_before()},
-                           {"n_b", r.known_after}, {"r_b", r.rate_after()}});
+                           {"n_b", r.known_after}, {"r_b", r.rate_after()},
+                           {"r_b_trained", r.rate_after_trained()}});
   }
   const std::vector<std::string> names = ReferenceNames(*library);
   Recognition shown;

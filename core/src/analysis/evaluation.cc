@@ -64,6 +64,13 @@ Result<std::vector<IndexingRow>> IndexingTable(const MotionLibrary& library,
     row.known_before = row.segments - sequence.CountUnknown();
     RepairWithTransitions(*library.FindPart(sequence.part), &sequence);
     row.known_after = row.segments - sequence.CountUnknown();
+    const auto& references = library.reference_names();
+    for (std::size_t k = 0; k < sequence.segments.size(); ++k) {
+      const std::string label = SegmentLabel(motion, sequence.segments[k]);
+      if (std::find(references.begin(), references.end(), label) == references.end()) continue;
+      ++row.trained_segments;
+      row.trained_known_after += sequence.symbols[k] != kUnknownSymbol ? 1 : 0;
+    }
     rows.push_back(row);
   }
   return rows;

@@ -30,6 +30,13 @@ struct IndexingRow {  // Table 2, one part
   int segments = 0;        // N_Seg
   int known_before = 0;    // N_A
   int known_after = 0;     // N_B
+  // The same over segments whose exercise (label) is one of the library's
+  // references: exercises the library never saw are rightly unknown.
+  int trained_segments = 0;
+  int trained_known_after = 0;
+  double rate_after_trained() const {
+    return trained_segments ? 100.0 * trained_known_after / trained_segments : 0.0;
+  }
   double rate_before() const { return segments ? 100.0 * known_before / segments : 0.0; }
   double rate_after() const { return segments ? 100.0 * known_after / segments : 0.0; }
 };
