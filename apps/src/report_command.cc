@@ -139,6 +139,8 @@ bool PlotSymbolTable(const MotionTrajectories& motion, const SymbolTable& table,
                 1, cv::LINE_AA);
     x += 30 + 9 * static_cast<int>(name.size());
   }
+  cv::putText(image, "grey: unknown or not a reference; black: unknown symbol", {x + 20, rows * row_h + 32},
+              cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1, cv::LINE_AA);
   return cv::imwrite(path, image);
 }
 
