@@ -59,6 +59,68 @@ void BM_ClusterLeftWrist13_29(benchmark::State& state) {
 }
 BENCHMARK(BM_ClusterLeftWrist13_29)->Unit(benchmark::kMillisecond);
 
+// Pairwise DTW for the clustering below, counting what the threshold query
+// saves during the paper's Fig. 6 clustering of real segments.
+class CountingDtw : public PairwiseDistance {
+ public:
+  CountingDtw(const std::vector<PointSequence>* items, DtwOptions options)
+      : items_(items), options_(std::move(options)) {}
+  int size() const override { return static_cast<int>(items_->size()); }
+  double Distance(int i, int j) override {
+    return DtwUnchecked((*items_)[i], (*items_)[j], options_);
+  }
+  bool Within(int i, int j, double t) override {
+    return DtwWithin((*items_)[i], (*items_)[j], t, options_, &stats_);
+  }
+  DtwQueryStats stats_;
+
+ private:
+  const std::vector<PointSequence>* items_;
+  DtwOptions options_;
+};
+
+void BM_ClusteringThresholdQuerySavings(benchmark::State& state) {
+  MotionTrajectories take;
+  if (!LoadTake("13_29", &take)) {
+    state.SkipWithError("cmu_calisthenics not found; set MOCAP_SHARED_DIR");
+    return;
+  }
+  // Each paper part clustered on its own, as MotionLibrary::Build does.
+  const LibraryOptions options = DefaultLibraryOptions();
+  std::vector<std::vector<PointSequence>> parts;
+  for (BodyPart part : kPaperBodyParts) {
+    const PointSequence& trajectory = take.parts[static_cast<int>(part)];
+    auto cut = SegmentTrajectory(trajectory, take.frame_rate_hz, options.segmentation);
+    if (!cut.ok()) std::abort();
+    parts.emplace_back();
+    for (const FrameRange& r : cut->Segments()) {
+      parts.back().push_back(trajectory.middleRows(r.begin, r.size()));
+    }
+  }
+  double skipped = 0.0;
+  double by_bound = 0.0;
+  for (auto _ : state) {
+    DtwQueryStats total;
+    for (const auto& segments : parts) {
+      CountingDtw distance(&segments, options.dtw);
+      auto threshold = ThresholdFromNearestNeighbours(distance, options.threshold_quantile);
+      auto clustering = ClusterItems(distance, {ClusteringMethod::kPaper, *threshold});
+      if (!clustering.ok()) std::abort();
+      total.queries += distance.stats_.queries;
+      total.decided_by_lower_bound += distance.stats_.decided_by_lower_bound;
+      total.cells_total += distance.stats_.cells_total;
+      total.cells_computed += distance.stats_.cells_computed;
+    }
+    skipped = 1.0 - static_cast<double>(total.cells_computed) /
+                        static_cast<double>(std::max<std::int64_t>(1, total.cells_total));
+    by_bound = static_cast<double>(total.decided_by_lower_bound) /
+               static_cast<double>(std::max<std::int64_t>(1, total.queries));
+  }
+  state.counters["cells_skipped"] = skipped;
+  state.counters["decided_by_bounds"] = by_bound;
+}
+BENCHMARK(BM_ClusteringThresholdQuerySavings)->Unit(benchmark::kMillisecond);
+
 void BM_FullBuildBothSequences(benchmark::State& state) {
   MotionTrajectories a;
   MotionTrajectories b;
