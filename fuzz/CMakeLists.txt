@@ -3,3 +3,4 @@
 mocap_add_fuzzer(htr SOURCES htr_fuzzer.cc DEPS mocap::core)
 mocap_add_fuzzer(bvh SOURCES bvh_fuzzer.cc DEPS mocap::core)
 mocap_add_fuzzer(asf_amc SOURCES asf_amc_fuzzer.cc DEPS mocap::core)
+mocap_add_fuzzer(label_csv SOURCES label_csv_fuzzer.cc DEPS mocap::core)

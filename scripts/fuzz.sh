@@ -24,8 +24,11 @@ if [ -f "$data/cmu_calisthenics/13.asf" ]; then
     head -n 300 "$data/cmu_calisthenics/13_29.amc"; } > "$work/seed_asf_amc/13_29"
 fi
 
+mkdir -p "$work/seed_label_csv"
+printf 'start_frame,end_frame,name\n0,99,JumpJack\n100,250,Squat\n' > "$work/seed_label_csv/labels.csv"
+
 status=0
-for target in htr bvh asf_amc; do
+for target in htr bvh asf_amc label_csv; do
   exe="$build/fuzz/${target}_fuzzer"
   mkdir -p "$work/corpus_$target"
   echo "-- $target: $runs runs"

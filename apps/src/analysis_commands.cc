@@ -56,6 +56,13 @@ int RunDbBuild(const BuildArgs& a) {
     return Fail(InvalidArgumentError("--labels-csv given " + std::to_string(a.labels_csv.size()) +
                                      " times for " + std::to_string(a.inputs.size()) + " inputs"));
   }
+  if (!a.labels.empty() && !a.labels_csv.empty()) {
+    return Fail(InvalidArgumentError("give --labels or --labels-csv, not both"));
+  }
+  if ((!a.labels.empty() || !a.labels_csv.empty()) && a.input.cut()) {
+    return Fail(InvalidArgumentError(
+        "--start-frame/--end-frame cannot be combined with labels (labels cover whole files)"));
+  }
   if (!a.labels.empty() && a.label_names.empty()) {
     return Fail(InvalidArgumentError("--labels needs --label-names FILE"));
   }
@@ -118,11 +125,11 @@ int RunDbBuild(const BuildArgs& a) {
 
 // --- index ----------------------------------------------------------------
 
-nlohmann::json SequenceJson(const SymbolSequence& s) {
+nlohmann::json SequenceJson(const SymbolSequence& s, int offset) {
   nlohmann::json symbols = nlohmann::json::array();
   for (std::size_t k = 0; k < s.symbols.size(); ++k) {
-    symbols.push_back({{"begin_frame", s.segments[k].begin},
-                       {"end_frame", s.segments[k].end - 1},
+    symbols.push_back({{"begin_frame", s.segments[k].begin + offset},
+                       {"end_frame", s.segments[k].end - 1 + offset},
                        {"symbol", s.symbols[k] == kUnknownSymbol ? nlohmann::json("?")
                                                                  : nlohmann::json(s.symbols[k])}});
   }
@@ -148,6 +155,7 @@ int RunIndex(const std::string& db, const std::string& input, const AnalysisInpu
   nlohmann::json j;
   j["input"] = input;
   j["frames"] = motion->num_frames;
+  j["start_frame"] = in.start_frame;
   for (SymbolSequence& sequence : table->parts) {
     const PartModel* model = library->FindPart(sequence.part);
     const int unknown_before = sequence.CountUnknown();
@@ -159,8 +167,8 @@ int RunIndex(const std::string& db, const std::string& input, const AnalysisInpu
                             {"segments", n},
                             {"unknown_before_repair", unknown_before},
                             {"unknown_after_repair", repaired.CountUnknown()},
-                            {"before", SequenceJson(sequence)},
-                            {"after", SequenceJson(repaired)}});
+                            {"before", SequenceJson(sequence, in.start_frame)},
+                            {"after", SequenceJson(repaired, in.start_frame)}});
     } else {
       std::printf("%-12s %4d segments, unknown %d -> %d after repair\n  before: %s\n  after:  %s\n",
                   std::string(BodyPartName(sequence.part)).c_str(), n, unknown_before,
@@ -215,27 +223,31 @@ int RunRecognize(const std::string& db, const std::string& input, const Analysis
   if (!result.ok()) return Fail(result.status());
   if (json) {
     nlohmann::json j;
+    const int o = in.start_frame;  // frames as in the source file
     j["input"] = input;
     j["frames"] = motion->num_frames;
     j["method"] = std::string(RecognitionMethodName(options.method));
     j["intervals"] = nlohmann::json::array();
     for (const RecognizedInterval& i : result->intervals) {
-      j["intervals"].push_back(
-          {{"start_frame", i.frames.begin}, {"end_frame", i.frames.end - 1}, {"label", i.label}});
+      j["intervals"].push_back({{"start_frame", i.frames.begin + o},
+                                {"end_frame", i.frames.end - 1 + o},
+                                {"label", i.label}});
     }
     j["boundaries"] = nlohmann::json::array();
     for (const FrameRange& b : result->boundaries) {
-      j["boundaries"].push_back({{"start_frame", b.begin}, {"end_frame", b.end - 1}});
+      j["boundaries"].push_back({{"start_frame", b.begin + o}, {"end_frame", b.end - 1 + o}});
     }
     std::cout << j.dump(2) << "\n";
     return 0;
   }
+  const int o = in.start_frame;
   for (const RecognizedInterval& i : result->intervals) {
-    std::printf("%6d-%-6d %7.2f-%-7.2f s  %s\n", i.frames.begin, i.frames.end - 1,
-                i.frames.begin / motion->frame_rate_hz, i.frames.end / motion->frame_rate_hz,
-                i.label.c_str());
+    std::printf("%6d-%-6d %7.2f-%-7.2f s  %s\n", i.frames.begin + o, i.frames.end - 1 + o,
+                (i.frames.begin + o) / motion->frame_rate_hz,
+                (i.frames.end + o) / motion->frame_rate_hz, i.label.c_str());
   }
-  std::printf("%zu motion boundaries (unknowns left in >= 2 parts)\n", result->boundaries.size());
+  std::printf("%zu motion boundaries (unknown symbols left in %s)\n", result->boundaries.size(),
+              options.parts.size() == 1 ? "the part" : ">= 2 parts");
   return 0;
 }
 

@@ -2,6 +2,7 @@
 
 #include <filesystem>
 #include <iostream>
+#include <limits>
 
 namespace mocap::apps {
 
@@ -9,7 +10,8 @@ void AddAnalysisInputOptions(CLI::App* cmd, AnalysisInputOptions* options) {
   AddMotionInputOptions(cmd, &options->motion);
   cmd->add_option("--start-frame", options->start_frame, "first frame used (0-based)")
       ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--end-frame", options->end_frame, "last frame used, inclusive (default: last)");
+  cmd->add_option("--end-frame", options->end_frame, "last frame used, inclusive (default: last)")
+      ->check(CLI::Range(-1, std::numeric_limits<int>::max()));
 }
 
 Result<analysis::MotionTrajectories> LoadAnalysisInput(const std::string& path,

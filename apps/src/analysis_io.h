@@ -1,5 +1,6 @@
 // A motion file read for the analysis commands: body-part trajectories of an
-// optional frame range.
+// optional frame range. Frames of the result count from start_frame; commands
+// add start_frame back when they print frames.
 #pragma once
 
 #include <string>
@@ -15,6 +16,7 @@ struct AnalysisInputOptions {
   MotionInputOptions motion;
   int start_frame = 0;   // first frame used
   int end_frame = -1;    // last frame used (inclusive); -1: the last
+  bool cut() const { return start_frame > 0 || end_frame >= 0; }
 };
 
 void AddAnalysisInputOptions(CLI::App* cmd, AnalysisInputOptions* options);

@@ -147,6 +147,13 @@ bool PlotSymbolTable(const MotionTrajectories& motion, const SymbolTable& table,
 int RunReport(const ReportArgs& a) {
   auto library = LoadMotionLibrary(a.db);
   if (!library.ok()) return Fail(library.status());
+  if (!a.test_labels.empty() && !a.test_labels_csv.empty()) {
+    return Fail(InvalidArgumentError("give --test-labels or --test-labels-csv, not both"));
+  }
+  if ((!a.test_labels.empty() || !a.test_labels_csv.empty()) && a.input.cut()) {
+    return Fail(InvalidArgumentError(
+        "--start-frame/--end-frame cannot be combined with test labels"));
+  }
   auto test = LoadAnalysisInput(a.test, a.input, library->options().trajectory_frame);
   if (!test.ok()) return Fail(test.status());
   if (!a.test_labels.empty()) {
@@ -203,7 +210,11 @@ int RunReport(const ReportArgs& a) {
   }
   const std::vector<std::string> names = ReferenceNames(*library);
   Recognition shown;
-  if (!test->labels.empty()) {
+  if (!test->labels.empty() && names.empty()) {
+    md += "\n## Recognition\n\nThe library has no labelled motions: nothing to recognise "
+          "against.\n";
+  }
+  if (!test->labels.empty() && !names.empty()) {
     md += "\n## Recognition (per-frame accuracy against the labels)\n\n"
           "All frames: every labelled frame. Known exercises: frames whose exercise the "
           "library has as a reference. Open set: all frames, where a frame of an exercise the "
@@ -247,8 +258,11 @@ int RunReport(const ReportArgs& a) {
       !PlotSymbolTable(*test, *table, shown, names, symbols)) {
     return Fail(IoError(a.out_dir + ": cannot write the plots"));
   }
-  std::ofstream(fs::path(a.out_dir) / "report.md") << md;
-  std::ofstream(fs::path(a.out_dir) / "report.json") << j.dump(2) << "\n";
+  for (const auto& [name, text] : {std::pair{"report.md", md}, std::pair{"report.json", j.dump(2) + "\n"}}) {
+    std::ofstream file(fs::path(a.out_dir) / name);
+    file << text;
+    if (!file.flush()) return Fail(IoError((fs::path(a.out_dir) / name).string() + ": write failed"));
+  }
   if (a.json) {
     std::cout << j.dump(2) << "\n";
   } else {

@@ -66,7 +66,14 @@ Result<std::vector<LabelInterval>> ReadFrameLabels(const std::filesystem::path& 
 
 Result<std::vector<LabelInterval>> ReadLabelCsv(const std::filesystem::path& path, int num_frames) {
   MOCAP_ASSIGN_OR_RETURN(std::string text, internal::ReadFileBytes(path));
-  LineReader reader(text, path.string());
+  return ParseLabelCsv(text, path.string(), num_frames);
+}
+
+Result<std::vector<LabelInterval>> ParseLabelCsv(std::string_view text, std::string_view file_name,
+                                                 int num_frames) {
+  // Spreadsheets write a UTF-8 byte-order mark first.
+  if (text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);
+  LineReader reader(text, std::string(file_name));
   std::vector<LabelInterval> out;
   std::string_view line;
   while (reader.Next(&line)) {
@@ -103,7 +110,7 @@ Result<std::vector<LabelInterval>> ReadLabelCsv(const std::filesystem::path& pat
     }
     out.push_back({{static_cast<int>(first), static_cast<int>(last) + 1}, std::string(cells[2])});
   }
-  if (out.empty()) return ParseError(path.string(), 0, "no label rows");
+  if (out.empty()) return ParseError(file_name, 0, "no label rows");
   return out;
 }
 

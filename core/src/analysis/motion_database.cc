@@ -2,7 +2,10 @@
 
 #include <sqlite3.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
+#include <limits>
 #include <map>
 #include <memory>
 #include <sstream>
@@ -97,10 +100,16 @@ class Database {
   Result<int> SchemaVersion() {
     MOCAP_ASSIGN_OR_RETURN(Stmt s, Prepare("SELECT name FROM sqlite_master WHERE type='table' "
                                            "AND name='meta'"));
-    if (sqlite3_step(s.get()) != SQLITE_ROW) {
+    const int rc = sqlite3_step(s.get());
+    if (rc != SQLITE_ROW && rc != SQLITE_DONE) {
+      return IoError(path_ + ": " + sqlite3_errmsg(db_.get()));
+    }
+    if (rc == SQLITE_DONE) {
       // Either no tables at all (a new file) or another kind of database.
       MOCAP_ASSIGN_OR_RETURN(Stmt any, Prepare("SELECT count(*) FROM sqlite_master"));
-      sqlite3_step(any.get());
+      if (sqlite3_step(any.get()) != SQLITE_ROW) {
+        return IoError(path_ + ": " + sqlite3_errmsg(db_.get()));
+      }
       if (sqlite3_column_int(any.get(), 0) != 0) {
         return InvalidArgumentError(path_ + ": is an SQLite file but not a motion database");
       }
@@ -200,6 +209,7 @@ Result<LibraryOptions> OptionsFromMeta(const std::map<std::string, std::string>&
                                &o.segmentation.zero_velocity_tolerance_m_per_s));
   double window = 0;
   MOCAP_RETURN_IF_ERROR(number("segmentation.smoothing_window_frames", &window));
+  if (!(window >= 1 && window <= 1e6)) return InvalidArgumentError(path + ": bad smoothing window");
   o.segmentation.smoothing_window_frames = static_cast<int>(window);
   MOCAP_RETURN_IF_ERROR(number("segmentation.variance_threshold_m2",
                                &o.segmentation.variance_threshold_m2));
@@ -212,7 +222,13 @@ Result<LibraryOptions> OptionsFromMeta(const std::map<std::string, std::string>&
   o.segmentation.spatial_match = match == "exact" ? SegmentationOptions::SpatialMatch::kExact
                                                   : SegmentationOptions::SpatialMatch::kNearestBreakpoint;
   MOCAP_ASSIGN_OR_RETURN(std::string radius, get("dtw.sakoe_chiba_radius"));
-  if (!radius.empty()) o.dtw.sakoe_chiba_radius = std::atoi(radius.c_str());
+  if (!radius.empty()) {
+    long long r = 0;
+    if (!internal::ParseInt(radius, &r) || r < 0 || r > 1000000000) {
+      return InvalidArgumentError(path + ": bad dtw.sakoe_chiba_radius");
+    }
+    o.dtw.sakoe_chiba_radius = static_cast<int>(r);
+  }
   MOCAP_ASSIGN_OR_RETURN(std::string normalize, get("dtw.normalize_by_length"));
   o.dtw.normalize_by_length = normalize == "1";
   MOCAP_ASSIGN_OR_RETURN(std::string weights, get("dtw.axis_weights"));
@@ -234,6 +250,8 @@ Result<LibraryOptions> OptionsFromMeta(const std::map<std::string, std::string>&
   }
   MOCAP_RETURN_IF_ERROR(number("threshold_quantile", &o.threshold_quantile));
   MOCAP_RETURN_IF_ERROR(number("merge_factor", &o.merge_factor));
+  const Status valid = ValidateLibraryOptions(o);
+  if (!valid.ok()) return valid.WithContext(path + ": stored options");
   return o;
 }
 
@@ -248,7 +266,13 @@ Result<std::vector<MotionTrajectories>> ReadMotions(Database& db) {
     t.name = Text(m.get(), 1);
     t.source = Text(m.get(), 2);
     t.frame_rate_hz = sqlite3_column_double(m.get(), 3);
-    t.num_frames = sqlite3_column_int(m.get(), 4);
+    const long long frames = sqlite3_column_int64(m.get(), 4);
+    if (!(t.frame_rate_hz > 0.0 && std::isfinite(t.frame_rate_hz)) || frames < 2 ||
+        frames > std::numeric_limits<int>::max() / 3) {
+      return InvalidArgumentError(db.path() + ": motion '" + t.name +
+                                  "' has a bad frame rate or frame count");
+    }
+    t.num_frames = static_cast<int>(frames);
     motions.push_back(std::move(t));
   }
   MOCAP_ASSIGN_OR_RETURN(Stmt tr, db.Prepare("SELECT motion_id, part, positions_m FROM trajectories"));
@@ -259,13 +283,17 @@ Result<std::vector<MotionTrajectories>> ReadMotions(Database& db) {
       return InvalidArgumentError(db.path() + ": trajectory of an unknown motion or part");
     }
     MotionTrajectories& t = motions[it->second];
-    const int bytes = sqlite3_column_bytes(tr.get(), 2);
-    if (bytes != t.num_frames * 3 * static_cast<int>(sizeof(double))) {
+    const long long bytes = sqlite3_column_bytes(tr.get(), 2);
+    if (bytes != static_cast<long long>(t.num_frames) * 3 * static_cast<long long>(sizeof(double))) {
       return InvalidArgumentError(db.path() + ": trajectory of motion '" + t.name +
                                   "' has the wrong size");
     }
     PointSequence points(t.num_frames, 3);
-    if (bytes > 0) std::memcpy(points.data(), sqlite3_column_blob(tr.get(), 2), bytes);
+    if (bytes > 0) std::memcpy(points.data(), sqlite3_column_blob(tr.get(), 2), static_cast<std::size_t>(bytes));
+    if (!points.allFinite()) {
+      return InvalidArgumentError(db.path() + ": trajectory of motion '" + t.name +
+                                  "' has non-finite values");
+    }
     t.parts[static_cast<int>(*part)] = std::move(points);
   }
   MOCAP_ASSIGN_OR_RETURN(Stmt l, db.Prepare("SELECT motion_id, begin_frame, end_frame, name "
@@ -322,8 +350,14 @@ Result<MotionLibrary> LoadMotionLibrary(const std::filesystem::path& path) {
       PartModel model;
       model.part = *part;
       model.threshold = sqlite3_column_double(s.get(), 1);
-      model.num_symbols = sqlite3_column_int(s.get(), 2);
-      model.medoid_of_symbol.assign(model.num_symbols, 0);
+      const long long symbols = sqlite3_column_int64(s.get(), 2);
+      if (!(model.threshold > 0.0 && std::isfinite(model.threshold)) || symbols < 0 ||
+          symbols > 100000000) {
+        return InvalidArgumentError(path.string() + ": part " + Text(s.get(), 0) +
+                                    " has a bad threshold or symbol count");
+      }
+      model.num_symbols = static_cast<int>(symbols);
+      model.medoid_of_symbol.assign(model.num_symbols, -1);
       options.parts.push_back(*part);
       parts.push_back(std::move(model));
     }
@@ -365,14 +399,26 @@ Result<MotionLibrary> LoadMotionLibrary(const std::filesystem::path& path) {
       model->medoid_of_symbol[symbol] = medoid;
     }
   }
+  for (const PartModel& p : parts) {
+    if (p.num_symbols > static_cast<int>(p.segments.size()) ||
+        std::count(p.medoid_of_symbol.begin(), p.medoid_of_symbol.end(), -1) != 0) {
+      return InvalidArgumentError(path.string() + ": part " + std::string(BodyPartName(p.part)) +
+                                  " has symbols without a primitive");
+    }
+  }
   {
     MOCAP_ASSIGN_OR_RETURN(Stmt s, db.Prepare("SELECT part, from_symbol, to_symbol, count "
                                               "FROM transitions"));
     while (sqlite3_step(s.get()) == SQLITE_ROW) {
       PartModel* model = model_of(Text(s.get(), 0));
-      if (model == nullptr) return InvalidArgumentError(path.string() + ": inconsistent transitions");
-      model->transitions[{sqlite3_column_int(s.get(), 1), sqlite3_column_int(s.get(), 2)}] =
-          sqlite3_column_int(s.get(), 3);
+      const long long from = sqlite3_column_int64(s.get(), 1);
+      const long long to = sqlite3_column_int64(s.get(), 2);
+      const long long count = sqlite3_column_int64(s.get(), 3);
+      if (model == nullptr || from < 0 || from >= model->num_symbols || to < 0 ||
+          to >= model->num_symbols || count < 1 || count > std::numeric_limits<int>::max()) {
+        return InvalidArgumentError(path.string() + ": inconsistent transitions table");
+      }
+      model->transitions[{static_cast<int>(from), static_cast<int>(to)}] = static_cast<int>(count);
     }
   }
   for (const PartModel& p : parts) {

@@ -90,6 +90,25 @@ int RepairWithTransitions(const PartModel& part, SymbolSequence* sequence) {
   return repaired;
 }
 
+Status ValidateLibraryOptions(const LibraryOptions& options) {
+  if (options.threshold && !(*options.threshold > 0.0 && std::isfinite(*options.threshold))) {
+    return InvalidArgumentError("DTW threshold must be positive");
+  }
+  if (!(options.threshold_quantile >= 0.0 && options.threshold_quantile <= 1.0)) {
+    return InvalidArgumentError("threshold quantile must be in [0, 1]");
+  }
+  if (!(options.merge_factor >= 0.0 && std::isfinite(options.merge_factor))) {
+    return InvalidArgumentError("merge factor must be >= 0");
+  }
+  // The DTW checks on a 3-D probe pair: weights per axis, band >= 0.
+  const PointSequence probe = PointSequence::Zero(2, 3);
+  MOCAP_RETURN_IF_ERROR(ValidateDtwInput(probe, probe, options.dtw));
+  // The segmentation checks on a short probe trajectory.
+  const auto segmentation = SegmentTrajectory(PointSequence::Zero(3, 3), 100.0, options.segmentation);
+  if (!segmentation.ok()) return segmentation.status();
+  return Status::Ok();
+}
+
 LibraryOptions LiteralLibraryOptions() {
   LibraryOptions options;
   options.segmentation = LiteralSegmentationOptions();
@@ -165,13 +184,7 @@ MotionLibrary MotionLibrary::FromParts(std::vector<MotionTrajectories> motions,
 Result<MotionLibrary> MotionLibrary::Build(std::vector<MotionTrajectories> motions,
                                            const LibraryOptions& options) {
   if (motions.empty()) return InvalidArgumentError("no motions to build a library from");
-  if (options.threshold && !(*options.threshold > 0.0)) {
-    return InvalidArgumentError("DTW threshold must be positive");
-  }
-  if (!(options.threshold_quantile >= 0.0 && options.threshold_quantile <= 1.0)) {
-    return InvalidArgumentError("threshold quantile must be in [0, 1]");
-  }
-  if (!(options.merge_factor >= 0.0)) return InvalidArgumentError("merge factor must be >= 0");
+  MOCAP_RETURN_IF_ERROR(ValidateLibraryOptions(options));
   MotionLibrary library;
   library.options_ = options;
   library.motions_ = std::move(motions);

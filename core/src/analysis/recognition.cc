@@ -25,7 +25,8 @@ std::vector<int> TrainingSymbolsPerFrame(const PartModel& part, int motion, int 
 std::vector<int> SymbolsPerFrame(const SymbolSequence& sequence, int num_frames) {
   std::vector<int> out(num_frames, kUnknownSymbol);
   for (std::size_t k = 0; k < sequence.segments.size(); ++k) {
-    for (int f = sequence.segments[k].begin; f < sequence.segments[k].end && f < num_frames; ++f) {
+    for (int f = std::max(0, sequence.segments[k].begin);
+         f < sequence.segments[k].end && f < num_frames; ++f) {
       out[f] = sequence.symbols[k];
     }
   }
@@ -172,7 +173,7 @@ Result<Recognition> Recognize(const MotionLibrary& library, SymbolTable table, i
       std::vector<int> votes(num_labels, 0);
       for (std::size_t p = 0; p < used.size(); ++p) {
         const int s = input_symbols[p][f];
-        if (s == kUnknownSymbol) continue;
+        if (s < 0 || s >= used[p].first->num_symbols) continue;
         for (int l = 0; l < num_labels; ++l) votes[l] += counts[p][l][s] > 0 ? 1 : 0;
       }
       const int best = static_cast<int>(std::max_element(votes.begin(), votes.end()) - votes.begin());
@@ -191,7 +192,11 @@ Result<Recognition> Recognize(const MotionLibrary& library, SymbolTable table, i
       const double threshold = used[p].first->threshold;
       for (std::size_t k = 0; k < sequence.segments.size(); ++k) {
         const auto& d = sequence.reference_distances[k];
-        for (int f = sequence.segments[k].begin; f < std::min(num_frames, sequence.segments[k].end); ++f) {
+        // Neighbouring segments share their boundary frame; the later one
+        // owns it (as SymbolAt), so no frame counts twice.
+        const int first = k > 0 ? std::max(sequence.segments[k].begin, sequence.segments[k - 1].end)
+                                : sequence.segments[k].begin;
+        for (int f = first; f < std::min(num_frames, sequence.segments[k].end); ++f) {
           for (int l = 0; l < num_labels; ++l) {
             // A reference without segments of this part costs as much as an
             // unknown.
@@ -232,7 +237,7 @@ Result<Recognition> Recognize(const MotionLibrary& library, SymbolTable table, i
       }
       for (int f = 0; f < num_frames; ++f) {
         const int s = input_symbols[p][f];
-        if (s == kUnknownSymbol || s >= num_symbols) continue;
+        if (s < 0 || s >= num_symbols) continue;
         ++known[f];
         for (int l = 0; l < num_labels; ++l) frame_score[f][l] += log_p[l][s];
       }
@@ -319,6 +324,8 @@ Result<std::vector<SearchHit>> Search(const MotionLibrary& library, const Symbol
       }
       candidates.push_back({static_cast<int>(m), {begin, begin + window}, score / parts.size()});
       if (begin + window == n) break;
+      // The last window ends at the motion's end, so no frames are left out.
+      if (begin + step + window > n) begin = n - window - step;
     }
   }
   std::stable_sort(candidates.begin(), candidates.end(),

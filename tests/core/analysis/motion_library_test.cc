@@ -243,6 +243,32 @@ TEST_F(DatabaseTest, RejectsOtherFilesAndVersions) {
   EXPECT_FALSE(SaveMotionLibrary(db, TrainingLibrary()).ok());
 }
 
+TEST_F(DatabaseTest, RejectsInconsistentContentWithoutCrashing) {
+  const fs::path db = dir_ / "motions.db";
+  const char* corruptions[] = {
+      "UPDATE parts SET num_symbols=-1",
+      "UPDATE parts SET num_symbols=2000000000",
+      "UPDATE parts SET threshold=0",
+      "INSERT INTO transitions VALUES ('left_wrist', 0, 999, 1)",
+      "UPDATE transitions SET count=0",
+      "UPDATE motions SET num_frames=178956971",
+      "UPDATE motions SET frame_rate_hz=-5",
+      "UPDATE meta SET value='2' WHERE key='dtw.axis_weights'",
+      "UPDATE meta SET value='-3' WHERE key='dtw.sakoe_chiba_radius'",
+      "DELETE FROM primitives",
+  };
+  for (const char* sql : corruptions) {
+    ASSERT_TRUE(SaveMotionLibrary(db, TrainingLibrary()).ok());
+    sqlite3* raw = nullptr;
+    ASSERT_EQ(sqlite3_open(db.string().c_str(), &raw), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(raw, sql, nullptr, nullptr, nullptr), SQLITE_OK) << sql;
+    sqlite3_close(raw);
+    auto loaded = LoadMotionLibrary(db);
+    EXPECT_FALSE(loaded.ok()) << sql;
+    EXPECT_THAT(loaded.status().message(), HasSubstr("motions.db")) << sql;
+  }
+}
+
 TEST(LabelsTest, ReadsCmuFormatAndCsv) {
   const fs::path dir = fs::temp_directory_path() / ("mocap_labels_" + std::to_string(::getpid()));
   fs::create_directories(dir);
@@ -273,6 +299,10 @@ TEST(LabelsTest, ReadsCmuFormatAndCsv) {
   EXPECT_EQ(LabelPerFrame(*csv, 30)[15], "");
   std::ofstream(dir / "over.csv") << "0,9,Squat\n5,12,Jog\n";
   EXPECT_THAT(ReadLabelCsv(dir / "over.csv", 30).status().message(), HasSubstr("over.csv:2:"));
+  std::ofstream(dir / "bom.csv") << "\xEF\xBB\xBFstart_frame,end_frame,name\r\n0,9,Squat\r\n";
+  auto bom = ReadLabelCsv(dir / "bom.csv", 30);
+  ASSERT_TRUE(bom.ok()) << bom.status();
+  EXPECT_EQ((*bom)[0].name, "Squat");
   std::ofstream(dir / "out.csv") << "0,40,Squat\n";
   EXPECT_THAT(ReadLabelCsv(dir / "out.csv", 30).status().message(), HasSubstr("not inside"));
   fs::remove_all(dir);

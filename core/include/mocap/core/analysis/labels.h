@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "mocap/core/analysis/motion_library.h"
@@ -22,6 +23,9 @@ Result<std::vector<LabelInterval>> ReadFrameLabels(const std::filesystem::path& 
 // optional header line starting with a letter. Intervals must lie inside the
 // motion and not overlap; frames not covered are unlabelled.
 Result<std::vector<LabelInterval>> ReadLabelCsv(const std::filesystem::path& path, int num_frames);
+// The same from text; `file_name` is used in error messages only.
+Result<std::vector<LabelInterval>> ParseLabelCsv(std::string_view text, std::string_view file_name,
+                                                 int num_frames);
 
 // Per-frame label names ("" where unlabelled).
 std::vector<std::string> LabelPerFrame(const std::vector<LabelInterval>& labels, int num_frames);

@@ -69,6 +69,10 @@ struct LibraryOptions {
   std::function<void(const std::string&)> progress;
 };
 
+// Checks ranges (quantile, merge factor, threshold, DTW band and weights: one
+// finite weight >= 0 per axis of the 3-D trajectories, segmentation options).
+Status ValidateLibraryOptions(const LibraryOptions& options);
+
 // The paper's method as printed: literal segmentation, raw DTW (formula 2),
 // Fig. 6 clustering, threshold from the data (the paper gives none).
 LibraryOptions LiteralLibraryOptions();
