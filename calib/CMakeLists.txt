@@ -1,3 +1,8 @@
 # calib: camera models, the rig file, intrinsic and wand calibration (Ceres),
-# floor. May use core. No sources yet: the calibration issue fills it.
-mocap_add_library(calib INTERFACE DEPS mocap::core)
+# floor. May use core.
+mocap_add_library(calib
+  SOURCES
+    src/camera_model.cc
+    src/rig.cc
+  DEPS mocap::core Eigen3::Eigen
+  PRIVATE_DEPS yaml-cpp)

@@ -6,5 +6,6 @@ target_link_libraries(mocap_testing PUBLIC mocap::core GTest::gtest)
 target_compile_options(mocap_testing PRIVATE ${MOCAP_WARNING_FLAGS})
 
 add_subdirectory(core)
+add_subdirectory(calib)
 add_subdirectory(architecture)
 add_subdirectory(apps)
