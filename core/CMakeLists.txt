@@ -10,6 +10,7 @@ mocap_add_library(core
     src/kinematics.cc
     src/body_parts.cc
     src/motion_file.cc
+    src/file_io.cc
     src/htr.cc
     src/bvh.cc
     src/asf_amc.cc

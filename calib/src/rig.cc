@@ -2,6 +2,8 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "mocap/core/file_io.h"
+
 #include <cmath>
 #include <fstream>
 #include <set>
@@ -254,18 +256,7 @@ Result<std::string> FormatRig(const Rig& rig) {
 
 Status WriteRig(const Rig& rig, const std::filesystem::path& path) {
   MOCAP_ASSIGN_OR_RETURN(std::string text, FormatRig(rig));
-  std::filesystem::path tmp = path;
-  tmp += ".partial";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return IoError(tmp.string() + ": cannot open for writing");
-    out << text;
-    if (!out.flush()) return IoError(tmp.string() + ": write failed");
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) return IoError(path.string() + ": " + ec.message());
-  return Status::Ok();
+  return WriteFileAtomically(path, text);
 }
 
 }  // namespace mocap::calib

@@ -9,6 +9,7 @@
 #include <unordered_map>
 
 #include "internal/text.h"
+#include "mocap/core/file_io.h"
 
 namespace mocap {
 namespace {
@@ -633,21 +634,7 @@ Result<std::string> FormatHtr(const Motion& motion, const HtrWriteOptions& optio
 Status WriteHtr(const Motion& motion, const std::filesystem::path& path,
                 const HtrWriteOptions& options) {
   MOCAP_ASSIGN_OR_RETURN(std::string text, FormatHtr(motion, options));
-  // Write to a temporary name and rename, so a failed write never leaves a
-  // half file under the final name.
-  std::filesystem::path tmp = path;
-  tmp += ".partial";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return IoError(tmp.string() + ": cannot open for writing");
-    out.write(text.data(), static_cast<std::streamsize>(text.size()));
-    out.flush();
-    if (!out) return IoError(tmp.string() + ": write failed");
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) return IoError(path.string() + ": cannot rename from " + tmp.string() + ": " + ec.message());
-  return Status::Ok();
+  return WriteFileAtomically(path, text);
 }
 
 }  // namespace mocap

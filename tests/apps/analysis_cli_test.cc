@@ -10,35 +10,21 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include "mocap/testing/command.h"
 #include <nlohmann/json.hpp>
 
 #include "mocap/testing/shared_data.h"
 
 namespace {
 
+using mocap::testing::CommandResult;
+
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-struct CommandResult {
-  int exit_code = -1;
-  std::string out;  // stdout only
-  std::string all;  // stdout + stderr
-};
-
 CommandResult Mocap(const std::string& args) {
-  CommandResult r;
-  const fs::path err = fs::temp_directory_path() / ("mocap_err_" + std::to_string(getpid()));
-  FILE* pipe = popen((std::string(MOCAP_BINARY) + " " + args + " 2>'" + err.string() + "'").c_str(), "r");
-  if (pipe == nullptr) return r;
-  std::array<char, 4096> buffer;
-  std::size_t n = 0;
-  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) r.out.append(buffer.data(), n);
-  const int status = pclose(pipe);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream e(err);
-  r.all = r.out + std::string(std::istreambuf_iterator<char>(e), {});
-  fs::remove(err);
-  return r;
+  return mocap::testing::RunCommand(MOCAP_BINARY, args);
 }
 
 std::string Q(const fs::path& p) { return "'" + p.string() + "'"; }
@@ -66,15 +52,15 @@ TEST_F(AnalysisCliTest, BuildIndexRecognizeSearchReport) {
   const CommandResult build = Mocap("db build --db " + Q(db) + skeleton + " --labels " +
                                     Q(train_labels) + " --label-names " + Q(names) + " " +
                                     Q(train) + " --json");
-  ASSERT_EQ(build.exit_code, 0) << build.all;
-  const auto b = nlohmann::json::parse(build.out);
+  ASSERT_EQ(build.exit_code, 0) << build.output;
+  const auto b = nlohmann::json::parse(build.stdout_text);
   EXPECT_EQ(b["motions"], 1);
   EXPECT_EQ(b["parts"].size(), 8u);
   EXPECT_THAT(b["references"].get<std::vector<std::string>>(), ::testing::Contains("JumpJack"));
 
   const CommandResult index = Mocap("index --db " + Q(db) + skeleton + " " + Q(test) + " --json");
-  ASSERT_EQ(index.exit_code, 0) << index.all;
-  const auto i = nlohmann::json::parse(index.out);
+  ASSERT_EQ(index.exit_code, 0) << index.output;
+  const auto i = nlohmann::json::parse(index.stdout_text);
   ASSERT_EQ(i["parts"].size(), 8u);
   for (const auto& p : i["parts"]) {
     EXPECT_LE(p["unknown_after_repair"].get<int>(), p["unknown_before_repair"].get<int>());
@@ -82,8 +68,8 @@ TEST_F(AnalysisCliTest, BuildIndexRecognizeSearchReport) {
   }
 
   const CommandResult rec = Mocap("recognize --db " + Q(db) + skeleton + " " + Q(test) + " --json");
-  ASSERT_EQ(rec.exit_code, 0) << rec.all;
-  const auto r = nlohmann::json::parse(rec.out);
+  ASSERT_EQ(rec.exit_code, 0) << rec.output;
+  const auto r = nlohmann::json::parse(rec.stdout_text);
   int next = 0;
   for (const auto& interval : r["intervals"]) {
     EXPECT_EQ(interval["start_frame"].get<int>(), next);
@@ -93,24 +79,24 @@ TEST_F(AnalysisCliTest, BuildIndexRecognizeSearchReport) {
 
   const CommandResult arms = Mocap("recognize --db " + Q(db) + skeleton + " " + Q(test) +
                                    " --parts left_wrist,right_wrist --method literal --json");
-  ASSERT_EQ(arms.exit_code, 0) << arms.all;
+  ASSERT_EQ(arms.exit_code, 0) << arms.output;
   const CommandResult bad_part = Mocap("recognize --db " + Q(db) + skeleton + " " + Q(test) +
                                        " --parts left_tail");
   EXPECT_EQ(bad_part.exit_code, 1);
-  EXPECT_THAT(bad_part.all, HasSubstr("left_tail"));
+  EXPECT_THAT(bad_part.output, HasSubstr("left_tail"));
 
   const CommandResult search = Mocap("search --db " + Q(db) + skeleton + " " + Q(test) +
                                      " --start-frame 0 --end-frame 359 --top 3 --json");
-  ASSERT_EQ(search.exit_code, 0) << search.all;
-  const auto s = nlohmann::json::parse(search.out);
+  ASSERT_EQ(search.exit_code, 0) << search.output;
+  const auto s = nlohmann::json::parse(search.stdout_text);
   EXPECT_EQ(s["hits"].size(), 3u);
 
   const fs::path report = dir_ / "report";
   const CommandResult paper = Mocap("report paper --db " + Q(db) + skeleton + " --test " + Q(test) +
                                     " --test-labels " + Q(test_labels) + " --label-names " +
                                     Q(names) + " -o " + Q(report) + " --json");
-  ASSERT_EQ(paper.exit_code, 0) << paper.all;
-  const auto p = nlohmann::json::parse(paper.out);
+  ASSERT_EQ(paper.exit_code, 0) << paper.output;
+  const auto p = nlohmann::json::parse(paper.stdout_text);
   EXPECT_EQ(p["table1"].size(), 8u);
   EXPECT_EQ(p["table2"].size(), 8u);
   EXPECT_TRUE(p["recognition"].contains("literal"));
@@ -130,18 +116,18 @@ TEST_F(AnalysisCliTest, BadDatabaseAndLabelsLeaveTheDatabaseUnchanged) {
                                     " --labels " + Q(labels) + " --label-names " + Q(names) + " " +
                                     Q(train));
   EXPECT_EQ(wrong.exit_code, 1);
-  EXPECT_THAT(wrong.all, HasSubstr("13_29.labels.txt"));
+  EXPECT_THAT(wrong.output, HasSubstr("13_29.labels.txt"));
   EXPECT_FALSE(fs::exists(db));
 
   const fs::path text = dir_ / "notes.db";
   std::ofstream(text) << "hello, this is not an SQLite database but a text file of some length\n";
   const CommandResult not_db = Mocap("index --db " + Q(text) + " --skeleton " + Q(asf) + " " + Q(train));
   EXPECT_EQ(not_db.exit_code, 1);
-  EXPECT_THAT(not_db.all, HasSubstr("notes.db"));
+  EXPECT_THAT(not_db.output, HasSubstr("notes.db"));
   const CommandResult absent = Mocap("recognize --db " + Q(dir_ / "absent.db") + " --skeleton " +
                                      Q(asf) + " " + Q(train));
   EXPECT_EQ(absent.exit_code, 1);
-  EXPECT_THAT(absent.all, HasSubstr("db build"));
+  EXPECT_THAT(absent.output, HasSubstr("db build"));
 }
 
 }  // namespace

@@ -1,6 +1,8 @@
 // Runs `mocap dtw` as a user would, on small CSV files written here.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include "mocap/testing/command.h"
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -14,26 +16,13 @@
 
 namespace {
 
+using mocap::testing::CommandResult;
+
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-struct CommandResult {
-  int exit_code = -1;
-  std::string output;  // stdout and stderr
-};
-
 CommandResult Mocap(const std::string& args) {
-  CommandResult run;
-  const std::string command = std::string(MOCAP_BINARY) + " " + args + " 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  if (pipe == nullptr) return run;
-  std::array<char, 4096> buffer;
-  std::size_t n = 0;
-  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0)
-    run.output.append(buffer.data(), n);
-  const int status = pclose(pipe);
-  run.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return run;
+  return mocap::testing::RunCommand(MOCAP_BINARY, args);
 }
 
 class DtwCliTest : public ::testing::Test {

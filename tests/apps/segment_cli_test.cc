@@ -11,32 +11,24 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include "mocap/testing/command.h"
 #include <nlohmann/json.hpp>
 
 #include "mocap/testing/shared_data.h"
 
 namespace {
 
+using mocap::testing::CommandResult;
+
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 using ::testing::Not;
 
-struct CommandResult {
-  int exit_code = -1;
-  std::string output;  // stdout and stderr
-};
-
+// with_stderr = false: stdout only (for JSON).
 CommandResult Mocap(const std::string& args, bool with_stderr = true) {
-  CommandResult run;
-  const std::string command =
-      std::string(MOCAP_BINARY) + " " + args + (with_stderr ? " 2>&1" : " 2>/dev/null");
-  FILE* pipe = popen(command.c_str(), "r");
-  if (pipe == nullptr) return run;
-  std::array<char, 4096> buffer;
-  std::size_t n = 0;
-  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) run.output.append(buffer.data(), n);
-  const int status = pclose(pipe);
-  run.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  CommandResult run = mocap::testing::RunCommand(MOCAP_BINARY, args);
+  if (!with_stderr) run.output = run.stdout_text;
   return run;
 }
 
