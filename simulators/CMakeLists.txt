@@ -1,4 +1,6 @@
 # simulators: virtual rig, performer, marker set, IR renderer, timing model,
-# emulated devices. May use core, calib and capture. No sources yet.
-mocap_add_library(simulators INTERFACE
+# emulated devices. May use core, calib and capture.
+mocap_add_library(simulators
+  SOURCES
+    src/virtual_rig.cc
   DEPS mocap::core mocap::calib mocap::capture)

@@ -8,5 +8,6 @@ target_compile_options(mocap_testing PRIVATE ${MOCAP_WARNING_FLAGS})
 
 add_subdirectory(core)
 add_subdirectory(calib)
+add_subdirectory(simulators)
 add_subdirectory(architecture)
 add_subdirectory(apps)
