@@ -3,4 +3,5 @@
 mocap_add_library(simulators
   SOURCES
     src/virtual_rig.cc
+    src/timing_model.cc
   DEPS mocap::core mocap::calib mocap::capture)
