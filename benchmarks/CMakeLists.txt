@@ -3,3 +3,4 @@
 mocap_add_benchmark(motion_io SOURCES motion_io_benchmark.cc DEPS mocap::core mocap_testing)
 mocap_add_benchmark(dtw SOURCES dtw_benchmark.cc DEPS mocap::core)
 mocap_add_benchmark(analysis SOURCES analysis_benchmark.cc DEPS mocap::core)
+mocap_add_benchmark(ir_render SOURCES ir_render_benchmark.cc DEPS mocap::simulators)

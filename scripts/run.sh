@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
-# The main job. For now: set up, build the `mocap` command, show its help and
-# convert a real sample motion (CMU BVH) to HTR. Later issues turn this into
-# the full simulated capture session.
+# The main job. For now: set up, build the `mocap` command, film the built-in
+# calisthenics routine with the simulated six-camera rig (a take folder with
+# frames and ground truth in out/sim_performer), draw one frame's truth, and
+# convert a real sample motion (CMU BVH) to HTR. The capture issue turns this
+# into the full simulated capture session.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$(pwd)
@@ -12,14 +14,19 @@ cmake -S . -B build/release -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DMOCAP_WERROR=ON >/dev/null
 cmake --build build/release -j "${MOCAP_JOBS:-2}" --target mocap
 mocap=build/release/apps/mocap
+mkdir -p out
 
 "$mocap" --help
+echo
+rm -rf out/sim_performer  # the demo take is made afresh on every run
+"$mocap" simulate --default-rig --scene performer --routine calisthenics --seconds 3 \
+  --out out/sim_performer
+"$mocap" overlay out/sim_performer --camera sim-0 -o out/sim_performer/overlay.png
 sample="$shared/data/cmu_bvh/131_01.bvh"
 if [ ! -f "$sample" ]; then
   echo "run: sample $sample not found (set MOCAP_SHARED_DIR); skipping the conversion"
   exit 0
 fi
-mkdir -p out
 echo
 "$mocap" info "$sample"
 echo

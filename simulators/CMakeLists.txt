@@ -4,4 +4,12 @@ mocap_add_library(simulators
   SOURCES
     src/virtual_rig.cc
     src/timing_model.cc
-  DEPS mocap::core mocap::calib mocap::capture)
+    src/scene.cc
+    src/performer.cc
+    src/calisthenics.cc
+    src/props.cc
+    src/ir_renderer.cc
+    src/frame_source.cc
+    src/take_writer.cc
+  DEPS mocap::core mocap::calib mocap::capture
+  PRIVATE_DEPS fmt::fmt nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs)

@@ -8,6 +8,8 @@
 #include "motion_commands.h"
 #include "report_command.h"
 #include "segment_command.h"
+#include "overlay_command.h"
+#include "simulate_command.h"
 
 int main(int argc, char** argv) {
   CLI::App app{
@@ -22,6 +24,8 @@ int main(int argc, char** argv) {
   mocap::apps::AddSegmentCommand(app, &exit_code);
   mocap::apps::AddAnalysisCommands(app, &exit_code);
   mocap::apps::AddReportCommand(app, &exit_code);
+  mocap::apps::AddSimulateCommand(app, &exit_code);
+  mocap::apps::AddOverlayCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,2 +1,10 @@
 mocap_add_test(simulators virtual_rig SOURCES virtual_rig_test.cc DEPS mocap::simulators)
 mocap_add_test(simulators timing_model SOURCES timing_model_test.cc DEPS mocap::simulators)
+mocap_add_test(simulators scene SOURCES scene_test.cc DEPS mocap::simulators)
+mocap_add_test(simulators performer SOURCES performer_test.cc DEPS mocap::simulators)
+mocap_add_test(simulators calisthenics SOURCES calisthenics_test.cc DEPS mocap::simulators)
+mocap_add_test(simulators ir_renderer SOURCES ir_renderer_test.cc DEPS mocap::simulators)
+mocap_add_test(simulators props SOURCES props_test.cc DEPS mocap::simulators)
+mocap_add_test(simulators frame_source SOURCES frame_source_test.cc DEPS mocap::simulators)
+mocap_add_test(simulators take_writer SOURCES take_writer_test.cc DEPS mocap::simulators
+  nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs)

@@ -1,0 +1,212 @@
+#include "overlay_command.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "mocap/core/status.h"
+
+namespace mocap::apps {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct OverlayArgs {
+  std::string take;
+  std::string camera = "sim-0";
+  long long sequence = -1;  // -1: the frame of this camera with the most markers
+  std::string out;
+  double gain = 4.0;
+  int zoom = 8;
+};
+
+struct TruthRow {
+  std::string marker;
+  double x_px = 0, y_px = 0, radius_px = 0;
+};
+
+std::vector<std::string> SplitCsv(const std::string& line) {
+  std::vector<std::string> fields;
+  std::stringstream in(line);
+  for (std::string field; std::getline(in, field, ',');) fields.push_back(field);
+  if (!line.empty() && line.back() == ',') fields.emplace_back();
+  return fields;
+}
+
+Result<double> ParseNumber(const std::string& text, const fs::path& file, int line) {
+  char* end = nullptr;
+  const double value = std::strtod(text.c_str(), &end);
+  if (text.empty() || *end != '\0' || !std::isfinite(value)) {
+    return ParseError(file.string(), line, "expected a number, got '" + text + "'");
+  }
+  return value;
+}
+
+int RunOverlay(const OverlayArgs& args) {
+  auto fail = [](const Status& status) {
+    std::cerr << "mocap overlay: error: " << status.ToString() << "\n";
+    return 1;
+  };
+  const fs::path take(args.take);
+  const fs::path frames_path = take / "frames.csv";
+  const fs::path truth_path = take / "truth_2d.csv";
+  std::ifstream frames(frames_path);
+  if (!frames) return fail(NotFoundError("cannot open " + frames_path.string()));
+  // frames.csv: camera,sequence,...,markers,image
+  long long sequence = args.sequence;
+  std::string image_name;
+  long long best_markers = -1;
+  std::string line;
+  std::getline(frames, line);
+  for (int number = 2; std::getline(frames, line); ++number) {
+    const auto fields = SplitCsv(line);
+    if (fields.size() != 7) {
+      return fail(ParseError(frames_path.string(), number, "expected 7 fields"));
+    }
+    if (fields[0] != args.camera) continue;
+    auto seq = ParseNumber(fields[1], frames_path, number);
+    auto markers = ParseNumber(fields[5], frames_path, number);
+    if (!seq.ok()) return fail(seq.status());
+    if (!markers.ok()) return fail(markers.status());
+    const auto s = static_cast<long long>(seq.value());
+    if (args.sequence >= 0 ? s == args.sequence
+                           : static_cast<long long>(markers.value()) > best_markers) {
+      sequence = s;
+      best_markers = static_cast<long long>(markers.value());
+      image_name = fields[6];
+      if (args.sequence >= 0) break;
+    }
+  }
+  if (image_name.empty()) {
+    return fail(NotFoundError(fmt::format(
+        "{}: no image for camera '{}'{} (a take made with --no-frames has none)",
+        frames_path.string(), args.camera,
+        args.sequence >= 0 ? fmt::format(" sequence {}", args.sequence) : "")));
+  }
+  std::ifstream truth_in(truth_path);
+  if (!truth_in) return fail(NotFoundError("cannot open " + truth_path.string()));
+  std::vector<TruthRow> truth;
+  std::getline(truth_in, line);
+  for (int number = 2; std::getline(truth_in, line); ++number) {
+    const auto fields = SplitCsv(line);
+    if (fields.size() != 8) return fail(ParseError(truth_path.string(), number, "expected 8 fields"));
+    if (fields[0] != args.camera || fields[1] != std::to_string(sequence)) continue;
+    TruthRow row{fields[3]};
+    auto x = ParseNumber(fields[4], truth_path, number);
+    auto y = ParseNumber(fields[5], truth_path, number);
+    auto r = ParseNumber(fields[6], truth_path, number);
+    if (!x.ok() || !y.ok() || !r.ok()) {
+      return fail(!x.ok() ? x.status() : !y.ok() ? y.status() : r.status());
+    }
+    row.x_px = x.value();
+    row.y_px = y.value();
+    row.radius_px = r.value();
+    truth.push_back(row);
+  }
+
+  cv::Mat raw;
+  try {
+    raw = cv::imread((take / image_name).string(), cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception& e) {
+    return fail(IoError((take / image_name).string() + ": " + e.what()));
+  }
+  if (raw.empty() || raw.channels() != 1) {
+    return fail(IoError("cannot read the grey image " + (take / image_name).string()));
+  }
+  // Display: scale to 8 bits and brighten so the dark background and its
+  // noise are visible; the truth in green, a zoomed inset of one marker.
+  cv::Mat grey;
+  const double to_8bit = raw.depth() == CV_16U ? 255.0 / 1023.0 : 1.0;
+  raw.convertTo(grey, CV_8U, to_8bit * args.gain);
+  cv::Mat picture;
+  cv::cvtColor(grey, picture, cv::COLOR_GRAY2BGR);
+  const cv::Scalar green(80, 220, 80);
+  constexpr int kShift = 4;  // sub-pixel drawing: coordinates in 1/16 px
+  auto fixed = [](double v) { return static_cast<int>(std::lround(v * (1 << kShift))); };
+  for (const TruthRow& row : truth) {
+    // OpenCV draws with pixel centres at integer coordinates, as our pixels.
+    cv::circle(picture, {fixed(row.x_px), fixed(row.y_px)}, fixed(row.radius_px + 4.0), green, 1,
+               cv::LINE_AA, kShift);
+    cv::putText(picture, row.marker, {static_cast<int>(row.x_px + row.radius_px + 6),
+                                      static_cast<int>(row.y_px - row.radius_px - 4)},
+                cv::FONT_HERSHEY_SIMPLEX, 0.4, green, 1, cv::LINE_AA);
+  }
+  if (!truth.empty() && args.zoom > 1) {
+    // The largest blob, magnified, with its true centre as a cross.
+    const TruthRow& big = *std::max_element(truth.begin(), truth.end(),
+        [](const TruthRow& a, const TruthRow& b) { return a.radius_px < b.radius_px; });
+    const int half = std::max(6, static_cast<int>(std::ceil(big.radius_px * 2.0)));
+    const cv::Rect window(static_cast<int>(std::lround(big.x_px)) - half,
+                          static_cast<int>(std::lround(big.y_px)) - half, 2 * half + 1, 2 * half + 1);
+    const cv::Rect inside = window & cv::Rect(0, 0, grey.cols, grey.rows);
+    if (inside.area() > 0) {
+      // Stretched to its own range: the blob's profile, not its brightness.
+      cv::Mat crop;
+      cv::normalize(raw(inside), crop, 0, 255, cv::NORM_MINMAX, CV_8U);
+      cv::Mat magnified;
+      cv::resize(crop, magnified, {}, args.zoom, args.zoom, cv::INTER_NEAREST);
+      cv::Mat inset;
+      cv::cvtColor(magnified, inset, cv::COLOR_GRAY2BGR);
+      // Pixel centre (i, j) of the crop sits at zoom * (i + 0.5) in the inset.
+      const double cx = (big.x_px - inside.x + 0.5) * args.zoom;
+      const double cy = (big.y_px - inside.y + 0.5) * args.zoom;
+      const cv::Scalar red(60, 60, 255);
+      cv::line(inset, {fixed(cx - 8), fixed(cy)}, {fixed(cx + 8), fixed(cy)}, red, 1, cv::LINE_AA, kShift);
+      cv::line(inset, {fixed(cx), fixed(cy - 8)}, {fixed(cx), fixed(cy + 8)}, red, 1, cv::LINE_AA, kShift);
+      cv::putText(inset, big.marker + " x" + std::to_string(args.zoom), {4, 14},
+                  cv::FONT_HERSHEY_SIMPLEX, 0.45, green, 1, cv::LINE_AA);
+      cv::rectangle(inset, {0, 0}, {inset.cols - 1, inset.rows - 1}, green, 1);
+      const int x0 = picture.cols - inset.cols - 8;
+      if (x0 >= 0 && inset.rows + 8 <= picture.rows) {
+        inset.copyTo(picture(cv::Rect(x0, 8, inset.cols, inset.rows)));
+      }
+    }
+  }
+  cv::putText(picture,
+              fmt::format("{} seq {}: {} markers in truth (green), gain x{:g}", args.camera,
+                          sequence, truth.size(), args.gain),
+              {8, picture.rows - 10}, cv::FONT_HERSHEY_SIMPLEX, 0.5, green, 1, cv::LINE_AA);
+  try {
+    if (!cv::imwrite(args.out, picture)) return fail(IoError("cannot write " + args.out));
+  } catch (const cv::Exception& e) {
+    return fail(IoError("cannot write " + args.out + ": " + e.what()));
+  }
+  std::cout << fmt::format("wrote {}: camera {} sequence {}, {} markers\n", args.out, args.camera,
+                           sequence, truth.size());
+  return 0;
+}
+
+}  // namespace
+
+void AddOverlayCommand(CLI::App& app, int* exit_code) {
+  auto args = std::make_shared<OverlayArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "overlay", "Draw a simulated take's 2-D truth over one of its frames (PNG), for looking at");
+  cmd->add_option("take", args->take, "take folder written by mocap simulate")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  cmd->add_option("--camera", args->camera, "camera id")->capture_default_str();
+  cmd->add_option("--sequence", args->sequence,
+                  "frame sequence number (default: the frame with the most markers)");
+  cmd->add_option("-o,--out", args->out, "PNG to write")->required();
+  cmd->add_option("--gain", args->gain, "display brightness factor")
+      ->check(CLI::Range(0.1, 100.0))
+      ->capture_default_str();
+  cmd->add_option("--zoom", args->zoom, "magnification of the inset (1 = no inset)")
+      ->check(CLI::Range(1, 32))
+      ->capture_default_str();
+  cmd->callback([args, exit_code] { *exit_code = RunOverlay(*args); });
+}
+
+}  // namespace mocap::apps

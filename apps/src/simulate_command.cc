@@ -1,0 +1,363 @@
+#include "simulate_command.h"
+
+#include <chrono>
+#include <cmath>
+#include <iostream>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include <fmt/format.h>
+
+#include "mocap/calib/rig.h"
+#include "mocap/simulators/calisthenics.h"
+#include "mocap/simulators/frame_source.h"
+#include "mocap/simulators/performer.h"
+#include "mocap/simulators/props.h"
+#include "mocap/simulators/take_writer.h"
+#include "mocap/simulators/virtual_rig.h"
+#include "motion_input.h"
+
+namespace mocap::apps {
+namespace {
+
+using namespace mocap::simulators;
+
+struct SimulateArgs {
+  std::string rig_path;
+  bool default_rig = false;
+  int cameras = 6;
+  std::string resolution = "1280x1024";
+  std::string scene;
+  std::string motion_path;
+  MotionInputOptions motion_input;
+  std::string routine;
+  double height_m = 1.75;
+  double seconds = 0.0;  // 0 = the scene's default length
+  double fps = 120.0;
+  double exposure_us = 500.0;
+  std::string sync = "hardware";
+  double drop_probability = 0.0;
+  double jitter_ms = 0.5;
+  std::string noise = "default";
+  int reflections = 0;
+  bool no_strobes = false;
+  int bits = 8;
+  int blur_samples = 4;
+  std::uint32_t seed = 1;
+  std::string out;
+  bool frames = true;
+  int threads = 0;
+  std::string command_line;
+};
+
+int Fail(const Status& status) {
+  std::cerr << "mocap simulate: error: " << status.ToString() << "\n";
+  return 1;
+}
+
+Result<calib::Rig> LoadRig(const SimulateArgs& args) {
+  if (!args.rig_path.empty()) return calib::ReadRig(args.rig_path);
+  VirtualRigOptions options;
+  options.num_cameras = args.cameras;
+  int width = 0;
+  int height = 0;
+  char x = 0;
+  if (std::sscanf(args.resolution.c_str(), "%d%c%d", &width, &x, &height) != 3 || x != 'x') {
+    return InvalidArgumentError("--resolution: expected WIDTHxHEIGHT such as 1280x1024, got '" +
+                                args.resolution + "'");
+  }
+  options.width_px = width;
+  options.height_px = height;
+  return MakeVirtualRig(options);
+}
+
+Result<NoiseOptions> ParseNoise(const std::string& text) {
+  NoiseOptions noise;
+  if (text == "none") {
+    noise.enabled = false;
+  } else if (text == "low") {
+    noise.read_noise_dn = 0.4;
+    noise.shot_noise_dn2_per_dn = 0.1;
+  } else if (text == "default") {
+  } else if (text == "high") {
+    noise.black_level_dn = 6.0;
+    noise.read_noise_dn = 2.5;
+    noise.shot_noise_dn2_per_dn = 0.6;
+  } else {
+    char* end = nullptr;
+    const double read_noise = std::strtod(text.c_str(), &end);
+    if (end == text.c_str() || *end != '\0' || !(read_noise >= 0.0) || read_noise > 50.0) {
+      return InvalidArgumentError("--noise: expected none, low, default, high or a read noise in "
+                                  "DN between 0 and 50, got '" + text + "'");
+    }
+    noise.read_noise_dn = read_noise;
+  }
+  return noise;
+}
+
+// The first `frames` frames of `motion`.
+Motion TruncateMotion(const Motion& motion, int frames) {
+  Motion out(motion.skeleton(), frames, motion.frame_rate_hz());
+  out.set_up_axis(motion.up_axis());
+  for (int f = 0; f < frames; ++f) {
+    for (int s = 0; s < motion.num_segments(); ++s) {
+      out.set_parent_from_segment(FrameIndex(f), SegmentIndex(s),
+                                  motion.parent_from_segment(FrameIndex(f), SegmentIndex(s)));
+      out.set_present(FrameIndex(f), SegmentIndex(s), motion.present(FrameIndex(f), SegmentIndex(s)));
+    }
+  }
+  return out;
+}
+
+std::vector<analysis::LabelInterval> ClipLabels(const std::vector<analysis::LabelInterval>& labels,
+                                                int frames) {
+  std::vector<analysis::LabelInterval> out;
+  for (auto label : labels) {
+    label.frames.end = std::min(label.frames.end, frames);
+    if (label.frames.begin < label.frames.end) out.push_back(label);
+  }
+  return out;
+}
+
+// The performer's motion expressed in the rig's world: roots moved by
+// world_from_motion, up axis Z.
+Motion MotionInWorld(const Motion& motion, const RigidTransform& world_from_motion) {
+  Motion out = motion;
+  out.set_up_axis(Axis::kZ);
+  for (SegmentIndex root : motion.skeleton().Roots()) {
+    for (int f = 0; f < motion.num_frames(); ++f) {
+      out.set_parent_from_segment(FrameIndex(f), root,
+                                  world_from_motion * motion.parent_from_segment(FrameIndex(f), root));
+    }
+  }
+  return out;
+}
+
+int RunSimulate(const SimulateArgs& args) {
+  const auto started = std::chrono::steady_clock::now();
+  auto rig = LoadRig(args);
+  if (!rig.ok()) return Fail(rig.status());
+  rig.value().provenance["source"] = "simulator";
+
+  SimulationOptions sim;
+  sim.timing.sync = args.sync == "free" ? SyncMode::kFreeRunning : SyncMode::kHardwareTrigger;
+  sim.timing.frame_rate_hz = args.fps;
+  sim.timing.exposure_us = args.exposure_us;
+  sim.timing.drop_probability = args.drop_probability;
+  sim.timing.delivery_jitter_s = args.jitter_ms * 1e-3;
+  sim.timing.seed = args.seed;
+  auto noise = ParseNoise(args.noise);
+  if (!noise.ok()) return Fail(noise.status());
+  sim.render.noise = noise.value();
+  sim.render.format = args.bits == 8 ? PixelFormat::kGrey8
+                      : args.bits == 10 ? PixelFormat::kY10
+                                        : PixelFormat::kY16;
+  sim.render.motion_blur_samples = args.blur_samples;
+  sim.render.static_reflections_per_camera = args.reflections;
+  if (args.no_strobes) sim.render.strobe_ring_radius_m = 0.0;
+  sim.render.seed = args.seed;
+  sim.render_images = args.frames;
+
+  SceneTruth truth;
+  truth.seed = args.seed;
+  truth.command_line = args.command_line;
+  SceneTrack track;
+  if (args.scene == "wand") {
+    WandOptions wand;
+    wand.duration_s = args.seconds > 0 ? args.seconds : 20.0;
+    wand.seed = args.seed;
+    auto made = MakeWandTrack(wand);
+    if (!made.ok()) return Fail(made.status());
+    track = std::move(made).value();
+    truth.description = "wand waved through the volume";
+    truth.wand_marker_positions_m = wand.marker_positions_m;
+  } else if (args.scene == "lframe") {
+    LFrameOptions lframe;
+    lframe.duration_s = args.seconds > 0 ? args.seconds : 1.0;
+    auto made = MakeLFrameTrack(lframe);
+    if (!made.ok()) return Fail(made.status());
+    track = std::move(made).value();
+    truth.description = "L-frame on the floor";
+    truth.world_from_lframe = lframe.world_from_lframe;
+    truth.lframe_markers_in_lframe_m = lframe.markers_in_lframe_m;
+  } else {
+    Motion motion;
+    RigidTransform world_from_motion;
+    if (!args.motion_path.empty()) {
+      auto loaded = LoadMotionInput(args.motion_path, args.motion_input);
+      if (!loaded.ok()) return Fail(loaded.status());
+      for (const auto& warning : loaded.value().warnings) {
+        std::cerr << "mocap simulate: warning: " << args.motion_path << ": " << warning << "\n";
+      }
+      motion = std::move(loaded.value().motion);
+      world_from_motion = CentreMotionInVolume(motion);
+      truth.description = "motion file " + args.motion_path;
+    } else {
+      RoutineOptions routine_options;
+      routine_options.frame_rate_hz = std::clamp(args.fps, 120.0, 480.0);
+      routine_options.height_m = args.height_m;
+      routine_options.seed = args.seed;
+      auto routine = MakeCalisthenicsRoutine(routine_options);
+      if (!routine.ok()) return Fail(routine.status());
+      motion = std::move(routine.value().motion);
+      truth.labels = std::move(routine.value().labels);
+      truth.repetitions = std::move(routine.value().repetitions);
+      truth.description = "calisthenics routine";
+    }
+    if (args.seconds > 0) {
+      const int frames = std::min(
+          motion.num_frames(),
+          static_cast<int>(std::ceil(args.seconds * motion.frame_rate_hz())) + 1);
+      motion = TruncateMotion(motion, frames);
+      truth.labels = ClipLabels(truth.labels, frames);
+      truth.repetitions = ClipLabels(truth.repetitions, frames);
+    }
+    auto performer = MakePerformer(motion.skeleton(), motion.up_axis());
+    if (!performer.ok()) {
+      return Fail(performer.status().WithContext(args.motion_path.empty() ? "performer"
+                                                                          : args.motion_path));
+    }
+    auto made = MakePerformerTrack(performer.value(), motion, world_from_motion);
+    if (!made.ok()) return Fail(made.status());
+    track = std::move(made).value();
+    truth.motion = MotionInWorld(motion, world_from_motion);
+  }
+  sim.duration_s = args.seconds > 0 ? std::min(args.seconds, track.duration_s()) : 0.0;
+  if (args.seconds > 0 && args.seconds > track.duration_s() + 1e-9) {
+    std::cerr << fmt::format("mocap simulate: note: the {} scene lasts {:.2f} s; filming that\n",
+                             track.kind, track.duration_s());
+  }
+
+  auto source = SimulatedFrameSource::Create(std::move(rig).value(), std::move(track), sim);
+  if (!source.ok()) return Fail(source.status());
+  const SimulatedFrameSource& frames = *source.value();
+  std::cout << fmt::format("simulating {} with {} cameras: {:.2f} s at {:g} fps ({} sync), {} frames{}\n",
+                           frames.scene().kind, frames.rig().cameras.size(), frames.duration_s(),
+                           args.fps, args.sync, frames.frames_total(),
+                           args.frames ? " with images" : ", truth only");
+  TakeWriteOptions write;
+  write.write_frames = args.frames;
+  write.threads = args.threads;
+  auto summary = WriteSimulatedTake(args.out, frames, truth, write);
+  if (!summary.ok()) return Fail(summary.status());
+  const double elapsed_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  const TakeSummary& s = summary.value();
+  std::cout << fmt::format(
+      "wrote {}: {} frames ({} dropped), {} 2-D observations, {} images ({:.1f} MB) in {:.1f} s\n",
+      args.out, s.frames, s.dropped, s.observations, s.images_written,
+      static_cast<double>(s.image_bytes) / 1e6, elapsed_s);
+  return 0;
+}
+
+}  // namespace
+
+void AddSimulateCommand(CLI::App& app, int* exit_code) {
+  auto args = std::make_shared<SimulateArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "simulate",
+      "Film a virtual scene (wand, L-frame or performer) with a virtual IR camera rig and write "
+      "a take folder: rig.yaml, frames.csv (timing), truth_2d.csv (per-camera 2-D truth), "
+      "markers.csv (3-D truth), frames/ (PNG images), and for a performer motion.htr and "
+      "labels.csv. Deterministic for a given --seed. See README.md#simulated-takes.");
+  auto* rig = cmd->add_option("--rig", args->rig_path, "rig file (YAML, as calibration writes it)")
+                  ->check(CLI::ExistingFile);
+  auto* default_rig =
+      cmd->add_flag("--default-rig", args->default_rig,
+                    "use the built-in rig: cameras on a 4.5 m circle, 2.8 m high, around a "
+                    "4 x 4 x 2.5 m volume");
+  rig->excludes(default_rig);
+  cmd->add_option("--cameras", args->cameras, "cameras of the built-in rig")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
+  cmd->add_option("--resolution", args->resolution,
+                  "image size of the built-in rig's cameras, pixels (1280x1024, 640x480, 320x240, ...)")
+      ->capture_default_str();
+  cmd->add_option("--scene", args->scene, "what is filmed: wand, lframe or performer")
+      ->required()
+      ->check(CLI::IsMember({"wand", "lframe", "performer"}));
+  auto* motion = cmd->add_option("--motion", args->motion_path,
+                                 "performer: drive it with this motion (.htr, .bvh, .amc with "
+                                 "--skeleton); it is stood upright and centred in the volume")
+                     ->check(CLI::ExistingFile);
+  AddMotionInputOptions(cmd, &args->motion_input);
+  auto* routine = cmd->add_option("--routine", args->routine,
+                                  "performer: built-in routine (default: calisthenics, with "
+                                  "exact exercise labels)")
+                      ->check(CLI::IsMember({"calisthenics"}));
+  motion->excludes(routine);
+  cmd->add_option("--height", args->height_m, "performer height for the routine, metres")
+      ->check(CLI::Range(1.0, 2.3))
+      ->capture_default_str();
+  cmd->add_option("--seconds", args->seconds,
+                  "seconds to film (default: wand 20, lframe 1, performer the whole motion)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--fps", args->fps, "camera frame rate, Hz")
+      ->check(CLI::Range(1.0, 1000.0))
+      ->capture_default_str();
+  cmd->add_option("--exposure-us", args->exposure_us, "exposure time, microseconds")
+      ->check(CLI::Range(10.0, 100000.0))
+      ->capture_default_str();
+  cmd->add_option("--sync", args->sync,
+                  "hardware: all cameras triggered together; free: each camera free-running at "
+                  "its own phase and slightly different rate")
+      ->check(CLI::IsMember({"hardware", "free"}))
+      ->capture_default_str();
+  cmd->add_option("--drop-prob", args->drop_probability,
+                  "probability that a frame is dropped (per frame, independent)")
+      ->check(CLI::Range(0.0, 0.9))
+      ->capture_default_str();
+  cmd->add_option("--jitter-ms", args->jitter_ms,
+                  "standard deviation of the delivery latency, milliseconds")
+      ->check(CLI::Range(0.0, 100.0))
+      ->capture_default_str();
+  cmd->add_option("--noise", args->noise,
+                  "sensor noise: none, low, default, high, or a read noise in DN (8-bit scale)")
+      ->capture_default_str();
+  cmd->add_option("--reflections", args->reflections,
+                  "static reflections (bright spots that do not move) per camera")
+      ->check(CLI::Range(0, 100))
+      ->capture_default_str();
+  cmd->add_flag("--no-strobes", args->no_strobes,
+                "do not show other cameras' IR strobes in the images");
+  cmd->add_option("--bits", args->bits, "pixel depth: 8 (GREY), 10 (Y10) or 16 (Y16)")
+      ->check(CLI::IsMember({8, 10, 16}))
+      ->capture_default_str();
+  cmd->add_option("--blur-samples", args->blur_samples,
+                  "instants sampled across the exposure for motion blur (1 = none)")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
+  cmd->add_option("--seed", args->seed, "random seed (noise, clocks, drops, routine, wand path)")
+      ->capture_default_str();
+  cmd->add_option("--out", args->out, "take folder to create (must not exist or be empty)")
+      ->required();
+  cmd->add_flag("--frames,!--no-frames", args->frames,
+                "write the rendered frames as PNG (default), or only timing and 2-D truth");
+  cmd->add_option("--threads", args->threads, "rendering threads (default: all cores)")
+      ->check(CLI::Range(0, 256));
+  cmd->callback([args, exit_code, cmd, default_rig, rig] {
+    if (rig->count() == 0 && default_rig->count() == 0) {
+      std::cerr << "mocap simulate: error: give --rig RIG.yaml or --default-rig\n";
+      *exit_code = 2;
+      return;
+    }
+    if (args->scene != "performer" && (!args->motion_path.empty() || !args->routine.empty())) {
+      std::cerr << "mocap simulate: error: --motion and --routine apply to --scene performer only\n";
+      *exit_code = 2;
+      return;
+    }
+    // The options as given, so the take records how it was made.
+    args->command_line = "mocap simulate";
+    for (const CLI::Option* option : cmd->get_options()) {
+      if (option->count() == 0 || option->get_name() == "--help") continue;
+      args->command_line += " " + option->get_name();
+      if (option->get_type_size() != 0) {
+        for (const std::string& value : option->results()) args->command_line += " " + value;
+      }
+    }
+    *exit_code = RunSimulate(*args);
+  });
+}
+
+}  // namespace mocap::apps

@@ -1,0 +1,61 @@
+// Writes a simulated take folder: the rig, every frame's timing and 2-D
+// truth, optionally the rendered frames as PNG, the 3-D marker truth, and
+// whatever the scene knows (the performer's true motion as HTR, exercise
+// labels, the L-frame's pose, the wand's geometry). The layout is listed in
+// the README ("Simulated takes"). take.json is written last, so a folder
+// without it is an unfinished take.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "mocap/core/analysis/motion_library.h"
+#include "mocap/core/motion.h"
+#include "mocap/core/rigid_transform.h"
+#include "mocap/core/status.h"
+#include "mocap/simulators/frame_source.h"
+
+namespace mocap::simulators {
+
+inline constexpr int kTakeFormatVersion = 1;
+
+// What the scene knows beyond marker positions.
+struct SceneTruth {
+  std::string description;          // e.g. "calisthenics routine", the motion file
+  std::optional<Motion> motion;     // performer's true motion, world frame (Z up)
+  std::vector<analysis::LabelInterval> labels;       // frames of `motion`
+  std::vector<analysis::LabelInterval> repetitions;  // frames of `motion`
+  std::optional<RigidTransform> world_from_lframe;
+  std::vector<Eigen::Vector3d> lframe_markers_in_lframe_m;
+  std::vector<double> wand_marker_positions_m;
+  std::uint32_t seed = 0;           // the seed the take was made with
+  std::string command_line;         // how it was made, for the record
+};
+
+struct TakeWriteOptions {
+  bool write_frames = true;   // PNG per frame (8- or 16-bit grey)
+  int png_compression = 1;    // 0-9, zlib level: 1 is fast and near the best for IR frames
+  int threads = 0;            // rendering and encoding threads; 0 = all cores
+};
+
+struct TakeSummary {
+  std::int64_t frames = 0;          // delivered frames (all cameras)
+  std::int64_t dropped = 0;         // frames the timing model dropped
+  std::int64_t observations = 0;    // rows of 2-D truth
+  std::int64_t images_written = 0;
+  std::uintmax_t image_bytes = 0;
+  double seconds = 0.0;             // take duration (host time)
+};
+
+// Refuses a folder that exists and is not empty (nothing already recorded
+// is overwritten). Renders the frames of `source` from the start.
+Result<TakeSummary> WriteSimulatedTake(const std::filesystem::path& dir,
+                                       const SimulatedFrameSource& source, const SceneTruth& truth,
+                                       const TakeWriteOptions& options = {});
+
+}  // namespace mocap::simulators
