@@ -19,7 +19,7 @@ mkdir -p out
 "$mocap" --help
 echo
 rm -rf out/sim_performer  # the demo take is made afresh on every run
-"$mocap" simulate --default-rig --scene performer --routine calisthenics --seconds 3 \
+"$mocap" simulate --default-rig --scene performer --routine calisthenics --seconds 1 \
   --out out/sim_performer
 "$mocap" overlay out/sim_performer --camera sim-0 -o out/sim_performer/overlay.png
 sample="$shared/data/cmu_bvh/131_01.bvh"

@@ -29,6 +29,7 @@ struct OverlayArgs {
   std::string out;
   double gain = 4.0;
   int zoom = 8;
+  bool crop = false;
 };
 
 struct TruthRow {
@@ -129,17 +130,49 @@ int RunOverlay(const OverlayArgs& args) {
   cv::Mat grey;
   const double to_8bit = raw.depth() == CV_16U ? 255.0 / 1023.0 : 1.0;
   raw.convertTo(grey, CV_8U, to_8bit * args.gain);
+  // --crop: the region around the markers, magnified, so they can be seen.
+  cv::Rect region(0, 0, grey.cols, grey.rows);
+  int scale = 1;
+  if (args.crop && !truth.empty()) {
+    double x0 = 1e18, y0 = 1e18, x1 = -1e18, y1 = -1e18;
+    for (const TruthRow& row : truth) {
+      x0 = std::min(x0, row.x_px);
+      y0 = std::min(y0, row.y_px);
+      x1 = std::max(x1, row.x_px);
+      y1 = std::max(y1, row.y_px);
+    }
+    constexpr int kMarginPx = 40;
+    region = cv::Rect(cv::Point(static_cast<int>(x0) - kMarginPx, static_cast<int>(y0) - kMarginPx),
+                      cv::Point(static_cast<int>(x1) + kMarginPx, static_cast<int>(y1) + kMarginPx)) &
+             cv::Rect(0, 0, grey.cols, grey.rows);
+    // At least as wide as high, so a tall performer is not a sliver.
+    if (region.width < region.height) {
+      const int grow = region.height - region.width;
+      region.x -= grow / 2;
+      region.width += grow;
+      region &= cv::Rect(0, 0, grey.cols, grey.rows);
+    }
+    scale = std::clamp(960 / std::max(1, region.height), 1, 4);
+  }
+  cv::Mat scaled;
+  cv::resize(grey(region), scaled, {}, scale, scale, cv::INTER_NEAREST);
   cv::Mat picture;
-  cv::cvtColor(grey, picture, cv::COLOR_GRAY2BGR);
+  cv::cvtColor(scaled, picture, cv::COLOR_GRAY2BGR);
   const cv::Scalar green(80, 220, 80);
   constexpr int kShift = 4;  // sub-pixel drawing: coordinates in 1/16 px
   auto fixed = [](double v) { return static_cast<int>(std::lround(v * (1 << kShift))); };
+  // Image pixel centre x sits at (x - region.x + 0.5) * scale - 0.5 in the
+  // picture (OpenCV, like us, puts pixel centres at integer coordinates).
+  auto to_picture = [&](double x, double y) {
+    return cv::Point2d((x - region.x + 0.5) * scale - 0.5, (y - region.y + 0.5) * scale - 0.5);
+  };
   for (const TruthRow& row : truth) {
-    // OpenCV draws with pixel centres at integer coordinates, as our pixels.
-    cv::circle(picture, {fixed(row.x_px), fixed(row.y_px)}, fixed(row.radius_px + 4.0), green, 1,
+    const cv::Point2d at = to_picture(row.x_px, row.y_px);
+    cv::circle(picture, {fixed(at.x), fixed(at.y)}, fixed((row.radius_px + 3.0) * scale), green, 1,
                cv::LINE_AA, kShift);
-    cv::putText(picture, row.marker, {static_cast<int>(row.x_px + row.radius_px + 6),
-                                      static_cast<int>(row.y_px - row.radius_px - 4)},
+    const double label_offset = (row.radius_px + 3.0) * scale + 2.0;
+    cv::putText(picture, row.marker,
+                {static_cast<int>(at.x + label_offset), static_cast<int>(at.y - label_offset)},
                 cv::FONT_HERSHEY_SIMPLEX, 0.4, green, 1, cv::LINE_AA);
   }
   if (!truth.empty() && args.zoom > 1) {
@@ -167,16 +200,18 @@ int RunOverlay(const OverlayArgs& args) {
       cv::putText(inset, big.marker + " x" + std::to_string(args.zoom), {4, 14},
                   cv::FONT_HERSHEY_SIMPLEX, 0.45, green, 1, cv::LINE_AA);
       cv::rectangle(inset, {0, 0}, {inset.cols - 1, inset.rows - 1}, green, 1);
-      const int x0 = picture.cols - inset.cols - 8;
-      if (x0 >= 0 && inset.rows + 8 <= picture.rows) {
-        inset.copyTo(picture(cv::Rect(x0, 8, inset.cols, inset.rows)));
-      }
+      // Beside the picture, not over it.
+      cv::Mat canvas(std::max(picture.rows, inset.rows + 16), picture.cols + inset.cols + 16,
+                     CV_8UC3, cv::Scalar(0, 0, 0));
+      picture.copyTo(canvas(cv::Rect(0, 0, picture.cols, picture.rows)));
+      inset.copyTo(canvas(cv::Rect(picture.cols + 8, 8, inset.cols, inset.rows)));
+      picture = canvas;
     }
   }
   cv::putText(picture,
-              fmt::format("{} seq {}: {} markers in truth (green), gain x{:g}", args.camera,
-                          sequence, truth.size(), args.gain),
-              {8, picture.rows - 10}, cv::FONT_HERSHEY_SIMPLEX, 0.5, green, 1, cv::LINE_AA);
+              fmt::format("{} #{}: {} markers, truth in green{}", args.camera, sequence,
+                          truth.size(), scale > 1 ? fmt::format(", x{}", scale) : ""),
+              {6, picture.rows - 8}, cv::FONT_HERSHEY_SIMPLEX, 0.4, green, 1, cv::LINE_AA);
   try {
     if (!cv::imwrite(args.out, picture)) return fail(IoError("cannot write " + args.out));
   } catch (const cv::Exception& e) {
@@ -206,6 +241,7 @@ void AddOverlayCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--zoom", args->zoom, "magnification of the inset (1 = no inset)")
       ->check(CLI::Range(1, 32))
       ->capture_default_str();
+  cmd->add_flag("--crop", args->crop, "show only the region around the markers, magnified");
   cmd->callback([args, exit_code] { *exit_code = RunOverlay(*args); });
 }
 

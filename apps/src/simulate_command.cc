@@ -5,7 +5,9 @@
 #include <iostream>
 #include <memory>
 #include <optional>
+#include <filesystem>
 #include <string>
+#include <system_error>
 
 #include <fmt/format.h>
 
@@ -22,6 +24,7 @@ namespace mocap::apps {
 namespace {
 
 using namespace mocap::simulators;
+namespace fs = std::filesystem;
 
 struct SimulateArgs {
   std::string rig_path;
@@ -47,6 +50,7 @@ struct SimulateArgs {
   std::uint32_t seed = 1;
   std::string out;
   bool frames = true;
+  bool frames_explicit = false;  // --frames given: the size check only warns
   int threads = 0;
   std::string command_line;
 };
@@ -236,6 +240,35 @@ int RunSimulate(const SimulateArgs& args) {
                            frames.scene().kind, frames.rig().cameras.size(), frames.duration_s(),
                            args.fps, args.sync, frames.frames_total(),
                            args.frames ? " with images" : ", truth only");
+  if (args.frames) {
+    // Noisy IR frames hardly compress (about 2.3 bits per pixel at the
+    // default noise, measured): check the size before filming, not after
+    // the disk is full.
+    std::uintmax_t pixels = 0;
+    for (const auto& camera : frames.rig().cameras) {
+      pixels += static_cast<std::uintmax_t>(camera.model.width_px()) * camera.model.height_px();
+    }
+    const double bytes_per_pixel =
+        (sim.render.noise.enabled ? 0.3 : 0.01) * (args.bits == 8 ? 1.0 : 1.8);
+    const double estimate_bytes = static_cast<double>(frames.frames_total()) *
+                                  static_cast<double>(pixels) /
+                                  static_cast<double>(frames.rig().cameras.size()) * bytes_per_pixel;
+    std::error_code ec;
+    const fs::path parent = fs::absolute(fs::path(args.out), ec).parent_path();
+    const fs::space_info space = fs::space(parent, ec);
+    if (!ec && estimate_bytes > 0.9 * static_cast<double>(space.available)) {
+      return Fail(FailedPreconditionError(fmt::format(
+          "the frames would take about {:.1f} GB but {} has {:.1f} GB free; use --no-frames "
+          "(timing and 2-D truth only) or fewer --seconds",
+          estimate_bytes / 1e9, parent.string(), static_cast<double>(space.available) / 1e9)));
+    }
+    if (estimate_bytes > 4e9 && !args.frames_explicit) {
+      return Fail(FailedPreconditionError(fmt::format(
+          "the frames would take about {:.1f} GB; pass --frames to write them anyway, or "
+          "--no-frames for timing and 2-D truth only",
+          estimate_bytes / 1e9)));
+    }
+  }
   TakeWriteOptions write;
   write.write_frames = args.frames;
   write.threads = args.threads;
@@ -332,11 +365,15 @@ void AddSimulateCommand(CLI::App& app, int* exit_code) {
       ->capture_default_str();
   cmd->add_option("--out", args->out, "take folder to create (must not exist or be empty)")
       ->required();
-  cmd->add_flag("--frames,!--no-frames", args->frames,
-                "write the rendered frames as PNG (default), or only timing and 2-D truth");
+  auto* frames_flag =
+      cmd->add_flag("--frames,!--no-frames", args->frames,
+                    "write the rendered frames as PNG (default; about 0.4 MB per 1280x1024 "
+                    "frame at the default noise, so takes over 4 GB need an explicit "
+                    "--frames), or only timing and 2-D truth");
   cmd->add_option("--threads", args->threads, "rendering threads (default: all cores)")
       ->check(CLI::Range(0, 256));
-  cmd->callback([args, exit_code, cmd, default_rig, rig] {
+  cmd->callback([args, exit_code, cmd, default_rig, rig, frames_flag] {
+    args->frames_explicit = frames_flag->count() > 0 && args->frames;
     if (rig->count() == 0 && default_rig->count() == 0) {
       std::cerr << "mocap simulate: error: give --rig RIG.yaml or --default-rig\n";
       *exit_code = 2;
