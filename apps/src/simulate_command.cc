@@ -388,10 +388,15 @@ void AddSimulateCommand(CLI::App& app, int* exit_code) {
     args->command_line = "mocap simulate";
     for (const CLI::Option* option : cmd->get_options()) {
       if (option->count() == 0 || option->get_name() == "--help") continue;
-      args->command_line += " " + option->get_name();
-      if (option->get_type_size() != 0) {
-        for (const std::string& value : option->results()) args->command_line += " " + value;
+      const bool is_flag = option->get_items_expected_max() == 0;
+      if (is_flag) {
+        const bool off = !option->results().empty() && option->results().back() == "false";
+        // --frames is negatable: write what was typed.
+        args->command_line += off ? " --no-" + option->get_name().substr(2) : " " + option->get_name();
+        continue;
       }
+      args->command_line += " " + option->get_name();
+      for (const std::string& value : option->results()) args->command_line += " " + value;
     }
     *exit_code = RunSimulate(*args);
   });

@@ -323,6 +323,8 @@ int FramesFor(double seconds, double frame_rate_hz) {
 
 }  // namespace
 
+double ExerciseBasePeriodS(Exercise exercise) { return BasePeriodS(exercise); }
+
 std::string_view ExerciseName(Exercise exercise) {
   switch (exercise) {
     case Exercise::kArmSwing:

@@ -23,24 +23,6 @@ constexpr std::array<Exercise, 6> kAllExercises = {Exercise::kArmSwing, Exercise
                                                    Exercise::kSideBend, Exercise::kTrunkTwist,
                                                    Exercise::kSquat,    Exercise::kJumpingJack};
 
-double BasePeriodS(Exercise exercise) {  // as documented in calisthenics.cc
-  switch (exercise) {
-    case Exercise::kArmSwing:
-      return 1.6;
-    case Exercise::kArmCircle:
-      return 1.6;
-    case Exercise::kSideBend:
-      return 2.4;
-    case Exercise::kTrunkTwist:
-      return 2.4;
-    case Exercise::kSquat:
-      return 2.2;
-    case Exercise::kJumpingJack:
-      return 1.2;
-  }
-  return 0.0;
-}
-
 // World joint positions of every frame, computed once per routine.
 class Joints {
  public:
@@ -117,7 +99,7 @@ TEST_F(RoutineTest, IsOnTheDefaultSkeletonZUpAtTheRequestedRate) {
   // Length: the repetitions at their base periods plus blends and rests.
   double expected_s = 7 * RoutineOptions{}.rest_s + 6 * 2 * 0.3;
   for (const ExerciseBlock& block : RoutineOptions{}.blocks) {
-    expected_s += block.repetitions * BasePeriodS(block.exercise);
+    expected_s += block.repetitions * ExerciseBasePeriodS(block.exercise);
   }
   EXPECT_NEAR(motion.num_frames() / 120.0, expected_s, 0.15 * expected_s);
 }
@@ -152,7 +134,7 @@ TEST_F(RoutineTest, RepetitionDurationsVaryWithinTheConfiguredRange) {
   const RoutineOptions options;
   std::size_t rep = 0;
   for (const ExerciseBlock& block : options.blocks) {
-    const double base_s = BasePeriodS(block.exercise);
+    const double base_s = ExerciseBasePeriodS(block.exercise);
     double shortest = std::numeric_limits<double>::infinity(), longest = 0.0;
     for (int k = 0; k < block.repetitions; ++k, ++rep) {
       const double duration_s = routine_->repetitions[rep].frames.size() / 120.0;
@@ -174,7 +156,7 @@ TEST_F(RoutineTest, RepetitionDurationsVaryWithinTheConfiguredRange) {
   rep = 0;
   for (const ExerciseBlock& block : steady.blocks) {
     for (int k = 0; k < block.repetitions; ++k, ++rep) {
-      EXPECT_NEAR(routine->repetitions[rep].frames.size() / 50.0, BasePeriodS(block.exercise),
+      EXPECT_NEAR(routine->repetitions[rep].frames.size() / 50.0, ExerciseBasePeriodS(block.exercise),
                   0.5 / 50.0);
     }
   }

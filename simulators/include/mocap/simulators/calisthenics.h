@@ -35,6 +35,8 @@ enum class Exercise {
   kJumpingJack,  // jump feet apart with arms overhead, then back
 };
 std::string_view ExerciseName(Exercise exercise);  // "arm_swing", ...
+// Duration of one repetition before per-repetition variation, seconds.
+double ExerciseBasePeriodS(Exercise exercise);
 
 struct ExerciseBlock {
   Exercise exercise;
