@@ -1,3 +1,14 @@
 # capture: frame sources (V4L2, PS3 Eye, simulator adapter, replay), frame-set
-# synchronisation, marker detection, recording. May use core. No sources yet.
-mocap_add_library(capture INTERFACE DEPS mocap::core)
+# synchronisation, marker detection, recording. May use core.
+mocap_add_library(capture
+  SOURCES
+    src/frame.cc
+    src/frame_source.cc
+    src/marker_detector.cc
+    src/synchronizer.cc
+    src/recording.cc
+    src/pipeline.cc
+    src/replay_source.cc
+    src/frame_recorder.cc
+  DEPS mocap::core
+  PRIVATE_DEPS opencv_core opencv_imgcodecs)

@@ -28,7 +28,11 @@ mkdir -p "$work/seed_label_csv"
 printf 'start_frame,end_frame,name\n0,99,JumpJack\n100,250,Squat\n' > "$work/seed_label_csv/labels.csv"
 
 status=0
-for target in htr bvh asf_amc label_csv; do
+mkdir -p "$work/seed_detections"
+# Byte 0 picks the reader (3: CSV import), byte 1 the camera count.
+printf '\x03\x02frame,camera,x_px,y_px,area_px,roundness,peak,sum,sequence,exposure_sensor_s,arrival_host_s\n0,cam0,1,2,3,1,4,5,0,1.0,0.5\n' \
+  > "$work/seed_detections/csv"
+for target in htr bvh asf_amc label_csv detections; do
   exe="$build/fuzz/${target}_fuzzer"
   mkdir -p "$work/corpus_$target"
   echo "-- $target: $runs runs"

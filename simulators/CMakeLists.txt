@@ -11,5 +11,6 @@ mocap_add_library(simulators
     src/ir_renderer.cc
     src/frame_source.cc
     src/take_writer.cc
+    src/simulated_camera.cc
   DEPS mocap::core mocap::calib mocap::capture
   PRIVATE_DEPS fmt::fmt nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs)

@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 
 #include "analysis_commands.h"
+#include "capture_command.h"
 #include "dtw_command.h"
 #include "motion_commands.h"
 #include "report_command.h"
@@ -26,6 +27,7 @@ int main(int argc, char** argv) {
   mocap::apps::AddReportCommand(app, &exit_code);
   mocap::apps::AddSimulateCommand(app, &exit_code);
   mocap::apps::AddOverlayCommand(app, &exit_code);
+  mocap::apps::AddCaptureCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

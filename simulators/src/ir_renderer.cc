@@ -399,19 +399,6 @@ Status CheckPositive(const std::string& field, double value, double high) {
 
 struct IrRenderer::CameraState : CameraData {};
 
-int BitsPerPixel(PixelFormat format) {
-  switch (format) {
-    case PixelFormat::kGrey8:
-      return 8;
-    case PixelFormat::kY10:
-      return 10;
-    case PixelFormat::kY16:
-      return 16;
-  }
-  Die("unknown pixel format");
-}
-
-int BytesPerPixel(PixelFormat format) { return format == PixelFormat::kGrey8 ? 1 : 2; }
 
 int IrImage::At(int x, int y) const {
   if (x < 0 || y < 0 || x >= width_px || y >= height_px) {

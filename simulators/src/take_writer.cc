@@ -35,19 +35,6 @@ std::string SafeFolderName(const std::string& id) {
   return out.empty() || out == "." || out == ".." ? "camera" : out;
 }
 
-std::string_view PixelFormatName(PixelFormat format) {
-  switch (format) {
-    case PixelFormat::kGrey8: return "GREY";
-    case PixelFormat::kY10: return "Y10";
-    case PixelFormat::kY16: return "Y16";
-  }
-  return "?";
-}
-
-std::string_view SyncName(SyncMode mode) {
-  return mode == SyncMode::kHardwareTrigger ? "hardware" : "free";
-}
-
 // PNG bytes of one frame (8-bit, or 16-bit holding the format's values).
 Result<std::vector<unsigned char>> EncodePng(const IrImage& image, int compression) {
   std::vector<unsigned char> png;
@@ -253,7 +240,7 @@ Result<TakeSummary> WriteSimulatedTake(const fs::path& dir, const SimulatedFrame
   if (!truth.command_line.empty()) take["command_line"] = truth.command_line;
   take["duration_s"] = source.duration_s();
   const SimulationOptions& sim = source.options();
-  take["timing"] = {{"sync", SyncName(sim.timing.sync)},
+  take["timing"] = {{"sync", capture::SyncModeName(sim.timing.sync)},
                     {"frame_rate_hz", sim.timing.frame_rate_hz},
                     {"exposure_us", sim.timing.exposure_us},
                     {"drop_probability", sim.timing.drop_probability},
@@ -272,7 +259,7 @@ Result<TakeSummary> WriteSimulatedTake(const fs::path& dir, const SimulatedFrame
   take["cameras"] = clocks;
   const RenderOptions& render = sim.render;
   take["images"] = {{"written", options.write_frames},
-                    {"pixel_format", PixelFormatName(render.format)},
+                    {"pixel_format", capture::PixelFormatName(render.format)},
                     {"bits", BitsPerPixel(render.format)},
                     {"black_level_dn", render.noise.enabled ? render.noise.black_level_dn : 0.0},
                     {"read_noise_dn", render.noise.enabled ? render.noise.read_noise_dn : 0.0},

@@ -34,16 +34,16 @@
 #include <vector>
 
 #include "mocap/calib/rig.h"
+#include "mocap/capture/frame.h"
 #include "mocap/core/status.h"
 #include "mocap/simulators/scene.h"
 
 namespace mocap::simulators {
 
-// As V4L2 reports them: GREY (8 bit), Y10 and Y16 (little-endian 16-bit
-// containers holding 10 or 16 significant bits).
-enum class PixelFormat { kGrey8, kY10, kY16 };
-int BitsPerPixel(PixelFormat format);   // significant bits: 8, 10, 16
-int BytesPerPixel(PixelFormat format);  // 1 or 2
+// Pixel formats are the capture module's (what a V4L2 driver reports).
+using capture::BitsPerPixel;
+using capture::BytesPerPixel;
+using capture::PixelFormat;
 
 // Row-major image, pixel (0,0) = centre of the top-left pixel.
 struct IrImage {

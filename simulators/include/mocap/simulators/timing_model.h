@@ -8,12 +8,15 @@
 #include <cstdint>
 #include <vector>
 
+#include "mocap/capture/detection.h"
 #include "mocap/core/status.h"
 #include "mocap/core/time.h"
 
 namespace mocap::simulators {
 
-enum class SyncMode { kHardwareTrigger, kFreeRunning };
+// The capture module's sync modes: what the simulated rig does is what the
+// synchroniser is told.
+using capture::SyncMode;
 
 struct TimingOptions {
   SyncMode sync = SyncMode::kHardwareTrigger;

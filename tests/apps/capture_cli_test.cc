@@ -1,0 +1,115 @@
+// Runs `mocap capture` as a user would: a simulated session recorded with
+// its frames, replayed to the same detections, stopped with Ctrl-C.
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "mocap/capture/recording.h"
+#include "mocap/testing/command.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using mocap::testing::CommandResult;
+using mocap::testing::ShellQuote;
+using ::testing::HasSubstr;
+
+CommandResult Mocap(const std::string& args) { return mocap::testing::RunCommand(MOCAP_BINARY, args); }
+
+fs::path TempDir() {
+  const fs::path dir =
+      fs::temp_directory_path() / ("mocap_capture_cli_test_" + std::to_string(getpid()));
+  fs::create_directories(dir);
+  return dir;
+}
+
+std::vector<mocap::capture::FrameSet> ReadSets(const fs::path& take) {
+  auto reader = mocap::capture::RecordingReader::Open(take);
+  EXPECT_TRUE(reader.ok()) << reader.status();
+  if (!reader.ok()) return {};
+  EXPECT_TRUE((*reader)->complete());
+  EXPECT_TRUE((*reader)->warnings().empty());
+  auto sets = (*reader)->ReadAll();
+  EXPECT_TRUE(sets.ok()) << sets.status();
+  return sets.ok() ? std::move(sets).value() : std::vector<mocap::capture::FrameSet>{};
+}
+
+TEST(CaptureCliTest, SimulatedTakeReplaysToTheSameDetections) {
+  const fs::path dir = TempDir() / "replay";
+  fs::remove_all(dir);
+  CommandResult run = Mocap("capture --default-rig --source sim --scene wand --duration 0.1 "
+                            "--fast --frames --quiet --out " + ShellQuote(dir / "live"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  EXPECT_THAT(run.stdout_text, HasSubstr("recorded 12 frame sets"));
+  EXPECT_THAT(run.output, HasSubstr("72 raw frames recorded, 0 left out"));
+  run = Mocap("capture --source replay:" + (dir / "live").string() + " --fast --quiet --out " +
+              ShellQuote(dir / "again"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+
+  const auto live = ReadSets(dir / "live");
+  const auto again = ReadSets(dir / "again");
+  ASSERT_EQ(live.size(), 12u);
+  ASSERT_EQ(again.size(), live.size());
+  int blobs = 0;
+  for (std::size_t s = 0; s < live.size(); ++s) {
+    ASSERT_EQ(live[s].cameras.size(), 6u);
+    ASSERT_EQ(again[s].cameras.size(), 6u);
+    for (std::size_t c = 0; c < 6; ++c) {
+      const auto& a = live[s].cameras[c];
+      const auto& b = again[s].cameras[c];
+      ASSERT_EQ(a.present, b.present);
+      EXPECT_EQ(a.detections.sequence, b.detections.sequence);
+      ASSERT_EQ(a.detections.blobs.size(), b.detections.blobs.size());
+      for (std::size_t k = 0; k < a.detections.blobs.size(); ++k) {
+        EXPECT_EQ(a.detections.blobs[k].centroid_px, b.detections.blobs[k].centroid_px);
+        EXPECT_EQ(a.detections.blobs[k].area_px, b.detections.blobs[k].area_px);
+        ++blobs;
+      }
+    }
+  }
+  EXPECT_GT(blobs, 12 * 6 * 3 / 2);  // the wand's markers (and the strobes)
+}
+
+TEST(CaptureCliTest, CtrlCStopsCleanlyWithEverythingRecorded) {
+  const fs::path dir = TempDir() / "interrupt";
+  fs::remove_all(dir);
+  // Real time, far longer than we wait: SIGINT after 1.5 s.
+  const CommandResult live = mocap::testing::RunCommand(
+      "timeout", "--preserve-status -s INT 1.5 " + std::string(MOCAP_BINARY) +
+                     " capture --default-rig --source sim --scene lframe --duration 60 --out " +
+                     ShellQuote(dir));
+  ASSERT_EQ(live.exit_code, 0) << live.output;
+  EXPECT_THAT(live.stdout_text, HasSubstr("(interrupted)"));
+  const auto sets = ReadSets(dir);
+  EXPECT_GT(sets.size(), 5u);  // some of 1.5 s at 120 fps (sanitizer builds are slow)
+  EXPECT_LT(sets.size(), 60u * 120u);
+}
+
+TEST(CaptureCliTest, BadInputGetsAClearError) {
+  const fs::path dir = TempDir() / "errors";
+  fs::remove_all(dir);
+  CommandResult run = Mocap("capture --source sim --out " + ShellQuote(dir / "x"));
+  EXPECT_NE(run.exit_code, 0);
+  EXPECT_THAT(run.output, HasSubstr("--rig RIG.yaml or --default-rig"));
+  run = Mocap("capture --source replay:" + (dir / "nothing").string() + " --out " +
+              ShellQuote(dir / "y"));
+  EXPECT_NE(run.exit_code, 0);
+  EXPECT_THAT(run.output, HasSubstr("nothing"));
+  run = Mocap("capture --default-rig --source usb --out " + ShellQuote(dir / "z"));
+  EXPECT_NE(run.exit_code, 0);
+  EXPECT_THAT(run.output, HasSubstr("replay:DIR"));
+  fs::create_directories(dir / "taken");
+  { std::ofstream(dir / "taken" / "keep.txt") << "mine\n"; }
+  run = Mocap("capture --default-rig --source sim --duration 0.1 --fast --quiet --out " +
+              ShellQuote(dir / "taken"));
+  EXPECT_NE(run.exit_code, 0);
+  EXPECT_THAT(run.output, HasSubstr("not empty"));
+  EXPECT_TRUE(fs::exists(dir / "taken" / "keep.txt"));
+}
+
+}  // namespace

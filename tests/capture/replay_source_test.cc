@@ -1,0 +1,141 @@
+// Replaying recorded frames: takes written by the simulator and by the
+// frame recorder come back pixel for pixel with their timing.
+#include "mocap/capture/replay_source.h"
+
+#include <filesystem>
+#include <fstream>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "mocap/capture/frame_recorder.h"
+#include "mocap/simulators/props.h"
+#include "mocap/simulators/take_writer.h"
+#include "mocap/simulators/virtual_rig.h"
+
+namespace mocap::capture {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+fs::path FreshDir(const std::string& name) {
+  const fs::path dir = fs::path(::testing::TempDir()) / ("replay_source_" + name);
+  fs::remove_all(dir);
+  return dir;
+}
+
+std::unique_ptr<simulators::SimulatedFrameSource> SmallTake(simulators::PixelFormat format) {
+  simulators::VirtualRigOptions rig_options;
+  rig_options.num_cameras = 2;
+  rig_options.width_px = 320;
+  rig_options.height_px = 240;
+  simulators::SimulationOptions options;
+  options.timing.frame_rate_hz = 100.0;
+  options.timing.drop_probability = 0.2;
+  options.timing.seed = 3;
+  options.duration_s = 0.1;
+  options.render.format = format;
+  auto take = simulators::SimulatedFrameSource::Create(simulators::MakeVirtualRig(rig_options).value(),
+                                                       simulators::MakeLFrameTrack().value(), options);
+  EXPECT_TRUE(take.ok()) << take.status();
+  return std::move(take).value();
+}
+
+// Replays camera `id` of `dir` and checks every frame against the take.
+void ExpectReplayMatches(const fs::path& dir, const simulators::SimulatedFrameSource& take, int camera) {
+  const CameraId& id = take.rig().cameras[static_cast<std::size_t>(camera)].id;
+  ReplayFrameSource replay(dir, id, camera, std::make_shared<SharedEpoch>());
+  ASSERT_TRUE(replay.Open().ok());
+  ASSERT_TRUE(replay.Configure({}).ok());
+  ASSERT_TRUE(replay.Start().ok());
+  simulators::SimulatedFrame expected;
+  std::int64_t checked = 0;
+  for (std::int64_t i = 0; i < take.frames_total(); ++i) {
+    if (take.plan().frames[static_cast<std::size_t>(i)].camera != camera) continue;
+    take.RenderPlanned(i, expected);
+    auto frame = replay.Next(std::chrono::milliseconds(1));
+    ASSERT_TRUE(frame.ok()) << frame.status();
+    EXPECT_EQ(frame->sequence, expected.timing.sequence);
+    EXPECT_EQ(frame->camera, camera);
+    EXPECT_NEAR(std::chrono::duration<double>(frame->exposure_start.time_since_epoch()).count(),
+                std::chrono::duration<double>(expected.timing.exposure_start_sensor.time_since_epoch()).count(),
+                1e-9);
+    ASSERT_EQ(frame->pixels.size(), expected.image.data.size());
+    EXPECT_TRUE(std::equal(frame->pixels.begin(), frame->pixels.end(), expected.image.data.begin()));
+    replay.Release(*frame);
+    ++checked;
+  }
+  EXPECT_GT(checked, 3);
+  EXPECT_EQ(replay.Next(std::chrono::milliseconds(1)).status().code(), ErrorCode::kNotFound);
+}
+
+TEST(ReplayFrameSourceTest, ReplaysASimulatedTakePixelForPixel) {
+  for (auto format : {simulators::PixelFormat::kGrey8, simulators::PixelFormat::kY16}) {
+    const fs::path dir = FreshDir(format == simulators::PixelFormat::kGrey8 ? "sim8" : "sim16");
+    auto take = SmallTake(format);
+    ASSERT_TRUE(simulators::WriteSimulatedTake(dir, *take, {}, {}).ok());
+    auto ids = ListReplayCameras(dir);
+    ASSERT_TRUE(ids.ok()) << ids.status();
+    EXPECT_EQ(ids->size(), 2u);
+    ExpectReplayMatches(dir, *take, 0);
+    ExpectReplayMatches(dir, *take, 1);
+  }
+}
+
+TEST(ReplayFrameSourceTest, ReplaysWhatTheFrameRecorderWrote) {
+  const fs::path dir = FreshDir("recorder");
+  auto take = SmallTake(simulators::PixelFormat::kGrey8);
+  std::vector<CameraId> ids;
+  for (const auto& camera : take->rig().cameras) ids.push_back(camera.id);
+  auto recorder = FrameRecorder::Create(dir, ids, 320 * 240, 64);
+  ASSERT_TRUE(recorder.ok()) << recorder.status();
+  const HostTime zero{};
+  simulators::SimulatedFrame simulated;
+  for (std::int64_t i = 0; i < take->frames_total(); ++i) {
+    take->RenderPlanned(i, simulated);
+    Frame frame;
+    frame.camera = simulated.timing.camera;
+    frame.sequence = simulated.timing.sequence;
+    frame.exposure_start = simulated.timing.exposure_start_sensor;
+    frame.arrival = zero + std::chrono::duration_cast<HostTime::duration>(
+                               Seconds(simulated.timing.arrival_host_s));
+    frame.format = {320, 240, PixelFormat::kGrey8, 320};
+    frame.pixels = simulated.image.data;
+    ASSERT_TRUE((*recorder)->Offer(frame, zero, 4));
+  }
+  ASSERT_TRUE((*recorder)->Close().ok());
+  EXPECT_EQ((*recorder)->written(), take->frames_total());
+  EXPECT_EQ((*recorder)->skipped(), 0);
+  ExpectReplayMatches(dir, *take, 0);
+  ExpectReplayMatches(dir, *take, 1);
+}
+
+TEST(ReplayFrameSourceTest, BadIndexNamesFileAndLine) {
+  const fs::path dir = FreshDir("bad");
+  fs::create_directories(dir);
+  {
+    std::ofstream out(dir / "frames.csv");
+    out << "camera,sequence,exposure_start_host_s,sensor_timestamp_s,arrival_host_s,markers,image\n"
+        << "c0,0,0,1.0,0.1,0,frames/c0/0.png\n"
+        << "c0,x,0,1.0,0.1,0,frames/c0/1.png\n";
+  }
+  ReplayFrameSource replay(dir, CameraId("c0"), 0, nullptr);
+  const Status opened = replay.Open();
+  EXPECT_THAT(opened.message(), HasSubstr("frames.csv:3"));
+  EXPECT_THAT(opened.message(), HasSubstr("sequence"));
+  ReplayFrameSource absent(dir, CameraId("c9"), 0, nullptr);
+  EXPECT_FALSE(absent.Open().ok());
+  ReplayFrameSource nowhere(dir / "missing", CameraId("c0"), 0, nullptr);
+  EXPECT_THAT(nowhere.Open().message(), HasSubstr("frames.csv"));
+  {
+    std::ofstream out(dir / "frames.csv");
+    out << "camera,sequence,exposure_start_host_s,sensor_timestamp_s,arrival_host_s,markers,image\n"
+        << "c0,0,0,1.0,0.1,0,../../etc/passwd\n";
+  }
+  ReplayFrameSource escape(dir, CameraId("c0"), 0, nullptr);
+  EXPECT_THAT(escape.Open().message(), HasSubstr("leaves the take folder"));
+}
+
+}  // namespace
+}  // namespace mocap::capture
