@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# The main job. For now: set up, build the `mocap` command, film the built-in
-# calisthenics routine with the simulated six-camera rig (a take folder with
-# frames and ground truth in out/sim_performer), draw one frame's truth, and
-# convert a real sample motion (CMU BVH) to HTR. The capture issue turns this
-# into the full simulated capture session.
+# The main job: set up, build the `mocap` command and run a capture session
+# on the simulator: six virtual cameras filming the calisthenics routine in
+# real time, markers detected, frame sets synchronised and recorded to
+# out/capture (live status line; Ctrl-C stops it cleanly). Then a short
+# simulated take with frames and ground truth (out/sim_performer) with one
+# frame's truth drawn, and a real CMU BVH sample converted to HTR.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$(pwd)
@@ -17,6 +18,10 @@ mocap=build/release/apps/mocap
 mkdir -p out
 
 "$mocap" --help
+echo
+rm -rf out/capture  # the demo take is made afresh on every run
+"$mocap" capture --default-rig --source sim --scene performer --duration "${MOCAP_SECONDS:-10}" \
+  --out out/capture
 echo
 rm -rf out/sim_performer  # the demo take is made afresh on every run
 "$mocap" simulate --default-rig --scene performer --routine calisthenics --seconds 1 \
