@@ -10,7 +10,8 @@ add_executable(mocap
   src/segment_command.cc
   src/simulate_command.cc
   src/overlay_command.cc
-  src/capture_command.cc)
+  src/capture_command.cc
+  src/detect_command.cc)
 target_include_directories(mocap PRIVATE src)
 target_link_libraries(mocap PRIVATE mocap::core mocap::calib mocap::capture
   mocap::reconstruct mocap::simulators CLI11::CLI11 nlohmann_json::nlohmann_json

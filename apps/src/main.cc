@@ -5,6 +5,7 @@
 
 #include "analysis_commands.h"
 #include "capture_command.h"
+#include "detect_command.h"
 #include "dtw_command.h"
 #include "motion_commands.h"
 #include "report_command.h"
@@ -28,6 +29,7 @@ int main(int argc, char** argv) {
   mocap::apps::AddSimulateCommand(app, &exit_code);
   mocap::apps::AddOverlayCommand(app, &exit_code);
   mocap::apps::AddCaptureCommand(app, &exit_code);
+  mocap::apps::AddDetectCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -90,6 +90,25 @@ TEST(CaptureCliTest, CtrlCStopsCleanlyWithEverythingRecorded) {
   EXPECT_LT(sets.size(), 60u * 120u);
 }
 
+TEST(DetectCliTest, DetectsASimulatedTakeAndComparesWithItsTruth) {
+  const fs::path dir = TempDir() / "detect";
+  fs::remove_all(dir);
+  CommandResult run = Mocap("simulate --default-rig --cameras 2 --scene lframe --seconds 0.05 "
+                            "--no-strobes --out " + ShellQuote(dir / "take"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  run = Mocap("detect " + ShellQuote(dir / "take") + " -o " + ShellQuote(dir / "det.csv"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  // Two cameras, six frames each, four L-frame markers, nothing else bright.
+  EXPECT_THAT(run.stdout_text, HasSubstr("6 frame sets, 12 frames, 48 blobs"));
+  EXPECT_THAT(run.stdout_text, HasSubstr("48 of 48 markers found"));
+  std::ifstream in(dir / "det.csv");
+  int rows = 0;
+  for (std::string line; std::getline(in, line);) ++rows;
+  EXPECT_EQ(rows, 1 + 48);
+  run = Mocap("detect " + ShellQuote(dir / "nothing") + " -o " + ShellQuote(dir / "x.csv"));
+  EXPECT_NE(run.exit_code, 0);
+}
+
 TEST(CaptureCliTest, BadInputGetsAClearError) {
   const fs::path dir = TempDir() / "errors";
   fs::remove_all(dir);

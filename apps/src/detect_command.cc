@@ -1,0 +1,219 @@
+#include "detect_command.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <tuple>
+#include <vector>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "mocap/calib/rig.h"
+#include "mocap/capture/pipeline.h"
+#include "mocap/capture/recording.h"
+#include "mocap/capture/replay_source.h"
+
+namespace mocap::apps {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct DetectArgs {
+  std::string take;
+  std::string out;
+  double threshold_dn = 0.0;  // 0 = automatic
+  double min_area_px = 2.0;
+  double min_roundness = 0.5;
+  bool split = false;
+  double match_px = 1.5;
+};
+
+int Fail(const Status& status) {
+  std::cerr << "mocap detect: error: " << status.ToString() << "\n";
+  return 1;
+}
+
+// Frame rate and sync mode the take was made with (simulated takes say so
+// in take.json); defaults otherwise.
+void ReadTiming(const fs::path& take, double& fps, capture::SyncMode& sync) {
+  fps = 120.0;
+  sync = capture::SyncMode::kHardwareTrigger;
+  std::ifstream in(take / "take.json");
+  if (!in) return;
+  const auto json = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
+  if (json.is_discarded() || !json.contains("timing")) return;
+  const auto& timing = json["timing"];
+  if (timing.contains("frame_rate_hz") && timing["frame_rate_hz"].is_number()) {
+    fps = timing["frame_rate_hz"].get<double>();
+  }
+  if (timing.contains("sync") && timing["sync"] == "free") sync = capture::SyncMode::kFreeRunning;
+}
+
+using TruthMap = std::map<std::pair<std::string, std::int64_t>, std::vector<Eigen::Vector2d>>;
+
+// truth_2d.csv of a simulated take: (camera id, sequence) -> true centres.
+Result<TruthMap> ReadTruth(const fs::path& path) {
+  TruthMap truth;
+  std::ifstream in(path);
+  if (!in) return NotFoundError("cannot open " + path.string());
+  std::string line;
+  std::getline(in, line);
+  for (int number = 2; std::getline(in, line); ++number) {
+    std::stringstream row(line);
+    std::vector<std::string> f;
+    for (std::string field; std::getline(row, field, ',');) f.push_back(field);
+    if (f.size() != 8) return ParseError(path.string(), number, "expected 8 fields");
+    char* end_seq = nullptr;
+    char* end_x = nullptr;
+    char* end_y = nullptr;
+    const long long sequence = std::strtoll(f[1].c_str(), &end_seq, 10);
+    const double x = std::strtod(f[4].c_str(), &end_x);
+    const double y = std::strtod(f[5].c_str(), &end_y);
+    if (f[1].empty() || *end_seq != '\0' || f[4].empty() || *end_x != '\0' || f[5].empty() ||
+        *end_y != '\0' || !std::isfinite(x) || !std::isfinite(y)) {
+      return ParseError(path.string(), number, "sequence, x_px and y_px must be numbers");
+    }
+    truth[{f[0], sequence}].emplace_back(x, y);
+  }
+  return truth;
+}
+
+int RunDetect(const DetectArgs& args) {
+  const fs::path take(args.take);
+  auto listed = capture::ListReplayCameras(take);
+  if (!listed.ok()) return Fail(listed.status());
+  // Session order: the rig's when the take has one, else as listed.
+  std::vector<CameraId> ids = listed.value();
+  if (fs::exists(take / "rig.yaml")) {
+    auto rig = calib::ReadRig(take / "rig.yaml");
+    if (!rig.ok()) return Fail(rig.status());
+    ids.clear();
+    for (const auto& camera : rig.value().cameras) {
+      if (std::find(listed.value().begin(), listed.value().end(), camera.id) != listed.value().end()) {
+        ids.push_back(camera.id);
+      }
+    }
+  }
+  double fps = 120.0;
+  capture::SyncMode sync = capture::SyncMode::kHardwareTrigger;
+  ReadTiming(take, fps, sync);
+
+  auto epoch = std::make_shared<capture::SharedEpoch>();
+  const HostTime origin = epoch->Get();
+  std::vector<std::unique_ptr<capture::FrameSource>> cameras;
+  for (std::size_t c = 0; c < ids.size(); ++c) {
+    cameras.push_back(std::make_unique<capture::ReplayFrameSource>(
+        take, ids[c], static_cast<int>(c), epoch, capture::ReplayPacing::kAsFastAsPossible));
+  }
+  capture::PipelineOptions options;
+  options.sync.frame_rate_hz = fps;
+  options.sync.mode = sync;
+  options.simulated_time = true;
+  if (args.threshold_dn > 0) {
+    options.detector.threshold_mode = capture::ThresholdMode::kFixed;
+    options.detector.threshold_dn = args.threshold_dn;
+  }
+  options.detector.min_area_px = args.min_area_px;
+  options.detector.min_roundness = args.min_roundness;
+  options.detector.split_merged_blobs = args.split;
+  std::vector<capture::FrameSet> sets;
+  auto pipeline = capture::CapturePipeline::Create(std::move(cameras), options,
+                                                   [&sets](const capture::FrameSet& set) {
+                                                     sets.push_back(set);
+                                                     return Status::Ok();
+                                                   });
+  if (!pipeline.ok()) return Fail(pipeline.status());
+  if (Status s = (*pipeline)->Start(); !s.ok()) return Fail(s);
+  while (!(*pipeline)->finished()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  (*pipeline)->Stop();
+  const capture::PipelineStats stats = (*pipeline)->Stats();
+  for (std::size_t c = 0; c < stats.cameras.size(); ++c) {
+    if (!stats.cameras[c].error.empty()) {
+      std::cerr << "mocap detect: camera " << ids[c] << ": " << stats.cameras[c].error << "\n";
+    }
+  }
+  if (Status s = capture::WriteDetectionsCsv(args.out, sets, ids, origin); !s.ok()) return Fail(s);
+  std::int64_t blobs = 0;
+  std::int64_t frames = 0;
+  for (const auto& set : sets) {
+    for (const auto& slot : set.cameras) {
+      if (!slot.present) continue;
+      ++frames;
+      blobs += static_cast<std::int64_t>(slot.detections.blobs.size());
+    }
+  }
+  std::cout << fmt::format("wrote {}: {} frame sets, {} frames, {} blobs\n", args.out, sets.size(),
+                           frames, blobs);
+
+  // A simulated take knows where every marker really is.
+  if (!fs::exists(take / "truth_2d.csv")) return 0;
+  auto read_truth = ReadTruth(take / "truth_2d.csv");
+  if (!read_truth.ok()) return Fail(read_truth.status());
+  const TruthMap& truth = read_truth.value();
+  std::int64_t markers = 0, found = 0;
+  double sum_sq = 0.0, worst = 0.0;
+  for (const auto& set : sets) {
+    for (std::size_t c = 0; c < set.cameras.size(); ++c) {
+      const auto& slot = set.cameras[c];
+      if (!slot.present) continue;
+      const auto it = truth.find({ids[c].str(), slot.detections.sequence});
+      if (it == truth.end()) continue;
+      for (const Eigen::Vector2d& centre : it->second) {
+        ++markers;
+        double best = args.match_px;
+        for (const auto& blob : slot.detections.blobs) best = std::min(best, (blob.centroid_px - centre).norm());
+        if (best < args.match_px) {
+          ++found;
+          sum_sq += best * best;
+          worst = std::max(worst, best);
+        }
+      }
+    }
+  }
+  std::cout << fmt::format(
+      "against the take's truth: {} of {} markers found within {:g} px ({:.1f}%), centroid error "
+      "RMS {:.4f} px, max {:.4f} px; {} blobs are not markers (strobes, reflections, merges)\n",
+      found, markers, args.match_px, markers ? 100.0 * found / markers : 0.0,
+      found ? std::sqrt(sum_sq / found) : 0.0, worst, blobs - found);
+  return 0;
+}
+
+}  // namespace
+
+void AddDetectCommand(CLI::App& app, int* exit_code) {
+  auto args = std::make_shared<DetectArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "detect",
+      "Run the marker detector (and frame-set synchronisation) over the frames of a take "
+      "(mocap simulate's, or mocap capture --frames') and write the detections as CSV; on a "
+      "simulated take, also report the centroid error against its 2-D truth");
+  cmd->add_option("take", args->take, "take folder with frames.csv and frames/")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  cmd->add_option("-o,--out", args->out, "detections CSV to write")->required();
+  cmd->add_option("--threshold-dn", args->threshold_dn,
+                  "fixed threshold in DN (8-bit scale); default automatic (background + 6 sigma)")
+      ->check(CLI::Range(0.0, 65535.0));
+  cmd->add_option("--min-area", args->min_area_px, "smallest blob, pixels")
+      ->check(CLI::Range(0.0, 1e6))
+      ->capture_default_str();
+  cmd->add_option("--min-roundness", args->min_roundness, "minor / major axis, 0-1")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  cmd->add_flag("--split", args->split, "split blobs of two touching markers");
+  cmd->add_option("--match-px", args->match_px, "truth comparison: largest distance to count a marker found, pixels")
+      ->check(CLI::Range(0.01, 100.0))
+      ->capture_default_str();
+  cmd->callback([args, exit_code] { *exit_code = RunDetect(*args); });
+}
+
+}  // namespace mocap::apps
