@@ -10,5 +10,6 @@ mocap_add_library(capture
     src/pipeline.cc
     src/replay_source.cc
     src/frame_recorder.cc
+    src/frame_files.cc
   DEPS mocap::core
   PRIVATE_DEPS opencv_core opencv_imgcodecs)

@@ -13,4 +13,4 @@ mocap_add_library(simulators
     src/take_writer.cc
     src/simulated_camera.cc
   DEPS mocap::core mocap::calib mocap::capture
-  PRIVATE_DEPS fmt::fmt nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs)
+  PRIVATE_DEPS fmt::fmt nlohmann_json::nlohmann_json)

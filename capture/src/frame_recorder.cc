@@ -2,23 +2,12 @@
 
 #include <cstdio>
 
-#include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
+#include "mocap/capture/frame_files.h"
 
 namespace mocap::capture {
 namespace {
 
 namespace fs = std::filesystem;
-
-std::string SafeFolderName(const std::string& id) {
-  std::string out = id;
-  for (char& c : out) {
-    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
-                    c == '-' || c == '_' || c == '.';
-    if (!ok) c = '_';
-  }
-  return out.empty() || out == "." || out == ".." ? "camera" : out;
-}
 
 }  // namespace
 
@@ -33,7 +22,7 @@ Result<std::unique_ptr<FrameRecorder>> FrameRecorder::Create(const fs::path& tak
   recorder->take_dir_ = take_dir;
   recorder->wait_when_full_ = wait_when_full;
   for (const CameraId& id : camera_ids) {
-    const std::string folder = SafeFolderName(id.str());
+    const std::string folder = FrameFolderName(id);
     std::error_code ec;
     fs::create_directories(take_dir / "frames" / folder, ec);
     if (ec) {
@@ -101,30 +90,11 @@ void FrameRecorder::EncodeLoop() {
     std::snprintf(name, sizeof(name), "%08lld.png", static_cast<long long>(frame.sequence));
     const std::string relative = "frames/" + folder + "/" + name;
     Status status;
-    try {
-      const bool deep = BytesPerPixel(frame.format.pixel_format) == 2;
-      cv::Mat mat;
-      if (!deep) {
-        mat = cv::Mat(frame.format.height_px, frame.format.width_px, CV_8UC1,
-                      const_cast<std::uint8_t*>(frame.pixels.data()),
-                      static_cast<std::size_t>(frame.format.stride_bytes));
-      } else {
-        mat.create(frame.format.height_px, frame.format.width_px, CV_16UC1);
-        for (int y = 0; y < frame.format.height_px; ++y) {
-          const std::uint8_t* in = frame.pixels.data() + static_cast<std::size_t>(y) * frame.format.stride_bytes;
-          auto* out = mat.ptr<std::uint16_t>(y);
-          for (int x = 0; x < frame.format.width_px; ++x) {
-            out[x] = static_cast<std::uint16_t>(in[2 * x] | (in[2 * x + 1] << 8));
-          }
-        }
-      }
-      // Run-length strategy: fast, and within 2% of the best on IR frames.
-      if (!cv::imencode(".png", mat, png, {cv::IMWRITE_PNG_COMPRESSION, 1, cv::IMWRITE_PNG_STRATEGY,
-                                           cv::IMWRITE_PNG_STRATEGY_RLE})) {
-        status = IoError("PNG encoding failed for " + relative);
-      }
-    } catch (const cv::Exception& e) {
-      status = IoError("PNG encoding failed for " + relative + ": " + e.what());
+    auto encoded = EncodeFramePng(frame.pixels, frame.format);
+    if (encoded.ok()) {
+      png = std::move(encoded).value();
+    } else {
+      status = encoded.status().WithContext(relative);
     }
     if (status.ok()) {
       std::ofstream out(take_dir_ / relative, std::ios::binary);

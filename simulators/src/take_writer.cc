@@ -11,10 +11,9 @@
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
-#include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include "mocap/calib/rig.h"
+#include "mocap/capture/frame_files.h"
 #include "mocap/core/file_io.h"
 #include "mocap/core/htr.h"
 
@@ -22,50 +21,6 @@ namespace mocap::simulators {
 namespace {
 
 namespace fs = std::filesystem;
-
-// Camera ids are free text (bus paths, serials); folder names keep only
-// characters that are safe everywhere.
-std::string SafeFolderName(const std::string& id) {
-  std::string out = id;
-  for (char& c : out) {
-    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
-                    c == '-' || c == '_' || c == '.';
-    if (!ok) c = '_';
-  }
-  return out.empty() || out == "." || out == ".." ? "camera" : out;
-}
-
-// PNG bytes of one frame (8-bit, or 16-bit holding the format's values).
-Result<std::vector<unsigned char>> EncodePng(const IrImage& image, int compression) {
-  std::vector<unsigned char> png;
-  try {
-    cv::Mat mat;
-    if (image.format == PixelFormat::kGrey8) {
-      mat = cv::Mat(image.height_px, image.width_px, CV_8UC1,
-                    const_cast<std::uint8_t*>(image.data.data()));
-    } else {
-      mat.create(image.height_px, image.width_px, CV_16UC1);
-      for (int y = 0; y < image.height_px; ++y) {
-        const std::uint8_t* in = image.data.data() + static_cast<std::size_t>(y) * image.stride_bytes();
-        auto* out = mat.ptr<std::uint16_t>(y);
-        for (int x = 0; x < image.width_px; ++x) {
-          out[x] = static_cast<std::uint16_t>(in[2 * x] | (in[2 * x + 1] << 8));
-        }
-      }
-    }
-    // Run-length zlib strategy: an IR frame is black with noise; RLE keeps
-    // noise-free frames tiny (about 4 KB at 1280x1024) and noisy ones within
-    // 2% of the best strategy, at level 1's speed (measured on rendered frames).
-    if (!cv::imencode(".png", mat, png,
-                      {cv::IMWRITE_PNG_COMPRESSION, compression, cv::IMWRITE_PNG_STRATEGY,
-                       cv::IMWRITE_PNG_STRATEGY_RLE})) {
-      return InternalError("PNG encoding failed");
-    }
-  } catch (const cv::Exception& e) {
-    return InternalError(std::string("PNG encoding failed: ") + e.what());
-  }
-  return png;
-}
 
 Status WriteBytes(const fs::path& path, const std::vector<unsigned char>& bytes) {
   std::ofstream out(path, std::ios::binary);
@@ -116,7 +71,7 @@ Result<TakeSummary> WriteSimulatedTake(const fs::path& dir, const SimulatedFrame
   }
   const calib::Rig& rig = source.rig();
   std::vector<std::string> camera_folders;
-  for (const auto& camera : rig.cameras) camera_folders.push_back(SafeFolderName(camera.id.str()));
+  for (const auto& camera : rig.cameras) camera_folders.push_back(capture::FrameFolderName(camera.id));
   fs::create_directories(dir, ec);
   if (ec) return IoError("cannot create take folder " + dir.string() + ": " + ec.message());
   if (options.write_frames) {
@@ -188,7 +143,9 @@ Result<TakeSummary> WriteSimulatedTake(const fs::path& dir, const SimulatedFrame
           image_name = fmt::format("frames/{}/{:08d}.png",
                                    camera_folders[static_cast<std::size_t>(frame.timing.camera)],
                                    frame.timing.sequence);
-          auto png = EncodePng(frame.image, options.png_compression);
+          const capture::FrameFormat format{frame.image.width_px, frame.image.height_px,
+                                            frame.image.format, frame.image.stride_bytes()};
+          auto png = capture::EncodeFramePng(frame.image.data, format, options.png_compression);
           if (!png.ok()) {
             record.status = png.status();
             continue;

@@ -8,6 +8,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "mocap/capture/frame_files.h"
 #include "mocap/capture/frame_recorder.h"
 #include "mocap/simulators/props.h"
 #include "mocap/simulators/take_writer.h"
@@ -135,6 +136,17 @@ TEST(ReplayFrameSourceTest, BadIndexNamesFileAndLine) {
   }
   ReplayFrameSource escape(dir, CameraId("c0"), 0, nullptr);
   EXPECT_THAT(escape.Open().message(), HasSubstr("leaves the take folder"));
+}
+
+TEST(FrameFilesTest, FolderNamesAreSafeAndPngsRefuseBadFrames) {
+  EXPECT_EQ(FrameFolderName(CameraId("sim-0")), "sim-0");
+  EXPECT_EQ(FrameFolderName(CameraId("pci-0000:00:14.0-usb-0:1/video0")),
+            "pci-0000_00_14.0-usb-0_1_video0");
+  EXPECT_EQ(FrameFolderName(CameraId("..")), "camera");
+  const std::vector<std::uint8_t> pixels(10, 0);
+  EXPECT_FALSE(EncodeFramePng(pixels, {4, 4, PixelFormat::kGrey8, 4}).ok());  // too few bytes
+  EXPECT_FALSE(EncodeFramePng(pixels, {2, 2, PixelFormat::kGrey8, 2}, 12).ok());
+  EXPECT_TRUE(EncodeFramePng(pixels, {2, 2, PixelFormat::kGrey8, 2}).ok());
 }
 
 }  // namespace
