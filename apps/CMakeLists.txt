@@ -11,7 +11,10 @@ add_executable(mocap
   src/simulate_command.cc
   src/overlay_command.cc
   src/capture_command.cc
-  src/detect_command.cc)
+  src/detect_command.cc
+  src/take_detections.cc
+  src/calibrate_command.cc
+  src/calibrate_intrinsics_command.cc)
 target_include_directories(mocap PRIVATE src)
 target_link_libraries(mocap PRIVATE mocap::core mocap::calib mocap::capture
   mocap::reconstruct mocap::simulators CLI11::CLI11 nlohmann_json::nlohmann_json

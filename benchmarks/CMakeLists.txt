@@ -7,3 +7,4 @@ mocap_add_benchmark(ir_render SOURCES ir_render_benchmark.cc DEPS mocap::simulat
 mocap_add_benchmark(marker_detection SOURCES marker_detection_benchmark.cc DEPS mocap::capture mocap::simulators
   opencv_core opencv_imgproc opencv_features2d)
 mocap_add_benchmark(capture_pipeline SOURCES capture_pipeline_benchmark.cc DEPS mocap::capture mocap::simulators)
+mocap_add_benchmark(calibration SOURCES calibration_benchmark.cc DEPS mocap::calib mocap::simulators)

@@ -7,6 +7,12 @@ if(MOCAP_WERROR)
   list(APPEND MOCAP_WARNING_FLAGS -Werror)
 endif()
 
+# Bind every symbol at load time. Besides being the hardened default, it works
+# around GNU ld 2.40 (Debian 12) emitting an R_X86_64_NONE entry in .rela.plt
+# for executables linking Ceres and OpenCV's calib3d, which the loader's lazy
+# binding rejects ("unexpected PLT reloc type 0x00").
+add_link_options(-Wl,-z,now)
+
 if(MOCAP_SANITIZE)
   add_compile_options(-fsanitize=${MOCAP_SANITIZE} -fno-omit-frame-pointer
                       -fno-sanitize-recover=all)

@@ -17,10 +17,8 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
-#include "mocap/calib/rig.h"
-#include "mocap/capture/pipeline.h"
 #include "mocap/capture/recording.h"
-#include "mocap/capture/replay_source.h"
+#include "take_detections.h"
 
 namespace mocap::apps {
 namespace {
@@ -40,22 +38,6 @@ struct DetectArgs {
 int Fail(const Status& status) {
   std::cerr << "mocap detect: error: " << status.ToString() << "\n";
   return 1;
-}
-
-// Frame rate and sync mode the take was made with (simulated takes say so
-// in take.json); defaults otherwise.
-void ReadTiming(const fs::path& take, double& fps, capture::SyncMode& sync) {
-  fps = 120.0;
-  sync = capture::SyncMode::kHardwareTrigger;
-  std::ifstream in(take / "take.json");
-  if (!in) return;
-  const auto json = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
-  if (json.is_discarded() || !json.contains("timing")) return;
-  const auto& timing = json["timing"];
-  if (timing.contains("frame_rate_hz") && timing["frame_rate_hz"].is_number()) {
-    fps = timing["frame_rate_hz"].get<double>();
-  }
-  if (timing.contains("sync") && timing["sync"] == "free") sync = capture::SyncMode::kFreeRunning;
 }
 
 using TruthMap = std::map<std::pair<std::string, std::int64_t>, std::vector<Eigen::Vector2d>>;
@@ -89,59 +71,19 @@ Result<TruthMap> ReadTruth(const fs::path& path) {
 
 int RunDetect(const DetectArgs& args) {
   const fs::path take(args.take);
-  auto listed = capture::ListReplayCameras(take);
-  if (!listed.ok()) return Fail(listed.status());
-  // Session order: the rig's when the take has one, else as listed.
-  std::vector<CameraId> ids = listed.value();
-  if (fs::exists(take / "rig.yaml")) {
-    auto rig = calib::ReadRig(take / "rig.yaml");
-    if (!rig.ok()) return Fail(rig.status());
-    ids.clear();
-    for (const auto& camera : rig.value().cameras) {
-      if (std::find(listed.value().begin(), listed.value().end(), camera.id) != listed.value().end()) {
-        ids.push_back(camera.id);
-      }
-    }
-  }
-  double fps = 120.0;
-  capture::SyncMode sync = capture::SyncMode::kHardwareTrigger;
-  ReadTiming(take, fps, sync);
-
-  auto epoch = std::make_shared<capture::SharedEpoch>();
-  const HostTime origin = epoch->Get();
-  std::vector<std::unique_ptr<capture::FrameSource>> cameras;
-  for (std::size_t c = 0; c < ids.size(); ++c) {
-    cameras.push_back(std::make_unique<capture::ReplayFrameSource>(
-        take, ids[c], static_cast<int>(c), epoch, capture::ReplayPacing::kAsFastAsPossible));
-  }
-  capture::PipelineOptions options;
-  options.sync.frame_rate_hz = fps;
-  options.sync.mode = sync;
-  options.simulated_time = true;
+  capture::DetectorOptions detector;
   if (args.threshold_dn > 0) {
-    options.detector.threshold_mode = capture::ThresholdMode::kFixed;
-    options.detector.threshold_dn = args.threshold_dn;
+    detector.threshold_mode = capture::ThresholdMode::kFixed;
+    detector.threshold_dn = args.threshold_dn;
   }
-  options.detector.min_area_px = args.min_area_px;
-  options.detector.min_roundness = args.min_roundness;
-  options.detector.split_merged_blobs = args.split;
-  std::vector<capture::FrameSet> sets;
-  auto pipeline = capture::CapturePipeline::Create(std::move(cameras), options,
-                                                   [&sets](const capture::FrameSet& set) {
-                                                     sets.push_back(set);
-                                                     return Status::Ok();
-                                                   });
-  if (!pipeline.ok()) return Fail(pipeline.status());
-  if (Status s = (*pipeline)->Start(); !s.ok()) return Fail(s);
-  while (!(*pipeline)->finished()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  (*pipeline)->Stop();
-  const capture::PipelineStats stats = (*pipeline)->Stats();
-  for (std::size_t c = 0; c < stats.cameras.size(); ++c) {
-    if (!stats.cameras[c].error.empty()) {
-      std::cerr << "mocap detect: camera " << ids[c] << ": " << stats.cameras[c].error << "\n";
-    }
-  }
-  if (Status s = capture::WriteDetectionsCsv(args.out, sets, ids, origin); !s.ok()) return Fail(s);
+  detector.min_area_px = args.min_area_px;
+  detector.min_roundness = args.min_roundness;
+  detector.split_merged_blobs = args.split;
+  auto detected = DetectTakeFrames(take, detector);
+  if (!detected.ok()) return Fail(detected.status());
+  const std::vector<capture::FrameSet>& sets = detected->sets;
+  const std::vector<CameraId>& ids = detected->cameras;
+  if (Status s = capture::WriteDetectionsCsv(args.out, sets, ids, detected->origin); !s.ok()) return Fail(s);
   std::int64_t blobs = 0;
   std::int64_t frames = 0;
   for (const auto& set : sets) {

@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 
 #include "analysis_commands.h"
+#include "calibrate_command.h"
 #include "capture_command.h"
 #include "detect_command.h"
 #include "dtw_command.h"
@@ -30,6 +31,7 @@ int main(int argc, char** argv) {
   mocap::apps::AddOverlayCommand(app, &exit_code);
   mocap::apps::AddCaptureCommand(app, &exit_code);
   mocap::apps::AddDetectCommand(app, &exit_code);
+  mocap::apps::AddCalibrateCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

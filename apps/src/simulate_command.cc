@@ -2,10 +2,11 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <optional>
-#include <filesystem>
 #include <string>
 #include <system_error>
 
@@ -52,6 +53,9 @@ struct SimulateArgs {
   bool frames = true;
   bool frames_explicit = false;  // --frames given: the size check only warns
   int threads = 0;
+  bool detections = false;
+  double detection_noise_px = 0.1;
+  double outlier_fraction = 0.0;
   std::string command_line;
 };
 
@@ -176,6 +180,14 @@ int RunSimulate(const SimulateArgs& args) {
     track = std::move(made).value();
     truth.description = "wand waved through the volume";
     truth.wand_marker_positions_m = wand.marker_positions_m;
+  } else if (args.scene == "marker") {
+    WandOptions wand;
+    wand.duration_s = args.seconds > 0 ? args.seconds : 20.0;
+    wand.seed = args.seed;
+    auto made = MakeSingleMarkerTrack(wand);
+    if (!made.ok()) return Fail(made.status());
+    track = std::move(made).value();
+    truth.description = "one marker waved through the volume";
   } else if (args.scene == "lframe") {
     LFrameOptions lframe;
     lframe.duration_s = args.seconds > 0 ? args.seconds : 1.0;
@@ -185,6 +197,7 @@ int RunSimulate(const SimulateArgs& args) {
     truth.description = "L-frame on the floor";
     truth.world_from_lframe = lframe.world_from_lframe;
     truth.lframe_markers_in_lframe_m = lframe.markers_in_lframe_m;
+    truth.lframe_marker_lift_m = lframe.frame_thickness_m + 0.5 * lframe.marker_diameter_m;
   } else {
     Motion motion;
     RigidTransform world_from_motion;
@@ -272,15 +285,22 @@ int RunSimulate(const SimulateArgs& args) {
   TakeWriteOptions write;
   write.write_frames = args.frames;
   write.threads = args.threads;
+  write.detections.write = args.detections;
+  write.detections.noise_px = args.detection_noise_px;
+  write.detections.outlier_fraction = args.outlier_fraction;
+  write.detections.seed = args.seed;
   auto summary = WriteSimulatedTake(args.out, frames, truth, write);
   if (!summary.ok()) return Fail(summary.status());
   const double elapsed_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   const TakeSummary& s = summary.value();
   std::cout << fmt::format(
-      "wrote {}: {} frames ({} dropped), {} 2-D observations, {} images ({:.1f} MB) in {:.1f} s\n",
+      "wrote {}: {} frames ({} dropped), {} 2-D observations, {} images ({:.1f} MB){} in {:.1f} "
+      "s\n",
       args.out, s.frames, s.dropped, s.observations, s.images_written,
-      static_cast<double>(s.image_bytes) / 1e6, elapsed_s);
+      static_cast<double>(s.image_bytes) / 1e6,
+      args.detections ? fmt::format(", {} detections ({} outliers)", s.detections, s.outliers) : "",
+      elapsed_s);
   return 0;
 }
 
@@ -292,8 +312,10 @@ void AddSimulateCommand(CLI::App& app, int* exit_code) {
       "simulate",
       "Film a virtual scene (wand, L-frame or performer) with a virtual IR camera rig and write "
       "a take folder: rig.yaml, frames.csv (timing), truth_2d.csv (per-camera 2-D truth), "
-      "markers.csv (3-D truth), frames/ (PNG images), and for a performer motion.htr and "
-      "labels.csv. Deterministic for a given --seed. See README.md#simulated-takes.");
+      "markers.csv (3-D truth), frames/ (PNG images), wand.yaml or lframe.yaml (the prop's "
+      "geometry), optionally detections.csv (simulated 2-D detections), and for a performer "
+      "motion.htr and labels.csv. Deterministic for a given --seed. See "
+      "README.md#simulated-takes.");
   auto* rig = cmd->add_option("--rig", args->rig_path, "rig file (YAML, as calibration writes it)")
                   ->check(CLI::ExistingFile);
   auto* default_rig =
@@ -307,9 +329,10 @@ void AddSimulateCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--resolution", args->resolution,
                   "image size of the built-in rig's cameras, pixels (1280x1024, 640x480, 320x240, ...)")
       ->capture_default_str();
-  cmd->add_option("--scene", args->scene, "what is filmed: wand, lframe or performer")
+  cmd->add_option("--scene", args->scene,
+                  "what is filmed: wand, marker (one waved marker, for `calibrate points`), lframe or performer")
       ->required()
-      ->check(CLI::IsMember({"wand", "lframe", "performer"}));
+      ->check(CLI::IsMember({"wand", "marker", "lframe", "performer"}));
   auto* motion = cmd->add_option("--motion", args->motion_path,
                                  "performer: drive it with this motion (.htr, .bvh, .amc with "
                                  "--skeleton); it is stood upright and centred in the volume")
@@ -324,7 +347,7 @@ void AddSimulateCommand(CLI::App& app, int* exit_code) {
       ->check(CLI::Range(1.0, 2.3))
       ->capture_default_str();
   cmd->add_option("--seconds", args->seconds,
-                  "seconds to film (default: wand 20, lframe 1, performer the whole motion)")
+                  "seconds to film (default: wand and marker 20, lframe 1, performer the whole motion)")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--fps", args->fps, "camera frame rate, Hz")
       ->check(CLI::Range(1.0, 1000.0))
@@ -372,6 +395,34 @@ void AddSimulateCommand(CLI::App& app, int* exit_code) {
                     "--frames), or only timing and 2-D truth");
   cmd->add_option("--threads", args->threads, "rendering threads (default: all cores)")
       ->check(CLI::Range(0, 256));
+  auto* detections = cmd->add_flag(
+      "--detections", args->detections,
+      "also write detections.csv: simulated marker detections (each visible marker's true centre "
+      "plus noise) in the 2-D detection CSV (as `mocap calibrate wand --detections` reads)");
+  // Range checks with messages that say what the value means.
+  const auto in_range = [](const char* what, double lo, double hi) {
+    return CLI::Validator(
+        [what, lo, hi](std::string& text) -> std::string {
+          char* end = nullptr;
+          const double v = std::strtod(text.c_str(), &end);
+          if (end == text.c_str() || *end != '\0' || !(v >= lo && v <= hi)) {
+            return fmt::format("{} must be between {:g} and {:g}, got '{}'", what, lo, hi, text);
+          }
+          return "";
+        },
+        fmt::format("{:g}-{:g}", lo, hi));
+  };
+  cmd->add_option("--detection-noise-px", args->detection_noise_px,
+                  "with --detections: standard deviation of the detection noise per axis, pixels")
+      ->check(in_range("the detection noise (pixels)", 0.0, 10.0))
+      ->needs(detections)
+      ->capture_default_str();
+  cmd->add_option("--outlier-fraction", args->outlier_fraction,
+                  "with --detections: share of detections that are outliers (half moved 3-30 px, "
+                  "half replaced by a spurious blob anywhere in the image)")
+      ->check(in_range("the outlier fraction (a share of the detections)", 0.0, 1.0))
+      ->needs(detections)
+      ->capture_default_str();
   cmd->callback([args, exit_code, cmd, default_rig, rig, frames_flag] {
     args->frames_explicit = frames_flag->count() > 0 && args->frames;
     if (rig->count() == 0 && default_rig->count() == 0) {

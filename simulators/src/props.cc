@@ -151,6 +151,21 @@ Result<SceneTrack> MakeWandTrack(const WandOptions& options) {
   return track;
 }
 
+Result<SceneTrack> MakeSingleMarkerTrack(const WandOptions& options) {
+  auto wand = MakeWandTrack(options);
+  if (!wand.ok()) return wand.status();
+  const SceneTrack& full = wand.value();
+  SceneTrack track;
+  track.kind = "marker";
+  track.marker_names = {"marker-0"};
+  track.marker_diameter_m = {full.marker_diameter_m.front()};
+  track.sample_rate_hz = full.sample_rate_hz;
+  track.num_samples = full.num_samples;
+  track.marker_in_world_m.reserve(static_cast<std::size_t>(full.num_samples));
+  for (int s = 0; s < full.num_samples; ++s) track.marker_in_world_m.push_back(full.MarkerAt(s, 0));
+  return track;
+}
+
 Status ValidateLFrameOptions(const LFrameOptions& options) {
   const auto& markers = options.markers_in_lframe_m;
   if (markers.size() < 3) {

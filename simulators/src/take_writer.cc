@@ -13,7 +13,9 @@
 #include <nlohmann/json.hpp>
 
 #include "mocap/calib/rig.h"
+#include "mocap/calib/wand.h"
 #include "mocap/capture/frame_files.h"
+#include "mocap/capture/recording.h"
 #include "mocap/core/file_io.h"
 #include "mocap/core/htr.h"
 
@@ -53,6 +55,152 @@ struct FrameRecord {
   Status status;
 };
 
+// SplitMix64's finaliser: a good 64-bit mix.
+std::uint64_t Mix(std::uint64_t z) {
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+// SplitMix64 with Box-Muller: the same numbers on every platform (the
+// standard distributions are implementation-defined).
+class DetectionRng {
+ public:
+  explicit DetectionRng(std::uint64_t seed) : state_(seed) {}
+  std::uint64_t Next() { return Mix(state_ += 0x9E3779B97F4A7C15ull); }
+  double Uniform() { return static_cast<double>(Next() >> 11) * 0x1.0p-53; }  // [0, 1)
+  double Uniform(double lo, double hi) { return lo + (hi - lo) * Uniform(); }
+  double Gaussian() {
+    const double u = 1.0 - Uniform();  // (0, 1]: log is finite
+    return std::sqrt(-2.0 * std::log(u)) * std::cos(2.0 * M_PI * Uniform());
+  }
+
+ private:
+  std::uint64_t state_;
+};
+
+// One delivered frame's simulated detections and timing.
+struct DetectedFrame {
+  int camera = 0;
+  std::int64_t slot = 0;       // exposure slot = frame-set index
+  double slot_offset_s = 0.0;  // |mid-exposure - slot instant|, to settle collisions
+  double exposure_start_host_s = 0.0;
+  capture::FrameDetections detections;
+  std::int64_t outliers = 0;
+};
+
+// A blob as the detector would report a disc of `radius_px` whose centre
+// pixel gets `signal_dn` (DN of the format): plausible, not rendered.
+capture::Blob MakeBlob(const Eigen::Vector2d& centre_px, double radius_px, double signal_dn,
+                       double max_dn, double psf_sigma_px) {
+  capture::Blob blob;
+  blob.centroid_px = centre_px;
+  const double r = std::max(radius_px, 0.5) + psf_sigma_px;  // the PSF widens the lit area
+  blob.area_px = static_cast<float>(std::max(1.0, M_PI * r * r));
+  blob.roundness = 1.0f;  // the renderer draws round discs
+  blob.peak = static_cast<float>(std::min(signal_dn, max_dn));
+  blob.sum = static_cast<float>(std::min(signal_dn, max_dn) * M_PI * std::max(radius_px, 0.5) *
+                                std::max(radius_px, 0.5));
+  return blob;
+}
+
+Eigen::Vector2d ClampToImage(const Eigen::Vector2d& p, const calib::CameraModel& model) {
+  return {std::clamp(p.x(), -0.5, model.width_px() - 0.5 - 1e-6),
+          std::clamp(p.y(), -0.5, model.height_px() - 0.5 - 1e-6)};
+}
+
+// Noisy blobs (and outliers) for the markers of one frame, in raster order.
+void SimulateDetections(const SimulatedFrame& frame, const calib::CameraModel& model,
+                        const RenderOptions& render, const TakeWriteOptions::DetectionNoise& noise,
+                        std::uint64_t frame_seed, DetectedFrame& out) {
+  DetectionRng rng(frame_seed);
+  const double scale = std::ldexp(1.0, BitsPerPixel(render.format) - 8);
+  const double max_dn = std::ldexp(1.0, BitsPerPixel(render.format)) - 1.0;
+  out.detections.blobs.clear();
+  out.outliers = 0;
+  for (const MarkerTruth2d& m : frame.truth.markers) {
+    const double signal_dn =
+        render.brightness_at_1m_dn * scale / std::max(1e-6, m.depth_m * m.depth_m);
+    Eigen::Vector2d centre_px =
+        m.centre_px + noise.noise_px * Eigen::Vector2d(rng.Gaussian(), rng.Gaussian());
+    double radius_px = m.radius_px;
+    double brightness_dn = signal_dn;
+    if (rng.Uniform() < noise.outlier_fraction) {
+      ++out.outliers;
+      if (rng.Uniform() < 0.5) {
+        // Moved: a merged or split blob, a partly hidden marker.
+        const double angle = rng.Uniform(0.0, 2.0 * M_PI);
+        const Eigen::Vector2d step =
+            rng.Uniform(3.0, 30.0) * Eigen::Vector2d(std::cos(angle), std::sin(angle));
+        const Eigen::Vector2d moved = m.centre_px + step;
+        centre_px = model.InImage(moved) ? moved : Eigen::Vector2d(m.centre_px - step);
+      } else {
+        // Spurious: a reflection somewhere, the marker itself not seen.
+        centre_px = {rng.Uniform(-0.5, model.width_px() - 0.5),
+                     rng.Uniform(-0.5, model.height_px() - 0.5)};
+        radius_px = rng.Uniform(render.reflection_radius_min_px, render.reflection_radius_max_px);
+        brightness_dn = render.reflection_brightness_dn * scale;
+      }
+    }
+    out.detections.blobs.push_back(MakeBlob(ClampToImage(centre_px, model), radius_px,
+                                            brightness_dn, max_dn, render.psf_sigma_px));
+  }
+  std::sort(out.detections.blobs.begin(), out.detections.blobs.end(),
+            [](const capture::Blob& a, const capture::Blob& b) {
+              return std::pair(a.centroid_px.y(), a.centroid_px.x()) <
+                     std::pair(b.centroid_px.y(), b.centroid_px.x());
+            });
+}
+
+HostTime HostAt(double host_s) {
+  return HostTime(std::chrono::duration_cast<HostClock::duration>(
+      std::chrono::nanoseconds(std::llround(host_s * 1e9))));
+}
+
+// Groups the frames into frame sets by exposure slot, sorted by index, and
+// counts the blobs and outliers kept. A camera with two frames in one slot (a
+// free-running camera slower than nominal) keeps the one nearer the slot's
+// instant.
+std::vector<capture::FrameSet> AssembleFrameSets(std::vector<DetectedFrame>& frames, int cameras,
+                                                 TakeSummary& summary) {
+  std::map<std::int64_t, std::vector<DetectedFrame*>> slots;
+  for (DetectedFrame& f : frames) {
+    auto& slot = slots[f.slot];
+    if (slot.empty()) slot.assign(static_cast<std::size_t>(cameras), nullptr);
+    DetectedFrame*& held = slot[static_cast<std::size_t>(f.camera)];
+    if (held == nullptr || f.slot_offset_s < held->slot_offset_s) held = &f;
+  }
+  std::vector<capture::FrameSet> sets;
+  sets.reserve(slots.size());
+  for (auto& [index, slot] : slots) {
+    capture::FrameSet set;
+    set.index = index;
+    double sum_s = 0.0;
+    int present = 0;
+    for (const DetectedFrame* f : slot) {
+      if (f == nullptr) continue;
+      sum_s += f->exposure_start_host_s;
+      ++present;
+    }
+    const double set_s = sum_s / present;
+    set.time = HostAt(set_s);
+    set.cameras.resize(static_cast<std::size_t>(cameras));
+    for (int c = 0; c < cameras; ++c) {
+      DetectedFrame* f = slot[static_cast<std::size_t>(c)];
+      capture::CameraSlot& out = set.cameras[static_cast<std::size_t>(c)];
+      out.detections.camera = c;
+      if (f == nullptr) continue;
+      out.present = true;
+      out.skew_s = f->exposure_start_host_s - set_s;
+      summary.detections += static_cast<std::int64_t>(f->detections.blobs.size());
+      summary.outliers += f->outliers;
+      out.detections = std::move(f->detections);
+    }
+    sets.push_back(std::move(set));
+  }
+  return sets;
+}
+
 }  // namespace
 
 Result<TakeSummary> WriteSimulatedTake(const fs::path& dir, const SimulatedFrameSource& source,
@@ -62,6 +210,39 @@ Result<TakeSummary> WriteSimulatedTake(const fs::path& dir, const SimulatedFrame
   }
   if (options.write_frames && !source.options().render_images) {
     return InvalidArgumentError("take: frames requested but the source renders no images");
+  }
+  const TakeWriteOptions::DetectionNoise& detection = options.detections;
+  if (detection.write) {
+    if (!(detection.noise_px >= 0.0 && detection.noise_px <= 10.0)) {
+      return InvalidArgumentError("take: detection noise must be 0-10 px");
+    }
+    if (!(detection.outlier_fraction >= 0.0 && detection.outlier_fraction <= 1.0)) {
+      return InvalidArgumentError("take: detection outlier fraction must be 0-1");
+    }
+  }
+  // The prop files are checked before anything is written.
+  const SceneTrack& scene = source.scene();
+  auto prop_diameter_m = [&](const char* kind) {
+    return scene.kind == kind && !scene.marker_diameter_m.empty() ? scene.marker_diameter_m.front()
+                                                                  : 0.014;
+  };
+  std::optional<calib::WandGeometry> wand;
+  if (!truth.wand_marker_positions_m.empty()) {
+    wand.emplace();
+    wand->name = "simulated wand";
+    wand->marker_positions_m = truth.wand_marker_positions_m;
+    wand->marker_diameter_m = prop_diameter_m("wand");
+    MOCAP_RETURN_IF_ERROR(calib::ValidateWandGeometry(*wand).WithContext("take: wand.yaml"));
+  }
+  std::optional<calib::LFrameGeometry> lframe;
+  if (!truth.lframe_markers_in_lframe_m.empty()) {
+    lframe.emplace();
+    lframe->name = "simulated L-frame";
+    for (const Eigen::Vector3d& p : truth.lframe_markers_in_lframe_m) {
+      lframe->markers_m.push_back(p + Eigen::Vector3d(0.0, 0.0, truth.lframe_marker_lift_m));
+    }
+    lframe->marker_diameter_m = prop_diameter_m("lframe");
+    MOCAP_RETURN_IF_ERROR(calib::ValidateLFrameGeometry(*lframe).WithContext("take: lframe.yaml"));
   }
   std::error_code ec;
   if (fs::exists(dir, ec) && !(fs::is_directory(dir, ec) && fs::is_empty(dir, ec))) {
@@ -82,10 +263,11 @@ Result<TakeSummary> WriteSimulatedTake(const fs::path& dir, const SimulatedFrame
   }
 
   MOCAP_RETURN_IF_ERROR(calib::WriteRig(rig, dir / "rig.yaml"));
+  if (wand) MOCAP_RETURN_IF_ERROR(calib::WriteWandGeometry(*wand, dir / "wand.yaml"));
+  if (lframe) MOCAP_RETURN_IF_ERROR(calib::WriteLFrameGeometry(*lframe, dir / "lframe.yaml"));
 
   // 3-D truth at the hardware trigger instants' mid-exposure, one row per
   // present marker.
-  const SceneTrack& scene = source.scene();
   const double fps = source.options().timing.frame_rate_hz;
   const double exposure_s = source.options().timing.exposure_us * 1e-6;
   {
@@ -128,6 +310,7 @@ Result<TakeSummary> WriteSimulatedTake(const fs::path& dir, const SimulatedFrame
   summary.dropped = source.plan().dropped;
   summary.seconds = source.duration_s();
   std::vector<FrameRecord> records(static_cast<std::size_t>(std::min<std::int64_t>(chunk, total)));
+  std::vector<DetectedFrame> detected(detection.write ? static_cast<std::size_t>(total) : 0);
   for (std::int64_t begin = 0; begin < total; begin += chunk) {
     const std::int64_t end = std::min(total, begin + chunk);
     std::atomic<std::int64_t> next{begin};
@@ -159,6 +342,25 @@ Result<TakeSummary> WriteSimulatedTake(const fs::path& dir, const SimulatedFrame
               frame.mid_exposure_host_s, scene.marker_names[static_cast<std::size_t>(m.marker)],
               m.centre_px.x(), m.centre_px.y(), m.radius_px, m.depth_m);
         }
+        if (detection.write) {
+          DetectedFrame& d = detected[static_cast<std::size_t>(i)];
+          const double slot = frame.mid_exposure_host_s * fps;
+          d.camera = frame.timing.camera;
+          d.slot = std::llround(slot);
+          d.slot_offset_s = std::abs(slot - static_cast<double>(d.slot)) / fps;
+          d.exposure_start_host_s = frame.timing.exposure_start_host_s;
+          d.detections.camera = frame.timing.camera;
+          d.detections.sequence = frame.timing.sequence;
+          d.detections.exposure_start = frame.timing.exposure_start_sensor;
+          d.detections.arrival = HostAt(frame.timing.arrival_host_s);
+          // Per camera and sequence, so the numbers do not depend on threads.
+          const std::uint64_t frame_seed =
+              Mix(Mix(Mix(detection.seed) ^ static_cast<std::uint64_t>(frame.timing.camera)) ^
+                  static_cast<std::uint64_t>(frame.timing.sequence));
+          SimulateDetections(frame,
+                             rig.cameras[static_cast<std::size_t>(frame.timing.camera)].model,
+                             source.options().render, detection, frame_seed, d);
+        }
         const double sensor_s =
             std::chrono::duration<double>(frame.timing.exposure_start_sensor.time_since_epoch())
                 .count();
@@ -188,6 +390,14 @@ Result<TakeSummary> WriteSimulatedTake(const fs::path& dir, const SimulatedFrame
   frames_csv.close();
   if (!truth_csv) return IoError("cannot write " + (dir / "truth_2d.csv").string());
   if (!frames_csv) return IoError("cannot write " + (dir / "frames.csv").string());
+  if (detection.write) {
+    const std::vector<capture::FrameSet> sets =
+        AssembleFrameSets(detected, static_cast<int>(rig.cameras.size()), summary);
+    std::vector<CameraId> ids;
+    for (const auto& camera : rig.cameras) ids.push_back(camera.id);
+    MOCAP_RETURN_IF_ERROR(
+        capture::WriteDetectionsCsv(dir / "detections.csv", sets, ids, HostTime{}));
+  }
 
   nlohmann::json take;
   take["format"] = "mocap-sim-take";
@@ -231,15 +441,23 @@ Result<TakeSummary> WriteSimulatedTake(const fs::path& dir, const SimulatedFrame
   }
   take["markers"] = markers;
   if (truth.world_from_lframe) {
-    nlohmann::json lframe = TransformJson(*truth.world_from_lframe);
     nlohmann::json in_lframe = nlohmann::json::array();
     for (const auto& p : truth.lframe_markers_in_lframe_m) {
       in_lframe.push_back(nlohmann::json::array({p.x(), p.y(), p.z()}));
     }
-    take["lframe"] = {{"world_from_lframe", lframe}, {"markers_in_lframe_m", in_lframe}};
+    take["lframe"] = {{"world_from_lframe", TransformJson(*truth.world_from_lframe)},
+                      {"markers_in_lframe_m", in_lframe},
+                      {"marker_lift_m", truth.lframe_marker_lift_m}};
   }
   if (!truth.wand_marker_positions_m.empty()) {
-    take["wand"] = {{"marker_positions_m", truth.wand_marker_positions_m}};
+    take["wand"] = {{"marker_positions_m", truth.wand_marker_positions_m},
+                    {"marker_diameter_m", wand->marker_diameter_m}};
+  }
+  if (detection.write) {
+    take["detections"] = {
+        {"noise_px", detection.noise_px}, {"outlier_fraction", detection.outlier_fraction},
+        {"seed", detection.seed},         {"blobs", summary.detections},
+        {"outliers", summary.outliers},   {"host_time_origin_s", 0.0}};
   }
   take["counts"] = {{"frames", summary.frames},
                     {"dropped", summary.dropped},
@@ -250,6 +468,9 @@ Result<TakeSummary> WriteSimulatedTake(const fs::path& dir, const SimulatedFrame
   if (truth.motion) files["motion"] = "motion.htr";
   if (!truth.labels.empty()) files["labels"] = "labels.csv";
   if (!truth.repetitions.empty()) files["repetitions"] = "repetitions.csv";
+  if (wand) files["wand"] = "wand.yaml";
+  if (lframe) files["lframe"] = "lframe.yaml";
+  if (detection.write) files["detections"] = "detections.csv";
   take["files"] = files;
   MOCAP_RETURN_IF_ERROR(WriteFileAtomically(dir / "take.json", take.dump(2) + "\n"));
   return summary;

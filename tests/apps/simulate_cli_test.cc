@@ -47,9 +47,10 @@ const std::string kSmallRig = "--default-rig --cameras 3 --resolution 320x240 ";
 TEST(SimulateCliTest, HelpDocumentsEveryOptionWithUnits) {
   const CommandResult run = Mocap("simulate --help");
   ASSERT_EQ(run.exit_code, 0) << run.output;
-  for (const char* option : {"--rig", "--default-rig", "--scene", "--motion", "--routine",
-                             "--seconds", "--fps", "--sync", "--noise", "--seed", "--out",
-                             "--frames", "--no-frames", "--exposure-us", "--bits"}) {
+  for (const char* option :
+       {"--rig", "--default-rig", "--scene", "--motion", "--routine", "--seconds", "--fps",
+        "--sync", "--noise", "--seed", "--out", "--frames", "--no-frames", "--exposure-us",
+        "--bits", "--detections", "--detection-noise-px", "--outlier-fraction"}) {
     EXPECT_THAT(run.stdout_text, HasSubstr(option));
   }
   EXPECT_THAT(run.stdout_text, HasSubstr("Hz"));
@@ -177,6 +178,55 @@ TEST(SimulateCliTest, ARigFileRoundTripsThroughATake) {
   ASSERT_EQ(run.exit_code, 0) << run.output;
   EXPECT_EQ(Slurp(dir / "a" / "rig.yaml"), Slurp(dir / "b" / "rig.yaml"));
   EXPECT_EQ(Slurp(dir / "a" / "truth_2d.csv"), Slurp(dir / "b" / "truth_2d.csv"));
+}
+
+TEST(SimulateCliTest, WritesPropFilesAndSimulatedDetections) {
+  const fs::path dir = TempDir() / "detections";
+  fs::remove_all(dir);
+  CommandResult run = Mocap("simulate " + kSmallRig +
+                            "--scene wand --seconds 0.2 --fps 50 --no-frames --detections "
+                            "--detection-noise-px 0.1 --outlier-fraction 0.05 --out " +
+                            ShellQuote(dir / "wand"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  EXPECT_THAT(run.stdout_text, HasSubstr("detections"));
+  auto take = TakeJson(dir / "wand");
+  EXPECT_EQ(take["files"]["detections"], "detections.csv");
+  EXPECT_EQ(take["files"]["wand"], "wand.yaml");
+  EXPECT_EQ(take["detections"]["noise_px"], 0.1);
+  const std::string csv = Slurp(dir / "wand" / "detections.csv");
+  EXPECT_THAT(csv, ::testing::StartsWith("frame,camera,x_px,y_px,"));
+  EXPECT_GT(std::count(csv.begin(), csv.end(), '\n'), 20);
+  EXPECT_THAT(Slurp(dir / "wand" / "wand.yaml"), HasSubstr("marker_positions_mm: [0, 200, 500]"));
+
+  run = Mocap("simulate " + kSmallRig + "--scene lframe --seconds 0.02 --no-frames --out " +
+              ShellQuote(dir / "lframe"));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  take = TakeJson(dir / "lframe");
+  EXPECT_EQ(take["files"]["lframe"], "lframe.yaml");
+  EXPECT_FALSE(take["files"].contains("detections"));
+  EXPECT_FALSE(fs::exists(dir / "lframe" / "detections.csv"));
+  // Marker centres 10 mm frame + 7 mm radius above the floor.
+  EXPECT_THAT(Slurp(dir / "lframe" / "lframe.yaml"), HasSubstr("[0, 0, 17], [200, 0, 17]"));
+}
+
+TEST(SimulateCliTest, BadDetectionOptionsGetAClearError) {
+  const fs::path dir = TempDir() / "detection_errors";
+  fs::remove_all(dir);
+  const std::string common = "simulate " + kSmallRig + "--scene wand --seconds 0.05 --no-frames ";
+  CommandResult run =
+      Mocap(common + "--detections --outlier-fraction 2 --out " + ShellQuote(dir / "a"));
+  EXPECT_NE(run.exit_code, 0);
+  EXPECT_THAT(run.output, HasSubstr("--outlier-fraction"));
+  EXPECT_THAT(run.output, HasSubstr("between 0 and 1, got '2'"));
+  run = Mocap(common + "--detections --detection-noise-px -0.5 --out " + ShellQuote(dir / "b"));
+  EXPECT_NE(run.exit_code, 0);
+  EXPECT_THAT(run.output, HasSubstr("--detection-noise-px"));
+  run = Mocap(common + "--outlier-fraction 0.1 --out " + ShellQuote(dir / "c"));
+  EXPECT_NE(run.exit_code, 0);
+  EXPECT_THAT(run.output, HasSubstr("--detections"));
+  EXPECT_FALSE(fs::exists(dir / "a"));
+  EXPECT_FALSE(fs::exists(dir / "b"));
+  EXPECT_FALSE(fs::exists(dir / "c"));
 }
 
 }  // namespace

@@ -1,2 +1,11 @@
 mocap_add_test(calib camera_model SOURCES camera_model_test.cc DEPS mocap::calib)
 mocap_add_test(calib rig SOURCES rig_test.cc DEPS mocap::calib)
+mocap_add_test(calib geometry SOURCES geometry_test.cc DEPS mocap::calib)
+mocap_add_test(calib wand SOURCES wand_test.cc DEPS mocap::calib)
+mocap_add_test(calib wand_identification SOURCES wand_identification_test.cc DEPS mocap::calib)
+mocap_add_test(calib intrinsic_calibration SOURCES intrinsic_calibration_test.cc
+  DEPS mocap::calib opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d opencv_aruco)
+mocap_add_test(calib floor SOURCES floor_test.cc DEPS mocap::calib)
+mocap_add_test(calib calibration_report SOURCES calibration_report_test.cc DEPS mocap::calib nlohmann_json::nlohmann_json)
+mocap_add_test(calib rig_calibration SOURCES rig_calibration_test.cc DEPS mocap::calib mocap::simulators)
+mocap_add_test(calib observations SOURCES observations_test.cc DEPS mocap::calib)

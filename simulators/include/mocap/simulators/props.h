@@ -37,6 +37,10 @@ Status ValidateWandOptions(const WandOptions& options);
 // is not modelled.
 Result<SceneTrack> MakeWandTrack(const WandOptions& options = {});
 
+// One marker (or LED) waved like the wand, for single-marker calibration:
+// the wand's path with only its first marker, named "marker-0".
+Result<SceneTrack> MakeSingleMarkerTrack(const WandOptions& options = {});
+
 struct LFrameOptions {
   // Marker centres in the L-frame's own frame (x along the long arm, y along
   // the short arm, z up from the floor), metres. The default: the corner,

@@ -19,4 +19,11 @@ CommandResult RunCommand(const std::string& binary, const std::string& args);
 // 'path' quoted for the shell.
 std::string ShellQuote(const std::filesystem::path& path);
 
+// A fresh, empty folder under the temporary directory for one test
+// ("<name>_<pid>"), removed first if a previous run left it.
+std::filesystem::path ScratchDir(const std::string& name);
+
+// The whole file as bytes; empty when it cannot be read.
+std::string ReadFileText(const std::filesystem::path& path);
+
 }  // namespace mocap::testing

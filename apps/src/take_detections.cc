@@ -1,0 +1,165 @@
+#include "take_detections.h"
+
+#include <algorithm>
+#include <chrono>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "mocap/calib/rig.h"
+#include "mocap/capture/pipeline.h"
+#include "mocap/capture/recording.h"
+#include "mocap/capture/replay_source.h"
+
+namespace mocap::apps {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Frame rate and sync mode the take was made with (simulated takes say so
+// in take.json); defaults otherwise.
+void ReadTiming(const fs::path& take, double& fps, capture::SyncMode& sync) {
+  fps = 120.0;
+  sync = capture::SyncMode::kHardwareTrigger;
+  std::ifstream in(take / "take.json");
+  if (!in) return;
+  const auto json = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
+  if (json.is_discarded() || !json.contains("timing")) return;
+  const auto& timing = json["timing"];
+  if (timing.contains("frame_rate_hz") && timing["frame_rate_hz"].is_number()) {
+    fps = timing["frame_rate_hz"].get<double>();
+  }
+  if (timing.contains("sync") && timing["sync"] == "free") sync = capture::SyncMode::kFreeRunning;
+}
+
+}  // namespace
+
+Result<std::vector<CameraId>> TakeCameraOrder(const fs::path& take) {
+  auto listed = capture::ListReplayCameras(take);
+  if (!listed.ok()) return listed.status();
+  if (!fs::exists(take / "rig.yaml")) return listed.value();
+  auto rig = calib::ReadRig(take / "rig.yaml");
+  if (!rig.ok()) return rig.status();
+  std::vector<CameraId> ids;
+  for (const auto& camera : rig.value().cameras) {
+    if (std::find(listed.value().begin(), listed.value().end(), camera.id) != listed.value().end()) {
+      ids.push_back(camera.id);
+    }
+  }
+  return ids;
+}
+
+Result<TakeDetections> DetectTakeFrames(const fs::path& take, const capture::DetectorOptions& detector) {
+  auto order = TakeCameraOrder(take);
+  if (!order.ok()) return order.status();
+  TakeDetections out;
+  out.cameras = order.value();
+  out.source = (take / "frames").string() + " (marker detector)";
+  double fps = 120.0;
+  capture::SyncMode sync = capture::SyncMode::kHardwareTrigger;
+  ReadTiming(take, fps, sync);
+
+  auto epoch = std::make_shared<capture::SharedEpoch>();
+  out.origin = epoch->Get();
+  std::vector<std::unique_ptr<capture::FrameSource>> cameras;
+  for (std::size_t c = 0; c < out.cameras.size(); ++c) {
+    cameras.push_back(std::make_unique<capture::ReplayFrameSource>(
+        take, out.cameras[c], static_cast<int>(c), epoch, capture::ReplayPacing::kAsFastAsPossible));
+  }
+  capture::PipelineOptions options;
+  options.sync.frame_rate_hz = fps;
+  options.sync.mode = sync;
+  options.simulated_time = true;
+  options.detector = detector;
+  std::vector<capture::FrameSet>* sets = &out.sets;
+  auto pipeline = capture::CapturePipeline::Create(std::move(cameras), options,
+                                                   [sets](const capture::FrameSet& set) {
+                                                     sets->push_back(set);
+                                                     return Status::Ok();
+                                                   });
+  if (!pipeline.ok()) return pipeline.status();
+  if (Status s = (*pipeline)->Start(); !s.ok()) return s;
+  while (!(*pipeline)->finished()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  (*pipeline)->Stop();
+  const capture::PipelineStats stats = (*pipeline)->Stats();
+  for (std::size_t c = 0; c < stats.cameras.size(); ++c) {
+    if (!stats.cameras[c].error.empty()) {
+      return IoError("camera " + out.cameras[c].str() + ": " + stats.cameras[c].error);
+    }
+  }
+  return out;
+}
+
+Result<TakeDetections> LoadDetectionsCsv(const fs::path& csv, std::span<const CameraId> cameras) {
+  TakeDetections out;
+  out.cameras.assign(cameras.begin(), cameras.end());
+  out.source = csv.string();
+  auto sets = capture::ReadDetectionsCsv(csv, cameras, out.origin);
+  if (!sets.ok()) return sets.status();
+  out.sets = std::move(sets).value();
+  return out;
+}
+
+Result<TakeDetections> LoadTakeDetections(const fs::path& take, const capture::DetectorOptions& detector) {
+  if (fs::exists(take / "detections.bin")) {
+    auto reader = capture::RecordingReader::Open(take);
+    if (!reader.ok()) return reader.status();
+    TakeDetections out;
+    for (const auto& camera : (*reader)->session().cameras) out.cameras.push_back(camera.id);
+    out.origin = (*reader)->session().start;
+    out.source = (take / "detections.bin").string();
+    auto sets = (*reader)->ReadAll();
+    if (!sets.ok()) return sets.status();
+    out.sets = std::move(sets).value();
+    return out;
+  }
+  if (fs::exists(take / "detections.csv")) {
+    std::vector<CameraId> ids;
+    if (fs::exists(take / "rig.yaml")) {
+      auto rig = calib::ReadRig(take / "rig.yaml");
+      if (!rig.ok()) return rig.status();
+      for (const auto& camera : rig.value().cameras) ids.push_back(camera.id);
+    } else {
+      return NotFoundError((take / "detections.csv").string() +
+                           ": the take has no rig.yaml naming its cameras; pass --detections with --intrinsics");
+    }
+    return LoadDetectionsCsv(take / "detections.csv", ids);
+  }
+  if (fs::exists(take / "frames.csv")) return DetectTakeFrames(take, detector);
+  return NotFoundError(take.string() +
+                       ": no detections.bin, detections.csv or frames.csv: not a take folder with 2-D data");
+}
+
+Result<std::vector<calib::BlobFrame>> ToBlobFrames(const TakeDetections& detections,
+                                                   std::span<const CameraId> rig_ids) {
+  std::vector<int> index_of_slot;
+  for (const CameraId& id : detections.cameras) {
+    auto it = std::find(rig_ids.begin(), rig_ids.end(), id);
+    if (it == rig_ids.end()) {
+      return FailedPreconditionError("camera " + id.str() + " of " + detections.source +
+                                     " is not in the rig; the rig and the take disagree on cameras");
+    }
+    index_of_slot.push_back(static_cast<int>(it - rig_ids.begin()));
+  }
+  std::vector<calib::BlobFrame> frames;
+  frames.reserve(detections.sets.size());
+  for (const capture::FrameSet& set : detections.sets) {
+    calib::BlobFrame frame;
+    frame.frame = set.index;
+    for (std::size_t c = 0; c < set.cameras.size() && c < index_of_slot.size(); ++c) {
+      const capture::CameraSlot& slot = set.cameras[c];
+      if (!slot.present) continue;
+      calib::CameraBlobs view;
+      view.camera = index_of_slot[c];
+      for (const capture::Blob& blob : slot.detections.blobs) view.blobs_px.push_back(blob.centroid_px);
+      frame.views.push_back(std::move(view));
+    }
+    frames.push_back(std::move(frame));
+  }
+  return frames;
+}
+
+}  // namespace mocap::apps

@@ -1,0 +1,50 @@
+// The 2-D detections of a take, wherever they are: a capture recording
+// (detections.bin), a detections CSV, or a take's frames run through the
+// marker detector; and their form for calibration.
+#pragma once
+
+#include <filesystem>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "mocap/calib/observations.h"
+#include "mocap/capture/detection.h"
+#include "mocap/capture/marker_detector.h"
+#include "mocap/core/ids.h"
+#include "mocap/core/status.h"
+#include "mocap/core/time.h"
+
+namespace mocap::apps {
+
+struct TakeDetections {
+  std::vector<CameraId> cameras;          // session order: slot i is cameras[i]
+  std::vector<capture::FrameSet> sets;
+  HostTime origin;                        // host times are relative to this
+  std::string source;                     // what was read, for messages
+};
+
+// Camera order of a take folder: its rig.yaml's where there is one (only
+// cameras with frames), else as the frames list them.
+Result<std::vector<CameraId>> TakeCameraOrder(const std::filesystem::path& take);
+
+// Runs the detector and synchroniser over a take's frames (frames.csv +
+// PNGs), as fast as possible, at the take's rate and sync mode.
+Result<TakeDetections> DetectTakeFrames(const std::filesystem::path& take,
+                                        const capture::DetectorOptions& detector);
+
+// detections.bin (a capture recording), else detections.csv, else the
+// frames through the detector.
+Result<TakeDetections> LoadTakeDetections(const std::filesystem::path& take,
+                                          const capture::DetectorOptions& detector = {});
+
+// A detections CSV whose camera ids must be among `cameras`.
+Result<TakeDetections> LoadDetectionsCsv(const std::filesystem::path& csv,
+                                         std::span<const CameraId> cameras);
+
+// Blob centroids per frame set and camera, camera indices into `rig_ids`
+// (cameras of the detections that the rig lacks are an error naming them).
+Result<std::vector<calib::BlobFrame>> ToBlobFrames(const TakeDetections& detections,
+                                                   std::span<const CameraId> rig_ids);
+
+}  // namespace mocap::apps

@@ -1,0 +1,365 @@
+// Rig calibration against the simulator's ground truth: the virtual rig
+// filming the simulated wand wave, projected exactly and then given known
+// detection noise and outliers.
+#include "mocap/calib/rig_calibration.h"
+
+#include <cmath>
+#include <random>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "mocap/calib/geometry.h"
+#include "mocap/simulators/props.h"
+#include "mocap/simulators/virtual_rig.h"
+
+namespace mocap::calib {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kNoisePx = 0.1;  // per axis
+
+struct WandData {
+  Rig truth;
+  WandGeometry wand;
+  std::vector<MarkerObservation> observations;
+  std::vector<bool> displaced;  // per observation: an injected outlier (> 3 px)
+};
+
+struct WandDataOptions {
+  double duration_s = 20.0;
+  double rate_hz = 60.0;
+  double outlier_fraction = 0.0;
+  int sparse_camera = -1;          // keep only `sparse_fraction` of its frames
+  double sparse_fraction = 1.0;
+  int blind_camera = -1;           // sees nothing
+  int single_marker = -1;          // >= 0: only this wand marker, as marker 0
+  std::uint32_t seed = 7;
+};
+
+WandData MakeWandData(const WandDataOptions& o) {
+  WandData data;
+  auto rig = simulators::MakeVirtualRig();
+  EXPECT_TRUE(rig.ok());
+  data.truth = rig.value();
+  simulators::WandOptions wand_options;
+  wand_options.duration_s = o.duration_s;
+  wand_options.seed = o.seed;
+  auto track = simulators::MakeWandTrack(wand_options);
+  EXPECT_TRUE(track.ok());
+  data.wand.marker_positions_m = wand_options.marker_positions_m;
+  std::mt19937 rng(o.seed);
+  std::normal_distribution<double> noise(0.0, kNoisePx);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  simulators::SceneSnapshot snapshot;
+  const int frames = static_cast<int>(o.duration_s * o.rate_hz);
+  for (int f = 0; f < frames; ++f) {
+    track.value().SnapshotAt(f / o.rate_hz, snapshot);
+    for (int c = 0; c < static_cast<int>(data.truth.cameras.size()); ++c) {
+      if (c == o.blind_camera) continue;
+      if (c == o.sparse_camera && unit(rng) > o.sparse_fraction) continue;
+      const RigCamera& camera = data.truth.cameras[static_cast<std::size_t>(c)];
+      for (int m = 0; m < static_cast<int>(snapshot.marker_in_world_m.size()); ++m) {
+        if (o.single_marker >= 0 && m != o.single_marker) continue;
+        const auto pixel = camera.model.Project(camera.cam_from_world * snapshot.marker_in_world_m[static_cast<std::size_t>(m)]);
+        if (!pixel || !camera.model.InImage(*pixel)) continue;
+        Eigen::Vector2d observed = *pixel + Eigen::Vector2d(noise(rng), noise(rng));
+        bool displaced = false;
+        if (unit(rng) < o.outlier_fraction) {
+          const double angle = 2.0 * kPi * unit(rng);
+          const double distance = 3.0 + 27.0 * unit(rng);
+          observed += distance * Eigen::Vector2d(std::cos(angle), std::sin(angle));
+          displaced = true;
+        }
+        data.observations.push_back({f, c, o.single_marker >= 0 ? 0 : m, observed});
+        data.displaced.push_back(displaced);
+      }
+    }
+  }
+  return data;
+}
+
+// Initial cameras: the true models, poses unknown (identity).
+std::vector<RigCamera> Unposed(const Rig& truth) {
+  std::vector<RigCamera> cameras = truth.cameras;
+  for (RigCamera& c : cameras) c.cam_from_world = RigidTransform::Identity();
+  return cameras;
+}
+
+double RotationAngleDeg(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) {
+  return Eigen::AngleAxisd(a.conjugate() * b).angle() * 180.0 / kPi;
+}
+
+struct RigError {
+  double worst_centre_m = 0.0;
+  double worst_angle_deg = 0.0;
+  double scale = 1.0;
+};
+
+// Aligns the solved rig to the truth (rigid, or similarity) by the camera
+// centres and returns the worst camera centre and orientation errors.
+RigError CompareRigs(const Rig& solved, const Rig& truth, bool with_scale) {
+  std::vector<Eigen::Vector3d> a;
+  std::vector<Eigen::Vector3d> b;
+  for (std::size_t c = 0; c < truth.cameras.size(); ++c) {
+    a.push_back(solved.cameras[c].cam_from_world.Inverse().translation_m());
+    b.push_back(truth.cameras[c].cam_from_world.Inverse().translation_m());
+  }
+  const auto align = AlignPoints(a, b, with_scale);
+  EXPECT_TRUE(align.has_value());
+  RigError error;
+  error.scale = align->scale;
+  for (std::size_t c = 0; c < truth.cameras.size(); ++c) {
+    error.worst_centre_m = std::max(error.worst_centre_m, (align->Apply(a[c]) - b[c]).norm());
+    // cam_from_true = cam_from_solved * solved_from_true.
+    const Eigen::Quaterniond solved_rotation =
+        solved.cameras[c].cam_from_world.rotation() * align->rigid.rotation().conjugate();
+    error.worst_angle_deg = std::max(
+        error.worst_angle_deg, RotationAngleDeg(solved_rotation, truth.cameras[c].cam_from_world.rotation()));
+  }
+  return error;
+}
+
+RigSolveOptions QuietOptions() {
+  RigSolveOptions options;
+  options.threads = 2;
+  return options;
+}
+
+TEST(RigCalibration, SixCameraWandWaveMatchesTruth) {
+  const WandData data = MakeWandData({});
+  auto result = CalibrateRigFromWand(Unposed(data.truth), data.observations, data.wand, QuietOptions());
+  ASSERT_TRUE(result.ok()) << result.status().ToString();
+  const RigError error = CompareRigs(result->rig, data.truth, /*with_scale=*/false);
+  EXPECT_LT(error.worst_centre_m, 0.001);
+  EXPECT_LT(error.worst_angle_deg, 0.02);
+  // RMS is per observation over both axes (OpenCV's convention): sqrt(2)
+  // times the per-axis noise, less the few degrees of freedom solved.
+  const double per_axis_rms = result->rms_reprojection_px / std::sqrt(2.0);
+  EXPECT_NEAR(per_axis_rms, kNoisePx, 0.1 * kNoisePx);
+  // The wand length spread and the ray error of free triangulation are set
+  // by the detection noise (0.1 px is about 0.7 mm at 5 m for these
+  // wide-angle cameras): the solved rig must do as well as the true rig on
+  // the same detections.
+  const PropFigures floor = MeasurePropFigures(data.truth, data.observations, &data.wand);
+  ASSERT_TRUE(result->wand_length_std_mm.has_value());
+  ASSERT_TRUE(floor.wand_length_std_mm.has_value());
+  EXPECT_LT(*result->wand_length_std_mm, 1.03 * *floor.wand_length_std_mm);
+  EXPECT_NEAR(*result->wand_length_mean_mm, 500.0, 0.1);
+  EXPECT_EQ(*result->wand_length_nominal_mm, 500.0);
+  EXPECT_GT(result->mean_ray_error_mm, 0.0);
+  EXPECT_LT(result->mean_ray_error_mm, 1.03 * floor.mean_ray_error_mm);
+  EXPECT_EQ(result->grade, CalibrationGrade(result->mean_ray_error_mm, result->wand_length_std_mm));
+  EXPECT_TRUE(result->metric);
+  EXPECT_GT(result->iterations, 0);
+  ASSERT_EQ(result->cameras.size(), 6u);
+  for (const auto& camera : result->cameras) {
+    EXPECT_GT(camera.frames, 100) << camera.id.str();
+    EXPECT_NEAR(camera.rms_reprojection_px / std::sqrt(2.0), kNoisePx, 0.15 * kNoisePx) << camera.id.str();
+    EXPECT_GT(camera.coverage_fraction, 0.1) << camera.id.str();
+  }
+  EXPECT_EQ(result->rig.provenance.at("scale"), "wand");
+  EXPECT_EQ(result->rig.quality.count("rms_reprojection_px"), 1u);
+  // Gauge: the first camera is the world frame.
+  EXPECT_LT(result->rig.cameras[0].cam_from_world.translation_m().norm(), 1e-12);
+}
+
+TEST(RigCalibration, OutliersAndASparseCameraAreHandled) {
+  WandDataOptions options;
+  options.outlier_fraction = 0.05;
+  options.sparse_camera = 3;
+  options.sparse_fraction = 0.05;  // about 60 frames
+  const WandData data = MakeWandData(options);
+  auto result = CalibrateRigFromWand(Unposed(data.truth), data.observations, data.wand, QuietOptions());
+  ASSERT_TRUE(result.ok()) << result.status().ToString();
+  const RigError error = CompareRigs(result->rig, data.truth, /*with_scale=*/false);
+  EXPECT_LT(error.worst_centre_m, 0.001);
+  EXPECT_LT(error.worst_angle_deg, 0.02);
+  std::int64_t displaced = 0;
+  std::int64_t caught = 0;
+  std::int64_t good = 0;
+  std::int64_t good_flagged = 0;
+  for (std::size_t i = 0; i < data.observations.size(); ++i) {
+    if (data.displaced[i]) {
+      ++displaced;
+      caught += result->outlier[i] ? 1 : 0;
+    } else {
+      ++good;
+      good_flagged += result->outlier[i] ? 1 : 0;
+    }
+  }
+  ASSERT_GT(displaced, 100);
+  EXPECT_GT(static_cast<double>(caught), 0.97 * static_cast<double>(displaced));
+  EXPECT_LT(static_cast<double>(good_flagged), 0.002 * static_cast<double>(good));
+  EXPECT_NEAR(result->rms_reprojection_px / std::sqrt(2.0), kNoisePx, 0.1 * kNoisePx);
+  EXPECT_LT(result->cameras[3].frames, 120);
+  EXPECT_GT(result->cameras[3].outliers, 0);
+}
+
+TEST(RigCalibration, SingleMarkerModeMatchesTruthUpToSimilarity) {
+  WandDataOptions options;
+  options.single_marker = 0;
+  options.duration_s = 30.0;
+  const WandData data = MakeWandData(options);
+  auto result = CalibrateRigFromPoints(Unposed(data.truth), data.observations, QuietOptions());
+  ASSERT_TRUE(result.ok()) << result.status().ToString();
+  EXPECT_FALSE(result->metric);
+  EXPECT_EQ(result->rig.provenance.at("scale"), "unknown");
+  const RigError error = CompareRigs(result->rig, data.truth, /*with_scale=*/true);
+  EXPECT_LT(error.worst_centre_m, 0.001);
+  EXPECT_LT(error.worst_angle_deg, 0.02);
+  // A free point per frame takes 3 of its few residuals: the RMS expected is
+  // the noise times sqrt((n - p) / n), n residuals, p parameters.
+  std::int64_t inliers = 0;
+  for (const auto& camera : result->cameras) inliers += camera.inliers;
+  const double n = 2.0 * static_cast<double>(inliers);
+  const double p = 3.0 * static_cast<double>(result->frames_used) + 6.0 * 5.0 - 1.0;
+  EXPECT_NEAR(result->rms_reprojection_px / std::sqrt(2.0), kNoisePx * std::sqrt((n - p) / n), 0.05 * kNoisePx);
+}
+
+TEST(RigCalibration, SingleMarkerModeTakesScaleFromACameraDistance) {
+  WandDataOptions options;
+  options.single_marker = 0;
+  const WandData data = MakeWandData(options);
+  RigSolveOptions solve = QuietOptions();
+  solve.scale_cameras = std::make_pair(0, 3);
+  solve.scale_distance_m = (data.truth.cameras[0].cam_from_world.Inverse().translation_m() -
+                            data.truth.cameras[3].cam_from_world.Inverse().translation_m())
+                               .norm();
+  auto result = CalibrateRigFromPoints(Unposed(data.truth), data.observations, solve);
+  ASSERT_TRUE(result.ok()) << result.status().ToString();
+  EXPECT_TRUE(result->metric);
+  const RigError error = CompareRigs(result->rig, data.truth, /*with_scale=*/false);
+  EXPECT_LT(error.worst_centre_m, 0.002);
+}
+
+TEST(RigCalibration, RefinesIntrinsicsFromAPerturbedStart) {
+  const WandData data = MakeWandData({});
+  std::vector<RigCamera> cameras = Unposed(data.truth);
+  for (RigCamera& camera : cameras) {
+    PinholeIntrinsics k = camera.model.intrinsics();
+    k.fx_px *= 1.01;
+    k.fy_px *= 0.99;
+    k.cx_px += 4.0;
+    camera.model = CameraModel(camera.model.width_px(), camera.model.height_px(), k, camera.model.distortion());
+  }
+  RigSolveOptions options = QuietOptions();
+  options.refine_intrinsics = true;
+  auto result = CalibrateRigFromWand(cameras, data.observations, data.wand, options);
+  ASSERT_TRUE(result.ok()) << result.status().ToString();
+  for (std::size_t c = 0; c < cameras.size(); ++c) {
+    const PinholeIntrinsics& solved = result->rig.cameras[c].model.intrinsics();
+    const PinholeIntrinsics& truth = data.truth.cameras[c].model.intrinsics();
+    EXPECT_NEAR(solved.fx_px / truth.fx_px, 1.0, 0.002) << c;
+    EXPECT_NEAR(solved.fy_px / truth.fy_px, 1.0, 0.002) << c;
+    EXPECT_NEAR(solved.cx_px, truth.cx_px, 1.0) << c;
+  }
+  EXPECT_NEAR(result->rms_reprojection_px / std::sqrt(2.0), kNoisePx, 0.1 * kNoisePx);
+  EXPECT_EQ(result->rig.provenance.at("intrinsics"), "refined");
+}
+
+TEST(RigCalibration, ACameraThatNeverSeesTheWandIsNamed) {
+  WandDataOptions options;
+  options.blind_camera = 4;
+  options.duration_s = 8.0;
+  const WandData data = MakeWandData(options);
+  auto result = CalibrateRigFromWand(Unposed(data.truth), data.observations, data.wand, QuietOptions());
+  ASSERT_FALSE(result.ok());
+  EXPECT_NE(result.status().message().find("camera sim-4: never saw the wand"), std::string::npos)
+      << result.status().ToString();
+}
+
+TEST(RigCalibration, ACameraWithTooFewFramesIsNamed) {
+  WandDataOptions options;
+  options.sparse_camera = 2;
+  options.sparse_fraction = 0.01;
+  options.duration_s = 8.0;
+  const WandData data = MakeWandData(options);
+  auto result = CalibrateRigFromWand(Unposed(data.truth), data.observations, data.wand, QuietOptions());
+  ASSERT_FALSE(result.ok());
+  EXPECT_NE(result.status().message().find("camera sim-2:"), std::string::npos) << result.status().ToString();
+  EXPECT_NE(result.status().message().find("at least 20 needed"), std::string::npos);
+}
+
+TEST(RigCalibration, WrongWandLengthsAreReported) {
+  WandDataOptions options;
+  options.duration_s = 8.0;
+  WandData data = MakeWandData(options);
+  data.wand.marker_positions_m = {0.0, 0.25, 0.55};  // the real wand: 0.20, 0.50
+  auto result = CalibrateRigFromWand(Unposed(data.truth), data.observations, data.wand, QuietOptions());
+  ASSERT_FALSE(result.ok());
+  EXPECT_NE(result.status().message().find("does not fit the wand file"), std::string::npos)
+      << result.status().ToString();
+}
+
+TEST(RigCalibration, BadInputIsRefused) {
+  WandDataOptions options;
+  options.duration_s = 4.0;
+  WandData data = MakeWandData(options);
+  const std::vector<RigCamera> cameras = Unposed(data.truth);
+  // One camera only.
+  EXPECT_FALSE(CalibrateRigFromWand(std::span(cameras).first(1), data.observations, data.wand).ok());
+  // A camera index outside the rig.
+  auto bad = data.observations;
+  bad[5].camera = 9;
+  auto result = CalibrateRigFromWand(cameras, bad, data.wand);
+  ASSERT_FALSE(result.ok());
+  EXPECT_NE(result.status().message().find("camera index 9"), std::string::npos);
+  // A marker the wand does not have.
+  bad = data.observations;
+  bad[5].marker = 3;
+  EXPECT_FALSE(CalibrateRigFromWand(cameras, bad, data.wand).ok());
+  // A non-finite pixel.
+  bad = data.observations;
+  bad[5].pixel_px.x() = std::nan("");
+  EXPECT_FALSE(CalibrateRigFromWand(cameras, bad, data.wand).ok());
+  // Inconsistent options.
+  RigSolveOptions solve;
+  solve.lens_groups = {0, 0};
+  EXPECT_FALSE(CalibrateRigFromWand(cameras, data.observations, data.wand, solve).ok());
+}
+
+TEST(RigCalibration, ProgressIsReported) {
+  WandDataOptions options;
+  options.duration_s = 8.0;
+  const WandData data = MakeWandData(options);
+  RigSolveOptions solve = QuietOptions();
+  int iterations = 0;
+  int rounds_done = 0;
+  solve.progress = [&](const SolveProgress& p) {
+    if (p.stage == "solve") ++iterations;
+    if (p.stage == "round done") ++rounds_done;
+  };
+  auto result = CalibrateRigFromWand(Unposed(data.truth), data.observations, data.wand, solve);
+  ASSERT_TRUE(result.ok()) << result.status().ToString();
+  EXPECT_GT(iterations, 3);
+  EXPECT_EQ(rounds_done, result->rounds);
+}
+
+TEST(RigCalibration, GradeFollowsRayErrorAndWandSpread) {
+  EXPECT_EQ(CalibrationGrade(0.1, 0.1), "exceptional");
+  EXPECT_EQ(CalibrationGrade(0.1, 0.5), "excellent");
+  EXPECT_EQ(CalibrationGrade(0.8, std::nullopt), "great");
+  EXPECT_EQ(CalibrationGrade(1.2, 0.2), "good");
+  EXPECT_EQ(CalibrationGrade(2.0, 0.2), "fair");
+  EXPECT_EQ(CalibrationGrade(5.0, 0.2), "poor");
+  EXPECT_EQ(CalibrationGrade(std::nan(""), std::nullopt), "poor");
+}
+
+TEST(RigCalibration, SingleMarkerObservationsKeepLoneBlobsOnly) {
+  std::vector<BlobFrame> frames(2);
+  frames[0].frame = 10;
+  frames[0].views = {{0, {Eigen::Vector2d(1, 2)}}, {1, {Eigen::Vector2d(3, 4), Eigen::Vector2d(5, 6)}}};
+  frames[1].frame = 11;
+  frames[1].views = {{1, {Eigen::Vector2d(7, 8)}}, {2, {}}};
+  const auto observations = SingleMarkerObservations(frames);
+  ASSERT_EQ(observations.size(), 2u);
+  EXPECT_EQ(observations[0].frame, 10);
+  EXPECT_EQ(observations[0].camera, 0);
+  EXPECT_EQ(observations[1].frame, 11);
+  EXPECT_EQ(observations[1].camera, 1);
+  EXPECT_EQ(observations[1].pixel_px, Eigen::Vector2d(7, 8));
+}
+
+}  // namespace
+}  // namespace mocap::calib
