@@ -4,6 +4,8 @@
 // (per axis) and 2% displaced detections. Counters: iterations, rounds,
 // reprojection RMS, and the worst camera centre error against the truth.
 #include <cmath>
+#include <memory>
+#include <span>
 #include <random>
 
 #include <benchmark/benchmark.h>
@@ -87,6 +89,18 @@ void BM_WandCalibrationSixCameras(benchmark::State& state) {
   state.counters["rms_px"] = last.rms_reprojection_px;
   state.counters["worst_centre_mm"] = worst_mm;
   state.counters["frames"] = static_cast<double>(last.frames_used);
+  // The same figures with the true rig on the same detections: the floor the
+  // detection noise sets.
+  const calib::WandIdentification found =
+      calib::IdentifyWand(scene.frames, static_cast<int>(cameras.size()), scene.wand);
+  std::unique_ptr<bool[]> inlier(new bool[last.outlier.size()]);
+  for (std::size_t i = 0; i < last.outlier.size(); ++i) inlier[i] = !last.outlier[i];
+  const calib::PropFigures truth = calib::MeasurePropFigures(
+      scene.truth, found.observations, &scene.wand, std::span<const bool>(inlier.get(), last.outlier.size()));
+  state.counters["ray_mm"] = last.mean_ray_error_mm;
+  state.counters["truth_ray_mm"] = truth.mean_ray_error_mm;
+  state.counters["wand_std_mm"] = last.wand_length_std_mm.value_or(0.0);
+  state.counters["truth_wand_std_mm"] = truth.wand_length_std_mm.value_or(0.0);
 }
 BENCHMARK(BM_WandCalibrationSixCameras)
     ->Args({3000, 1})

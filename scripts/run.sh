@@ -2,9 +2,11 @@
 # The main job: set up, build the `mocap` command and run a capture session
 # on the simulator: six virtual cameras filming the calisthenics routine in
 # real time, markers detected, frame sets synchronised and recorded to
-# out/capture (live status line; Ctrl-C stops it cleanly). Then a short
-# simulated take with frames and ground truth (out/sim_performer) with one
-# frame's truth drawn, and a real CMU BVH sample converted to HTR.
+# out/capture (live status line; Ctrl-C stops it cleanly). Then the rig is
+# calibrated from a simulated wand wave and L-frame (out/rig.yaml, report in
+# out/rig_report) and compared with the true rig, a short simulated take with
+# frames and ground truth (out/sim_performer) has one frame's truth drawn, and
+# a real CMU BVH sample is converted to HTR.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$(pwd)
@@ -22,6 +24,14 @@ echo
 rm -rf out/capture  # the demo take is made afresh on every run
 "$mocap" capture --default-rig --source sim --scene performer --duration "${MOCAP_SECONDS:-10}" \
   --out out/capture
+echo
+rm -rf out/wand out/lframe out/rig_report  # made afresh on every run
+"$mocap" simulate --default-rig --scene wand --seconds 25 --no-frames --detections --out out/wand
+"$mocap" simulate --default-rig --scene lframe --seconds 5 --no-frames --detections --out out/lframe
+"$mocap" calibrate wand --take out/wand -o out/rig.yaml
+"$mocap" calibrate floor --take out/lframe --rig out/rig.yaml -o out/rig.yaml
+echo "calibrated rig against the simulator's true rig:"
+"$mocap" calibrate compare out/rig.yaml out/wand/rig.yaml --align none
 echo
 rm -rf out/sim_performer  # the demo take is made afresh on every run
 "$mocap" simulate --default-rig --scene performer --routine calisthenics --seconds 1 \

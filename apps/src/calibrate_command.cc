@@ -334,7 +334,12 @@ int RunFloor(const FloorArgs& args) {
   options.solve_scale = scale != rig->provenance.end() && scale->second == "unknown";
   auto floor = calib::CalibrateFloor(rig.value(), frames.value(), lframe.value(), options);
   if (!floor.ok()) return Fail("floor", floor.status());
-  if (options.solve_scale) floor->rig.provenance["scale"] = "L-frame " + lframe->name;
+  if (options.solve_scale) {
+    floor->rig.provenance["scale"] = "L-frame " + lframe->name;
+    // The ray error is in millimetres now (the floor scaled the figures).
+    const auto ray = floor->rig.quality.find("mean_ray_error_mm");
+    if (ray != floor->rig.quality.end()) floor->rig.provenance["grade"] = calib::CalibrationGrade(ray->second, std::nullopt);
+  }
   if (Status s = calib::WriteRig(floor->rig, args.out); !s.ok()) return Fail("floor", s);
   if (args.json) {
     nlohmann::json json;

@@ -266,12 +266,13 @@ Result<CoverageImage> RenderCoverageImage(const RigCalibrationResult& result, in
     }
     dots.emplace_back(o.pixel_px, kind);
     if (kind == Kind::kInlier) {
-      const int cx = std::clamp(
-          static_cast<int>(std::floor((o.pixel_px.x() + 0.5) * kCoverageGrid / model.width_px())),
-          0, kCoverageGrid - 1);
-      const int cy = std::clamp(
-          static_cast<int>(std::floor((o.pixel_px.y() + 0.5) * kCoverageGrid / model.height_px())),
-          0, kCoverageGrid - 1);
+      // Clamped while a double: casting one beyond int's range is undefined.
+      const int cx = static_cast<int>(std::clamp(
+          std::floor((o.pixel_px.x() + 0.5) * kCoverageGrid / model.width_px()), 0.0,
+          kCoverageGrid - 1.0));
+      const int cy = static_cast<int>(std::clamp(
+          std::floor((o.pixel_px.y() + 0.5) * kCoverageGrid / model.height_px()), 0.0,
+          kCoverageGrid - 1.0));
       occupied.insert(cy * kCoverageGrid + cx);
     }
   }

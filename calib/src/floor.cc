@@ -540,7 +540,10 @@ Result<FloorResult> CalibrateFloor(const Rig& rig, std::span<const BlobFrame> fr
   if (options.solve_scale) {
     // Lengths measured in the old arbitrary units become metric.
     for (auto& [name, value] : result.rig.quality) {
-      if (EndsWith(name, "_mm") || EndsWith(name, "_m")) value *= new_from_old.scale;
+      // Per-camera figures are "<figure>.<camera id>": the unit is the
+      // figure's, whatever the camera's id ends with.
+      const std::string figure = name.substr(0, name.find('.'));
+      if (EndsWith(figure, "_mm") || EndsWith(figure, "_m")) value *= new_from_old.scale;
     }
     result.rig.quality["floor_scale"] = new_from_old.scale;
     result.rig.provenance["scale"] = "L-frame " + lframe.name;

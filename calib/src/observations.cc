@@ -7,6 +7,11 @@
 namespace mocap::calib {
 namespace {
 
+// Blobs whose cell index would be beyond this (or not finite) are no place
+// (casting a double beyond int's range is undefined); the margin leaves room
+// for the neighbouring cells looked at.
+constexpr double kMaxCell = 1 << 30;
+
 // Grid cell of a pixel; cells are radius_px wide, so a static blob's
 // centroid jitter stays within a cell and its neighbours.
 std::int64_t CellKey(int x, int y) { return (static_cast<std::int64_t>(x) << 32) ^ static_cast<std::uint32_t>(y); }
@@ -22,6 +27,9 @@ std::vector<std::int64_t> RemoveStaticBlobs(std::span<BlobFrame> frames, int cam
   std::vector<std::unordered_map<std::int64_t, std::int64_t>> counts(cameras);
   std::vector<std::int64_t> seen_cells;
   const double cell = std::max(options.radius_px, 1e-3);
+  auto has_place = [cell](const Eigen::Vector2d& p) {
+    return std::abs(p.x() / cell) < kMaxCell && std::abs(p.y() / cell) < kMaxCell;  // false for NaN
+  };
   auto cell_of = [cell](const Eigen::Vector2d& p) {
     return std::pair<int, int>(static_cast<int>(std::floor(p.x() / cell)), static_cast<int>(std::floor(p.y() / cell)));
   };
@@ -32,6 +40,7 @@ std::vector<std::int64_t> RemoveStaticBlobs(std::span<BlobFrame> frames, int cam
       ++frames_of_camera[c];
       seen_cells.clear();
       for (const Eigen::Vector2d& blob : view.blobs_px) {
+        if (!has_place(blob)) continue;  // the solve refuses a non-finite one, naming it
         const auto [x, y] = cell_of(blob);
         seen_cells.push_back(CellKey(x, y));
       }
@@ -47,6 +56,7 @@ std::vector<std::int64_t> RemoveStaticBlobs(std::span<BlobFrame> frames, int cam
       if (frames_of_camera[c] < options.min_frames) continue;
       const double limit = options.min_fraction * static_cast<double>(frames_of_camera[c]);
       auto is_static = [&](const Eigen::Vector2d& blob) {
+        if (!has_place(blob)) return false;
         const auto [x, y] = cell_of(blob);
         // A static blob near a cell edge splits its count between cells:
         // take the 2x2 block of cells around it with the most.

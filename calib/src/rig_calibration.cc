@@ -195,6 +195,13 @@ class IterationReporter : public ceres::IterationCallback {
   int rounds_;
 };
 
+// Column (or row) of the coverage grid holding a pixel coordinate; clamped
+// while a double, as casting one beyond int's range is undefined.
+int CoverageCell(double pixel_px, int size_px) {
+  const double cell = std::floor((pixel_px + 0.5) * kCoverageGrid / size_px);
+  return static_cast<int>(std::clamp(cell, 0.0, kCoverageGrid - 1.0));
+}
+
 std::string NowIsoUtc() {
   const std::time_t now = std::time(nullptr);
   std::tm utc{};
@@ -706,23 +713,32 @@ Eigen::Vector3d RigSolver::TargetPoint(std::size_t slot, int marker) const {
 
 Status RigSolver::SolveRound(int round, int rounds, ceres::Solver::Summary* summary) {
   ceres::Problem problem;
-  ceres::LossFunction* loss = new ceres::CauchyLoss(options_.robust_loss_px);
+  // Owned by the problem once a residual uses it (and freed here otherwise).
+  auto loss_owner = std::make_unique<ceres::CauchyLoss>(options_.robust_loss_px);
+  ceres::LossFunction* loss = loss_owner.get();
+  // An observation whose target lies behind its camera at the start cannot
+  // be evaluated, and Ceres gives up on a problem that fails at its initial
+  // point: such observations (a wrong identification triangulated from two
+  // cameras lands anywhere) sit this round out and are judged after it.
+  ComputeResiduals();
+  std::vector<bool> use(observations_.size(), false);
+  for (std::size_t i = 0; i < observations_.size(); ++i) {
+    use[i] = inlier_[i] && residual_px_[i].allFinite();
+  }
   // Only frames where the target is seen by at least two cameras (inliers)
   // take part: one camera alone leaves the wand pose badly determined.
-  std::vector<int> cameras_in_slot(frames_.size(), 0);
   for (std::size_t s = 0; s < frames_.size(); ++s) {
     std::set<int> cams;
     for (std::size_t i : by_slot_[s]) {
-      if (inlier_[i]) cams.insert(observations_[i].camera);
+      if (use[i]) cams.insert(observations_[i].camera);
     }
-    cameras_in_slot[s] = static_cast<int>(cams.size());
     if (cams.size() < 2) targets_[s].valid = false;
   }
   std::vector<bool> camera_used(params_.size(), false);
   std::vector<bool> lens_used(lenses_.size(), false);
   std::vector<bool> target_used(frames_.size(), false);
   for (std::size_t i = 0; i < observations_.size(); ++i) {
-    if (!inlier_[i]) continue;
+    if (!use[i]) continue;
     const std::size_t s = slot_of_observation_[i];
     if (!targets_[s].valid) continue;
     const MarkerObservation& o = observations_[i];
@@ -744,6 +760,7 @@ Status RigSolver::SolveRound(int round, int rounds, ceres::Solver::Summary* summ
     camera_used[static_cast<std::size_t>(o.camera)] = true;
     lens_used[lens_index] = true;
     target_used[s] = true;
+    if (loss_owner) static_cast<void>(loss_owner.release());  // the problem frees it now
   }
   for (std::size_t c = 0; c < params_.size(); ++c) {
     if (!camera_used[c]) {
@@ -858,7 +875,11 @@ std::vector<RigCamera> RigSolver::SolvedCameras() const {
 Result<RigCalibrationResult> RigSolver::Run() {
   const auto start = Clock::now();
   if (Status s = Prepare(); !s.ok()) return s;
-  if (Status s = Initialise(); !s.ok()) return s;
+  try {
+    if (Status s = Initialise(); !s.ok()) return s;
+  } catch (const cv::Exception& e) {
+    return InternalError(std::string("initialising the cameras: OpenCV failed: ") + e.what());
+  }
 
   const std::vector<double>& thresholds = options_.round_thresholds_px;
   const int rounds = static_cast<int>(thresholds.size()) + 1;
@@ -933,10 +954,8 @@ RigCalibrationResult RigSolver::Summarise(double seconds) const {
     ++total;
     frames[static_cast<std::size_t>(o.camera)].insert(slot_of_observation_[i]);
     const CameraModel& model = cameras_[static_cast<std::size_t>(o.camera)].model;
-    const int cx = std::clamp(static_cast<int>((o.pixel_px.x() + 0.5) * kCoverageGrid / model.width_px()), 0,
-                              kCoverageGrid - 1);
-    const int cy = std::clamp(static_cast<int>((o.pixel_px.y() + 0.5) * kCoverageGrid / model.height_px()), 0,
-                              kCoverageGrid - 1);
+    const int cx = CoverageCell(o.pixel_px.x(), model.width_px());
+    const int cy = CoverageCell(o.pixel_px.y(), model.height_px());
     cells[static_cast<std::size_t>(o.camera)].insert(cy * kCoverageGrid + cx);
   }
   for (std::size_t c = 0; c < n; ++c) {
@@ -971,7 +990,15 @@ RigCalibrationResult RigSolver::Summarise(double seconds) const {
   result.rounds = rounds_done_;
   result.iterations = iterations_;
   result.solve_seconds = seconds;
-  result.grade = CalibrationGrade(result.mean_ray_error_mm, result.wand_length_std_mm);
+  // Without a scale the ray error is in the rig's arbitrary unit: no grade
+  // until the floor (or a known distance) sets the scale.
+  result.grade = result.metric ? CalibrationGrade(result.mean_ray_error_mm, result.wand_length_std_mm)
+                               : "ungraded (no scale)";
+  if (!result.metric) {
+    result.warnings.push_back(
+        "no metric scale: the mean ray error is in the rig's own unit (the first cameras' distance); "
+        "`mocap calibrate floor` sets the scale from the L-frame");
+  }
   result.warnings.insert(result.warnings.end(), warnings_.begin(), warnings_.end());
 
   Rig& rig = result.rig;

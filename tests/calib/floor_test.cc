@@ -278,6 +278,8 @@ TEST(FloorTest, SolvesTheScaleOfAnUnscaledRig) {
   const Rig truth = TrueRig();
   Rig old_rig = OldRig(truth, 0.37);
   old_rig.quality["mean_ray_error_mm"] = 0.37;  // in the old, arbitrary units
+  // A per-camera figure in pixels, of a camera whose id ends like a unit.
+  old_rig.quality["rms_reprojection_px.left_mm"] = 0.2;
   const LFrameGeometry lframe = TestLFrame();
   TakeOptions take = RealisticTake();
   take.frames = kAccuracyFrames;
@@ -295,6 +297,7 @@ TEST(FloorTest, SolvesTheScaleOfAnUnscaledRig) {
   EXPECT_LT((result->new_world_from_old_world.translation_m() - expected.translation_m()).norm(),
             kCentreToleranceM);
   EXPECT_NEAR(result->rig.quality.at("mean_ray_error_mm"), 1.0, 1e-3);
+  EXPECT_EQ(result->rig.quality.at("rms_reprojection_px.left_mm"), 0.2);  // pixels stay
   EXPECT_NEAR(result->rig.quality.at("floor_scale"), result->scale, 1e-12);
   EXPECT_LT(result->fit_rms_m, 3e-4);
 }

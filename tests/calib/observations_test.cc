@@ -1,5 +1,6 @@
 #include "mocap/calib/observations.h"
 
+#include <cmath>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -56,6 +57,21 @@ TEST(RemoveStaticBlobs, LeavesShortTakesAndBadIndicesAlone) {
   EXPECT_EQ(removed[0], 0);
   EXPECT_EQ(frames[0].views[0].blobs_px.size(), 2u);
   EXPECT_EQ(frames[0].views[2].blobs_px.size(), 1u);
+}
+
+TEST(RemoveStaticBlobs, NonFiniteAndFarOffBlobsAreNoPlace) {
+  // A broken detector's NaN centroid in every frame of camera 1, and values
+  // far beyond int's range: none is a static blob (casting them to a cell
+  // index was undefined, and put them all in one cell).
+  std::vector<BlobFrame> frames = StrobeAndMarker(20);
+  for (BlobFrame& frame : frames) {
+    frame.views[1].blobs_px.emplace_back(std::nan(""), 5.0);
+    frame.views[1].blobs_px.emplace_back(1e30, -1e30);
+  }
+  const auto removed = RemoveStaticBlobs(frames, 2);
+  EXPECT_EQ(removed[0], 20);  // the strobe still goes
+  EXPECT_EQ(removed[1], 0);
+  for (const BlobFrame& frame : frames) EXPECT_EQ(frame.views[1].blobs_px.size(), 3u);
 }
 
 }  // namespace

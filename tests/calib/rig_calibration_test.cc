@@ -319,6 +319,60 @@ TEST(RigCalibration, BadInputIsRefused) {
   EXPECT_FALSE(CalibrateRigFromWand(cameras, data.observations, data.wand, solve).ok());
 }
 
+// A frame seen by two cameras only whose markers triangulate behind one of
+// them (as a wrong identification can): Ceres cannot evaluate those
+// observations at its starting point and gives up on the whole problem
+// unless they are left out of the first round.
+TEST(RigCalibration, ATargetBehindACameraAtTheStartIsLeftOut) {
+  WandDataOptions options;
+  options.duration_s = 8.0;
+  WandData data = MakeWandData(options);
+  constexpr std::int64_t kFrame = 100;
+  std::vector<MarkerObservation> observations;
+  for (const MarkerObservation& o : data.observations) {
+    if (o.frame != kFrame) observations.push_back(o);
+  }
+  const std::size_t injected = observations.size();
+  // Points half a metre behind camera b along a wand-like line, seen by
+  // camera a where they are; camera b's pixels are those of the points
+  // mirrored through its centre, so both cameras' rays meet behind b.
+  bool found = false;
+  const int n = static_cast<int>(data.truth.cameras.size());
+  for (int b = 0; b < n && !found; ++b) {
+    const RigCamera& cam_b = data.truth.cameras[static_cast<std::size_t>(b)];
+    const RigidTransform world_from_b = cam_b.cam_from_world.Inverse();
+    const Eigen::Vector3d centre_b = world_from_b.translation_m();
+    std::vector<Eigen::Vector3d> points;
+    for (double x : data.wand.marker_positions_m) {
+      points.push_back(world_from_b * Eigen::Vector3d(x - 0.25, 0.0, -0.5));
+    }
+    for (int a = 0; a < n && !found; ++a) {
+      if (a == b) continue;
+      const RigCamera& cam_a = data.truth.cameras[static_cast<std::size_t>(a)];
+      std::vector<MarkerObservation> extra;
+      for (int m = 0; m < static_cast<int>(points.size()); ++m) {
+        const Eigen::Vector3d& p = points[static_cast<std::size_t>(m)];
+        const auto in_a = cam_a.model.Project(cam_a.cam_from_world * p);
+        const auto in_b = cam_b.model.Project(cam_b.cam_from_world * (2.0 * centre_b - p));
+        if (!in_a || !cam_a.model.InImage(*in_a) || !in_b || !cam_b.model.InImage(*in_b)) break;
+        extra.push_back({kFrame, a, m, *in_a});
+        extra.push_back({kFrame, b, m, *in_b});
+      }
+      if (extra.size() != 2 * points.size()) continue;
+      observations.insert(observations.end(), extra.begin(), extra.end());
+      found = true;
+    }
+  }
+  ASSERT_TRUE(found);
+  auto result = CalibrateRigFromWand(Unposed(data.truth), observations, data.wand, QuietOptions());
+  ASSERT_TRUE(result.ok()) << result.status().ToString();
+  const RigError error = CompareRigs(result->rig, data.truth, /*with_scale=*/false);
+  EXPECT_LT(error.worst_centre_m, 0.001);
+  for (std::size_t i = injected; i < observations.size(); ++i) {
+    EXPECT_TRUE(result->outlier[i] || !result->residual_px[i].allFinite()) << i;
+  }
+}
+
 TEST(RigCalibration, ProgressIsReported) {
   WandDataOptions options;
   options.duration_s = 8.0;
