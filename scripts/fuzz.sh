@@ -32,7 +32,15 @@ mkdir -p "$work/seed_detections"
 # Byte 0 picks the reader (3: CSV import), byte 1 the camera count.
 printf '\x03\x02frame,camera,x_px,y_px,area_px,roundness,peak,sum,sequence,exposure_sensor_s,arrival_host_s\n0,cam0,1,2,3,1,4,5,0,1.0,0.5\n' \
   > "$work/seed_detections/csv"
-for target in htr bvh asf_amc label_csv detections; do
+mkdir -p "$work/seed_calib_files"
+# Byte 0 picks the reader: 0 rig, 1 wand, 2 L-frame.
+printf '\x00format: mocap-rig\nversion: 1\nworld:\n  up_axis: Z\ncameras:\n  - id: cam0\n    model: pinhole-opencv\n    image_size_px: [640, 480]\n    intrinsics: {fx_px: 500, fy_px: 500, cx_px: 319.5, cy_px: 239.5}\n    distortion: {k1: 0.1, k2: 0, p1: 0, p2: 0, k3: 0, k4: 0, k5: 0, k6: 0}\n    cam_from_world:\n      rotation_wxyz: [1, 0, 0, 0]\n      translation_m: [0, 0, 2]\n' \
+  > "$work/seed_calib_files/rig"
+printf '\x01version: 1\nname: wand-500\nunits: mm\nmarker_positions_mm: [0, 200, 500]\nmarker_diameter_mm: 14\n' \
+  > "$work/seed_calib_files/wand"
+printf '\x02version: 1\nname: lframe\nunits: mm\nmarkers_mm: [[0, 0, 17], [200, 0, 17], [500, 0, 17], [0, 300, 17]]\nmarker_diameter_mm: 14\n' \
+  > "$work/seed_calib_files/lframe"
+for target in htr bvh asf_amc label_csv detections calib_files; do
   exe="$build/fuzz/${target}_fuzzer"
   mkdir -p "$work/corpus_$target"
   echo "-- $target: $runs runs"
