@@ -5,9 +5,11 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <memory>
 #include <optional>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -40,16 +42,58 @@ struct RigSolveArgs {
   bool shared_lens = false;
   bool keep_static = false;
   int min_frames = 20;
-  int threads = 0;
+  int threads = 1;
   bool json = false;
   bool quiet = false;
   std::string report;
   std::string out;
 };
 
+// Camera ids and paths are bytes from files and the command line: invalid
+// UTF-8 is replaced (U+FFFD), where nlohmann's strict default would throw.
+std::string DumpJson(const nlohmann::json& json) {
+  return json.dump(2, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
 int Fail(const std::string& command, const Status& status) {
   std::cerr << "mocap calibrate " << command << ": error: " << status.ToString() << "\n";
   return 1;
+}
+
+// The camera ids a detections CSV names, in the order they first appear;
+// malformed rows are left to the CSV reader to report.
+Result<std::vector<CameraId>> CsvCameraIds(const fs::path& csv) {
+  std::ifstream in(csv);
+  if (!in) return NotFoundError(csv.string() + ": cannot open the detections CSV");
+  const auto fields = [](const std::string& line) {
+    std::vector<std::string> out;
+    std::stringstream row(line);
+    for (std::string field; std::getline(row, field, ',');) {
+      const auto first = field.find_first_not_of(" \t\r");
+      const auto last = field.find_last_not_of(" \t\r");
+      out.push_back(first == std::string::npos ? "" : field.substr(first, last - first + 1));
+    }
+    return out;
+  };
+  std::vector<CameraId> ids;
+  std::set<std::string> seen;
+  std::size_t column = std::string::npos;
+  int line_number = 0;
+  for (std::string line; std::getline(in, line);) {
+    ++line_number;
+    const std::vector<std::string> row = fields(line);
+    if (row.empty() || (row.size() == 1 && row[0].empty())) continue;
+    if (column == std::string::npos) {
+      const auto it = std::find(row.begin(), row.end(), "camera");
+      if (it == row.end()) return ParseError(csv.string(), line_number, "header lacks column 'camera'");
+      column = static_cast<std::size_t>(it - row.begin());
+      continue;
+    }
+    if (column < row.size() && !row[column].empty() && seen.insert(row[column]).second) {
+      ids.emplace_back(row[column]);
+    }
+  }
+  return ids;
 }
 
 // The cameras to calibrate with their intrinsics. From --intrinsics (a rig
@@ -70,19 +114,26 @@ Result<std::vector<calib::RigCamera>> InitialCameras(const RigSolveArgs& args,
   auto rig = calib::ReadRig(file);
   if (!rig.ok()) return rig.status();
   *where = file.string();
+  std::vector<CameraId> ids = take_ids;
+  if (ids.empty() && !args.detections.empty() && rig.value().cameras.size() == 1) {
+    // One camera from `calibrate intrinsics`: the CSV names the cameras.
+    auto named = CsvCameraIds(args.detections);
+    if (!named.ok()) return named.status();
+    ids = std::move(named).value();
+  }
   std::vector<calib::RigCamera> cameras;
-  if (take_ids.empty()) {
+  if (ids.empty()) {
     cameras = rig.value().cameras;
-  } else if (rig.value().cameras.size() == 1 && !rig.value().Find(take_ids.front())) {
+  } else if (rig.value().cameras.size() == 1 && !rig.value().Find(ids.front())) {
     // One lens model for every camera of the take.
-    for (const CameraId& id : take_ids) {
+    for (const CameraId& id : ids) {
       calib::RigCamera camera = rig.value().cameras.front();
       camera.id = id;
       cameras.push_back(camera);
     }
     *where += " (one model for all cameras)";
   } else {
-    for (const CameraId& id : take_ids) {
+    for (const CameraId& id : ids) {
       const calib::RigCamera* camera = rig.value().Find(id);
       if (camera == nullptr) {
         return NotFoundError(fmt::format("camera {} of the take has no intrinsics in {}", id.str(), file.string()));
@@ -265,7 +316,7 @@ int RunRigSolve(const std::string& command, const RigSolveArgs& args) {
     json["rig"] = args.out;
     json["report"] = (report / "report.md").string();
     if (wand_mode) json["identification"] = identification;
-    std::cout << json.dump(2) << "\n";
+    std::cout << DumpJson(json) << "\n";
   } else {
     PrintSummary(*result, args.out, report);
   }
@@ -292,7 +343,10 @@ void AddRigSolveOptions(CLI::App* cmd, const std::shared_ptr<RigSolveArgs>& args
   cmd->add_option("--min-frames", args->min_frames, "frames a camera must see the prop in")
       ->check(CLI::Range(1, 1000000))
       ->capture_default_str();
-  cmd->add_option("--threads", args->threads, "solver threads (default: all cores)")->check(CLI::Range(0, 256));
+  cmd->add_option("--threads", args->threads,
+                  "solver threads (0: all cores; more than one changes the last digits run to run)")
+      ->check(CLI::Range(0, 256))
+      ->capture_default_str();
   cmd->add_option("--report", args->report, "report folder (default: next to the output, <name>_report)");
   cmd->add_flag("--json", args->json, "print the figures as JSON");
   cmd->add_flag("--quiet", args->quiet, "no progress on stderr");
@@ -349,7 +403,7 @@ int RunFloor(const FloorArgs& args) {
     json["scale"] = floor->scale;
     json["marker_error_mm"] = nlohmann::json::array();
     for (double e : floor->marker_error_m) json["marker_error_mm"].push_back(1000.0 * e);
-    std::cout << json.dump(2) << "\n";
+    std::cout << DumpJson(json) << "\n";
     return 0;
   }
   std::cout << fmt::format("L-frame '{}' found in {} frames: fit RMS {:.3f} mm", lframe->name, floor->frames_used,
@@ -417,7 +471,7 @@ int RunCompare(const CompareArgs& args) {
   json["worst_centre_error_mm"] = worst_mm;
   json["worst_angle_error_deg"] = worst_deg;
   if (args.json) {
-    std::cout << json.dump(2) << "\n";
+    std::cout << DumpJson(json) << "\n";
   } else {
     std::cout << fmt::format("worst: {:.4f} mm, {:.5f} deg (alignment: {}{})\n", worst_mm, worst_deg, args.align,
                              args.align == "similarity" ? fmt::format(", scale {:.6f}", align.scale) : "");

@@ -170,7 +170,9 @@ void PrintJson(const calib::IntrinsicResult& result, const IntrinsicsArgs& args)
       {"distortion", DistortionJson(result.model.distortion(), args.rational)},
       {"views", views},
   };
-  std::cout << json.dump(2) << "\n";
+  // The camera id and paths are bytes from the command line: invalid UTF-8
+  // is replaced (U+FFFD), where nlohmann's strict default would throw.
+  std::cout << json.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
 }
 
 int RunCalibrateIntrinsics(const IntrinsicsArgs& args) {

@@ -300,8 +300,10 @@ Result<CoverageImage> RenderCoverageImage(const RigCalibrationResult& result, in
     for (const Kind pass : {Kind::kUnused, Kind::kInlier, Kind::kOutlier}) {
       for (const auto& [pixel, kind] : dots) {
         if (kind != pass) continue;
-        const cv::Point at(static_cast<int>(std::lround((pixel.x() + 0.5) * scale - 0.5)),
-                           static_cast<int>(std::lround((pixel.y() + 0.5) * scale - 0.5)));
+        const double u = (pixel.x() + 0.5) * scale - 0.5;
+        const double v = (pixel.y() + 0.5) * scale - 0.5;
+        if (!(u > -3.0 && u < width + 3.0 && v > -3.0 && v < height + 3.0)) continue;  // not in the picture
+        const cv::Point at(static_cast<int>(std::lround(u)), static_cast<int>(std::lround(v)));
         const cv::Scalar colour = kind == Kind::kInlier    ? kInlier
                                   : kind == Kind::kOutlier ? kOutlier
                                                            : kUnused;
@@ -389,7 +391,12 @@ Status WriteCalibrationReport(const RigCalibrationResult& result,
     images.push_back(name);
   }
   MOCAP_RETURN_IF_ERROR(
-      WriteFileAtomically(dir / "report.json", CalibrationReportJson(result).dump(2) + "\n")
+      // Camera ids are bytes from a rig file: invalid UTF-8 is replaced (U+FFFD),
+      // where the strict default would throw.
+      WriteFileAtomically(dir / "report.json",
+                          CalibrationReportJson(result).dump(
+                              2, ' ', false, nlohmann::json::error_handler_t::replace) +
+                              "\n")
           .WithContext("calibration report"));
   return WriteFileAtomically(dir / "report.md", CalibrationReportMarkdown(result, images))
       .WithContext("calibration report");

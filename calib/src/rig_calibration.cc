@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <ctime>
 #include <limits>
 #include <map>
@@ -40,6 +42,11 @@ constexpr double kScaleConstraintWeight = 1e4;
 // the file's by more than this mean the wand file does not fit the wand.
 constexpr double kMaxWandRatioError = 0.03;
 constexpr int kCoverageGrid = 8;
+// Lost sync: a frame offset whose pairing has a median epipolar error below
+// this share of the recorded pairing's, when that one is clearly above the
+// noise (pixels).
+constexpr double kSyncOffsetRatio = 0.5;
+constexpr double kSyncOffsetMinErrorPx = 0.3;
 
 // OpenCV's distortion in a form Ceres can differentiate (the formula of
 // camera_model.h); k4-k6 are held fixed.
@@ -233,6 +240,8 @@ class RigSolver {
   Status CheckCameraFrames(bool after_solve) const;
   Status Initialise();
   Status InitialisePair(int parent, int child);
+  void SharedPoints(int parent, int child, std::int64_t offset, std::vector<cv::Point2d>* points_parent,
+                    std::vector<cv::Point2d>* points_child, std::vector<std::pair<std::size_t, int>>* keys) const;
   void TriangulateTargets();
   std::optional<Eigen::Vector3d> Triangulate(std::int64_t frame, int marker, bool inliers_only,
                                              std::vector<WorldRay>* rays) const;
@@ -440,30 +449,84 @@ WorldRay RigSolver::RayOf(std::size_t i) const {
   return ray;
 }
 
-// Relative pose of `child` from `parent` (already posed) by the essential
-// matrix of their shared observations, scaled by the wand (or by points the
-// parent's earlier cameras already fix).
-Status RigSolver::InitialisePair(int parent, int child) {
-  // Shared (slot, marker) observations.
-  std::vector<cv::Point2d> points_parent;
-  std::vector<cv::Point2d> points_child;
-  std::vector<std::pair<std::size_t, int>> keys;  // (slot, marker)
+// Normalised points of the markers both cameras saw, the child's `offset`
+// frames after the parent's; `keys` gets (parent's slot, marker).
+void RigSolver::SharedPoints(int parent, int child, std::int64_t offset, std::vector<cv::Point2d>* points_parent,
+                             std::vector<cv::Point2d>* points_child,
+                             std::vector<std::pair<std::size_t, int>>* keys) const {
+  points_parent->clear();
+  points_child->clear();
+  if (keys != nullptr) keys->clear();
   for (std::size_t s = 0; s < frames_.size(); ++s) {
+    std::size_t child_slot = s;
+    if (offset != 0) {
+      const auto it = std::lower_bound(frames_.begin(), frames_.end(), frames_[s] + offset);
+      if (it == frames_.end() || *it != frames_[s] + offset) continue;
+      child_slot = static_cast<std::size_t>(it - frames_.begin());
+    }
     std::map<int, std::size_t> in_parent;
     std::map<int, std::size_t> in_child;
     for (std::size_t i : by_slot_[s]) {
-      if (!valid_[i]) continue;
-      if (observations_[i].camera == parent) in_parent[observations_[i].marker] = i;
-      if (observations_[i].camera == child) in_child[observations_[i].marker] = i;
+      if (valid_[i] && observations_[i].camera == parent) in_parent[observations_[i].marker] = i;
+    }
+    for (std::size_t i : by_slot_[child_slot]) {
+      if (valid_[i] && observations_[i].camera == child) in_child[observations_[i].marker] = i;
     }
     for (const auto& [marker, i] : in_parent) {
       auto it = in_child.find(marker);
       if (it == in_child.end()) continue;
-      points_parent.emplace_back(normalized_[i].x(), normalized_[i].y());
-      points_child.emplace_back(normalized_[it->second].x(), normalized_[it->second].y());
-      keys.emplace_back(s, marker);
+      points_parent->emplace_back(normalized_[i].x(), normalized_[i].y());
+      points_child->emplace_back(normalized_[it->second].x(), normalized_[it->second].y());
+      if (keys != nullptr) keys->emplace_back(s, marker);
     }
   }
+}
+
+// Median Sampson distance (normalised units) of the best essential matrix
+// for these correspondences; infinity when none is found.
+double MedianEpipolarError(const std::vector<cv::Point2d>& all_a, const std::vector<cv::Point2d>& all_b,
+                           double threshold) {
+  if (all_a.size() < 8) return std::numeric_limits<double>::infinity();
+  // A median needs no more than a spread-out sample; least-median fitting
+  // costs in proportion to the points.
+  constexpr std::size_t kMaxPoints = 1200;
+  std::vector<cv::Point2d> a;
+  std::vector<cv::Point2d> b;
+  const std::size_t stride = (all_a.size() + kMaxPoints - 1) / kMaxPoints;
+  for (std::size_t k = 0; k < all_a.size(); k += stride) {
+    a.push_back(all_a[k]);
+    b.push_back(all_b[k]);
+  }
+  cv::Mat mask;
+  const cv::Mat e_cv = cv::findEssentialMat(a, b, cv::Mat::eye(3, 3, CV_64F), cv::LMEDS, 0.999, threshold, mask);
+  if (e_cv.rows != 3 || e_cv.cols != 3) return std::numeric_limits<double>::infinity();
+  Eigen::Matrix3d e;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) e(i, j) = e_cv.at<double>(i, j);
+  }
+  std::vector<double> d;
+  d.reserve(a.size());
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    const Eigen::Vector3d x1(a[k].x, a[k].y, 1.0);
+    const Eigen::Vector3d x2(b[k].x, b[k].y, 1.0);
+    const Eigen::Vector3d ex1 = e * x1;
+    const Eigen::Vector3d etx2 = e.transpose() * x2;
+    const double num = x2.dot(ex1);
+    const double den = ex1.head<2>().squaredNorm() + etx2.head<2>().squaredNorm();
+    d.push_back(den > 0.0 ? std::abs(num) / std::sqrt(den) : std::numeric_limits<double>::infinity());
+  }
+  std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
+  return d[d.size() / 2];
+}
+
+// Relative pose of `child` from `parent` (already posed) by the essential
+// matrix of their shared observations, scaled by the wand (or by points the
+// parent's earlier cameras already fix).
+Status RigSolver::InitialisePair(int parent, int child) {
+  std::vector<cv::Point2d> points_parent;
+  std::vector<cv::Point2d> points_child;
+  std::vector<std::pair<std::size_t, int>> keys;  // (slot, marker)
+  SharedPoints(parent, child, 0, &points_parent, &points_child, &keys);
   const CameraParams& pp = params_[static_cast<std::size_t>(parent)];
   CameraParams& pc = params_[static_cast<std::size_t>(child)];
   // RANSAC threshold: about 2 px in normalised units.
@@ -477,6 +540,27 @@ Status RigSolver::InitialisePair(int parent, int child) {
         "cameras {} and {}: no consistent relative pose from {} shared observations (essential "
         "matrix failed); is the wand identified correctly, are the cameras in sync?",
         Id(parent).str(), Id(child).str(), points_parent.size()));
+  }
+  // A camera whose frames are numbered off by one or two against the others
+  // (lost sync) still gives an essential matrix, but a worse one than the
+  // shifted pairing: detect it rather than calibrate a wrong rig.
+  {
+    const double at_zero = MedianEpipolarError(points_parent, points_child, threshold);
+    std::vector<cv::Point2d> shifted_parent;
+    std::vector<cv::Point2d> shifted_child;
+    for (const std::int64_t offset : {-2, -1, 1, 2}) {
+      SharedPoints(parent, child, offset, &shifted_parent, &shifted_child, nullptr);
+      if (shifted_parent.size() < points_parent.size() / 2) continue;
+      const double shifted = MedianEpipolarError(shifted_parent, shifted_child, threshold);
+      if (shifted < kSyncOffsetRatio * at_zero && at_zero * focal_px > kSyncOffsetMinErrorPx) {
+        return FailedPreconditionError(fmt::format(
+            "cameras {} and {} are out of sync: camera {}'s frame n matches camera {}'s frame n{:+d} "
+            "(median epipolar error {:.2f} px as recorded, {:.2f} px shifted); check the sync cable or the "
+            "cameras' timestamps, or re-record",
+            Id(parent).str(), Id(child).str(), Id(parent).str(), Id(child).str(), offset, at_zero * focal_px,
+            shifted * focal_px));
+      }
+    }
   }
   cv::Mat r_cv;
   cv::Mat t_cv;
@@ -1088,6 +1172,11 @@ Result<RigCalibrationResult> CalibrateRigFromPoints(std::span<const RigCamera> c
 
 PropFigures MeasurePropFigures(const Rig& rig, std::span<const MarkerObservation> observations,
                                const WandGeometry* wand, std::span<const bool> use) {
+  if (!use.empty() && use.size() != observations.size()) {
+    // A programming error: reading past `use` would be undefined.
+    fmt::print(stderr, "MeasurePropFigures: {} use flags for {} observations\n", use.size(), observations.size());
+    std::abort();
+  }
   PropFigures figures;
   // (frame, marker) -> rays.
   std::map<std::pair<std::int64_t, int>, std::vector<WorldRay>> rays;

@@ -1,10 +1,12 @@
 // `mocap calibrate` as a user runs it: simulated wand and L-frame takes with
 // 0.1 px detection noise, the wand solve, the floor, and the result against
 // the simulator's true rig; and the errors a user can provoke.
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <string>
 
+#include <Eigen/Geometry>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -165,11 +167,70 @@ TEST_F(CalibrateCli, OneWavedMarkerThenTheFloorGivesAMetricRig) {
   EXPECT_LT(errors["worst_angle_error_deg"].get<double>(), 0.03) << compare.stdout_text;
 }
 
+TEST_F(CalibrateCli, OneCameraIntrinsicsServeEveryCameraOfADetectionsCsv) {
+  // A one-camera file as `calibrate intrinsics` writes it, for a CSV of six
+  // cameras: the CSV names them (it was read with the intrinsics file's one
+  // id and refused every row).
+  auto truth = mocap::calib::ReadRig(*dir_ / "wand" / "rig.yaml");
+  ASSERT_TRUE(truth.ok()) << truth.status().ToString();
+  mocap::calib::Rig one;
+  one.cameras = {truth->cameras.front()};
+  one.cameras[0].id = mocap::CameraId("camera");
+  const fs::path intrinsics = *dir_ / "one_camera.yaml";
+  ASSERT_TRUE(mocap::calib::WriteRig(one, intrinsics).ok());
+  // An impossible --min-frames stops it before the solve, after the wand was
+  // looked for in every camera.
+  const fs::path rig = *dir_ / "never6.yaml";
+  const CommandResult run = Mocap("calibrate wand --detections " + ShellQuote(*dir_ / "wand" / "detections.csv") +
+                                  " --wand " + ShellQuote(*dir_ / "wand" / "wand.yaml") + " --intrinsics " +
+                                  ShellQuote(intrinsics) + " --min-frames 1000000 -o " + ShellQuote(rig));
+  EXPECT_EQ(run.exit_code, 1) << run.output;
+  EXPECT_THAT(run.stderr_text, HasSubstr("(one model for all cameras)"));
+  EXPECT_THAT(run.stderr_text, HasSubstr("camera sim-5: wand found in"));
+  EXPECT_THAT(run.stderr_text, HasSubstr("at least 1000000 needed"));
+  EXPECT_FALSE(fs::exists(rig));
+}
+
+TEST_F(CalibrateCli, ACameraIdThatIsNotUtf8DoesNotBreakTheJson) {
+  std::string text = mocap::testing::ReadFileText(*dir_ / "wand" / "rig.yaml");
+  const auto at = text.find("id: sim-1");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, 9, "id: \"sim-\xff\"");
+  const fs::path bad = *dir_ / "latin1_id.yaml";
+  std::ofstream(bad) << text;
+  const CommandResult run = Mocap("calibrate compare " + ShellQuote(bad) + " " + ShellQuote(bad) + " --json");
+  ASSERT_EQ(run.exit_code, 0) << run.output;  // nlohmann's strict dump threw: abort
+  const auto json = nlohmann::json::parse(run.stdout_text);
+  EXPECT_EQ(json["cameras"][1]["id"], "sim-\xef\xbf\xbd");  // U+FFFD
+}
+
 TEST_F(CalibrateCli, CompareReportsDifferences) {
   const CommandResult same = Mocap("calibrate compare " + ShellQuote(*dir_ / "wand" / "rig.yaml") + " " +
                                    ShellQuote(*dir_ / "wand" / "rig.yaml"));
   ASSERT_EQ(same.exit_code, 0) << same.output;
   EXPECT_THAT(same.stdout_text, HasSubstr("worst: 0.0000 mm"));
+
+  // One camera moved 10 mm, another turned 0.5 degrees about its centre.
+  auto rig = mocap::calib::ReadRig(*dir_ / "wand" / "rig.yaml");
+  ASSERT_TRUE(rig.ok()) << rig.status().ToString();
+  mocap::calib::RigCamera& moved = rig->cameras[2];
+  moved.cam_from_world = mocap::RigidTransform(moved.cam_from_world.rotation(),
+                                               moved.cam_from_world.translation_m() + Eigen::Vector3d(0.01, 0, 0));
+  mocap::calib::RigCamera& turned = rig->cameras[4];
+  const mocap::RigidTransform turn(Eigen::Quaterniond(Eigen::AngleAxisd(0.5 * M_PI / 180.0, Eigen::Vector3d::UnitZ())),
+                                   Eigen::Vector3d::Zero());
+  turned.cam_from_world = turn * turned.cam_from_world;
+  const fs::path changed = *dir_ / "changed.yaml";
+  ASSERT_TRUE(mocap::calib::WriteRig(*rig, changed).ok());
+  const CommandResult differ = Mocap("calibrate compare " + ShellQuote(changed) + " " +
+                                     ShellQuote(*dir_ / "wand" / "rig.yaml") + " --align none --json");
+  ASSERT_EQ(differ.exit_code, 0) << differ.output;
+  const auto json = nlohmann::json::parse(differ.stdout_text);
+  EXPECT_NEAR(json["cameras"][2]["centre_error_mm"].get<double>(), 10.0, 1e-6);
+  EXPECT_NEAR(json["cameras"][2]["angle_error_deg"].get<double>(), 0.0, 1e-6);
+  EXPECT_NEAR(json["cameras"][4]["centre_error_mm"].get<double>(), 0.0, 1e-6);
+  EXPECT_NEAR(json["cameras"][4]["angle_error_deg"].get<double>(), 0.5, 1e-6);
+  EXPECT_NEAR(json["worst_centre_error_mm"].get<double>(), 10.0, 1e-6);
 }
 
 }  // namespace

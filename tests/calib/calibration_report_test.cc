@@ -318,6 +318,28 @@ TEST(CalibrationReportTest, CameraIdsThatCollideGetDistinctFiles) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(CalibrationReportTest, ACameraIdThatIsNotUtf8IsReplacedInTheJson) {
+  // Rig files are bytes: nlohmann's strict dump threw on this id.
+  Sample s = MakeSample();
+  s.result.rig.cameras[1].id = CameraId("sim-\xff");
+  s.result.cameras[1].id = CameraId("sim-\xff");
+  const std::filesystem::path dir = FreshDir("utf8");
+  ASSERT_TRUE(WriteCalibrationReport(s.result, s.observations, dir).ok());
+  const auto json = nlohmann::json::parse(ReadFile(dir / "report.json"));
+  EXPECT_EQ(json.at("cameras").at(1).at("id"), "sim-\xef\xbf\xbd");  // U+FFFD
+  std::filesystem::remove_all(dir);
+}
+
+TEST(CalibrationReportTest, CoverageOfAPixelFarOutsideTheImage) {
+  // A finite pixel far beyond int's range lands in the edge cell (its cell
+  // index was cast to int before clamping: undefined).
+  Sample s = MakeSample();
+  s.observations[0].pixel_px = {1e300, -1e300};
+  const auto image = RenderCoverageImage(s.result, 0, s.observations, 640);
+  ASSERT_TRUE(image.ok()) << image.status();
+  EXPECT_EQ(image->width_px, 640);
+}
+
 TEST(CalibrationReportTest, UnwritableDirectoryIsAnError) {
   const Sample s = MakeSample();
   // A regular file where a directory is needed (fails even as root).

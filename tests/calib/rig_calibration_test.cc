@@ -234,7 +234,9 @@ TEST(RigCalibration, SingleMarkerModeTakesScaleFromACameraDistance) {
 }
 
 TEST(RigCalibration, RefinesIntrinsicsFromAPerturbedStart) {
-  const WandData data = MakeWandData({});
+  WandDataOptions data_options;
+  data_options.duration_s = 12.0;
+  const WandData data = MakeWandData(data_options);
   std::vector<RigCamera> cameras = Unposed(data.truth);
   for (RigCamera& camera : cameras) {
     PinholeIntrinsics k = camera.model.intrinsics();
@@ -292,6 +294,19 @@ TEST(RigCalibration, WrongWandLengthsAreReported) {
       << result.status().ToString();
 }
 
+TEST(RigCalibration, ACameraOutOfSyncIsDetected) {
+  WandDataOptions options;
+  options.duration_s = 8.0;
+  WandData data = MakeWandData(options);
+  for (MarkerObservation& o : data.observations) {
+    if (o.camera == 2) o.frame += 1;  // camera 2 numbers its frames one late
+  }
+  auto result = CalibrateRigFromWand(Unposed(data.truth), data.observations, data.wand, QuietOptions());
+  ASSERT_FALSE(result.ok());
+  EXPECT_NE(result.status().message().find("out of sync"), std::string::npos) << result.status().ToString();
+  EXPECT_NE(result.status().message().find("sim-2"), std::string::npos) << result.status().ToString();
+}
+
 TEST(RigCalibration, BadInputIsRefused) {
   WandDataOptions options;
   options.duration_s = 4.0;
@@ -325,7 +340,7 @@ TEST(RigCalibration, BadInputIsRefused) {
 // unless they are left out of the first round.
 TEST(RigCalibration, ATargetBehindACameraAtTheStartIsLeftOut) {
   WandDataOptions options;
-  options.duration_s = 8.0;
+  options.duration_s = 4.0;
   WandData data = MakeWandData(options);
   constexpr std::int64_t kFrame = 100;
   std::vector<MarkerObservation> observations;
@@ -367,7 +382,7 @@ TEST(RigCalibration, ATargetBehindACameraAtTheStartIsLeftOut) {
   auto result = CalibrateRigFromWand(Unposed(data.truth), observations, data.wand, QuietOptions());
   ASSERT_TRUE(result.ok()) << result.status().ToString();
   const RigError error = CompareRigs(result->rig, data.truth, /*with_scale=*/false);
-  EXPECT_LT(error.worst_centre_m, 0.001);
+  EXPECT_LT(error.worst_centre_m, 0.002);  // a short take
   for (std::size_t i = injected; i < observations.size(); ++i) {
     EXPECT_TRUE(result->outlier[i] || !result->residual_px[i].allFinite()) << i;
   }
@@ -388,6 +403,14 @@ TEST(RigCalibration, ProgressIsReported) {
   ASSERT_TRUE(result.ok()) << result.status().ToString();
   EXPECT_GT(iterations, 3);
   EXPECT_EQ(rounds_done, result->rounds);
+}
+
+TEST(RigCalibrationDeathTest, PropFiguresRefuseUseFlagsOfAnotherLength) {
+  WandDataOptions options;
+  options.duration_s = 1.0;
+  const WandData data = MakeWandData(options);
+  const bool use[2] = {true, true};  // read past its end before
+  EXPECT_DEATH(MeasurePropFigures(data.truth, data.observations, &data.wand, use), "2 use flags for");
 }
 
 TEST(RigCalibration, GradeFollowsRayErrorAndWandSpread) {

@@ -60,7 +60,10 @@ struct RigSolveOptions {
   // floor step must set it.
   std::optional<std::pair<int, int>> scale_cameras;
   double scale_distance_m = 0.0;
-  int threads = 0;  // Ceres threads; 0 = hardware concurrency
+  // Ceres threads; 0 = hardware concurrency. With more than one Ceres sums
+  // in thread order and results differ run to run in the last digits; one is
+  // as fast for a few cameras and gives bit-identical rig files.
+  int threads = 1;
   std::function<void(const SolveProgress&)> progress;  // called from the solving thread
 };
 Status ValidateRigSolveOptions(const RigSolveOptions& options, int camera_count);
