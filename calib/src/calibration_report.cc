@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdarg>
 #include <cstdio>
 #include <limits>
 #include <nlohmann/json.hpp>
@@ -13,6 +12,7 @@
 #include <string_view>
 #include <system_error>
 #include <vector>
+#include <fmt/printf.h>
 
 #include "mocap/core/file_io.h"
 
@@ -42,24 +42,10 @@ struct GradeStep {
 constexpr GradeStep kGradeScale[] = {{"exceptional", 0.3}, {"excellent", 0.6}, {"great", 1.0},
                                      {"good", 1.5},        {"fair", 3.0},      {"poor", 0.0}};
 
-std::string Format(const char* format, ...) __attribute__((format(printf, 1, 2)));
-std::string Format(const char* format, ...) {
-  va_list args;
-  va_start(args, format);
-  va_list copy;
-  va_copy(copy, args);
-  const int size = std::vsnprintf(nullptr, 0, format, copy);
-  va_end(copy);
-  std::string text(static_cast<std::size_t>(std::max(size, 0)) + 1, '\0');
-  std::vsnprintf(text.data(), text.size(), format, args);
-  va_end(args);
-  text.pop_back();  // the terminating NUL
-  return text;
-}
 
 std::string Fixed(double value, int digits) {
   if (!std::isfinite(value)) return "n/a";
-  return Format("%.*f", digits, value);
+  return fmt::sprintf("%.*f", digits, value);
 }
 
 // Markdown table cells: a '|' would end the cell, a newline the row.
@@ -83,10 +69,10 @@ std::string GradeMeaning(const std::string& grade) {
   for (const GradeStep& step : kGradeScale) {
     if (grade == step.grade) {
       if (step.below_mm == 0.0) {
-        return Format("the mean ray error or the wand-length standard deviation is %.1f mm or more",
+        return fmt::sprintf("the mean ray error or the wand-length standard deviation is %.1f mm or more",
                       previous_mm);
       }
-      return Format(
+      return fmt::sprintf(
           "the mean ray error (and, with a wand, the wand-length standard deviation) is under "
           "%.1f mm",
           step.below_mm);
@@ -101,7 +87,7 @@ std::string GradeScaleText() {
   for (const GradeStep& step : kGradeScale) {
     if (!text.empty()) text += ", ";
     text += step.grade;
-    text += step.below_mm > 0.0 ? Format(" < %.1f mm", step.below_mm) : std::string(" otherwise");
+    text += step.below_mm > 0.0 ? fmt::sprintf(" < %.1f mm", step.below_mm) : std::string(" otherwise");
   }
   return text;
 }
@@ -122,12 +108,12 @@ Status CheckCamera(const RigCalibrationResult& result, int camera, std::size_t o
   if (camera < 0 || static_cast<std::size_t>(camera) >= result.rig.cameras.size() ||
       static_cast<std::size_t>(camera) >= result.cameras.size()) {
     return InvalidArgumentError(
-        Format("coverage image: camera index %d is not one of the result's %zu cameras", camera,
+        fmt::sprintf("coverage image: camera index %d is not one of the result's %zu cameras", camera,
                result.cameras.size()));
   }
   if (result.outlier.size() != observation_count) {
     return InvalidArgumentError(
-        Format("coverage image: %zu observations given, but the result flags %zu: pass the "
+        fmt::sprintf("coverage image: %zu observations given, but the result flags %zu: pass the "
                "observations it was solved from",
                observation_count, result.outlier.size()));
   }
@@ -236,7 +222,7 @@ Result<CoverageImage> RenderCoverageImage(const RigCalibrationResult& result, in
                                           int max_width_px) {
   MOCAP_RETURN_IF_ERROR(CheckCamera(result, camera, observations.size()));
   if (max_width_px < kMinCoverageWidthPx) {
-    return InvalidArgumentError(Format("coverage image: max_width_px must be at least %d, got %d",
+    return InvalidArgumentError(fmt::sprintf("coverage image: max_width_px must be at least %d, got %d",
                                        kMinCoverageWidthPx, max_width_px));
   }
   const CameraModel& model = result.rig.cameras[static_cast<std::size_t>(camera)].model;
@@ -315,7 +301,7 @@ Result<CoverageImage> RenderCoverageImage(const RigCalibrationResult& result, in
     cv::Mat top = image(cv::Rect(0, 0, width, band));
     top.convertTo(top, -1, 0.35);
     const std::string caption =
-        Format("%s: %lld inliers, RMS %s px, coverage %.0f%%", quality.id.str().c_str(),
+        fmt::sprintf("%s: %lld inliers, RMS %s px, coverage %.0f%%", quality.id.str().c_str(),
                static_cast<long long>(quality.inliers),
                Fixed(quality.rms_reprojection_px, 2).c_str(), 100.0 * quality.coverage_fraction);
     cv::putText(image, caption, cv::Point(4, band - 5), cv::FONT_HERSHEY_SIMPLEX, 0.42, kCaption, 1,
@@ -362,12 +348,12 @@ Status WriteCalibrationReport(const RigCalibrationResult& result,
                               const std::filesystem::path& dir) {
   if (result.cameras.size() != result.rig.cameras.size()) {
     return InvalidArgumentError(
-        Format("calibration report: the result has %zu camera figures for %zu cameras",
+        fmt::sprintf("calibration report: the result has %zu camera figures for %zu cameras",
                result.cameras.size(), result.rig.cameras.size()));
   }
   if (result.outlier.size() != observations.size()) {
     return InvalidArgumentError(
-        Format("calibration report: %zu observations given, but the result flags %zu: pass "
+        fmt::sprintf("calibration report: %zu observations given, but the result flags %zu: pass "
                "the observations it was solved from",
                observations.size(), result.outlier.size()));
   }

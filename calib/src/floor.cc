@@ -3,13 +3,13 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
-#include <cstdarg>
 #include <cstdio>
 #include <limits>
 #include <map>
 #include <optional>
 #include <set>
 #include <utility>
+#include <fmt/printf.h>
 
 #include "mocap/calib/geometry.h"
 
@@ -38,20 +38,6 @@ constexpr double kAssignmentRelativeTolerance = 0.2;
 // Bound on the assignment search (nodes visited).
 constexpr long kMaxSearchNodes = 2'000'000;
 
-std::string Format(const char* format, ...) __attribute__((format(printf, 1, 2)));
-std::string Format(const char* format, ...) {
-  va_list args;
-  va_start(args, format);
-  va_list copy;
-  va_copy(copy, args);
-  const int size = std::vsnprintf(nullptr, 0, format, copy);
-  va_end(copy);
-  std::string text(static_cast<std::size_t>(std::max(size, 0)) + 1, '\0');
-  std::vsnprintf(text.data(), text.size(), format, args);
-  va_end(args);
-  text.pop_back();  // the terminating NUL
-  return text;
-}
 
 struct FrameRay {
   WorldRay ray;
@@ -348,21 +334,21 @@ Result<FloorResult> CalibrateFloor(const Rig& rig, std::span<const BlobFrame> fr
                                    const LFrameGeometry& lframe, const FloorOptions& options) {
   if (!(options.max_ray_distance_m > 0.0) || !std::isfinite(options.max_ray_distance_m)) {
     return InvalidArgumentError(
-        Format("floor: max_ray_distance_m must be positive, got %g", options.max_ray_distance_m));
+        fmt::sprintf("floor: max_ray_distance_m must be positive, got %g", options.max_ray_distance_m));
   }
   if (options.min_cameras_per_marker < 2) {
-    return InvalidArgumentError(Format("floor: min_cameras_per_marker must be at least 2, got %d",
+    return InvalidArgumentError(fmt::sprintf("floor: min_cameras_per_marker must be at least 2, got %d",
                                        options.min_cameras_per_marker));
   }
   if (!(options.max_fit_rms_m > 0.0)) {
     return InvalidArgumentError(
-        Format("floor: max_fit_rms_m must be positive, got %g", options.max_fit_rms_m));
+        fmt::sprintf("floor: max_fit_rms_m must be positive, got %g", options.max_fit_rms_m));
   }
   MOCAP_RETURN_IF_ERROR(ValidateLFrameGeometry(lframe));
   MOCAP_RETURN_IF_ERROR(ValidateRig(rig));
   if (rig.cameras.size() < 2) {
     return InvalidArgumentError(
-        Format("floor: the rig has %zu camera(s); the L-frame needs at least 2 to be triangulated",
+        fmt::sprintf("floor: the rig has %zu camera(s); the L-frame needs at least 2 to be triangulated",
                rig.cameras.size()));
   }
   if (frames.empty()) return InvalidArgumentError("floor: the L-frame take has no frames");
@@ -371,7 +357,7 @@ Result<FloorResult> CalibrateFloor(const Rig& rig, std::span<const BlobFrame> fr
     for (const CameraBlobs& view : frame.views) {
       if (view.camera < 0 || static_cast<std::size_t>(view.camera) >= camera_count) {
         return InvalidArgumentError(
-            Format("floor: frame %lld: camera index %d is not one of the rig's %zu cameras",
+            fmt::sprintf("floor: frame %lld: camera index %d is not one of the rig's %zu cameras",
                    static_cast<long long>(frame.frame), view.camera, camera_count));
       }
     }
@@ -460,7 +446,7 @@ Result<FloorResult> CalibrateFloor(const Rig& rig, std::span<const BlobFrame> fr
   }
   if (kept.size() < marker_count) {
     return NotFoundError(
-        Format("floor: found %zu of the L-frame's %zu markers (seen by at least %d cameras in "
+        fmt::sprintf("floor: found %zu of the L-frame's %zu markers (seen by at least %d cameras in "
                "at least %.0f%% of the %zu frames; median blobs per frame by camera: %s): check "
                "that every marker is visible to %d cameras",
                kept.size(), marker_count, options.min_cameras_per_marker, 100.0 * kMinFrameShare,
@@ -481,10 +467,10 @@ Result<FloorResult> CalibrateFloor(const Rig& rig, std::span<const BlobFrame> fr
   if (!best) {
     if (search.exhausted()) {
       return InternalError(
-          Format("floor: identifying the L-frame's %zu markers among %zu points took too long",
+          fmt::sprintf("floor: identifying the L-frame's %zu markers among %zu points took too long",
                  marker_count, candidates.size()));
     }
-    return FailedPreconditionError(Format(
+    return FailedPreconditionError(fmt::sprintf(
         "floor: L-frame fit RMS above %.1f mm: no %zu of the %zu triangulated points match the "
         "distances of L-frame '%s' within %.0f%%: check the L-frame file (or whether the frame "
         "moved during the take)",
@@ -493,7 +479,7 @@ Result<FloorResult> CalibrateFloor(const Rig& rig, std::span<const BlobFrame> fr
   }
   if (!(best->rms_m <= options.max_fit_rms_m)) {
     return FailedPreconditionError(
-        Format("floor: L-frame fit RMS %.1f mm exceeds %.1f mm: check the L-frame file ('%s') "
+        fmt::sprintf("floor: L-frame fit RMS %.1f mm exceeds %.1f mm: check the L-frame file ('%s') "
                "or whether the frame moved during the take",
                1000.0 * best->rms_m, 1000.0 * options.max_fit_rms_m, lframe.name.c_str()));
   }
@@ -531,7 +517,7 @@ Result<FloorResult> CalibrateFloor(const Rig& rig, std::span<const BlobFrame> fr
   // frame equally well).
   if (2 * above_floor <= camera_count) {
     return FailedPreconditionError(
-        Format("floor: %zu of the %zu cameras would be below the floor: the L-frame file ('%s') "
+        fmt::sprintf("floor: %zu of the %zu cameras would be below the floor: the L-frame file ('%s') "
                "is probably mirrored (x must be the long arm, y the short arm, z = x cross y up)",
                camera_count - above_floor, camera_count, lframe.name.c_str()));
   }
