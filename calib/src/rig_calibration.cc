@@ -42,6 +42,9 @@ constexpr double kScaleConstraintWeight = 1e4;
 // the file's by more than this mean the wand file does not fit the wand.
 constexpr double kMaxWandRatioError = 0.03;
 constexpr int kCoverageGrid = 8;
+// More outliers than this share of the observations means the solve found
+// no rig the data agree on.
+constexpr double kMaxOutlierShare = 0.25;
 // Lost sync: a frame offset whose pairing has a median epipolar error below
 // this share of the recorded pairing's, when that one is clearly above the
 // noise (pixels).
@@ -998,11 +1001,28 @@ Result<RigCalibrationResult> RigSolver::Run() {
   const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
   RigCalibrationResult result = Summarise(seconds);
   // A solve whose inliers still reproject badly has not found the rig.
-  if (!(result.rms_reprojection_px < 3.0)) {
+  if (!(result.rms_reprojection_px <= options_.max_inlier_rms_px)) {
     return FailedPreconditionError(fmt::format(
         "the bundle adjustment did not converge to a consistent rig: inlier RMS reprojection "
-        "error {:.2f} px after {} rounds; check intrinsics, wand file and sync",
-        result.rms_reprojection_px, result.rounds));
+        "error {:.2f} px after {} rounds (at most {:.2f} px accepted); check the intrinsics (--intrinsics, or "
+        "--refine-intrinsics), the wand file and sync",
+        result.rms_reprojection_px, result.rounds, options_.max_inlier_rms_px));
+  }
+  // Rounds of outlier rejection always leave inliers that fit; when they are
+  // too few of the data, the data do not fit one rig (wrong intrinsics, a
+  // bent wand, cameras out of sync).
+  std::int64_t given = 0;
+  std::int64_t flagged = 0;
+  for (const auto& camera : result.cameras) {
+    given += camera.observations;
+    flagged += camera.outliers;
+  }
+  if (given > 0 && static_cast<double>(flagged) > kMaxOutlierShare * static_cast<double>(given)) {
+    return FailedPreconditionError(fmt::format(
+        "the bundle adjustment did not converge to a consistent rig: {:.0f}% of the {} observations are "
+        "outliers (at most {:.0f}% expected); check the intrinsics (--intrinsics, or --refine-intrinsics), "
+        "the wand file and sync",
+        100.0 * static_cast<double>(flagged) / static_cast<double>(given), given, 100.0 * kMaxOutlierShare));
   }
   return result;
 }
@@ -1131,6 +1151,7 @@ Status ValidateRigSolveOptions(const RigSolveOptions& options, int camera_count)
   }
   if (!(options.outlier_sigmas > 0.0)) return InvalidArgumentError("outlier_sigmas must be positive");
   if (!(options.robust_loss_px > 0.0)) return InvalidArgumentError("robust_loss_px must be positive");
+  if (!(options.max_inlier_rms_px > 0.0)) return InvalidArgumentError("max_inlier_rms_px must be positive");
   if (options.max_iterations < 1) return InvalidArgumentError("max_iterations must be at least 1");
   if (options.min_frames_per_camera < 1) return InvalidArgumentError("min_frames_per_camera must be at least 1");
   if (options.scale_cameras) {

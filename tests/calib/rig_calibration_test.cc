@@ -4,6 +4,7 @@
 #include "mocap/calib/rig_calibration.h"
 
 #include <cmath>
+#include <iostream>
 #include <random>
 #include <string>
 
@@ -305,6 +306,23 @@ TEST(RigCalibration, ACameraOutOfSyncIsDetected) {
   ASSERT_FALSE(result.ok());
   EXPECT_NE(result.status().message().find("out of sync"), std::string::npos) << result.status().ToString();
   EXPECT_NE(result.status().message().find("sim-2"), std::string::npos) << result.status().ToString();
+}
+
+TEST(RigCalibration, WrongIntrinsicsDoNotGiveARig) {
+  WandDataOptions options;
+  options.duration_s = 4.0;
+  const WandData data = MakeWandData(options);
+  std::vector<RigCamera> cameras = Unposed(data.truth);
+  for (RigCamera& camera : cameras) {
+    PinholeIntrinsics k = camera.model.intrinsics();
+    k.fx_px *= 1.5;  // the wrong lens for every camera, and not refined
+    k.fy_px *= 1.5;
+    camera.model = CameraModel(camera.model.width_px(), camera.model.height_px(), k, camera.model.distortion());
+  }
+  auto result = CalibrateRigFromWand(cameras, data.observations, data.wand, QuietOptions());
+  ASSERT_FALSE(result.ok());
+  EXPECT_NE(result.status().message().find("did not converge to a consistent rig"), std::string::npos)
+      << result.status().ToString();
 }
 
 TEST(RigCalibration, BadInputIsRefused) {

@@ -51,6 +51,10 @@ struct RigSolveOptions {
   // Scale of the Cauchy robust loss, pixels.
   double robust_loss_px = 1.0;
   int max_iterations = 100;  // per round
+  // A solve whose inliers reproject worse than this (RMS, pixels) has not
+  // found the rig (wrong intrinsics, a bent wand): an error, no rig. Good
+  // calibrations are at the detection noise, a few tenths of a pixel.
+  double max_inlier_rms_px = 1.5;
   // A camera needs this many frames of identified prop (after outliers) to
   // be calibrated; fewer is an error naming it.
   int min_frames_per_camera = 20;
