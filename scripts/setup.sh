@@ -9,6 +9,7 @@ packages=(
   clang-14 libclang-rt-14-dev libfuzzer-14-dev  # fuzzers (libFuzzer) and sanitizers
   libeigen3-dev          # linear algebra
   libopencv-dev          # image processing, chessboard calibration
+  libopencv-contrib-dev  # ArUco / ChArUco boards (intrinsic calibration)
   libceres-dev           # bundle adjustment
   libusb-1.0-0-dev       # PS3 Eye driver
   linux-libc-dev         # V4L2 headers (linux/videodev2.h)

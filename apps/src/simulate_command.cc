@@ -171,23 +171,21 @@ int RunSimulate(const SimulateArgs& args) {
   truth.seed = args.seed;
   truth.command_line = args.command_line;
   SceneTrack track;
-  if (args.scene == "wand") {
+  if (args.scene == "wand" || args.scene == "marker") {
+    // The single marker follows the wand's path (its first marker).
     WandOptions wand;
     wand.duration_s = args.seconds > 0 ? args.seconds : 20.0;
     wand.seed = args.seed;
-    auto made = MakeWandTrack(wand);
+    const bool single = args.scene == "marker";
+    auto made = single ? MakeSingleMarkerTrack(wand) : MakeWandTrack(wand);
     if (!made.ok()) return Fail(made.status());
     track = std::move(made).value();
-    truth.description = "wand waved through the volume";
-    truth.wand_marker_positions_m = wand.marker_positions_m;
-  } else if (args.scene == "marker") {
-    WandOptions wand;
-    wand.duration_s = args.seconds > 0 ? args.seconds : 20.0;
-    wand.seed = args.seed;
-    auto made = MakeSingleMarkerTrack(wand);
-    if (!made.ok()) return Fail(made.status());
-    track = std::move(made).value();
-    truth.description = "one marker waved through the volume";
+    if (single) {
+      truth.description = "one marker waved through the volume";
+    } else {
+      truth.description = "wand waved through the volume";
+      truth.wand_marker_positions_m = wand.marker_positions_m;
+    }
   } else if (args.scene == "lframe") {
     LFrameOptions lframe;
     lframe.duration_s = args.seconds > 0 ? args.seconds : 1.0;
