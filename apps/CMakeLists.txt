@@ -14,7 +14,10 @@ add_executable(mocap
   src/detect_command.cc
   src/take_detections.cc
   src/calibrate_command.cc
-  src/calibrate_intrinsics_command.cc)
+  src/calibrate_intrinsics_command.cc
+  src/reconstruct_command.cc
+  src/reconstruction_evaluation.cc
+  src/demo_command.cc)
 target_include_directories(mocap PRIVATE src)
 target_link_libraries(mocap PRIVATE mocap::core mocap::calib mocap::capture
   mocap::reconstruct mocap::simulators CLI11::CLI11 nlohmann_json::nlohmann_json

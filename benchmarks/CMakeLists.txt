@@ -8,3 +8,4 @@ mocap_add_benchmark(marker_detection SOURCES marker_detection_benchmark.cc DEPS 
   opencv_core opencv_imgproc opencv_features2d)
 mocap_add_benchmark(capture_pipeline SOURCES capture_pipeline_benchmark.cc DEPS mocap::capture mocap::simulators)
 mocap_add_benchmark(calibration SOURCES calibration_benchmark.cc DEPS mocap::calib mocap::simulators)
+mocap_add_benchmark(reconstruction SOURCES reconstruction_benchmark.cc DEPS mocap::reconstruct mocap::simulators mocap_testing_scenes)

@@ -1,3 +1,17 @@
-# reconstruct: correspondence, triangulation, tracking, labelling, skeleton
-# solving, TRC/C3D export. May use core and calib. No sources yet.
-mocap_add_library(reconstruct INTERFACE DEPS mocap::core mocap::calib)
+# reconstruct: correspondence, triangulation, tracking, labelling, gap
+# filling, skeleton solving, TRC/C3D files. May use core and calib.
+mocap_add_library(reconstruct
+  SOURCES
+    src/marker_trajectories.cc
+    src/marker_set.cc
+    src/triangulation.cc
+    src/tracker.cc
+    src/labelling.cc
+    src/gap_filling.cc
+    src/skeleton_solver.cc
+    src/trc.cc
+    src/c3d.cc
+    src/marker_files.cc
+    src/reconstruction.cc
+  DEPS mocap::core mocap::calib Eigen3::Eigen
+  PRIVATE_DEPS yaml-cpp fmt::fmt Ceres::ceres)

@@ -40,7 +40,18 @@ printf '\x01version: 1\nname: wand-500\nunits: mm\nmarker_positions_mm: [0, 200,
   > "$work/seed_calib_files/wand"
 printf '\x02version: 1\nname: lframe\nunits: mm\nmarkers_mm: [[0, 0, 17], [200, 0, 17], [500, 0, 17], [0, 300, 17]]\nmarker_diameter_mm: 14\n' \
   > "$work/seed_calib_files/lframe"
-for target in htr bvh asf_amc label_csv detections calib_files; do
+# TRC: OpenSim's small samples (blank and NaN cells, e-notation).
+seed trc "$data/opensim/exampleFormat.trc" "$data/opensim/dataWithEformat.trc" \
+  "$data/opensim/dataWithNaNsOfDifferentCases.trc"
+# C3D: a tiny file of our own writer (made from a TRC by the built CLI, when
+# it is there) and the real Vicon file (libFuzzer reads its first max_len
+# bytes: header, parameters with analog groups, the first frames).
+seed c3d "$data/opensim/walking2.c3d"
+if [ -x "$build/apps/mocap" ] && [ -f "$data/opensim/exampleFormat.trc" ]; then
+  "$build/apps/mocap" convert "$data/opensim/exampleFormat.trc" "$work/seed_c3d/example.c3d" \
+    >/dev/null 2>&1 || echo "note: could not write the C3D seed with $build/apps/mocap"
+fi
+for target in htr bvh asf_amc label_csv detections calib_files trc c3d marker_set; do
   exe="$build/fuzz/${target}_fuzzer"
   mkdir -p "$work/corpus_$target"
   echo "-- $target: $runs runs"

@@ -10,5 +10,12 @@ add_subdirectory(core)
 add_subdirectory(calib)
 add_subdirectory(simulators)
 add_subdirectory(capture)
+add_subdirectory(reconstruct)
 add_subdirectory(architecture)
 add_subdirectory(apps)
+
+# Simulated performer takes for reconstruction tests and benchmarks.
+add_library(mocap_testing_scenes STATIC testing/performer_scene.cc)
+target_include_directories(mocap_testing_scenes PUBLIC testing/include)
+target_link_libraries(mocap_testing_scenes PUBLIC mocap::reconstruct mocap::simulators)
+target_compile_options(mocap_testing_scenes PRIVATE ${MOCAP_WARNING_FLAGS})

@@ -12,6 +12,7 @@
 #include "report_command.h"
 #include "segment_command.h"
 #include "overlay_command.h"
+#include "reconstruct_command.h"
 #include "simulate_command.h"
 
 int main(int argc, char** argv) {
@@ -32,6 +33,8 @@ int main(int argc, char** argv) {
   mocap::apps::AddCaptureCommand(app, &exit_code);
   mocap::apps::AddDetectCommand(app, &exit_code);
   mocap::apps::AddCalibrateCommand(app, &exit_code);
+  mocap::apps::AddReconstructCommands(app, &exit_code);
+  mocap::apps::AddDemoCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

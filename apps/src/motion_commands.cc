@@ -19,6 +19,7 @@
 #include "mocap/core/htr.h"
 #include "mocap/core/kinematics.h"
 #include "mocap/core/motion_file.h"
+#include "mocap/reconstruct/marker_files.h"
 #include "motion_input.h"
 
 namespace mocap::apps {
@@ -47,7 +48,134 @@ void PrintWarnings(const LoadedMotion& loaded) {
   for (const std::string& w : loaded.warnings) std::cerr << "mocap: warning: " << w << "\n";
 }
 
+// ---- TRC / C3D marker files
+
+Status RejectMotionOptions(const InputOptions& in) {
+  if (!in.skeleton.empty() || !in.bvh_unit.empty() || in.amc_rate_hz > 0) {
+    return InvalidArgumentError("--skeleton, --bvh-unit and --amc-rate apply to motions, not to the "
+                                "marker file " + in.path);
+  }
+  return Status::Ok();
+}
+
+Result<reconstruct::LoadedMarkers> LoadMarkers(const InputOptions& in) {
+  MOCAP_RETURN_IF_ERROR(RejectMotionOptions(in));
+  return reconstruct::ReadMarkerFile(in.path);
+}
+
+void PrintWarnings(const reconstruct::LoadedMarkers& loaded) {
+  for (const std::string& w : loaded.warnings) std::cerr << "mocap: warning: " << w << "\n";
+}
+
+double MissingFraction(const reconstruct::MarkerTrajectories& t) {
+  if (t.positions_m.empty()) return 0.0;
+  std::size_t missing = 0;
+  for (const Eigen::Vector3d& p : t.positions_m) missing += p.allFinite() ? 0 : 1;
+  return static_cast<double>(missing) / static_cast<double>(t.positions_m.size());
+}
+
+int RunMarkerInfo(const InputOptions& in, bool json) {
+  auto loaded = LoadMarkers(in);
+  if (!loaded.ok()) return Fail(loaded.status());
+  const reconstruct::MarkerTrajectories& t = loaded->trajectories;
+  const std::string format(reconstruct::MarkerFileFormatName(loaded->format));
+  const bool c3d = loaded->format == reconstruct::MarkerFileFormat::kC3d;
+  const double duration_s = t.num_frames / t.frame_rate_hz;
+  if (json) {
+    nlohmann::json j;
+    j["file"] = in.path;
+    j["format"] = format;
+    j["markers"] = t.num_markers();
+    j["marker_names"] = t.marker_names;
+    j["frames"] = t.num_frames;
+    j["frame_rate_hz"] = t.frame_rate_hz;
+    j["duration_s"] = duration_s;
+    j["first_frame"] = t.first_frame_number;
+    j["length_unit"] = loaded->length_unit;
+    j["up_axis"] = std::string(AxisName(t.up_axis));
+    j["missing_fraction"] = MissingFraction(t);
+    if (c3d) {
+      j["processor"] = loaded->processor;
+      j["storage"] = loaded->storage;
+      j["analog_channels"] = loaded->analog_channels;
+    }
+    j["warnings"] = loaded->warnings;
+    std::cout << j.dump(2) << "\n";
+    return 0;
+  }
+  PrintWarnings(*loaded);
+  std::printf("file:          %s\n", in.path.c_str());
+  if (c3d) {
+    std::printf("format:        C3D (%s, %s storage, %d analog channels not read)\n",
+                loaded->processor.c_str(), loaded->storage.c_str(), loaded->analog_channels);
+  } else {
+    std::printf("format:        TRC\n");
+  }
+  std::printf("markers:       %d\n", t.num_markers());
+  std::printf("frames:        %d at %.6g Hz (%.3f s), first frame %d\n", t.num_frames,
+              t.frame_rate_hz, duration_s, t.first_frame_number);
+  std::printf("units:         length %s (read as metres)\n", loaded->length_unit.c_str());
+  std::printf("up axis:       %s%s\n", std::string(AxisName(t.up_axis)).c_str(),
+              c3d ? "" : " (TRC does not say; Y assumed)");
+  std::printf("missing:       %.1f%% of samples\n", 100.0 * MissingFraction(t));
+  return 0;
+}
+
+// TRC/C3D -> TRC/C3D by the output's extension. Without --units the output
+// keeps the input's unit where it can (mm, cm, m), else millimetres.
+int RunMarkerConvert(const InputOptions& in, const std::string& out, const std::string& unit,
+                     bool units_given, bool htr_options_given, bool json) {
+  if (htr_options_given) {
+    return Fail(InvalidArgumentError("--euler-order and --radians apply to HTR output, not to "
+                                     "marker files"));
+  }
+  if (!reconstruct::IsMarkerFile(out)) {
+    return Fail(InvalidArgumentError("output " + out + " must end in .trc or .c3d for the marker file " +
+                                     in.path));
+  }
+  auto loaded = LoadMarkers(in);
+  if (!loaded.ok()) return Fail(loaded.status());
+  if (!json) PrintWarnings(*loaded);
+  LengthUnit out_unit = LengthUnit::kMillimetre;
+  if (units_given) {
+    out_unit = *ParseLengthUnit(unit);
+    if (out_unit == LengthUnit::kInch) {
+      return Fail(InvalidArgumentError("marker files are written in mm, cm or m, not in"));
+    }
+  } else if (auto file_unit = ParseLengthUnit(loaded->length_unit);
+             file_unit && (*file_unit == LengthUnit::kMetre || *file_unit == LengthUnit::kCentimetre)) {
+    out_unit = *file_unit;
+  }
+  const Status written = reconstruct::WriteMarkerFile(loaded->trajectories, out, out_unit);
+  if (!written.ok()) return Fail(written);
+  const reconstruct::MarkerTrajectories& t = loaded->trajectories;
+  std::string out_format = fs::path(out).extension().string().substr(1);
+  for (char& c : out_format) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  if (json) {
+    nlohmann::json j;
+    j["input"] = in.path;
+    j["input_format"] = std::string(reconstruct::MarkerFileFormatName(loaded->format));
+    j["output"] = out;
+    j["output_format"] = out_format;
+    j["markers"] = t.num_markers();
+    j["frames"] = t.num_frames;
+    j["frame_rate_hz"] = t.frame_rate_hz;
+    j["length_unit"] = std::string(LengthUnitName(out_unit));
+    j["warnings"] = loaded->warnings;
+    std::cout << j.dump(2) << "\n";
+    return 0;
+  }
+  std::printf("wrote %s: %d markers, %d frames at %.6g Hz, %s (%s -> %s)\n", out.c_str(),
+              t.num_markers(), t.num_frames, t.frame_rate_hz,
+              std::string(LengthUnitName(out_unit)).c_str(),
+              std::string(reconstruct::MarkerFileFormatName(loaded->format)).c_str(), out_format.c_str());
+  return 0;
+}
+
+// ---- motions
+
 int RunInfo(const InputOptions& in, bool json) {
+  if (reconstruct::IsMarkerFile(in.path)) return RunMarkerInfo(in, json);
   auto loaded = Load(in);
   if (!loaded.ok()) return Fail(loaded.status());
   const Motion& m = loaded->motion;
@@ -100,6 +228,10 @@ int RunInfo(const InputOptions& in, bool json) {
 
 int RunConvert(const InputOptions& in, const std::string& out, const std::string& order,
                const std::string& unit, bool radians, bool json) {
+  if (reconstruct::IsMarkerFile(out)) {
+    return Fail(InvalidArgumentError("marker files (" + out + ") are written from TRC or C3D input; " +
+                                     in.path + " is a motion"));
+  }
   if (fs::path(out).extension() != ".htr") {
     return Fail(InvalidArgumentError("output " + out + " must end in .htr"));
   }
@@ -193,8 +325,9 @@ void AddMotionCommands(CLI::App& app, int* exit_code) {
     auto json = std::make_shared<bool>(false);
     CLI::App* cmd = app.add_subcommand(
         "info", "Print format, segment/joint count, frame count, frame rate and units of a "
-                "motion file (HTR, BVH, ASF, ASF/AMC)");
-    AddInputOptions(cmd, in.get(), "motion file (.htr, .bvh, .asf, .amc)");
+                "motion file (HTR, BVH, ASF, ASF/AMC), or marker count, frame count, rate and "
+                "units of a marker file (TRC, C3D)");
+    AddInputOptions(cmd, in.get(), "motion or marker file (.htr, .bvh, .asf, .amc, .trc, .c3d)");
     cmd->add_flag("--json", *json, "machine-readable output");
     cmd->callback([=] { *exit_code = RunInfo(*in, *json); });
   }
@@ -205,19 +338,33 @@ void AddMotionCommands(CLI::App& app, int* exit_code) {
     auto unit = std::make_shared<std::string>("mm");
     auto radians = std::make_shared<bool>(false);
     CLI::App* cmd = app.add_subcommand(
-        "convert", "Convert a BVH, ASF/AMC or HTR motion to HTR");
-    AddInputOptions(cmd, in.get(), "motion file (.htr, .bvh, .amc with --skeleton)");
-    cmd->add_option("output", *out, "output .htr file")->required();
-    cmd->add_option("--euler-order", *order, "EulerRotationOrder of the output")
-        ->capture_default_str()
-        ->check(CLI::IsMember({"XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"}));
-    cmd->add_option("--units", *unit, "CalibrationUnits of the output")
-        ->capture_default_str()
-        ->check(CLI::IsMember({"mm", "cm", "m", "in"}));
-    cmd->add_flag("--radians", *radians, "write angles in radians (default degrees)");
+        "convert",
+        "Convert a BVH, ASF/AMC or HTR motion to HTR, or a TRC/C3D marker file to TRC or C3D "
+        "(chosen by the output's extension)");
+    AddInputOptions(cmd, in.get(), "motion file (.htr, .bvh, .amc with --skeleton) or marker file (.trc, .c3d)");
+    cmd->add_option("output", *out, "output .htr file (motions) or .trc/.c3d file (markers)")->required();
+    CLI::Option* order_option =
+        cmd->add_option("--euler-order", *order, "EulerRotationOrder of the output")
+            ->capture_default_str()
+            ->check(CLI::IsMember({"XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"}));
+    CLI::Option* units_option =
+        cmd->add_option("--units", *unit,
+                        "CalibrationUnits of an HTR output; length unit of a TRC/C3D output "
+                        "(mm, cm or m; default there: the input's unit)")
+            ->capture_default_str()
+            ->check(CLI::IsMember({"mm", "cm", "m", "in"}));
+    CLI::Option* radians_option =
+        cmd->add_flag("--radians", *radians, "write angles in radians (default degrees)");
     auto json = std::make_shared<bool>(false);
     cmd->add_flag("--json", *json, "machine-readable summary");
-    cmd->callback([=] { *exit_code = RunConvert(*in, *out, *order, *unit, *radians, *json); });
+    cmd->callback([=] {
+      if (reconstruct::IsMarkerFile(in->path)) {
+        *exit_code = RunMarkerConvert(*in, *out, *unit, units_option->count() > 0,
+                                      order_option->count() > 0 || radians_option->count() > 0, *json);
+        return;
+      }
+      *exit_code = RunConvert(*in, *out, *order, *unit, *radians, *json);
+    });
   }
   {
     auto in = std::make_shared<InputOptions>();

@@ -20,6 +20,7 @@
 #include "mocap/simulators/take_writer.h"
 #include "mocap/simulators/virtual_rig.h"
 #include "motion_input.h"
+#include "performer_marker_set.h"
 
 namespace mocap::apps {
 namespace {
@@ -233,6 +234,12 @@ int RunSimulate(const SimulateArgs& args) {
       return Fail(performer.status().WithContext(args.motion_path.empty() ? "performer"
                                                                           : args.motion_path));
     }
+    // The marker-set model reconstruction labels with and solves the
+    // skeleton of (the subject as the simulator dressed it).
+    auto marker_set = reconstruct::FormatMarkerSet(
+        MarkerSetOfPerformer(performer.value(), motion.up_axis()));
+    if (!marker_set.ok()) return Fail(marker_set.status());
+    truth.extra_files.emplace_back("markerset.yaml", std::move(marker_set).value());
     auto made = MakePerformerTrack(performer.value(), motion, world_from_motion);
     if (!made.ok()) return Fail(made.status());
     track = std::move(made).value();

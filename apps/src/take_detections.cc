@@ -61,6 +61,7 @@ Result<TakeDetections> DetectTakeFrames(const fs::path& take, const capture::Det
   double fps = 120.0;
   capture::SyncMode sync = capture::SyncMode::kHardwareTrigger;
   ReadTiming(take, fps, sync);
+  out.frame_rate_hz = fps;
 
   auto epoch = std::make_shared<capture::SharedEpoch>();
   out.origin = epoch->Get();
@@ -100,6 +101,8 @@ Result<TakeDetections> LoadDetectionsCsv(const fs::path& csv, std::span<const Ca
   auto sets = capture::ReadDetectionsCsv(csv, cameras, out.origin);
   if (!sets.ok()) return sets.status();
   out.sets = std::move(sets).value();
+  capture::SyncMode sync = capture::SyncMode::kHardwareTrigger;
+  ReadTiming(csv.parent_path(), out.frame_rate_hz, sync);
   return out;
 }
 
@@ -111,6 +114,7 @@ Result<TakeDetections> LoadTakeDetections(const fs::path& take, const capture::D
     for (const auto& camera : (*reader)->session().cameras) out.cameras.push_back(camera.id);
     out.origin = (*reader)->session().start;
     out.source = (take / "detections.bin").string();
+    out.frame_rate_hz = (*reader)->session().nominal_rate_hz;
     auto sets = (*reader)->ReadAll();
     if (!sets.ok()) return sets.status();
     out.sets = std::move(sets).value();
@@ -154,6 +158,7 @@ Result<std::vector<calib::BlobFrame>> ToBlobFrames(const TakeDetections& detecti
       if (!slot.present) continue;
       calib::CameraBlobs view;
       view.camera = index_of_slot[c];
+      view.time_offset_s = slot.skew_s;
       for (const capture::Blob& blob : slot.detections.blobs) view.blobs_px.push_back(blob.centroid_px);
       frame.views.push_back(std::move(view));
     }

@@ -22,6 +22,7 @@ struct TakeDetections {
   std::vector<capture::FrameSet> sets;
   HostTime origin;                        // host times are relative to this
   std::string source;                     // what was read, for messages
+  double frame_rate_hz = 0.0;             // nominal set rate of the take
 };
 
 // Camera order of a take folder: its rig.yaml's where there is one (only

@@ -265,6 +265,15 @@ Result<TakeSummary> WriteSimulatedTake(const fs::path& dir, const SimulatedFrame
   MOCAP_RETURN_IF_ERROR(calib::WriteRig(rig, dir / "rig.yaml"));
   if (wand) MOCAP_RETURN_IF_ERROR(calib::WriteWandGeometry(*wand, dir / "wand.yaml"));
   if (lframe) MOCAP_RETURN_IF_ERROR(calib::WriteLFrameGeometry(*lframe, dir / "lframe.yaml"));
+  for (const auto& [name, content] : truth.extra_files) {
+    const fs::path file(name);
+    if (name.empty() || file.has_parent_path() || name == "take.json" || name == "." ||
+        name == "..") {
+      return InvalidArgumentError("take: extra file name \"" + name +
+                                  "\" must be a plain file name other than take.json");
+    }
+    MOCAP_RETURN_IF_ERROR(WriteFileAtomically(dir / file, content));
+  }
 
   // 3-D truth at the hardware trigger instants' mid-exposure, one row per
   // present marker.
@@ -471,6 +480,7 @@ Result<TakeSummary> WriteSimulatedTake(const fs::path& dir, const SimulatedFrame
   if (wand) files["wand"] = "wand.yaml";
   if (lframe) files["lframe"] = "lframe.yaml";
   if (detection.write) files["detections"] = "detections.csv";
+  for (const auto& extra : truth.extra_files) files[fs::path(extra.first).stem().string()] = extra.first;
   take["files"] = files;
   MOCAP_RETURN_IF_ERROR(WriteFileAtomically(dir / "take.json", take.dump(2) + "\n"));
   return summary;

@@ -23,3 +23,6 @@ mocap_add_test(apps calibrate_intrinsics_cli SOURCES calibrate_intrinsics_cli_te
   DEPS mocap::calib nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs opencv_aruco)
 target_compile_definitions(apps_calibrate_intrinsics_cli_test PRIVATE MOCAP_BINARY="$<TARGET_FILE:mocap>")
 add_dependencies(apps_calibrate_intrinsics_cli_test mocap)
+mocap_add_test(apps reconstruct_cli SOURCES reconstruct_cli_test.cc DEPS mocap::core nlohmann_json::nlohmann_json)
+target_compile_definitions(apps_reconstruct_cli_test PRIVATE MOCAP_BINARY="$<TARGET_FILE:mocap>")
+add_dependencies(apps_reconstruct_cli_test mocap)

@@ -159,4 +159,123 @@ TEST(CliTest, BadInputGivesClearErrors) {
   fs::remove_all(dir);
 }
 
+// ---- marker files (TRC, C3D)
+
+TEST(CliTest, InfoOnMarkerFiles) {
+  MOCAP_SHARED_DATA_OR_SKIP(c3d, "opensim/walking2.c3d");
+  const CommandResult info = Mocap("info " + Quoted(c3d) + " --json");
+  ASSERT_EQ(info.exit_code, 0) << info.output;
+  const auto j = nlohmann::json::parse(info.stdout_text);
+  EXPECT_EQ(j["format"], "C3D");
+  EXPECT_EQ(j["markers"], 44);
+  EXPECT_EQ(j["frames"], 1249);
+  EXPECT_DOUBLE_EQ(j["frame_rate_hz"].get<double>(), 250.0);
+  EXPECT_EQ(j["length_unit"], "mm");
+  EXPECT_EQ(j["up_axis"], "Z");
+  EXPECT_EQ(j["processor"], "Intel");
+  EXPECT_EQ(j["storage"], "float");
+  EXPECT_EQ(j["analog_channels"], 12);
+  EXPECT_EQ(j["marker_names"][0], "RTH1");
+  EXPECT_TRUE(j["warnings"].empty());
+
+  MOCAP_SHARED_DATA_OR_SKIP(trc, "opensim/walk_free_01.trc");
+  const CommandResult text = Mocap("info " + Quoted(trc));
+  ASSERT_EQ(text.exit_code, 0) << text.output;
+  EXPECT_THAT(text.stdout_text, HasSubstr("TRC"));
+  EXPECT_THAT(text.stdout_text, HasSubstr("markers:       41"));
+  EXPECT_THAT(text.stdout_text, HasSubstr("73 at 60 Hz"));
+  EXPECT_THAT(text.stderr_text, HasSubstr("warning"));
+  EXPECT_THAT(text.stderr_text, HasSubstr("NumFrames is 900"));
+  const auto jt = nlohmann::json::parse(Mocap("info " + Quoted(trc) + " --json").stdout_text);
+  EXPECT_EQ(jt["frames"], 73);
+  EXPECT_EQ(jt["markers"], 41);
+  EXPECT_EQ(jt["first_frame"], 185);
+  EXPECT_EQ(jt["warnings"].size(), 1u);
+}
+
+TEST(CliTest, ConvertBetweenTrcAndC3d) {
+  MOCAP_SHARED_DATA_OR_SKIP(c3d, "opensim/walking2.c3d");
+  const fs::path dir = TempDir();
+  const fs::path trc = dir / "walking2.trc";
+  const CommandResult to_trc = Mocap("convert " + Quoted(c3d) + " " + Quoted(trc) + " --units m --json");
+  ASSERT_EQ(to_trc.exit_code, 0) << to_trc.output;
+  const auto summary = nlohmann::json::parse(to_trc.stdout_text);
+  EXPECT_EQ(summary["output_format"], "TRC");
+  EXPECT_EQ(summary["length_unit"], "m");
+  EXPECT_EQ(summary["frames"], 1249);
+
+  // TRC (in metres) -> C3D keeps metres without --units; -> C3D -> TRC in mm.
+  const fs::path back = dir / "again.c3d";
+  ASSERT_EQ(Mocap("convert " + Quoted(trc) + " " + Quoted(back)).exit_code, 0);
+  const fs::path mm = dir / "again.trc";
+  const CommandResult to_mm = Mocap("convert " + Quoted(back) + " " + Quoted(mm) + " --units mm");
+  ASSERT_EQ(to_mm.exit_code, 0) << to_mm.output;
+  EXPECT_THAT(to_mm.stdout_text, HasSubstr("44 markers, 1249 frames at 250 Hz, mm (C3D -> TRC)"));
+  for (const fs::path& p : {trc, back, mm}) {
+    const CommandResult info = Mocap("info " + Quoted(p) + " --json");
+    ASSERT_EQ(info.exit_code, 0) << info.output;
+    const auto j = nlohmann::json::parse(info.stdout_text);
+    EXPECT_EQ(j["markers"], 44) << p;
+    EXPECT_EQ(j["frames"], 1249) << p;
+    EXPECT_DOUBLE_EQ(j["frame_rate_hz"].get<double>(), 250.0) << p;
+    EXPECT_EQ(j["length_unit"], p == mm ? "mm" : "m") << p;
+    EXPECT_NEAR(j["missing_fraction"].get<double>(), 1.0 - 27389.0 / 54956.0, 1e-12) << p;
+  }
+  // C3D -> C3D and TRC -> TRC.
+  ASSERT_EQ(Mocap("convert " + Quoted(c3d) + " " + Quoted(dir / "copy.c3d")).exit_code, 0);
+  ASSERT_EQ(Mocap("convert " + Quoted(mm) + " " + Quoted(dir / "copy.trc")).exit_code, 0);
+  const std::string copy = mocap::testing::ReadFileText(dir / "copy.trc");
+  const std::string original = mocap::testing::ReadFileText(mm);
+  ASSERT_FALSE(copy.empty());
+  // The same after line 1 (which names the file).
+  EXPECT_EQ(copy.substr(copy.find('\n')), original.substr(original.find('\n')));
+  fs::remove_all(dir);
+}
+
+TEST(CliTest, MarkerConversionErrors) {
+  const fs::path dir = TempDir();
+  const fs::path trc = dir / "m.trc";
+  std::ofstream(trc) << "PathFileType\t4\t(X/Y/Z)\tm.trc\n"
+                        "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\n"
+                        "100\t100\t1\t1\tmm\n"
+                        "Frame#\tTime\tA\t\t\n"
+                        "\t\tX1\tY1\tZ1\n\n"
+                        "1\t0\t1\t2\tthree\n";
+  const CommandResult bad = Mocap("info " + Quoted(trc));
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_THAT(bad.output, HasSubstr("m.trc:7: marker A Z: 'three' is not a number"));
+
+  std::ofstream(trc) << "PathFileType\t4\t(X/Y/Z)\tm.trc\n"
+                        "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\n"
+                        "100\t100\t1\t1\tmm\n"
+                        "Frame#\tTime\tA\t\t\n"
+                        "\t\tX1\tY1\tZ1\n\n"
+                        "1\t0\t1\t2\t3\n";
+  const CommandResult to_htr = Mocap("convert " + Quoted(trc) + " " + Quoted(dir / "x.htr"));
+  EXPECT_EQ(to_htr.exit_code, 1);
+  EXPECT_THAT(to_htr.output, HasSubstr(".trc or .c3d"));
+  const CommandResult inches = Mocap("convert " + Quoted(trc) + " " + Quoted(dir / "x.c3d") + " --units in");
+  EXPECT_EQ(inches.exit_code, 1);
+  EXPECT_THAT(inches.output, HasSubstr("mm, cm or m"));
+  const CommandResult euler =
+      Mocap("convert " + Quoted(trc) + " " + Quoted(dir / "x.c3d") + " --euler-order XYZ");
+  EXPECT_EQ(euler.exit_code, 1);
+  EXPECT_THAT(euler.output, HasSubstr("--euler-order"));
+  const CommandResult skeleton = Mocap("info " + Quoted(trc) + " --skeleton " + Quoted(trc));
+  EXPECT_EQ(skeleton.exit_code, 1);
+  EXPECT_THAT(skeleton.output, HasSubstr("--skeleton"));
+
+  const fs::path c3d = dir / "junk.c3d";
+  std::ofstream(c3d) << std::string(600, 'j');
+  const CommandResult junk = Mocap("info " + Quoted(c3d));
+  EXPECT_EQ(junk.exit_code, 1);
+  EXPECT_THAT(junk.output, HasSubstr("junk.c3d: byte 1: not a C3D file"));
+
+  MOCAP_SHARED_DATA_OR_SKIP(htr, "htr/animal3D_egnaro_skel_anim.htr");
+  const CommandResult motion = Mocap("convert " + Quoted(htr) + " " + Quoted(dir / "x.trc"));
+  EXPECT_EQ(motion.exit_code, 1);
+  EXPECT_THAT(motion.output, HasSubstr("is a motion"));
+  fs::remove_all(dir);
+}
+
 }  // namespace

@@ -15,6 +15,9 @@ namespace mocap::calib {
 struct CameraBlobs {
   int camera = 0;  // index into the rig's camera list
   std::vector<Eigen::Vector2d> blobs_px;
+  // This camera's exposure minus the frame set's instant, seconds (the skew
+  // of free-running cameras; 0 with hardware sync).
+  double time_offset_s = 0.0;
 };
 
 // One frame set: every camera that delivered a frame for this instant.

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -38,6 +39,11 @@ struct SceneTruth {
   // holds the lifted centres.
   double lframe_marker_lift_m = 0.0;
   std::vector<double> wand_marker_positions_m;
+  // Further files written into the take as they are (name relative to the
+  // folder, no sub-folders; e.g. the marker-set model "markerset.yaml", whose
+  // format the simulator does not own), listed in take.json under "files"
+  // by their stem.
+  std::vector<std::pair<std::string, std::string>> extra_files;
   std::uint32_t seed = 0;           // the seed the take was made with
   std::string command_line;         // how it was made, for the record
 };

@@ -1,0 +1,153 @@
+// Rays from detections, triangulation of one marker from its rays, and
+// multi-view correspondence for many markers at once.
+//
+// Correspondence works on ray distances in 3-D: a candidate marker starts
+// from two rays of different cameras passing within the gate of each other,
+// collects every other camera's nearest ray within the gate, and is refined
+// on its pixels. Candidates are taken best first (most rays, then lowest
+// residual), each ray joining at most one marker. Ghosts (the crossing of
+// rays from different markers) are suppressed: a candidate must be seen by
+// more rays than a chance crossing would be, or, with only two rays, be the
+// only candidate each of its rays has.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "mocap/calib/geometry.h"
+#include "mocap/calib/observations.h"
+#include "mocap/calib/rig.h"
+#include "mocap/core/status.h"
+
+namespace mocap::reconstruct {
+
+inline constexpr int kMaxCameras = 32;  // rays of one marker: one per camera
+
+// One detected blob as a world ray.
+struct RayObservation {
+  int camera = 0;  // index into the rig
+  int blob = 0;    // index into that camera's blob list of the frame set
+  Eigen::Vector2d pixel_px = Eigen::Vector2d::Zero();  // as detected (distorted)
+  calib::WorldRay ray;
+  // The camera's exposure minus the frame set's instant, seconds (the skew of
+  // free-running cameras; 0 with hardware sync).
+  double time_offset_s = 0.0;
+};
+
+// The rig prepared for casting rays: camera centres and world_from_cam.
+class RigRays {
+ public:
+  // Fails for an invalid rig or one with more than kMaxCameras cameras.
+  static Result<RigRays> Create(const calib::Rig& rig);
+
+  const calib::Rig& rig() const { return rig_; }
+  int num_cameras() const { return static_cast<int>(rig_.cameras.size()); }
+
+  // Replaces `out` with one ray per blob of `frame` (camera indices into the
+  // rig; views with a camera outside the rig are skipped). Blobs that do not
+  // undistort (outside the lens model) are skipped; returns how many were.
+  // Does not allocate once `out` has grown to the frame's size.
+  int Cast(const calib::BlobFrame& frame, std::vector<RayObservation>& out) const;
+
+  // Per camera, what casting and refinement use on every ray: the pose as
+  // matrices (a quaternion would be turned into one per use) and the centre.
+  struct CameraPose {
+    Eigen::Matrix3d cam_from_world_rotation = Eigen::Matrix3d::Identity();
+    Eigen::Vector3d cam_from_world_translation_m = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d world_from_cam_rotation = Eigen::Matrix3d::Identity();
+    Eigen::Vector3d centre_in_world_m = Eigen::Vector3d::Zero();
+  };
+  // `camera` in [0, num_cameras()).
+  const CameraPose& pose(int camera) const { return poses_[static_cast<std::size_t>(camera)]; }
+
+ private:
+  calib::Rig rig_;
+  std::vector<CameraPose> poses_;
+};
+
+struct TriangulationOptions {
+  // A ray belongs to a marker when it passes within this distance, metres
+  // (the residual gate; vendors default to 6-10 mm).
+  double ray_gate_m = 0.008;
+  int min_rays = 2;  // rays needed for a marker, >= 2
+  // Gauss-Newton steps on the reprojection error after the linear estimate.
+  int refine_iterations = 3;
+  // Two rays closer to parallel than this do not start a candidate, degrees.
+  double min_ray_angle_deg = 1.0;
+  // Two-ray candidates are ghosts unless each of their rays has no other
+  // partner within the gate (see above). false accepts every two-ray
+  // candidate left once rays are taken by better ones.
+  bool suppress_ghosts = true;
+};
+// InvalidArgument naming the field.
+Status ValidateTriangulationOptions(const TriangulationOptions& options);
+
+struct TriangulatedPoint {
+  Eigen::Vector3d position_in_world_m = Eigen::Vector3d::Zero();
+  double residual_m = 0.0;           // RMS distance of its rays from the point
+  double reprojection_rms_px = 0.0;  // RMS pixel error of its rays
+  int ray_count = 0;
+  std::uint32_t camera_mask = 0;     // bit i: camera i contributed
+  std::array<int, kMaxCameras> rays{};  // [0, ray_count): indices into the ray list
+};
+
+// Triangulates the rays `chosen` (indices into `rays`, at most one per
+// camera): linear least squares, then Gauss-Newton on pixel error. Rays
+// outside the gate are dropped worst first while at least min_rays remain.
+// With `velocity_m_per_s`, each ray is moved back by velocity x its
+// time_offset_s, so rays of free-running cameras meet at the set's instant.
+// nullopt when fewer than min_rays rays agree.
+std::optional<TriangulatedPoint> TriangulateRays(const RigRays& rig,
+                                                 std::span<const RayObservation> rays,
+                                                 std::span<const int> chosen,
+                                                 const TriangulationOptions& options,
+                                                 const Eigen::Vector3d* velocity_m_per_s = nullptr);
+
+// The pair test of correspondence: rays of two different cameras that pass
+// within ray_gate_m of each other, at least min_ray_angle_deg apart, with
+// the closest approach in front of both cameras.
+bool RaysMeet(const RayObservation& a, const RayObservation& b, const TriangulationOptions& options);
+
+// Finds markers among the rays not yet `used` (one flag per ray; rays taken
+// are set), appending them to `out`. Scratch storage in `scratch` is reused
+// between calls.
+struct CorrespondenceScratch;
+void FindMarkers(const RigRays& rig, std::span<const RayObservation> rays,
+                 std::span<std::uint8_t> used, const TriangulationOptions& options,
+                 std::vector<TriangulatedPoint>& out, CorrespondenceScratch& scratch);
+
+struct CorrespondenceScratch {
+  // Two rays of different cameras passing within the gate of each other.
+  struct Edge {
+    std::int32_t low = 0;   // ray index, the lower camera
+    std::int32_t high = 0;  // ray index, the higher camera
+  };
+  // Per ray.
+  std::vector<std::int32_t> by_camera;  // free rays grouped by camera
+  std::array<std::int32_t, kMaxCameras + 1> camera_begin{};  // into by_camera
+  std::vector<Eigen::Vector3d> moments;  // origin x direction (Pluecker)
+  std::vector<std::int32_t> neighbour_begin;  // + 1: into neighbours
+  std::vector<std::int32_t> neighbours;       // partners, by increasing camera
+  std::vector<std::int32_t> degree;           // free partners
+  std::vector<double> nearest_angle2;         // nearest candidate's angle^2
+  std::vector<std::int32_t> nearest_candidate;
+  std::vector<int> ray_uses;                  // candidates having the ray
+  std::vector<std::uint8_t> claimed;          // gathered by an accepted candidate
+  std::vector<Edge> edges;
+  // Per candidate.
+  std::vector<TriangulatedPoint> gathered;    // as first built
+  std::vector<TriangulatedPoint> candidates;  // as it stands
+  std::vector<std::uint8_t> candidate_state;
+  std::vector<std::uint8_t> composite;        // every ray shared with another
+  std::vector<std::int32_t> order;            // heap of candidates, best on top
+  // Pixel errors: every candidate ray's, one candidate's.
+  std::vector<double> pixel_errors;
+  std::vector<double> ray_pixel_errors;
+};
+
+}  // namespace mocap::reconstruct

@@ -1,0 +1,553 @@
+// TRC (Motion Analysis "Track Row Column", the OpenSim marker format).
+// Five header lines (PathFileType; the DataRate ... keys; their values;
+// Frame#, Time and marker names; X1 Y1 Z1 ...), then one row per frame.
+// Coordinates convert between file units and metres by shifting the decimal
+// exponent of the text, never by multiplying by an inexact 0.001, so that a
+// written file reads back to the same doubles.
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <optional>
+#include <string>
+#include <system_error>
+#include <unordered_map>
+#include <unordered_set>
+#include <vector>
+
+#include "mocap/reconstruct/marker_files.h"
+
+namespace mocap::reconstruct {
+namespace {
+
+bool IsBlank(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f'; }
+
+std::string_view Trim(std::string_view s) {
+  while (!s.empty() && IsBlank(s.front())) s.remove_prefix(1);
+  while (!s.empty() && IsBlank(s.back())) s.remove_suffix(1);
+  return s;
+}
+
+bool EqualsIgnoreCase(std::string_view a, std::string_view b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    auto lower = [](char c) { return (c >= 'A' && c <= 'Z') ? static_cast<char>(c - 'A' + 'a') : c; };
+    if (lower(a[i]) != lower(b[i])) return false;
+  }
+  return true;
+}
+
+// Shortened, control bytes escaped: safe to print from a damaged file.
+std::string Quote(std::string_view s) {
+  std::string out = "'";
+  for (char c : s.substr(0, 40)) {
+    const auto u = static_cast<unsigned char>(c);
+    out += (u >= 0x20 && u < 0x7f) ? c : '?';
+  }
+  if (s.size() > 40) out += "...";
+  return out + "'";
+}
+
+// Whitespace-separated words (header keys).
+std::vector<std::string_view> Words(std::string_view line) {
+  std::vector<std::string_view> out;
+  std::size_t i = 0;
+  while (i < line.size()) {
+    while (i < line.size() && IsBlank(line[i])) ++i;
+    const std::size_t start = i;
+    while (i < line.size() && !IsBlank(line[i])) ++i;
+    if (i > start) out.push_back(line.substr(start, i - start));
+  }
+  return out;
+}
+
+// Cells of a header-value or data line: tab-separated (empty cells kept,
+// each trimmed of padding) when the line has tabs, else space-separated.
+void Cells(std::string_view line, std::vector<std::string_view>* out) {
+  out->clear();
+  if (line.find('\t') == std::string_view::npos) {
+    *out = Words(line);
+    return;
+  }
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t tab = line.find('\t', start);
+    out->push_back(Trim(line.substr(start, tab == std::string_view::npos ? std::string_view::npos : tab - start)));
+    if (tab == std::string_view::npos) break;
+    start = tab + 1;
+  }
+}
+
+// Lines with LF, CRLF or lone CR ends.
+class Lines {
+ public:
+  explicit Lines(std::string_view text) : text_(text) {
+    // A UTF-8 byte order mark is not part of the first keyword.
+    if (text_.substr(0, 3) == "\xEF\xBB\xBF") text_.remove_prefix(3);
+  }
+  bool Next(std::string_view* line) {
+    if (pos_ >= text_.size()) return false;
+    const std::size_t end = text_.find_first_of("\r\n", pos_);
+    if (end == std::string_view::npos) {
+      *line = text_.substr(pos_);
+      pos_ = text_.size();
+    } else {
+      *line = text_.substr(pos_, end - pos_);
+      pos_ = end + ((text_[end] == '\r' && end + 1 < text_.size() && text_[end + 1] == '\n') ? 2 : 1);
+    }
+    ++number_;
+    return true;
+  }
+  int number() const { return number_; }
+
+ private:
+  std::string_view text_;
+  std::size_t pos_ = 0;
+  int number_ = 0;
+};
+
+// Power of ten from file units to metres, where there is one.
+std::optional<int> DecimalShift(LengthUnit unit) {
+  switch (unit) {
+    case LengthUnit::kMetre: return 0;
+    case LengthUnit::kCentimetre: return 2;
+    case LengthUnit::kMillimetre: return 3;
+    default: return std::nullopt;
+  }
+}
+
+bool ParseInteger(std::string_view s, long long* value) {
+  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
+  const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), *value);
+  return ec == std::errc() && ptr == s.data() + s.size() && !s.empty();
+}
+
+// A whole-cell decimal number; `shift` divides it by 10^shift exactly (the
+// decimal exponent is moved before the conversion to binary).
+enum class NumberResult { kOk, kMalformed, kOutOfRange };
+NumberResult ParseNumber(std::string_view s, int shift, double* value) {
+  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
+  if (s.empty()) return NumberResult::kMalformed;
+  char buffer[96];
+  std::string_view text = s;
+  if (shift != 0) {
+    std::string_view mantissa = s;
+    long long exponent = 0;
+    const std::size_t e = s.find_first_of("eE");
+    if (e != std::string_view::npos) {
+      mantissa = s.substr(0, e);
+      if (!ParseInteger(s.substr(e + 1), &exponent)) return NumberResult::kMalformed;
+      if (exponent > 100000 || exponent < -100000) return NumberResult::kOutOfRange;
+    }
+    if (mantissa.size() + 16 > sizeof(buffer)) return NumberResult::kMalformed;
+    std::copy(mantissa.begin(), mantissa.end(), buffer);
+    char* end = buffer + mantissa.size();
+    *end++ = 'e';
+    end = std::to_chars(end, buffer + sizeof(buffer), exponent - shift).ptr;
+    text = std::string_view(buffer, static_cast<std::size_t>(end - buffer));
+  }
+  const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), *value);
+  if (ec == std::errc::result_out_of_range) return NumberResult::kOutOfRange;
+  if (ec != std::errc() || ptr != text.data() + text.size()) return NumberResult::kMalformed;
+  if (!std::isfinite(*value)) return NumberResult::kMalformed;  // "inf", "nan(...)"
+  return NumberResult::kOk;
+}
+
+bool IsNanCell(std::string_view s) {
+  if (!s.empty() && (s.front() == '-' || s.front() == '+')) s.remove_prefix(1);
+  return EqualsIgnoreCase(s, "nan");
+}
+
+// Gives duplicate names a _<n> suffix; true if any was renamed.
+bool MakeUnique(std::vector<std::string>* names) {
+  std::unordered_set<std::string> seen;
+  std::unordered_map<std::string, int> next_suffix;  // keeps many repeats linear
+  bool renamed = false;
+  for (std::string& name : *names) {
+    if (seen.insert(name).second) continue;
+    renamed = true;
+    int& suffix = next_suffix.try_emplace(name, 2).first->second;
+    std::string candidate;
+    do {
+      candidate = name + "_" + std::to_string(suffix++);
+    } while (!seen.insert(candidate).second);
+    name = std::move(candidate);
+  }
+  return renamed;
+}
+
+struct Header {
+  std::optional<double> data_rate;
+  std::optional<double> camera_rate;
+  std::optional<long long> num_frames;
+  std::optional<long long> num_markers;
+  std::optional<long long> orig_start_frame;
+  std::string units;
+};
+
+class TrcParser {
+ public:
+  TrcParser(std::string_view text, std::string_view file_name)
+      : lines_(text), file_(file_name), max_samples_(16 * text.size() + (std::size_t{1} << 20)) {}
+  Result<LoadedMarkers> Parse();
+
+ private:
+  Status Error(std::string_view what) const { return ParseError(file_, lines_.number(), what); }
+  void Warn(int line, const std::string& what) {
+    loaded_.warnings.push_back(file_ + (line > 0 ? ":" + std::to_string(line) : "") + ": " + what);
+  }
+  Status ParseHeader(std::string_view keys, std::string_view values, Header* header);
+  // One data row, appended to the trajectories.
+  Status ParseRow(std::string_view line);
+
+  Lines lines_;
+  std::string file_;
+  LoadedMarkers loaded_;
+  std::vector<std::string_view> cells_;
+  int num_markers_ = 0;
+  int shift_ = 0;
+  bool exact_shift_ = true;
+  double metres_per_unit_ = 1.0;
+  std::vector<long long> frame_numbers_;
+  // Samples allowed: far more than any real file has per byte of text.
+  std::size_t max_samples_;
+};
+
+Status TrcParser::ParseHeader(std::string_view keys_line, std::string_view values_line, Header* h) {
+  const std::vector<std::string_view> keys = Words(keys_line);
+  std::vector<std::string_view> values;
+  Cells(values_line, &values);
+  if (keys.empty()) return ParseError(file_, 2, "expected the DataRate CameraRate NumFrames ... keys");
+  for (std::size_t i = 0; i < keys.size() && i < values.size(); ++i) {
+    const std::string_view key = keys[i];
+    const std::string_view value = values[i];
+    double number = 0;
+    long long integer = 0;
+    const bool is_number = ParseNumber(value, 0, &number) == NumberResult::kOk;
+    const bool is_integer = is_number && number == std::floor(number) && std::abs(number) < 1e15;
+    if (is_integer) integer = static_cast<long long>(number);
+    // The counts are hints (the rows decide): a bad one is said, not fatal.
+    auto bad = [&](const char* what) {
+      Warn(3, std::string(key) + " " + Quote(value) + " is not " + what + "; ignored");
+    };
+    if (EqualsIgnoreCase(key, "DataRate")) {
+      if (is_number && number > 0) h->data_rate = number;
+    } else if (EqualsIgnoreCase(key, "CameraRate")) {
+      if (is_number && number > 0) h->camera_rate = number;
+    } else if (EqualsIgnoreCase(key, "NumFrames")) {
+      if (!is_integer || integer < 0) {
+        bad("a frame count");
+      } else {
+        h->num_frames = integer;
+      }
+    } else if (EqualsIgnoreCase(key, "NumMarkers")) {
+      if (!is_integer || integer < 0) {
+        bad("a marker count");
+      } else {
+        h->num_markers = integer;
+      }
+    } else if (EqualsIgnoreCase(key, "Units")) {
+      h->units = std::string(value);
+    } else if (EqualsIgnoreCase(key, "OrigDataStartFrame")) {
+      if (is_integer) h->orig_start_frame = integer;
+    }
+  }
+  if (keys.size() > values.size()) {
+    Warn(3, "header names " + std::to_string(keys.size()) + " keys but gives " +
+                std::to_string(values.size()) + " values");
+  }
+  return Status::Ok();
+}
+
+Status TrcParser::ParseRow(std::string_view line) {
+  Cells(line, &cells_);
+  while (!cells_.empty() && cells_.back().empty()) cells_.pop_back();  // trailing tabs
+  MarkerTrajectories& t = loaded_.trajectories;
+  if (cells_.size() < 2) return Error("expected 'Frame# Time x y z ...', found " + Quote(Trim(line)));
+  long long frame_number = 0;
+  double frame_value = 0;
+  if (ParseNumber(cells_[0], 0, &frame_value) != NumberResult::kOk || frame_value != std::floor(frame_value) ||
+      std::abs(frame_value) > 1e15) {
+    return Error("frame number " + Quote(cells_[0]) + " is not a whole number");
+  }
+  frame_number = static_cast<long long>(frame_value);
+  if (t.num_frames == 0 && (frame_number < std::numeric_limits<int>::min() ||
+                            frame_number > std::numeric_limits<int>::max())) {
+    return Error("first frame number " + Quote(cells_[0]) + " is out of range");
+  }
+  double time_s = std::numeric_limits<double>::quiet_NaN();
+  if (!cells_[1].empty() && !IsNanCell(cells_[1]) &&
+      ParseNumber(cells_[1], 0, &time_s) != NumberResult::kOk) {
+    return Error("time " + Quote(cells_[1]) + " is not a number");
+  }
+  const std::size_t expected = 2 + 3 * static_cast<std::size_t>(num_markers_);
+  if (cells_.size() > expected) {
+    return Error(std::to_string(cells_.size() - 2) + " coordinates for the " +
+                 std::to_string(num_markers_) + " markers named on line 4 (" +
+                 std::to_string(3 * num_markers_) + " expected)");
+  }
+  // Short rows leave their last markers missing; a file of nothing but
+  // short rows under a long name line would expand without bound.
+  if (t.positions_m.size() + static_cast<std::size_t>(num_markers_) > max_samples_) {
+    return Error("rows hold far fewer values than the " + std::to_string(num_markers_) +
+                 " markers named on line 4 (is line 4 right?)");
+  }
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (int m = 0; m < num_markers_; ++m) {
+    Eigen::Vector3d p;
+    bool present = true;
+    for (int k = 0; k < 3; ++k) {
+      const std::size_t c = 2 + 3 * static_cast<std::size_t>(m) + static_cast<std::size_t>(k);
+      const std::string_view cell = c < cells_.size() ? cells_[c] : std::string_view();
+      if (cell.empty() || IsNanCell(cell)) {
+        present = false;
+        continue;
+      }
+      double v = 0;
+      const NumberResult r = ParseNumber(cell, exact_shift_ ? shift_ : 0, &v);
+      if (r != NumberResult::kOk) {
+        return Error(std::string("marker ") + t.marker_names[static_cast<std::size_t>(m)] + " " +
+                     static_cast<char>('X' + k) + ": " + Quote(cell) +
+                     (r == NumberResult::kOutOfRange ? " is out of range" : " is not a number"));
+      }
+      p[k] = exact_shift_ ? v : v * metres_per_unit_;
+    }
+    t.positions_m.push_back(present ? p : Eigen::Vector3d::Constant(nan));
+  }
+  if (t.num_frames == 0) {
+    t.first_frame_number = static_cast<int>(frame_number);
+  }
+  loaded_.frame_times_s.push_back(time_s);
+  frame_numbers_.push_back(frame_number);
+  ++t.num_frames;
+  return Status::Ok();
+}
+
+Result<LoadedMarkers> TrcParser::Parse() {
+  loaded_.format = MarkerFileFormat::kTrc;
+  MarkerTrajectories& t = loaded_.trajectories;
+  t.up_axis = Axis::kY;  // TRC does not say; OpenSim's convention
+  std::string_view line1, keys, values, names_line;
+  if (!lines_.Next(&line1)) return ParseError(file_, 0, "empty file");
+  {
+    const std::vector<std::string_view> w = Words(line1);
+    if (w.empty() || !EqualsIgnoreCase(w[0], "PathFileType")) {
+      return Error("not a TRC file: line 1 should start with PathFileType, found " +
+                   Quote(w.empty() ? std::string_view() : w[0]));
+    }
+  }
+  if (!lines_.Next(&keys)) return Error("file ends before the DataRate ... keys (line 2)");
+  if (!lines_.Next(&values)) return Error("file ends before the header values (line 3)");
+  Header header;
+  MOCAP_RETURN_IF_ERROR(ParseHeader(keys, values, &header));
+  if (header.data_rate) {
+    t.frame_rate_hz = *header.data_rate;
+  } else if (header.camera_rate) {
+    t.frame_rate_hz = *header.camera_rate;
+    Warn(3, "DataRate missing or not positive; CameraRate used");
+  } else {
+    return ParseError(file_, 3, "no positive DataRate (or CameraRate)");
+  }
+  LengthUnit unit = LengthUnit::kMillimetre;
+  if (header.units.empty()) {
+    Warn(3, "no Units; millimetres assumed");
+    loaded_.length_unit = "mm";
+  } else {
+    const std::optional<LengthUnit> parsed = ParseLengthUnit(header.units);
+    if (!parsed || *parsed == LengthUnit::kCmuAsf) {
+      return ParseError(file_, 3, "unknown Units " + Quote(header.units) + " (mm, cm, m or in)");
+    }
+    unit = *parsed;
+    loaded_.length_unit = header.units;
+  }
+  const std::optional<int> shift = DecimalShift(unit);
+  exact_shift_ = shift.has_value();
+  shift_ = shift.value_or(0);
+  metres_per_unit_ = MetresPerUnit(unit);
+
+  if (!lines_.Next(&names_line)) return Error("file ends before the marker names (line 4)");
+  {
+    // Names are the non-empty cells after Frame# and Time: real files put
+    // one name every three cells, some (OpenSim's own) every two.
+    std::vector<std::string_view> cells;
+    Cells(names_line, &cells);
+    for (std::size_t i = 2; i < cells.size(); ++i) {
+      if (!cells[i].empty()) t.marker_names.emplace_back(cells[i]);
+    }
+    if (MakeUnique(&t.marker_names)) Warn(4, "marker names repeat; repeats get a _<n> suffix");
+  }
+  num_markers_ = t.num_markers();
+  if (header.num_markers && *header.num_markers != num_markers_) {
+    Warn(4, "NumMarkers is " + std::to_string(*header.num_markers) + " but line 4 names " +
+                std::to_string(num_markers_) + " markers; the names are used");
+  }
+
+  // Line 5 holds X1 Y1 Z1 ...; a file without it starts its rows here.
+  std::string_view line;
+  if (lines_.Next(&line) && !Trim(line).empty()) {
+    Cells(line, &cells_);
+    double number = 0;
+    if (!cells_.empty() && ParseNumber(cells_[0], 0, &number) == NumberResult::kOk) {
+      Warn(5, "no X1 Y1 Z1 line; data starts on line 5");
+      MOCAP_RETURN_IF_ERROR(ParseRow(line));
+    }
+  }
+  while (lines_.Next(&line)) {
+    if (Trim(line).empty()) continue;  // blank line before the data, trailing lines
+    MOCAP_RETURN_IF_ERROR(ParseRow(line));
+  }
+  if (t.num_frames == 0) {
+    const long long start = header.orig_start_frame.value_or(1);
+    t.first_frame_number =
+        start >= std::numeric_limits<int>::min() && start <= std::numeric_limits<int>::max()
+            ? static_cast<int>(start)
+            : 1;
+  }
+
+  // The rows are the truth; say where the header or the columns disagree.
+  if (header.num_frames && *header.num_frames != t.num_frames) {
+    Warn(3, "NumFrames is " + std::to_string(*header.num_frames) + " but the file has " +
+                std::to_string(t.num_frames) + " rows; the rows are used");
+  }
+  for (std::size_t i = 1; i < frame_numbers_.size(); ++i) {
+    if (frame_numbers_[i] != frame_numbers_[i - 1] + 1) {
+      Warn(0, "Frame# goes from " + std::to_string(frame_numbers_[i - 1]) + " to " +
+                  std::to_string(frame_numbers_[i]) + " at row " + std::to_string(i + 1) +
+                  "; rows are taken as consecutive frames");
+      break;
+    }
+  }
+  const std::vector<double>& times = loaded_.frame_times_s;
+  t.first_time_s = !times.empty() && std::isfinite(times[0])
+                       ? times[0]
+                       : (t.first_frame_number - 1) / t.frame_rate_hz;
+  for (std::size_t i = 0; i < times.size(); ++i) {
+    const double expected = t.TimeS(static_cast<int>(i));
+    // Writers round the time column (to ms at 60 Hz): allow half a frame.
+    if (std::isfinite(times[i]) && std::abs(times[i] - expected) > 0.5 / t.frame_rate_hz) {
+      Warn(0, "row " + std::to_string(i + 1) + " has time " + std::to_string(times[i]) +
+                  " s where DataRate " + std::to_string(t.frame_rate_hz) + " Hz puts " +
+                  std::to_string(expected) + " s; the rows are taken as frames at DataRate");
+      break;
+    }
+  }
+  return std::move(loaded_);
+}
+
+// Coordinate `metres` written in the unit 10^-shift m, from its shortest
+// round-trip decimal: the digits stay, the exponent moves.
+void AppendCoordinate(std::string& out, double metres, int shift) {
+  char buffer[64];
+  if (metres == 0.0) {
+    out += std::signbit(metres) ? "-0" : "0";
+    return;
+  }
+  const auto r = std::to_chars(buffer, buffer + sizeof(buffer), metres, std::chars_format::scientific);
+  const std::string_view sci(buffer, static_cast<std::size_t>(r.ptr - buffer));
+  // "-d.ddde-XX": sign, digits, exponent.
+  std::size_t i = 0;
+  const bool negative = sci[0] == '-';
+  if (negative) ++i;
+  std::string digits;
+  const std::size_t e = sci.find('e');
+  for (; i < e; ++i) {
+    if (sci[i] != '.') digits += sci[i];
+  }
+  long long exponent = 0;
+  ParseInteger(sci.substr(e + 1), &exponent);
+  exponent += shift;
+  if (negative) out += '-';
+  const long long n = static_cast<long long>(digits.size());
+  if (exponent >= -5 && exponent < 16) {
+    const long long point = exponent + 1;  // digits before the decimal point
+    if (point <= 0) {
+      out += "0.";
+      out.append(static_cast<std::size_t>(-point), '0');
+      out += digits;
+    } else if (point >= n) {
+      out += digits;
+      out.append(static_cast<std::size_t>(point - n), '0');
+    } else {
+      out.append(digits, 0, static_cast<std::size_t>(point));
+      out += '.';
+      out.append(digits, static_cast<std::size_t>(point), std::string::npos);
+    }
+    return;
+  }
+  out += digits[0];
+  if (n > 1) {
+    out += '.';
+    out.append(digits, 1, std::string::npos);
+  }
+  out += 'e';
+  out += std::to_string(exponent);
+}
+
+void AppendShortest(std::string& out, double value) {
+  char buffer[64];
+  const auto r = std::to_chars(buffer, buffer + sizeof(buffer), value);
+  out.append(buffer, r.ptr);
+}
+
+}  // namespace
+
+Result<LoadedMarkers> ParseTrc(std::string_view text, std::string_view file_name) {
+  return TrcParser(text, file_name).Parse();
+}
+
+Result<std::string> FormatTrc(const MarkerTrajectories& t, const TrcWriteOptions& options) {
+  MOCAP_RETURN_IF_ERROR(ValidateTrajectories(t));
+  const std::optional<int> shift = DecimalShift(options.unit);
+  if (!shift) {
+    return InvalidArgumentError("TRC output units must be mm, cm or m, not " +
+                                std::string(LengthUnitName(options.unit)));
+  }
+  for (const std::string& name : t.marker_names) {
+    if (Trim(name) != name || name.find_first_of("\t\r\n") != std::string::npos) {
+      return InvalidArgumentError("TRC marker name " + Quote(name) +
+                                  " has tabs, line breaks or blanks at its ends");
+    }
+  }
+  if (!std::isfinite(t.first_time_s)) return InvalidArgumentError("TRC first time is not finite");
+  std::string out;
+  const std::size_t m = static_cast<std::size_t>(t.num_markers());
+  out.reserve(256 + 16 * m + static_cast<std::size_t>(t.num_frames) * (16 + 30 * m));
+  out += "PathFileType\t4\t(X/Y/Z)\t";
+  out += options.file_name.empty() ? "markers.trc" : options.file_name;
+  out += "\nDataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n";
+  const std::string frames = std::to_string(t.num_frames);
+  AppendShortest(out, t.frame_rate_hz);
+  out += '\t';
+  AppendShortest(out, t.frame_rate_hz);
+  out += '\t' + frames + '\t' + std::to_string(m) + '\t' + std::string(LengthUnitName(options.unit)) + '\t';
+  AppendShortest(out, t.frame_rate_hz);
+  out += '\t' + std::to_string(t.first_frame_number) + '\t' + frames + "\nFrame#\tTime";
+  for (const std::string& name : t.marker_names) out += "\t" + name + "\t\t";
+  out += "\n\t";
+  for (std::size_t i = 1; i <= m; ++i) {
+    const std::string n = std::to_string(i);
+    out += "\tX" + n + "\tY" + n + "\tZ" + n;
+  }
+  out += "\n\n";
+  for (int f = 0; f < t.num_frames; ++f) {
+    out += std::to_string(static_cast<long long>(t.first_frame_number) + f);
+    out += '\t';
+    // A time that overflows (absurdly low rates) is left empty, which
+    // readers take as "not given".
+    const double time_s = f == 0 ? t.first_time_s : t.TimeS(f);
+    if (std::isfinite(time_s)) AppendShortest(out, time_s);
+    for (std::size_t k = 0; k < m; ++k) {
+      const Eigen::Vector3d& p = t.At(f, static_cast<int>(k));
+      const bool present = p.allFinite();
+      for (int c = 0; c < 3; ++c) {
+        out += '\t';
+        if (present) AppendCoordinate(out, p[c], *shift);  // missing: an empty cell
+      }
+    }
+    out += '\n';
+  }
+  return out;
+}
+
+}  // namespace mocap::reconstruct

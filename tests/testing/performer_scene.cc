@@ -1,0 +1,118 @@
+#include "mocap/testing/performer_scene.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <random>
+
+#include "mocap/simulators/calisthenics.h"
+#include "mocap/simulators/frame_source.h"
+#include "mocap/simulators/virtual_rig.h"
+
+namespace mocap::testing {
+
+reconstruct::MarkerSet MarkerSetFromPerformer(const simulators::Performer& performer,
+                                              Axis up_axis) {
+  reconstruct::MarkerSet set;
+  set.name = "simulated performer";
+  set.skeleton = performer.skeleton;
+  set.up_axis = up_axis;
+  for (const auto& marker : performer.markers) {
+    set.markers.push_back(
+        {marker.name, marker.segment, marker.offset_in_segment_m, marker.diameter_m});
+  }
+  return set;
+}
+
+Result<PerformerScene> MakePerformerScene(const PerformerSceneOptions& options) {
+  PerformerScene scene;
+  auto rig = simulators::MakeVirtualRig();
+  if (!rig.ok()) return rig.status();
+  scene.rig = rig.value();
+
+  simulators::RoutineOptions routine_options;
+  routine_options.frame_rate_hz = std::clamp(options.fps, 120.0, 480.0);
+  routine_options.seed = options.seed;
+  auto routine = simulators::MakeCalisthenicsRoutine(routine_options);
+  if (!routine.ok()) return routine.status();
+  const Motion& motion = routine.value().motion;
+  auto performer = simulators::MakePerformer(motion.skeleton(), motion.up_axis());
+  if (!performer.ok()) return performer.status();
+  scene.marker_set = MarkerSetFromPerformer(performer.value(), motion.up_axis());
+  scene.truth_motion = motion;  // built-in routine: already Z up in the world
+  auto track =
+      simulators::MakePerformerTrack(performer.value(), motion, RigidTransform::Identity());
+  if (!track.ok()) return track.status();
+  const simulators::SceneTrack full_track = track.value();
+
+  simulators::SimulationOptions sim;
+  sim.timing.frame_rate_hz = options.fps;
+  sim.timing.sync = options.free_running ? capture::SyncMode::kFreeRunning
+                                         : capture::SyncMode::kHardwareTrigger;
+  sim.timing.seed = options.seed;
+  sim.render_images = false;
+  sim.duration_s = options.start_s + options.seconds;
+  auto source = simulators::SimulatedFrameSource::Create(scene.rig, full_track, sim);
+  if (!source.ok()) return source.status();
+
+  // Group frames into sets by exposure slot (as detections.csv does).
+  struct View {
+    int camera;
+    double mid_s;
+    std::vector<simulators::MarkerTruth2d> markers;
+  };
+  std::map<std::int64_t, std::vector<View>> slots;
+  simulators::SimulatedFrame frame;
+  while (source.value()->Next(frame)) {
+    if (frame.mid_exposure_host_s < options.start_s) continue;
+    const auto slot = static_cast<std::int64_t>(std::llround(frame.mid_exposure_host_s * options.fps));
+    slots[slot].push_back({frame.timing.camera, frame.mid_exposure_host_s, frame.truth.markers});
+  }
+
+  std::mt19937 rng(options.seed);
+  std::normal_distribution<double> noise(0.0, options.noise_px);
+  const int num_markers = scene.marker_set.num_markers();
+  std::vector<std::string> names;
+  for (const auto& m : scene.marker_set.markers) names.push_back(m.name);
+  scene.truth = reconstruct::MakeEmptyTrajectories(names, options.fps,
+                                                   static_cast<int>(slots.size()));
+  scene.truth.first_time_s = slots.empty() ? 0.0 : slots.begin()->first / options.fps;
+  simulators::SceneSnapshot snapshot;
+  int row = 0;
+  for (auto& [slot, views] : slots) {
+    std::sort(views.begin(), views.end(),
+              [](const View& a, const View& b) { return a.camera < b.camera; });
+    double instant = 0.0;
+    for (const View& v : views) instant += v.mid_s;
+    instant /= static_cast<double>(views.size());
+    calib::BlobFrame blob_frame;
+    blob_frame.frame = row;
+    std::vector<int> seeing(static_cast<std::size_t>(num_markers), 0);
+    std::vector<std::vector<int>> markers_of_blobs;
+    for (const View& v : views) {
+      calib::CameraBlobs blobs;
+      blobs.camera = v.camera;
+      blobs.time_offset_s = v.mid_s - instant;
+      std::vector<int> of_blob;
+      for (const auto& m : v.markers) {
+        blobs.blobs_px.push_back(m.centre_px + Eigen::Vector2d(noise(rng), noise(rng)));
+        of_blob.push_back(m.marker);
+        ++seeing[static_cast<std::size_t>(m.marker)];
+      }
+      blob_frame.views.push_back(std::move(blobs));
+      markers_of_blobs.push_back(std::move(of_blob));
+    }
+    full_track.SnapshotAt(instant, snapshot);
+    for (int m = 0; m < num_markers; ++m) {
+      scene.truth.At(row, m) = snapshot.marker_in_world_m[static_cast<std::size_t>(m)];
+    }
+    scene.frames.push_back(std::move(blob_frame));
+    scene.times_s.push_back(instant);
+    scene.cameras_seeing.push_back(std::move(seeing));
+    scene.blob_marker.push_back(std::move(markers_of_blobs));
+    ++row;
+  }
+  return scene;
+}
+
+}  // namespace mocap::testing
