@@ -51,6 +51,10 @@ if [ -x "$build/apps/mocap" ] && [ -f "$data/opensim/exampleFormat.trc" ]; then
   "$build/apps/mocap" convert "$data/opensim/exampleFormat.trc" "$work/seed_c3d/example.c3d" \
     >/dev/null 2>&1 || echo "note: could not write the C3D seed with $build/apps/mocap"
 fi
+# Marker set: two segments, three markers.
+mkdir -p "$work/seed_marker_set"
+printf 'format: mocap-markerset\nversion: 1\nname: seed\nunits: mm\nup_axis: Z\nskeleton:\n  bone_axis: Z\n  segments:\n    - {name: pelvis, parent: GLOBAL, translation_mm: [0, 0, 900], rotation_wxyz: [1, 0, 0, 0], bone_length_mm: 100, end_site: false}\n    - {name: thigh, parent: pelvis, translation_mm: [100, 0, 0], rotation_wxyz: [0, 1, 0, 0], bone_length_mm: 400, end_site: true}\nmarkers:\n  - {name: LASI, segment: pelvis, offset_in_segment_mm: [100, 120, 0], diameter_mm: 14}\n  - {name: RASI, segment: pelvis, offset_in_segment_mm: [-100, 120, 0], diameter_mm: 14}\n  - {name: LTHI, segment: thigh, offset_in_segment_mm: [60, 0, 200], diameter_mm: 14}\n' \
+  > "$work/seed_marker_set/markerset.yaml"
 for target in htr bvh asf_amc label_csv detections calib_files trc c3d marker_set; do
   exe="$build/fuzz/${target}_fuzzer"
   mkdir -p "$work/corpus_$target"

@@ -25,6 +25,8 @@
 namespace mocap::apps {
 namespace {
 
+constexpr const char* kRecognitionMethod = "symbols";
+
 namespace fs = std::filesystem;
 
 struct DemoArgs {
@@ -242,7 +244,9 @@ int Demo::Run() {
 
   // 4. The analysis core: a library from another performance of the
   // routine (another seed: other speeds and amplitudes), then recognition of
-  // the reconstructed take's exercises.
+  // the reconstructed take's exercises. The symbol-sequence method: on
+  // this routine the default nearest-reference method misses the arm
+  // exercises and the trunk twist (54% of frames against 97%).
   const std::string training_seed = std::to_string(args_.seed + 1000);
   if (auto s = Step("sim_training", "simulator: a training performance (seed " + training_seed + ")",
                     {"simulate", "--default-rig", "--scene", "performer", "--seed", training_seed,
@@ -255,11 +259,12 @@ int Demo::Run() {
                       "--labels-csv", Dir("sim_training") + "/labels.csv", "--json"});
   if (!db.ok()) return fail(db.status());
   auto recognised = JsonStep("recognize", "analysis: recognise the reconstructed exercises",
-                             {"recognize", "--db", Dir("exercises.db"), Dir("performer.htr"), "--json"});
+                             {"recognize", "--db", Dir("exercises.db"), Dir("performer.htr"), "--method",
+                              kRecognitionMethod, "--json"});
   if (!recognised.ok()) return fail(recognised.status());
   auto baseline = JsonStep("recognize_truth", "analysis: the same on the true motion",
                            {"recognize", "--db", Dir("exercises.db"),
-                            Dir("sim_performer") + "/motion.htr", "--json"});
+                            Dir("sim_performer") + "/motion.htr", "--method", kRecognitionMethod, "--json"});
   if (!baseline.ok()) return fail(baseline.status());
 
   // The report.
@@ -303,8 +308,8 @@ int Demo::Run() {
                             a.value("rms_deg", 0.0), a.value("max_deg", 0.0));
     }
   }
-  report += fmt::format("| recognition (solved HTR) | {:.1f}% of exercise frames labelled right |\n",
-                        solved.overall_percent);
+  report += fmt::format("| recognition (solved HTR, `{}` method) | {:.1f}% of exercise frames labelled right |\n",
+                        kRecognitionMethod, solved.overall_percent);
   report += fmt::format("| recognition (true motion) | {:.1f}% |\n\n", truth.overall_percent);
   report += "| exercise | solved % | true motion % |\n|---|---|---|\n";
   for (const auto& [name, pct] : solved.per_label_percent) {

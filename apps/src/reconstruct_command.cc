@@ -9,6 +9,7 @@
 #include <vector>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <nlohmann/json.hpp>
 
 #include "mocap/calib/rig.h"
@@ -35,6 +36,7 @@ struct ReconstructArgs {
   double lowpass_hz = 10.0;
   int max_gap_frames = 24;
   bool no_fill = false;
+  bool no_skew_compensation = false;
   bool no_skeleton = false;
   bool json = false;
 };
@@ -130,6 +132,7 @@ int RunReconstruct(const ReconstructArgs& args) {
   options.lowpass_cutoff_hz = args.lowpass_hz;
   options.gap_fill.max_gap_frames = args.max_gap_frames;
   options.fill_gaps = !args.no_fill;
+  options.tracker.compensate_time_offsets = !args.no_skew_compensation;
   options.solve_skeleton = !args.no_skeleton && !args.out_htr.empty();
   auto result = reconstruct::ReconstructTake(rig.value(), set.value(), frames.value(), times_s,
                                              rate.value(), options);
@@ -140,6 +143,26 @@ int RunReconstruct(const ReconstructArgs& args) {
                          "no marker could be labelled with {} ({} points triangulated): the marker "
                          "set does not fit the data",
                          set_path.string(), r.summary.points)));
+  }
+  // A set that fits only in part still labels something: say so, since the
+  // outputs then lack markers or leave the performer's markers out.
+  if (r.summary.points > 0 && r.summary.unlabelled_points > r.summary.points / 4) {
+    std::cerr << fmt::format(
+        "mocap reconstruct: warning: {:.0f}% of the triangulated points match no marker of {}: "
+        "the performer wears markers the set lacks, or the set does not fit\n",
+        100.0 * static_cast<double>(r.summary.unlabelled_points) / static_cast<double>(r.summary.points),
+        set_path.string());
+  }
+  std::vector<std::string> never_seen;
+  for (int m = 0; m < r.trajectories.num_markers(); ++m) {
+    bool seen = false;
+    for (int f = 0; f < r.trajectories.num_frames && !seen; ++f) seen = r.trajectories.Present(f, m);
+    if (!seen) never_seen.push_back(r.trajectories.marker_names[static_cast<std::size_t>(m)]);
+  }
+  if (!never_seen.empty()) {
+    std::cerr << fmt::format("mocap reconstruct: warning: {} of {} markers of {} were never labelled: {}\n",
+                             never_seen.size(), r.trajectories.num_markers(), set_path.string(),
+                             fmt::join(never_seen, ", "));
   }
   if (!args.out_htr.empty()) {
     if (!r.motion) return Fail(cmd, InternalError("no skeleton was solved"));
@@ -288,6 +311,8 @@ void AddReconstructCommands(CLI::App& app, int* exit_code) {
       ->capture_default_str()
       ->check(CLI::Range(0, 100000));
   cmd->add_flag("--no-fill", args->no_fill, "leave gaps unfilled");
+  cmd->add_flag("--no-skew-compensation", args->no_skew_compensation,
+                "free-running cameras: triangulate rays as if exposed at the frame set's instant");
   cmd->add_flag("--no-skeleton", args->no_skeleton, "markers only");
   cmd->add_flag("--json", args->json, "machine-readable summary");
   cmd->callback([args, exit_code] {

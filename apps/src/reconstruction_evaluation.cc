@@ -182,15 +182,61 @@ Eigen::Vector3d TruthAt(const Truth& truth, int m, double x) {
                 (-p0 + 3.0 * p1 - 3.0 * p2 + p3) * u * u * u);
 }
 
-// The take's exposure time (take.json), 0 when it does not say.
-double ExposureS(const fs::path& take) {
+// What the take's take.json says of its cameras' timing.
+struct TakeTiming {
+  double exposure_s = 0.0;    // 0 when it does not say
+  bool free_running = false;  // cameras not triggered: sets at a phase of their own
+};
+TakeTiming ReadTakeTiming(const fs::path& take) {
+  TakeTiming out;
   std::ifstream in(take / "take.json");
-  if (!in) return 0.0;
+  if (!in) return out;
   const auto json = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
-  if (json.is_discarded() || !json.contains("timing") || !json["timing"].is_object()) return 0.0;
+  if (json.is_discarded() || !json.contains("timing") || !json["timing"].is_object()) return out;
   const auto& timing = json["timing"];
-  if (!timing.contains("exposure_us") || !timing["exposure_us"].is_number()) return 0.0;
-  return timing["exposure_us"].get<double>() * 1e-6;
+  if (timing.contains("exposure_us") && timing["exposure_us"].is_number()) {
+    out.exposure_s = timing["exposure_us"].get<double>() * 1e-6;
+  }
+  out.free_running = timing.contains("sync") && timing["sync"] == "free";
+  return out;
+}
+
+// The sub-frame shift in [-1, 1] frames (0.01 steps, then 0.001) of the truth
+// against the result's rows at whole-frame `offset` with the smallest median
+// error of the labelled markers over `sample_rows`.
+double FitSubFrame(const Truth& truth, const MarkerTrajectories& result,
+                   const std::vector<int>& truth_of, const std::vector<int>& sample_rows,
+                   int offset) {
+  std::vector<double> distances;
+  auto median_at = [&](double shift) {
+    distances.clear();
+    for (int r : sample_rows) {
+      const double x = r + offset + shift;
+      for (int m = 0; m < result.num_markers(); ++m) {
+        const int t = truth_of[static_cast<std::size_t>(m)];
+        if (t < 0 || !result.Present(r, m)) continue;
+        const Eigen::Vector3d q = TruthAt(truth, t, x);
+        if (q.allFinite()) distances.push_back((result.At(r, m) - q).norm());
+      }
+    }
+    if (distances.size() < 10) return std::numeric_limits<double>::infinity();
+    std::nth_element(distances.begin(), distances.begin() + static_cast<long>(distances.size() / 2),
+                     distances.end());
+    return distances[distances.size() / 2];
+  };
+  double best = 0.0, best_median = median_at(0.0);
+  for (const double step : {0.01, 0.001}) {
+    const double centre = best;
+    const double span = step == 0.01 ? 1.0 : 0.01;
+    for (double shift = centre - span; shift <= centre + span + 1e-12; shift += step) {
+      const double median = median_at(shift);
+      if (median < best_median) {
+        best_median = median;
+        best = shift;
+      }
+    }
+  }
+  return best;
 }
 
 // How a sample was made: the trajectories' own flags, else what a C3D file
@@ -284,9 +330,22 @@ Result<ReconstructionEvaluation> EvaluateReconstruction(const fs::path& take,
   // simulate`), its rows may sit between the truth's frames.
   // Set times are exposure starts; the detections (blob centroids over the
   // exposure) show the markers at mid-exposure, where the truth is.
+  const TakeTiming timing = ReadTakeTiming(take);
   const double fraction =
-      (result.TimeS(0) + 0.5 * ExposureS(take) - truth.times_s.front()) * truth_rate;
-  const double sub_frame = std::lround(fraction) == best_offset ? fraction - best_offset : 0.0;
+      (result.TimeS(0) + 0.5 * timing.exposure_s - truth.times_s.front()) * truth_rate;
+  double sub_frame = 0.0;
+  if (std::lround(fraction) == best_offset) {
+    sub_frame = fraction - best_offset;
+  } else if (timing.free_running) {
+    // A capture take counts time from its own session start, which says
+    // nothing of where its free-running sets (the phase the synchroniser
+    // took from the first frame) sit between the truth's instants: measure
+    // that one constant, as the whole-frame offset is measured. Triggered
+    // sets are at the truth's instants, so they keep a whole-frame offset.
+    std::vector<int> fit_rows;
+    for (int r = 0; r < rows; r += std::max(1, rows / 1000)) fit_rows.push_back(r);
+    sub_frame = FitSubFrame(truth, result, truth_of, fit_rows, best_offset);
+  }
 
   ReconstructionEvaluation eval;
   eval.frame_offset = best_offset;

@@ -382,9 +382,15 @@ struct FrameSetSynchronizer::Impl {
     return true;
   }
 
-  // Grid period from the cameras' own periods on the host clock, so the
-  // cadence follows the rig rather than the nominal rate.
+  // Hardware: the grid period from the cameras' own periods on the host
+  // clock, so the predicted next trigger follows the trigger's real rate.
+  // Free-running sets stay at the nominal rate on the host clock: their
+  // instants are the rows of the take's output (written at the nominal rate),
+  // so a grid at the rig's mean cadence (tens of ppm off) would put row r
+  // milliseconds away from the instant its skews are measured from by the
+  // end of a minute-long take. Rate differences still show as skew.
   void UpdateGridPeriod() {
+    if (options.mode == SyncMode::kFreeRunning) return;
     double sum = 0.0;
     int n = 0;
     for (const CameraState& cam : cameras) {
@@ -393,13 +399,7 @@ struct FrameSetSynchronizer::Impl {
       ++n;
     }
     if (n == 0) return;
-    const double period_s = sum / n;
-    if (options.mode == SyncMode::kFreeRunning) {
-      // Keep the grid continuous at the oldest open set.
-      grid.anchor_s = grid.TimeOf(base_key);
-      grid.anchor_key = base_key;
-    }
-    grid.period_s = period_s;
+    grid.period_s = sum / n;
   }
 
   void Emit(PendingSet& p, FrameSet& out) {

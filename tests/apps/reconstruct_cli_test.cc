@@ -78,6 +78,20 @@ TEST_F(ReconstructCli, ReconstructsAndEvaluatesASimulatedTake) {
   ASSERT_EQ(eval_trc.exit_code, 0) << eval_trc.output;
   EXPECT_NEAR(Json(eval_trc)["rms_error_mm"].get<double>(), e["rms_error_mm"].get<double>(), 0.01);
 
+  // The exported files read back identically: rewritten by `convert`, the
+  // C3D is the same bytes, the TRC the same text after line 1 (which names
+  // the file).
+  const fs::path again = *dir_ / "again";
+  ASSERT_EQ(Mocap("convert " + ShellQuote(out.string() + ".c3d") + " " +
+                  ShellQuote(again.string() + ".c3d")).exit_code, 0);
+  EXPECT_EQ(mocap::testing::ReadFileText(again.string() + ".c3d"),
+            mocap::testing::ReadFileText(out.string() + ".c3d"));
+  ASSERT_EQ(Mocap("convert " + ShellQuote(out.string() + ".trc") + " " +
+                  ShellQuote(again.string() + ".trc")).exit_code, 0);
+  const auto after_first_line = [](const std::string& text) { return text.substr(text.find('\n')); };
+  EXPECT_EQ(after_first_line(mocap::testing::ReadFileText(again.string() + ".trc")),
+            after_first_line(mocap::testing::ReadFileText(out.string() + ".trc")));
+
   // The exported files are ordinary motion/marker files to the other commands.
   const CommandResult info = Mocap("info " + ShellQuote(out.string() + ".c3d") + " --json");
   ASSERT_EQ(info.exit_code, 0) << info.output;
@@ -122,6 +136,25 @@ TEST_F(ReconstructCli, ExplainsBadInput) {
             ShellQuote(*dir_ / "bad_set.yaml") + " -o " + ShellQuote(*dir_ / "x.htr"));
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_THAT(r.stderr_text, HasSubstr("bad_set.yaml"));
+
+  // A set that fits only in part: half the performer's markers and one it
+  // does not wear. The outputs are written, with warnings naming both.
+  {
+    const std::string full = mocap::testing::ReadFileText(take / "markerset.yaml");
+    std::size_t at = full.find("\nmarkers:\n");
+    ASSERT_NE(at, std::string::npos);
+    at += 10;
+    for (int i = 0; i < 20; ++i) at = full.find('\n', at + 1);
+    std::ofstream(*dir_ / "partial_set.yaml")
+        << full.substr(0, at + 1)
+        << "  - {name: EXTRA, segment: Head, offset_in_segment_mm: [0, 0, 400], diameter_mm: 14}\n";
+    r = Mocap("reconstruct --take " + ShellQuote(take) + " --markerset " +
+              ShellQuote(*dir_ / "partial_set.yaml") + " --trc " + ShellQuote(*dir_ / "partial.trc"));
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_THAT(r.stderr_text, HasSubstr("match no marker of"));
+    EXPECT_THAT(r.stderr_text, HasSubstr("were never labelled: EXTRA"));
+    EXPECT_TRUE(fs::exists(*dir_ / "partial.trc"));
+  }
 
   // Nothing to write.
   r = Mocap("reconstruct --take " + ShellQuote(take));

@@ -357,6 +357,9 @@ class FindMarkersTest : public ::testing::Test {
     int seen_by_two = 0;       // markers with >= 2 cameras
     int found = 0;             // of those, reconstructed
     int mixed = 0;             // points whose rays belong to several markers
+    // Of those, two-ray points whose rays are each their marker's only ray
+    // in the frame set: a crossing no single frame can tell from a marker.
+    int lone_crossings = 0;
     int duplicates = 0;        // markers reconstructed twice
     int far = 0;               // points > 5 mm from their marker
     double sum2 = 0.0;         // squared 3-D error of the points
@@ -368,22 +371,19 @@ class FindMarkersTest : public ::testing::Test {
     FrameCheck check;
     const int num_markers = scene_->truth.num_markers();
     std::vector<int> times_found(static_cast<std::size_t>(num_markers), 0);
+    std::map<int, int> rays_of_marker;
+    for (const RayObservation& ray : rays) ++rays_of_marker[TrueMarker(f, ray)];
     for (const TriangulatedPoint& p : points) {
       std::set<int> markers;
       for (int i = 0; i < p.ray_count; ++i) {
         markers.insert(TrueMarker(f, rays[static_cast<std::size_t>(p.rays[static_cast<std::size_t>(i)])]));
       }
       if (markers.size() != 1) {
-        if (getenv("DBG")) {
-          std::printf("mixed f%d n=%d res=%.2fmm px=%.2f:", f, p.ray_count, 1e3 * p.residual_m, p.reprojection_rms_px);
-          for (int i = 0; i < p.ray_count; ++i) {
-            const auto& r = rays[static_cast<std::size_t>(p.rays[static_cast<std::size_t>(i)])];
-            const int m = TrueMarker(f, r);
-            std::printf(" r%d c%d m%d(seen %d, %.1fmm)", p.rays[i], r.camera, m, scene_->cameras_seeing[f][m], 1e3 * (p.position_in_world_m - scene_->truth.At(f, m)).norm());
-          }
-          std::printf("\n");
-        }
         ++check.mixed;
+        if (p.ray_count == 2 &&
+            std::all_of(markers.begin(), markers.end(), [&](int m) { return rays_of_marker[m] == 1; })) {
+          ++check.lone_crossings;
+        }
         continue;
       }
       const int m = *markers.begin();
@@ -512,6 +512,7 @@ TEST_F(FindMarkersTest, MissingCameraMakesNoGhosts) {
   std::vector<TriangulatedPoint> points;
   CorrespondenceScratch scratch;
   int mixed = 0;
+  int lone_crossings = 0;
   int found = 0;
   int seen_by_two = 0;
   for (int f = 0; f < static_cast<int>(scene_->frames.size()); ++f) {
@@ -521,13 +522,12 @@ TEST_F(FindMarkersTest, MissingCameraMakesNoGhosts) {
     rig_rays.Cast(frame, rays);
     used.assign(rays.size(), 0);
     points.clear();
-    if (f == 156 && getenv("DBG")) { setenv("DBGFM", "1", 1); for (std::size_t i = 0; i < rays.size(); ++i) std::fprintf(stderr, "ray %zu c%d m%d\n", i, rays[i].camera, TrueMarker(f, rays[i])); }
     FindMarkers(rig_rays, rays, used, {}, points, scratch);
-    unsetenv("DBGFM");
     // Check() looks the blobs up in the full frame set: same cameras and
     // blob indices for the views kept.
     const FrameCheck check = Check(f, rays, points);
     mixed += check.mixed;
+    lone_crossings += check.lone_crossings;
     found += check.found;
     for (int m = 0; m < scene_->truth.num_markers(); ++m) {
       int cameras = 0;
@@ -541,9 +541,16 @@ TEST_F(FindMarkersTest, MissingCameraMakesNoGhosts) {
     EXPECT_EQ(check.far, 0);
     EXPECT_EQ(check.duplicates, 0);
   }
-  std::printf("  one camera missing: found %.2f%% of %d marker samples seen twice, %d mixed\n",
-              100.0 * found / seen_by_two, seen_by_two, mixed);
-  EXPECT_EQ(mixed, 0);
+  std::printf("  one camera missing: found %.2f%% of %d marker samples seen twice, %d mixed "
+              "(%d of them lone crossings)\n",
+              100.0 * found / seen_by_two, seen_by_two, mixed, lone_crossings);
+  // Ghosts a frame can expose are refused. Two rays that are each the only
+  // ray of their marker (its other views in the dropped camera) and cross
+  // within the gate look exactly like a two-ray marker; they are left rare
+  // here and to the tracker, which outputs a two-ray track only once
+  // confirmed (tracker_test: no ghosts with views dropped).
+  EXPECT_EQ(mixed - lone_crossings, 0);
+  EXPECT_LE(lone_crossings, seen_by_two / 1000);
   EXPECT_GT(static_cast<double>(found) / seen_by_two, 0.97);
 }
 

@@ -1,9 +1,10 @@
 // Assembles frame sets from N cameras' detections as they arrive, in arrival
 // order, from any camera. Hardware-triggered cameras are grouped by trigger
 // (sequence counters aligned once by time, then followed by sequence deltas);
-// free-running cameras are paired at a common cadence by exposure times mapped
-// onto the host clock through a per-camera clock fit (offset and drift,
-// estimated online from the lower envelope of arrival vs exposure time).
+// free-running cameras are paired at instants of the nominal rate on the host
+// clock by exposure times mapped onto it through a per-camera clock fit
+// (offset and drift, estimated online from the lower envelope of arrival vs
+// exposure time), each frame keeping its skew from its set's instant.
 //
 // Driven without threads or wall clock: Push() frames as they arrive, then
 // PopReady(now) completed sets. A set completes when every camera has either

@@ -1,14 +1,29 @@
 // Rays from detections, triangulation of one marker from its rays, and
 // multi-view correspondence for many markers at once.
 //
-// Correspondence works on ray distances in 3-D: a candidate marker starts
-// from two rays of different cameras passing within the gate of each other,
-// collects every other camera's nearest ray within the gate, and is refined
-// on its pixels. Candidates are taken best first (most rays, then lowest
-// residual), each ray joining at most one marker. Ghosts (the crossing of
-// rays from different markers) are suppressed: a candidate must be seen by
-// more rays than a chance crossing would be, or, with only two rays, be the
-// only candidate each of its rays has.
+// Correspondence (FindMarkers) works on ray distances in 3-D, in stages:
+//  - edges: pairs of free rays of two cameras passing within the gate of
+//    each other, at a useful angle, in front of both cameras;
+//  - candidates: each edge gathers every other camera's ray nearest its
+//    crossing within the gate; kept with three rays or more and refined on
+//    their pixels;
+//  - the frame's noise (median pixel error of candidate rays) sets an
+//    outlier bound: a ray beyond it is dropped (an occluder's ray through a
+//    hidden marker), and a ray clearly out of line leaves a candidate when
+//    another candidate having it passes nearer;
+//  - candidates are taken best first: those reprojecting within what the
+//    noise allows, then more rays, then lower residual; composites (every
+//    ray shared with another candidate: a crossing of markers) last. A ray
+//    joins at most one marker; a candidate that lost rays competes again
+//    with the rest;
+//  - a ray gathered by an accepted marker but left free joins the marker
+//    it passes nearest;
+//  - with min_rays 2, two-ray markers among what is left: ghosts (chance
+//    crossings of rays of different markers) are suppressed by taking a
+//    pair only when neither ray has another free partner (or as the two
+//    ends of a chain of three pairs) and neither was gathered by a marker.
+//    Two lone rays that cross (their markers' other views missing, as with
+//    a camera dropped from the set) still look like a two-ray marker.
 #pragma once
 
 #include <array>
@@ -80,8 +95,8 @@ struct TriangulationOptions {
   // Two rays closer to parallel than this do not start a candidate, degrees.
   double min_ray_angle_deg = 1.0;
   // Two-ray candidates are ghosts unless each of their rays has no other
-  // partner within the gate (see above). false accepts every two-ray
-  // candidate left once rays are taken by better ones.
+  // free partner within the gate (see above). false accepts every two-ray
+  // candidate left once rays are taken by better ones, lowest residual first.
   bool suppress_ghosts = true;
 };
 // InvalidArgument naming the field.
@@ -127,25 +142,26 @@ struct CorrespondenceScratch {
     std::int32_t low = 0;   // ray index, the lower camera
     std::int32_t high = 0;  // ray index, the higher camera
   };
-  // Per ray.
   std::vector<std::int32_t> by_camera;  // free rays grouped by camera
-  std::array<std::int32_t, kMaxCameras + 1> camera_begin{};  // into by_camera
-  std::vector<Eigen::Vector3d> moments;  // origin x direction (Pluecker)
-  std::vector<std::int32_t> neighbour_begin;  // + 1: into neighbours
-  std::vector<std::int32_t> neighbours;       // partners, by increasing camera
-  std::vector<std::int32_t> degree;           // free partners
-  std::vector<double> nearest_angle2;         // nearest candidate's angle^2
-  std::vector<std::int32_t> nearest_candidate;
-  std::vector<int> ray_uses;                  // candidates having the ray
-  std::vector<std::uint8_t> claimed;          // gathered by an accepted candidate
+  std::array<std::int32_t, kMaxCameras + 1> camera_begin{};  // per camera, into by_camera
   std::vector<Edge> edges;
+  // Per ray.
+  std::vector<Eigen::Vector3d> moments;       // origin x direction (Pluecker)
+  std::vector<std::int32_t> neighbour_begin;  // + 1: into neighbours
+  std::vector<std::int32_t> neighbours;       // edge partners, by increasing camera
+  std::vector<std::int32_t> degree;           // fill counter, then free partners
+  std::vector<double> nearest_angle2;         // angle^2 to the nearest candidate having it
+  std::vector<std::int32_t> nearest_candidate;  // that candidate
+  std::vector<int> ray_uses;                  // candidates (not gone) having it
+  std::vector<std::uint8_t> claimed;          // gathered by an accepted candidate
   // Per candidate.
   std::vector<TriangulatedPoint> gathered;    // as first built
-  std::vector<TriangulatedPoint> candidates;  // as it stands
-  std::vector<std::uint8_t> candidate_state;
+  // As it stands; without ghost suppression, finally the two-ray pairs.
+  std::vector<TriangulatedPoint> candidates;
+  std::vector<std::uint8_t> candidate_state;  // live, remnant, gone
   std::vector<std::uint8_t> composite;        // every ray shared with another
   std::vector<std::int32_t> order;            // heap of candidates, best on top
-  // Pixel errors: every candidate ray's, one candidate's.
+  // Pixel errors: every candidate ray's (the noise scale), one candidate's.
   std::vector<double> pixel_errors;
   std::vector<double> ray_pixel_errors;
 };
