@@ -334,17 +334,17 @@ Result<ReconstructionEvaluation> EvaluateReconstruction(const fs::path& take,
   const double fraction =
       (result.TimeS(0) + 0.5 * timing.exposure_s - truth.times_s.front()) * truth_rate;
   double sub_frame = 0.0;
-  if (std::lround(fraction) == best_offset) {
-    sub_frame = fraction - best_offset;
-  } else if (timing.free_running) {
-    // A capture take counts time from its own session start, which says
-    // nothing of where its free-running sets (the phase the synchroniser
-    // took from the first frame) sit between the truth's instants: measure
-    // that one constant, as the whole-frame offset is measured. Triggered
-    // sets are at the truth's instants, so they keep a whole-frame offset.
+  if (timing.free_running) {
+    // Free-running sets sit at a phase of their own (the synchroniser takes
+    // it from the first frame) which a result's times cannot be trusted to
+    // carry (a capture take counts from its own session start, C3D keeps
+    // whole frame numbers): measure that one constant, as the whole-frame
+    // offset is measured. Triggered sets are at the truth's instants.
     std::vector<int> fit_rows;
     for (int r = 0; r < rows; r += std::max(1, rows / 1000)) fit_rows.push_back(r);
     sub_frame = FitSubFrame(truth, result, truth_of, fit_rows, best_offset);
+  } else if (std::lround(fraction) == best_offset) {
+    sub_frame = fraction - best_offset;
   }
 
   ReconstructionEvaluation eval;
@@ -355,6 +355,9 @@ Result<ReconstructionEvaluation> EvaluateReconstruction(const fs::path& take,
     const int f = r + best_offset;
     if (f < 0 || f >= truth.num_frames()) continue;
     const double x = f + sub_frame;
+    // A row whose instant falls outside the truth (the first or last, after
+    // a sub-frame shift) has nothing to be compared with.
+    if (x < 0.0 || x > truth.num_frames() - 1) continue;
     for (int m = 0; m < result.num_markers(); ++m) {
       if (!result.Present(r, m)) continue;
       const Eigen::Vector3d& p = result.At(r, m);

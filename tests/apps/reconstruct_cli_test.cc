@@ -172,6 +172,32 @@ TEST_F(ReconstructCli, ExplainsBadInput) {
   EXPECT_THAT(r.stderr_text, HasSubstr("cut.c3d"));
 }
 
+// Free-running cameras: the recorded skews let the tracker move each ray to
+// the set's instant; without them the error grows with the markers' speed.
+TEST_F(ReconstructCli, FreeRunningSkewIsCompensated) {
+  const fs::path take = *dir_ / "free";
+  const CommandResult made =
+      Mocap("simulate --default-rig --scene performer --seconds 6 --no-frames --detections "
+            "--detection-noise-px 0.1 --sync free --out " + ShellQuote(take));
+  ASSERT_EQ(made.exit_code, 0) << made.output;
+  double rms_mm[2] = {0.0, 0.0};
+  for (int compensate = 0; compensate < 2; ++compensate) {
+    const fs::path out = *dir_ / (compensate ? "free_on.c3d" : "free_off.c3d");
+    const CommandResult run = Mocap("reconstruct --take " + ShellQuote(take) + " --no-skeleton --c3d " +
+                                    ShellQuote(out) + (compensate ? "" : " --no-skew-compensation"));
+    ASSERT_EQ(run.exit_code, 0) << run.output;
+    const CommandResult eval =
+        Mocap("evaluate reconstruction --take " + ShellQuote(take) + " --result " + ShellQuote(out) + " --json");
+    ASSERT_EQ(eval.exit_code, 0) << eval.output;
+    const nlohmann::json e = Json(eval);
+    EXPECT_EQ(e["ghosts"].get<int>(), 0) << e.dump(2);
+    EXPECT_GE(e["labelled_correct_percent"].get<double>(), 99.9) << e.dump(2);
+    rms_mm[compensate] = e["rms_error_mm"].get<double>();
+  }
+  EXPECT_LT(rms_mm[1], 0.6);
+  EXPECT_LT(rms_mm[1], 0.6 * rms_mm[0]) << "compensated " << rms_mm[1] << " mm, not " << rms_mm[0];
+}
+
 TEST(DemoCli, RunsTheWholeSessionAndReports) {
   const fs::path dir = mocap::testing::ScratchDir("mocap_demo_cli_test");
   const fs::path out = dir / "demo";

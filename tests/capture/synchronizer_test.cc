@@ -284,6 +284,52 @@ TEST(SynchronizerTest, FreeRunningClockFitAndPairing) {
   std::printf("%s\n", stats.Summary().c_str());
 }
 
+// Free-running set instants are the rows of the take's output, which is
+// written at the nominal rate: they stay on that rate's grid of the host
+// clock even when the whole rig runs off it (here 300 ppm fast, each camera
+// up to 100 ppm more), the rate difference showing as skew instead.
+TEST(SynchronizerTest, FreeRunningSetsKeepTheNominalRateOnTheHostClock) {
+  TimingOptions timing;
+  timing.sync = simulators::SyncMode::kFreeRunning;
+  timing.frame_rate_hz = 120.0 * (1.0 + 300e-6);
+  timing.seed = 11;
+  Result<TimingPlan> planned = simulators::PlanTiming(6, 30.0, timing);
+  ASSERT_TRUE(planned.ok()) << planned.status();
+  const TruthMap truth = Truth(planned->frames);
+  FrameSetSynchronizer sync = MakeSync(Options(SyncMode::kFreeRunning, 6));
+  const std::vector<Collected> sets = Drive(sync, planned->frames);
+  ASSERT_GT(sets.size(), 3000u);
+  const double period_s = 1.0 / 120.0;
+  const double first_s = HostSeconds(sets.front().set.time);
+  double max_grid_error_s = 0.0;
+  std::vector<double> errors_s;  // set time + skew - exposure start: the latency
+  int frames_in_sets = 0;
+  for (const Collected& c : sets) {
+    const double t_s = HostSeconds(c.set.time);
+    const double k = std::round((t_s - first_s) / period_s);
+    max_grid_error_s = std::max(max_grid_error_s, std::abs(t_s - first_s - k * period_s));
+    for (const CameraSlot& slot : c.set.cameras) {
+      if (!slot.present) continue;
+      ++frames_in_sets;
+      EXPECT_LE(std::abs(slot.skew_s), 0.5 * period_s + 1e-9);
+      if (t_s - first_s > 15.0) {  // once the drift is fitted
+        errors_s.push_back(t_s + slot.skew_s - TruthOf(truth, slot).exposure_start_host_s);
+      }
+    }
+  }
+  // Set instants one nominal period apart (to the host clock's nanoseconds);
+  // a grid at the rig's cadence would be 9 ms off by the end.
+  EXPECT_LT(max_grid_error_s, 1e-8);
+  const double span_s = HostSeconds(sets.back().set.time) - first_s;
+  EXPECT_NEAR(span_s / period_s, static_cast<double>(sets.size() - 1), 1.0);
+  // Skews still place every frame's exposure: set time + skew is its
+  // exposure start plus one common latency.
+  ASSERT_GT(errors_s.size(), 1000u);
+  const auto [lo, hi] = std::minmax_element(errors_s.begin(), errors_s.end());
+  EXPECT_LT(*hi - *lo, 0.2e-3) << ::testing::Message() << "latency " << *lo << " to " << *hi;
+  EXPECT_GT(frames_in_sets, 0.99 * static_cast<double>(planned->frames.size()));
+}
+
 TEST(SynchronizerTest, DeadCameraDoesNotBlockTheOthers) {
   for (SyncMode mode : {SyncMode::kHardwareTrigger, SyncMode::kFreeRunning}) {
     SCOPED_TRACE(mode == SyncMode::kHardwareTrigger ? "hardware" : "free-running");
