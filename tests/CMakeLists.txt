@@ -19,3 +19,9 @@ add_library(mocap_testing_scenes STATIC testing/performer_scene.cc)
 target_include_directories(mocap_testing_scenes PUBLIC testing/include)
 target_link_libraries(mocap_testing_scenes PUBLIC mocap::reconstruct mocap::simulators)
 target_compile_options(mocap_testing_scenes PRIVATE ${MOCAP_WARNING_FLAGS})
+
+# Exact comparison of marker trajectories (file round-trip tests).
+add_library(mocap_testing_markers STATIC testing/marker_comparison.cc)
+target_include_directories(mocap_testing_markers PUBLIC testing/include)
+target_link_libraries(mocap_testing_markers PUBLIC mocap::reconstruct GTest::gtest)
+target_compile_options(mocap_testing_markers PRIVATE ${MOCAP_WARNING_FLAGS})

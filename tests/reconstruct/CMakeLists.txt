@@ -1,4 +1,4 @@
-set(_sim mocap::reconstruct mocap::simulators mocap_testing mocap_testing_scenes)
+set(_sim mocap::reconstruct mocap::simulators mocap_testing mocap_testing_scenes mocap_testing_markers)
 mocap_add_test(reconstruct marker_set SOURCES marker_set_test.cc DEPS ${_sim})
 mocap_add_test(reconstruct triangulation SOURCES triangulation_test.cc DEPS ${_sim})
 mocap_add_test(reconstruct tracker SOURCES tracker_test.cc DEPS ${_sim})

@@ -19,6 +19,7 @@
 #include <gtest/gtest.h>
 
 #include "mocap/reconstruct/marker_files.h"
+#include "mocap/testing/marker_comparison.h"
 #include "mocap/testing/shared_data.h"
 
 namespace mocap::reconstruct {
@@ -276,28 +277,8 @@ void ExpectTestSamples(const LoadedMarkers& loaded, const BuildSpec& spec) {
 
 // ------------------------------------------------------------ comparisons
 
-bool SameDouble(double a, double b) {
-  return (std::isnan(a) && std::isnan(b)) || std::memcmp(&a, &b, sizeof(a)) == 0;
-}
-
 void ExpectIdentical(const MarkerTrajectories& a, const MarkerTrajectories& b) {
-  EXPECT_EQ(a.marker_names, b.marker_names);
-  EXPECT_EQ(a.frame_rate_hz, b.frame_rate_hz);
-  ASSERT_EQ(a.num_frames, b.num_frames);
-  EXPECT_EQ(a.first_frame_number, b.first_frame_number);
-  EXPECT_EQ(a.first_time_s, b.first_time_s);
-  EXPECT_EQ(a.up_axis, b.up_axis);
-  ASSERT_EQ(a.positions_m.size(), b.positions_m.size());
-  int mismatches = 0;
-  for (std::size_t i = 0; i < a.positions_m.size(); ++i) {
-    for (int k = 0; k < 3; ++k) {
-      if (!SameDouble(a.positions_m[i][k], b.positions_m[i][k]) && ++mismatches < 5) {
-        ADD_FAILURE() << "sample " << i << " axis " << k << ": " << a.positions_m[i][k] << " vs "
-                      << b.positions_m[i][k];
-      }
-    }
-  }
-  EXPECT_EQ(mismatches, 0);
+  mocap::testing::ExpectIdenticalTrajectories(a, b, /*compare_up_axis=*/true);
   EXPECT_EQ(a.residual_m, b.residual_m);
   EXPECT_EQ(a.camera_mask, b.camera_mask);
 }
@@ -539,7 +520,7 @@ TEST(C3dTest, EveryTruncationGivesAnErrorOrAPrefix) {
       ASSERT_EQ(c.marker_names, w.marker_names) << length;
       for (std::size_t i = 0; i < c.positions_m.size(); ++i) {
         for (int k = 0; k < 3; ++k) {
-          ASSERT_TRUE(SameDouble(c.positions_m[i][k], w.positions_m[i][k])) << length;
+          ASSERT_TRUE(mocap::testing::SameDouble(c.positions_m[i][k], w.positions_m[i][k])) << length;
         }
         ASSERT_EQ(c.residual_m[i], w.residual_m[i]);
       }

@@ -17,26 +17,9 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 const double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-using mocap::testing::MakePerformerScene;
 using mocap::testing::PerformerScene;
-using mocap::testing::PerformerSceneOptions;
 
-const PerformerScene& Scene(double start_s) {
-  static std::map<double, std::unique_ptr<PerformerScene>> cache;
-  auto& slot = cache[start_s];
-  if (!slot) {
-    PerformerSceneOptions options;
-    options.start_s = start_s;
-    options.seconds = 2.0;
-    auto scene = MakePerformerScene(options);
-    if (!scene.ok()) {
-      ADD_FAILURE() << scene.status();
-      std::abort();
-    }
-    slot = std::make_unique<PerformerScene>(std::move(scene).value());
-  }
-  return *slot;
-}
+const PerformerScene& Scene(double start_s) { return mocap::testing::SharedPerformerScene(start_s, 2.0); }
 
 // The scene's true trajectories with noise on every sample, as measured.
 MarkerTrajectories Measured(const PerformerScene& scene, double noise_m, std::uint32_t seed) {

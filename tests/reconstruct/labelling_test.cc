@@ -57,28 +57,11 @@ void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 namespace mocap::reconstruct {
 namespace {
 
-using mocap::testing::MakePerformerScene;
 using mocap::testing::PerformerScene;
-using mocap::testing::PerformerSceneOptions;
 
 // Scenes are costly to simulate (from the routine's start): one 4 s scene
 // per stretch, shared; streams take the frames they need.
-const PerformerScene& Scene(double start_s) {
-  static std::map<double, std::unique_ptr<PerformerScene>> cache;
-  auto& slot = cache[start_s];
-  if (!slot) {
-    PerformerSceneOptions options;
-    options.start_s = start_s;
-    options.seconds = 4.0;
-    auto scene = MakePerformerScene(options);
-    if (!scene.ok()) {
-      ADD_FAILURE() << scene.status();
-      std::abort();
-    }
-    slot = std::make_unique<PerformerScene>(std::move(scene).value());
-  }
-  return *slot;
-}
+const PerformerScene& Scene(double start_s) { return mocap::testing::SharedPerformerScene(start_s, 4.0); }
 
 // A tracker's output built from the scene's truth (the tracker itself is
 // not under test): a marker is tracked while at least two cameras see it,

@@ -13,6 +13,7 @@
 
 #include "mocap/reconstruct/marker_files.h"
 #include "mocap/testing/command.h"
+#include "mocap/testing/marker_comparison.h"
 #include "mocap/testing/shared_data.h"
 
 namespace mocap::reconstruct {
@@ -21,27 +22,8 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-bool SameDouble(double a, double b) {
-  return (std::isnan(a) && std::isnan(b)) || std::memcmp(&a, &b, sizeof(a)) == 0;
-}
-
 void ExpectIdentical(const MarkerTrajectories& a, const MarkerTrajectories& b) {
-  EXPECT_EQ(a.marker_names, b.marker_names);
-  EXPECT_EQ(a.frame_rate_hz, b.frame_rate_hz);
-  ASSERT_EQ(a.num_frames, b.num_frames);
-  EXPECT_EQ(a.first_frame_number, b.first_frame_number);
-  EXPECT_TRUE(SameDouble(a.first_time_s, b.first_time_s)) << a.first_time_s << " " << b.first_time_s;
-  ASSERT_EQ(a.positions_m.size(), b.positions_m.size());
-  int mismatches = 0;
-  for (std::size_t i = 0; i < a.positions_m.size(); ++i) {
-    for (int k = 0; k < 3; ++k) {
-      if (!SameDouble(a.positions_m[i][k], b.positions_m[i][k]) && ++mismatches < 5) {
-        ADD_FAILURE() << "sample " << i << " axis " << k << ": " << a.positions_m[i][k] << " vs "
-                      << b.positions_m[i][k];
-      }
-    }
-  }
-  EXPECT_EQ(mismatches, 0);
+  mocap::testing::ExpectIdenticalTrajectories(a, b, /*compare_up_axis=*/false);
 }
 
 // A small tab-separated file in the OpenSim layout; `rows` follow line 5.

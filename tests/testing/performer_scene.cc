@@ -2,8 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <map>
+#include <memory>
 #include <random>
+#include <utility>
 
 #include "mocap/simulators/calisthenics.h"
 #include "mocap/simulators/frame_source.h"
@@ -113,6 +117,24 @@ Result<PerformerScene> MakePerformerScene(const PerformerSceneOptions& options) 
     ++row;
   }
   return scene;
+}
+
+const PerformerScene& SharedPerformerScene(double start_s, double seconds) {
+  static std::map<std::pair<double, double>, std::unique_ptr<PerformerScene>> cache;
+  std::unique_ptr<PerformerScene>& slot = cache[{start_s, seconds}];
+  if (!slot) {
+    PerformerSceneOptions options;
+    options.start_s = start_s;
+    options.seconds = seconds;
+    Result<PerformerScene> scene = MakePerformerScene(options);
+    if (!scene.ok()) {
+      std::fprintf(stderr, "SharedPerformerScene(%g, %g): %s\n", start_s, seconds,
+                   scene.status().ToString().c_str());
+      std::abort();
+    }
+    slot = std::make_unique<PerformerScene>(std::move(scene).value());
+  }
+  return *slot;
 }
 
 }  // namespace mocap::testing

@@ -41,6 +41,11 @@ struct PerformerScene {
 
 Result<PerformerScene> MakePerformerScene(const PerformerSceneOptions& options = {});
 
+// The default scene of `seconds` from `start_s`, made once per process and
+// shared (scenes are costly to simulate); aborts, naming why, if it cannot
+// be made.
+const PerformerScene& SharedPerformerScene(double start_s, double seconds);
+
 // The performer's marker set (skeleton, markers with segment and offset).
 reconstruct::MarkerSet MarkerSetFromPerformer(const simulators::Performer& performer, Axis up_axis);
 
