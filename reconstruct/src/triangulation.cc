@@ -144,20 +144,25 @@ double MinSin2(const TriangulationOptions& options) {
   return sin_min_angle * sin_min_angle;
 }
 
-// Pixel error of each ray of `point` (in its ray order), as |reprojection -
-// detection|; an unprojectable ray counts as infinitely far.
+// |reprojection - detection| of one ray at a point; infinite where its
+// camera cannot image the point.
+double RayPixelError(const RigRays& rig, const RayObservation& obs,
+                     const Eigen::Vector3d& point_m) {
+  const RigRays::CameraPose& pose = rig.pose(obs.camera);
+  const std::optional<Eigen::Vector2d> pixel =
+      rig.rig().cameras[static_cast<std::size_t>(obs.camera)].model.Project(
+          pose.cam_from_world_rotation * point_m + pose.cam_from_world_translation_m);
+  return pixel ? (*pixel - obs.pixel_px).norm() : std::numeric_limits<double>::infinity();
+}
+
+// Pixel error of each ray of `point` (in its ray order).
 void RayPixelErrors(const RigRays& rig, std::span<const RayObservation> rays,
                     const TriangulatedPoint& point, std::vector<double>& errors_px) {
   errors_px.clear();
   for (int i = 0; i < point.ray_count; ++i) {
-    const RayObservation& obs = rays[static_cast<std::size_t>(point.rays[static_cast<std::size_t>(i)])];
-    const RigRays::CameraPose& pose = rig.pose(obs.camera);
-    const std::optional<Eigen::Vector2d> pixel =
-        rig.rig().cameras[static_cast<std::size_t>(obs.camera)].model.Project(
-            pose.cam_from_world_rotation * point.position_in_world_m +
-            pose.cam_from_world_translation_m);
-    errors_px.push_back(pixel ? (*pixel - obs.pixel_px).norm()
-                              : std::numeric_limits<double>::infinity());
+    errors_px.push_back(RayPixelError(
+        rig, rays[static_cast<std::size_t>(point.rays[static_cast<std::size_t>(i)])],
+        point.position_in_world_m));
   }
 }
 
@@ -599,12 +604,32 @@ class Correspondence {
     }
   }
 
+  // Whether ray `skip` of `p` is out of line with the others: the point they
+  // make without it (all of them kept) fits them within what the noise
+  // allows, and reprojects onto that ray beyond the outlier bound. Judged on
+  // the fit with the ray, a foreign ray pulls the point its way and spreads
+  // its error over the true rays.
+  bool OutOfLine(const TriangulatedPoint& p, int skip) const {
+    std::array<int, kMaxCameras> others;
+    int count = 0;
+    for (int i = 0; i < p.ray_count; ++i) {
+      if (i == skip) continue;
+      others[static_cast<std::size_t>(count++)] = p.rays[static_cast<std::size_t>(i)];
+    }
+    const std::optional<TriangulatedPoint> without = Triangulate(others.data(), count);
+    return without && without->ray_count == count &&
+           without->reprojection_rms_px <= order_.plausible_rms_px &&
+           RayPixelError(rig_, Ray(p.rays[static_cast<std::size_t>(skip)]),
+                         without->position_in_world_m) > outlier_px_;
+  }
+
   // An occluder's ray passing close by the hidden marker may stay under the
   // outlier bound. When another candidate passes nearer that ray, the ray
   // is clearly out of line here (over twice the RMS angle of the other
-  // rays) and this candidate keeps enough rays, the ray moves. A chance
-  // crossing passing nearer a true marker's ray does not take it: the ray is
-  // in line with its marker's other rays.
+  // rays, or beyond the outlier bound from the point the others make; see
+  // OutOfLine) and this candidate keeps enough rays, the ray moves. A
+  // chance crossing passing nearer a true marker's ray does not take it:
+  // the ray is in line with its marker's other rays.
   void MoveClaimedRays() {
     const std::size_t n = s_.candidates.size();
     s_.nearest_angle2.assign(rays_.size(), std::numeric_limits<double>::infinity());
@@ -636,7 +661,8 @@ class Correspondence {
         const double angle2 = RayAngle2(Ray(r), p.position_in_world_m);
         const double others_ms = (sum_angle2 - angle2) / (p.ray_count - 1);
         const bool moves = owner >= 0 && owner != static_cast<std::int32_t>(c) &&
-                           angle2 > 4.0 * others_ms && count + (p.ray_count - i - 1) >= min_gathered_;
+                           count + (p.ray_count - i - 1) >= min_gathered_ &&
+                           (angle2 > 4.0 * others_ms || OutOfLine(p, i));
         if (!moves) left[static_cast<std::size_t>(count++)] = r;
       }
       if (count == p.ray_count) continue;

@@ -475,6 +475,7 @@ TEST_F(FindMarkersTest, PropertyOverManyFrames) {
     total.seen_by_two += check.seen_by_two;
     total.found += check.found;
     total.mixed += check.mixed;
+    total.lone_crossings += check.lone_crossings;
     total.duplicates += check.duplicates;
     total.far += check.far;
     total.sum2 += check.sum2;
@@ -490,11 +491,16 @@ TEST_F(FindMarkersTest, PropertyOverManyFrames) {
   const double rate = static_cast<double>(total.found) / total.seen_by_two;
   const double rms_mm = 1e3 * std::sqrt(total.sum2 / total.points);
   std::printf("  %zu frames: found %.2f%% of %d marker samples seen twice, RMS %.3f mm, "
-              "%d mixed, %d duplicates; without ghost suppression %.2f%% found, %d mixed\n",
+              "%d mixed (%d lone crossings), %d duplicates; without ghost suppression %.2f%% "
+              "found, %d mixed\n",
               scene_->frames.size(), 100.0 * rate, total.seen_by_two, rms_mm, total.mixed,
-              total.duplicates, 100.0 * found_without_suppression / total.seen_by_two,
-              mixed_without_suppression);
-  EXPECT_EQ(total.mixed, 0);
+              total.lone_crossings, total.duplicates,
+              100.0 * found_without_suppression / total.seen_by_two, mixed_without_suppression);
+  // Lone crossings (two markers each seen by one camera, their rays within
+  // the gate) cannot be told from a marker in one frame: rare, and left to
+  // the tracker's two-ray confirmation (see MissingCameraMakesNoGhosts).
+  EXPECT_EQ(total.mixed - total.lone_crossings, 0);
+  EXPECT_LE(total.lone_crossings, total.seen_by_two / 2000);
   EXPECT_EQ(total.duplicates, 0);
   EXPECT_EQ(total.far, 0);
   EXPECT_GT(rate, 0.995);
