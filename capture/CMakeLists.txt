@@ -11,5 +11,8 @@ mocap_add_library(capture
     src/replay_source.cc
     src/frame_recorder.cc
     src/frame_files.cc
+    src/ps3eye_protocol.cc
+    src/pixel_conversion.cc
+    src/v4l2_source.cc
   DEPS mocap::core
   PRIVATE_DEPS opencv_core opencv_imgcodecs)

@@ -55,7 +55,13 @@ fi
 mkdir -p "$work/seed_marker_set"
 printf 'format: mocap-markerset\nversion: 1\nname: seed\nunits: mm\nup_axis: Z\nskeleton:\n  bone_axis: Z\n  segments:\n    - {name: pelvis, parent: GLOBAL, translation_mm: [0, 0, 900], rotation_wxyz: [1, 0, 0, 0], bone_length_mm: 100, end_site: false}\n    - {name: thigh, parent: pelvis, translation_mm: [100, 0, 0], rotation_wxyz: [0, 1, 0, 0], bone_length_mm: 400, end_site: true}\nmarkers:\n  - {name: LASI, segment: pelvis, offset_in_segment_mm: [100, 120, 0], diameter_mm: 14}\n  - {name: RASI, segment: pelvis, offset_in_segment_mm: [-100, 120, 0], diameter_mm: 14}\n  - {name: LTHI, segment: thigh, offset_in_segment_mm: [60, 0, 200], diameter_mm: 14}\n' \
   > "$work/seed_marker_set/markerset.yaml"
-for target in htr bvh asf_amc label_csv detections calib_files trc c3d marker_set; do
+# PS3 Eye payloads: byte 0 = image bytes / 4 (16), byte 1 = payload size - 13
+# (28), then length-prefixed payloads: two one-payload frames (header 12,
+# flags PTS|EOF with FID 0 then 1, PTS 1 then 2), 16 pixel bytes each.
+mkdir -p "$work/seed_ps3eye_payload"
+printf '\x04\x0f\x1c\x0c\x06\x01\x00\x00\x00\x00\x00\x00\x00\x00\x00ABCDEFGHIJKLMNOP\x1c\x0c\x07\x02\x00\x00\x00\x00\x00\x00\x00\x00\x00abcdefghijklmnop' \
+  > "$work/seed_ps3eye_payload/two_frames"
+for target in htr bvh asf_amc label_csv detections calib_files trc c3d marker_set ps3eye_payload; do
   exe="$build/fuzz/${target}_fuzzer"
   mkdir -p "$work/corpus_$target"
   echo "-- $target: $runs runs"

@@ -13,6 +13,7 @@ packages=(
   libceres-dev           # bundle adjustment
   libusb-1.0-0-dev       # PS3 Eye driver
   linux-libc-dev         # V4L2 headers (linux/videodev2.h)
+  umockdev libumockdev-dev v4l-utils  # driver tests on emulated devices (no V4L2/USB in the kernel); v4l2-ctl cross-checks them
   libgtest-dev libgmock-dev  # tests
   libbenchmark-dev       # benchmarks
   libsqlite3-dev         # motion database

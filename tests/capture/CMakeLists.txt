@@ -5,3 +5,11 @@ mocap_add_test(capture recording SOURCES recording_test.cc DEPS mocap::capture)
 mocap_add_test(capture spsc_queue SOURCES spsc_queue_test.cc DEPS mocap::capture)
 mocap_add_test(capture pipeline SOURCES pipeline_test.cc DEPS mocap::capture mocap::simulators)
 mocap_add_test(capture replay_source SOURCES replay_source_test.cc DEPS mocap::capture mocap::simulators)
+if(TARGET mocap_testing_v4l2)
+  # The preload (linked, not LD_PRELOADed) intercepts open/ioctl of /dev nodes.
+  mocap_add_test(capture v4l2_source SOURCES v4l2_source_test.cc
+    DEPS mocap::capture mocap_testing_v4l2 -Wl,--no-as-needed umockdev-preload -Wl,--as-needed
+    LABELS umockdev)
+endif()
+mocap_add_test(capture ps3eye_protocol SOURCES ps3eye_protocol_test.cc DEPS mocap::capture)
+mocap_add_test(capture pixel_conversion SOURCES pixel_conversion_test.cc DEPS mocap::capture)

@@ -1,0 +1,412 @@
+#include "mocap/capture/v4l2_source.h"
+
+#include <fcntl.h>
+#include <linux/videodev2.h>
+#include <poll.h>
+#include <sys/ioctl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+
+namespace mocap::capture {
+namespace {
+
+std::string FourccName(std::uint32_t fourcc) {
+  std::string name;
+  for (int i = 0; i < 4; ++i) {
+    const char c = static_cast<char>((fourcc >> (8 * i)) & 0xff);
+    if (c != ' ' && c != '\0') name += c;
+  }
+  return name;
+}
+
+std::uint32_t FourccOf(PixelFormat format) {
+  switch (format) {
+    case PixelFormat::kGrey8: return V4L2_PIX_FMT_GREY;
+    case PixelFormat::kY10: return V4L2_PIX_FMT_Y10;
+    case PixelFormat::kY16: return V4L2_PIX_FMT_Y16;
+  }
+  return 0;
+}
+
+bool PixelFormatOf(std::uint32_t fourcc, PixelFormat& format) {
+  for (PixelFormat f : {PixelFormat::kGrey8, PixelFormat::kY10, PixelFormat::kY16}) {
+    if (FourccOf(f) == fourcc) {
+      format = f;
+      return true;
+    }
+  }
+  return false;
+}
+
+constexpr v4l2_buf_type kCapture = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+
+}  // namespace
+
+V4l2Source::V4l2Source(std::string device_path, CameraId camera_id, int camera_index,
+                       V4l2Options options)
+    : FrameSource(std::move(camera_id)),
+      device_path_(std::move(device_path)),
+      camera_index_(camera_index),
+      options_(options) {}
+
+V4l2Source::~V4l2Source() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+Status V4l2Source::Errno(ErrorCode code, const char* ioctl_name, int error) const {
+  return Status(code, std::string(ioctl_name) + " on " + device_path_ + " (camera " + id().str() +
+                          "): " + std::strerror(error));
+}
+
+Status V4l2Source::Gone(int error) const {
+  return Status(ErrorCode::kUnavailable, "camera " + id().str() + " (" + device_path_ +
+                                             ") is gone: " + std::strerror(error));
+}
+
+int V4l2Source::Ioctl(unsigned long request, void* arg) const {
+  int r;
+  do {
+    r = ::ioctl(fd_, request, arg);
+  } while (r < 0 && errno == EINTR);
+  return r < 0 ? errno : 0;
+}
+
+Status V4l2Source::DoOpen() {
+  warnings_.clear();
+  if (options_.io_method == V4l2IoMethod::kMmap) {
+    return UnsupportedError("camera " + id().str() + " (" + device_path_ +
+                            "): MMAP streaming is not implemented yet; use USERPTR");
+  }
+  // Non-blocking: Next waits in poll(), never in DQBUF.
+  fd_ = ::open(device_path_.c_str(), O_RDWR | O_NONBLOCK | O_CLOEXEC);
+  if (fd_ < 0) {
+    const int error = errno;
+    return Status(error == ENOENT ? ErrorCode::kNotFound : ErrorCode::kUnavailable,
+                  "cannot open " + device_path_ + " (camera " + id().str() +
+                      "): " + std::strerror(error));
+  }
+  v4l2_capability cap{};
+  if (const int e = Ioctl(VIDIOC_QUERYCAP, &cap); e != 0) {
+    const Status status =
+        e == ENOTTY ? Status(ErrorCode::kUnsupported, device_path_ + " (camera " + id().str() +
+                                                          ") is not a V4L2 device")
+                    : Errno(ErrorCode::kIoError, "VIDIOC_QUERYCAP", e);
+    DoClose();
+    return status;
+  }
+  card_.assign(reinterpret_cast<const char*>(cap.card),
+               strnlen(reinterpret_cast<const char*>(cap.card), sizeof(cap.card)));
+  driver_.assign(reinterpret_cast<const char*>(cap.driver),
+                 strnlen(reinterpret_cast<const char*>(cap.driver), sizeof(cap.driver)));
+  const std::uint32_t caps =
+      (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
+  if (!(caps & V4L2_CAP_VIDEO_CAPTURE) || !(caps & V4L2_CAP_STREAMING)) {
+    DoClose();
+    return UnsupportedError(device_path_ + " (camera " + id().str() + ", '" + card_ +
+                            "') is not a streaming video capture device");
+  }
+  return Status::Ok();
+}
+
+Status V4l2Source::SetControl(std::uint32_t id_value, std::int32_t value, const char* name,
+                              bool required) {
+  v4l2_queryctrl query{};
+  query.id = id_value;
+  if (const int e = Ioctl(VIDIOC_QUERYCTRL, &query); e != 0 || (query.flags & V4L2_CTRL_FLAG_DISABLED)) {
+    if (e != 0 && e != EINVAL) return Errno(ErrorCode::kIoError, "VIDIOC_QUERYCTRL", e);
+    warnings_.push_back("camera " + id().str() + " (" + device_path_ + ") has no control " + name);
+    return required ? UnsupportedError(warnings_.back()) : Status::Ok();
+  }
+  v4l2_control control{};
+  control.id = id_value;
+  control.value = std::clamp(value, query.minimum, query.maximum);
+  if (const int e = Ioctl(VIDIOC_S_CTRL, &control); e != 0) {
+    return Errno(ErrorCode::kIoError, "VIDIOC_S_CTRL", e).WithContext(name);
+  }
+  return Status::Ok();
+}
+
+Status V4l2Source::DoConfigure(StreamConfig& config) {
+  warnings_.clear();
+  // Formats the device offers, and which of them we can take as they are.
+  std::vector<std::uint32_t> offered;
+  for (std::uint32_t index = 0;; ++index) {
+    v4l2_fmtdesc desc{};
+    desc.index = index;
+    desc.type = kCapture;
+    const int e = Ioctl(VIDIOC_ENUM_FMT, &desc);
+    if (e == EINVAL) break;
+    if (e != 0) return Errno(ErrorCode::kIoError, "VIDIOC_ENUM_FMT", e);
+    offered.push_back(desc.pixelformat);
+  }
+  v4l2_format current{};
+  current.type = kCapture;
+  if (const int e = Ioctl(VIDIOC_G_FMT, &current); e != 0) {
+    return Errno(ErrorCode::kIoError, "VIDIOC_G_FMT", e);
+  }
+  const bool camera_default = config.format.width_px == 0 && config.format.height_px == 0;
+  std::uint32_t fourcc = FourccOf(config.format.pixel_format);
+  if (std::find(offered.begin(), offered.end(), fourcc) == offered.end()) {
+    std::string names;
+    std::uint32_t usable = 0;
+    for (std::uint32_t f : offered) {
+      names += (names.empty() ? "" : ", ") + FourccName(f);
+      PixelFormat ours;
+      if (usable == 0 && PixelFormatOf(f, ours)) usable = f;
+    }
+    if (usable == 0) {
+      return UnsupportedError("camera " + id().str() + " (" + device_path_ +
+                              "): format not supported yet: the device offers only " +
+                              (names.empty() ? std::string("no formats") : names) +
+                              " (GREY, Y10 and Y16 are taken as they are)");
+    }
+    if (!camera_default) {
+      return InvalidArgumentError("camera " + id().str() + " (" + device_path_ + ") has no " +
+                                  std::string(PixelFormatName(config.format.pixel_format)) +
+                                  " format; it offers " + names);
+    }
+    fourcc = usable;
+  }
+  v4l2_format format{};
+  format.type = kCapture;
+  format.fmt.pix.width = camera_default ? current.fmt.pix.width
+                                        : static_cast<std::uint32_t>(config.format.width_px);
+  format.fmt.pix.height = camera_default ? current.fmt.pix.height
+                                         : static_cast<std::uint32_t>(config.format.height_px);
+  format.fmt.pix.pixelformat = fourcc;
+  format.fmt.pix.field = V4L2_FIELD_NONE;
+  if (const int e = Ioctl(VIDIOC_S_FMT, &format); e != 0) {
+    return Errno(e == EBUSY ? ErrorCode::kUnavailable : ErrorCode::kIoError, "VIDIOC_S_FMT", e);
+  }
+  PixelFormat pixel_format;
+  if (!PixelFormatOf(format.fmt.pix.pixelformat, pixel_format) ||
+      format.fmt.pix.pixelformat != fourcc) {
+    return UnsupportedError("camera " + id().str() + " (" + device_path_ + "): asked for " +
+                            FourccName(fourcc) + ", the driver chose " +
+                            FourccName(format.fmt.pix.pixelformat));
+  }
+  // The driver's size and row pitch win: it may round the size and pad rows.
+  config.format.width_px = static_cast<int>(format.fmt.pix.width);
+  config.format.height_px = static_cast<int>(format.fmt.pix.height);
+  config.format.pixel_format = pixel_format;
+  const int min_stride = config.format.width_px * BytesPerPixel(pixel_format);
+  config.format.stride_bytes = std::max(static_cast<int>(format.fmt.pix.bytesperline), min_stride);
+  image_bytes_ = std::max<std::size_t>(format.fmt.pix.sizeimage, config.format.size_bytes());
+  fourcc_ = fourcc;
+
+  // Frame interval.
+  v4l2_streamparm parm{};
+  parm.type = kCapture;
+  const int g_parm = Ioctl(VIDIOC_G_PARM, &parm);
+  if (config.frame_rate_hz > 0.0) {
+    if (g_parm != 0 || !(parm.parm.capture.capability & V4L2_CAP_TIMEPERFRAME)) {
+      warnings_.push_back("camera " + id().str() + " (" + device_path_ +
+                          ") cannot set its frame interval");
+    } else {
+      parm.parm.capture.timeperframe.numerator = 1000;
+      parm.parm.capture.timeperframe.denominator =
+          static_cast<std::uint32_t>(std::lround(config.frame_rate_hz * 1000.0));
+      if (const int e = Ioctl(VIDIOC_S_PARM, &parm); e != 0) {
+        return Errno(ErrorCode::kIoError, "VIDIOC_S_PARM", e);
+      }
+    }
+  }
+  const v4l2_fract interval = parm.parm.capture.timeperframe;
+  if ((g_parm == 0 || config.frame_rate_hz > 0.0) && interval.numerator > 0 &&
+      interval.denominator > 0) {
+    config.frame_rate_hz = static_cast<double>(interval.denominator) / interval.numerator;
+  }
+
+  // IR use: a fixed exposure (manual), V4L2_CID_EXPOSURE_ABSOLUTE in 100 us.
+  if (config.exposure_us > 0.0) {
+    MOCAP_RETURN_IF_ERROR(
+        SetControl(V4L2_CID_EXPOSURE_AUTO, V4L2_EXPOSURE_MANUAL, "exposure_auto", false));
+    const auto units = static_cast<std::int32_t>(std::max(1L, std::lround(config.exposure_us / 100.0)));
+    MOCAP_RETURN_IF_ERROR(SetControl(V4L2_CID_EXPOSURE_ABSOLUTE, units, "exposure_absolute", false));
+    v4l2_control control{};
+    control.id = V4L2_CID_EXPOSURE_ABSOLUTE;
+    if (Ioctl(VIDIOC_G_CTRL, &control) == 0) config.exposure_us = 100.0 * control.value;
+  }
+  if (options_.gain >= 0) {
+    MOCAP_RETURN_IF_ERROR(SetControl(V4L2_CID_GAIN, options_.gain, "gain", false));
+  }
+  return Status::Ok();
+}
+
+Status V4l2Source::DoStart() {
+  v4l2_requestbuffers request{};
+  request.count = static_cast<std::uint32_t>(config().buffer_count);
+  request.type = kCapture;
+  request.memory = V4L2_MEMORY_USERPTR;
+  if (const int e = Ioctl(VIDIOC_REQBUFS, &request); e != 0) {
+    if (e == ENODEV) return Gone(e);
+    return Errno(e == EINVAL ? ErrorCode::kUnsupported : ErrorCode::kIoError,
+                 "VIDIOC_REQBUFS (USERPTR)", e);
+  }
+  if (request.count == 0) {
+    return Status(ErrorCode::kUnavailable, "VIDIOC_REQBUFS on " + device_path_ + " (camera " +
+                                               id().str() + ") granted no buffers");
+  }
+  buffers_.assign(request.count, Buffer{});
+  for (std::uint32_t i = 0; i < request.count; ++i) {
+    Buffer& b = buffers_[i];
+    b.memory.assign(image_bytes_, 0);
+    v4l2_buffer buf{};
+    buf.type = kCapture;
+    buf.memory = V4L2_MEMORY_USERPTR;
+    buf.index = i;
+    buf.m.userptr = reinterpret_cast<unsigned long>(b.memory.data());
+    buf.length = static_cast<std::uint32_t>(b.memory.size());
+    if (const int e = Ioctl(VIDIOC_QBUF, &buf); e != 0) {
+      const Status status = e == ENODEV ? Gone(e) : Errno(ErrorCode::kIoError, "VIDIOC_QBUF", e);
+      (void)FreeBuffers();
+      return status;
+    }
+    b.queued = true;
+  }
+  int type = kCapture;
+  if (const int e = Ioctl(VIDIOC_STREAMON, &type); e != 0) {
+    const Status status = e == ENODEV ? Gone(e) : Errno(ErrorCode::kIoError, "VIDIOC_STREAMON", e);
+    (void)FreeBuffers();
+    return status;
+  }
+  have_sequence_ = false;
+  sequence_base_ = 0;
+  return Status::Ok();
+}
+
+Result<Frame> V4l2Source::DoNext(std::chrono::nanoseconds timeout) {
+  const HostTime deadline = HostClock::now() + timeout;
+  for (;;) {
+    v4l2_buffer buf{};
+    buf.type = kCapture;
+    buf.memory = V4L2_MEMORY_USERPTR;
+    const int e = Ioctl(VIDIOC_DQBUF, &buf);
+    if (e == 0) {
+      const HostTime arrival = HostClock::now();
+      if (buf.index >= buffers_.size()) {
+        return InternalError("VIDIOC_DQBUF on " + device_path_ + " returned buffer " +
+                             std::to_string(buf.index) + " of " + std::to_string(buffers_.size()));
+      }
+      Buffer& b = buffers_[buf.index];
+      b.queued = false;
+      const FrameFormat& format = config().format;
+      if ((buf.flags & V4L2_BUF_FLAG_ERROR) || buf.bytesused < format.size_bytes()) {
+        DoRelease(static_cast<int>(buf.index));  // a corrupt or short frame: the driver drops it
+        continue;
+      }
+      // Widen the driver's 32-bit counter so gaps stay gaps across a wrap.
+      if (have_sequence_ && buf.sequence < last_sequence_) sequence_base_ += std::int64_t{1} << 32;
+      last_sequence_ = buf.sequence;
+      have_sequence_ = true;
+      Frame frame;
+      frame.camera = camera_index_;
+      frame.sequence = sequence_base_ + buf.sequence;
+      frame.arrival = arrival;
+      const std::uint32_t clock = buf.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK;
+      const std::uint32_t source = buf.flags & V4L2_BUF_FLAG_TSTAMP_SRC_MASK;
+      if (clock == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC) {
+        frame.exposure_start = SensorTime(std::chrono::seconds(buf.timestamp.tv_sec) +
+                                          std::chrono::microseconds(buf.timestamp.tv_usec));
+      } else {
+        frame.exposure_start = SensorTime(std::chrono::duration_cast<SensorClock::duration>(
+            arrival.time_since_epoch()));
+      }
+      if (!warned_timestamps_ &&
+          (clock != V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC || source != V4L2_BUF_FLAG_TSTAMP_SRC_SOE)) {
+        warned_timestamps_ = true;  // once per source: no logging per frame
+        warnings_.push_back("camera " + id().str() + " (" + device_path_ +
+                            (clock != V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC
+                                 ? "): no monotonic buffer timestamps; using arrival times"
+                                 : "): timestamps mark the end of the frame, not the start of exposure"));
+      }
+      frame.format = format;
+      frame.pixels = std::span<const std::uint8_t>(b.memory.data(), format.size_bytes());
+      frame.buffer = static_cast<int>(buf.index);
+      return frame;
+    }
+    if (e == ENODEV) return Gone(e);
+    if (e != EAGAIN) return Errno(ErrorCode::kIoError, "VIDIOC_DQBUF", e);
+    if (std::none_of(buffers_.begin(), buffers_.end(), [](const Buffer& b) { return b.queued; })) {
+      return FailedPreconditionError("camera " + id().str() + ": all " +
+                                     std::to_string(buffers_.size()) +
+                                     " buffers are lent out (Release frames)");
+    }
+    const auto remaining = deadline - HostClock::now();
+    if (remaining <= HostClock::duration::zero()) {
+      return Status(ErrorCode::kTimeout, "camera " + id().str() + " (" + device_path_ +
+                                             "): no frame within the timeout");
+    }
+    auto wait = std::chrono::duration_cast<std::chrono::nanoseconds>(remaining);
+    if (options_.poll_slice > std::chrono::nanoseconds::zero()) {
+      wait = std::min(wait, options_.poll_slice);
+    }
+    pollfd pfd{fd_, POLLIN, 0};
+    const int ms = static_cast<int>(
+        std::max<std::int64_t>(1, std::chrono::ceil<std::chrono::milliseconds>(wait).count()));
+    const int r = ::poll(&pfd, 1, ms);
+    if (r < 0 && errno != EINTR) return Errno(ErrorCode::kIoError, "poll", errno);
+    if (r > 0 && (pfd.revents & (POLLERR | POLLHUP | POLLNVAL))) {
+      // POLLERR also means "nothing queued"; that case was handled above, so
+      // ask DQBUF why (ENODEV after an unplug).
+      v4l2_buffer probe{};
+      probe.type = kCapture;
+      probe.memory = V4L2_MEMORY_USERPTR;
+      const int pe = Ioctl(VIDIOC_DQBUF, &probe);
+      if (pe == 0) {
+        buffers_[probe.index].queued = false;
+        DoRelease(static_cast<int>(probe.index));  // rare race: hand it back, loop
+        continue;
+      }
+      if (pe != EAGAIN) return Gone(pe);
+      return Status(ErrorCode::kUnavailable,
+                    "camera " + id().str() + " (" + device_path_ + "): poll reported an error");
+    }
+  }
+}
+
+void V4l2Source::DoRelease(int buffer) {
+  if (buffer < 0 || buffer >= static_cast<int>(buffers_.size())) return;
+  Buffer& b = buffers_[static_cast<std::size_t>(buffer)];
+  if (b.queued) return;
+  v4l2_buffer buf{};
+  buf.type = kCapture;
+  buf.memory = V4L2_MEMORY_USERPTR;
+  buf.index = static_cast<std::uint32_t>(buffer);
+  buf.m.userptr = reinterpret_cast<unsigned long>(b.memory.data());
+  buf.length = static_cast<std::uint32_t>(b.memory.size());
+  // A failure (camera gone) shows up at the next Next as kUnavailable.
+  if (Ioctl(VIDIOC_QBUF, &buf) == 0) b.queued = true;
+}
+
+Status V4l2Source::FreeBuffers() {
+  v4l2_requestbuffers request{};
+  request.count = 0;
+  request.type = kCapture;
+  request.memory = V4L2_MEMORY_USERPTR;
+  const int e = Ioctl(VIDIOC_REQBUFS, &request);
+  buffers_.clear();  // the driver holds no pointers after REQBUFS(0) or unplug
+  if (e == 0 || e == ENODEV) return Status::Ok();
+  return Errno(ErrorCode::kIoError, "VIDIOC_REQBUFS(0)", e);
+}
+
+Status V4l2Source::DoStop() {
+  int type = kCapture;
+  const int e = Ioctl(VIDIOC_STREAMOFF, &type);
+  const Status freed = FreeBuffers();
+  if (e == ENODEV) return Gone(e);
+  if (e != 0) return Errno(ErrorCode::kIoError, "VIDIOC_STREAMOFF", e);
+  return freed;
+}
+
+void V4l2Source::DoClose() {
+  if (fd_ >= 0) ::close(fd_);
+  fd_ = -1;
+  buffers_.clear();
+}
+
+}  // namespace mocap::capture
