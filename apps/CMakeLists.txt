@@ -10,6 +10,7 @@ add_executable(mocap
   src/segment_command.cc
   src/simulate_command.cc
   src/overlay_command.cc
+  src/cameras_command.cc
   src/capture_command.cc
   src/detect_command.cc
   src/take_detections.cc

@@ -14,5 +14,6 @@ mocap_add_library(capture
     src/ps3eye_protocol.cc
     src/pixel_conversion.cc
     src/v4l2_source.cc
+    src/camera_discovery.cc
   DEPS mocap::core
   PRIVATE_DEPS opencv_core opencv_imgcodecs)

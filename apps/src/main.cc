@@ -5,6 +5,7 @@
 
 #include "analysis_commands.h"
 #include "calibrate_command.h"
+#include "cameras_command.h"
 #include "capture_command.h"
 #include "detect_command.h"
 #include "dtw_command.h"
@@ -30,6 +31,7 @@ int main(int argc, char** argv) {
   mocap::apps::AddReportCommand(app, &exit_code);
   mocap::apps::AddSimulateCommand(app, &exit_code);
   mocap::apps::AddOverlayCommand(app, &exit_code);
+  mocap::apps::AddCamerasCommand(app, &exit_code);
   mocap::apps::AddCaptureCommand(app, &exit_code);
   mocap::apps::AddDetectCommand(app, &exit_code);
   mocap::apps::AddCalibrateCommand(app, &exit_code);

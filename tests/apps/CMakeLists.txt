@@ -26,3 +26,10 @@ add_dependencies(apps_calibrate_intrinsics_cli_test mocap)
 mocap_add_test(apps reconstruct_cli SOURCES reconstruct_cli_test.cc DEPS mocap::core nlohmann_json::nlohmann_json)
 target_compile_definitions(apps_reconstruct_cli_test PRIVATE MOCAP_BINARY="$<TARGET_FILE:mocap>")
 add_dependencies(apps_reconstruct_cli_test mocap)
+if(TARGET mocap_testing_v4l2)
+  # The mocap binary runs under the umockdev preload (LD_PRELOAD) on a testbed.
+  mocap_add_test(apps cameras_cli SOURCES cameras_cli_test.cc
+    DEPS mocap_testing_v4l2 nlohmann_json::nlohmann_json LABELS umockdev)
+  target_compile_definitions(apps_cameras_cli_test PRIVATE MOCAP_BINARY="$<TARGET_FILE:mocap>")
+  add_dependencies(apps_cameras_cli_test mocap)
+endif()

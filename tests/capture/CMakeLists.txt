@@ -10,6 +10,9 @@ if(TARGET mocap_testing_v4l2)
   mocap_add_test(capture v4l2_source SOURCES v4l2_source_test.cc
     DEPS mocap::capture mocap_testing_v4l2 -Wl,--no-as-needed umockdev-preload -Wl,--as-needed
     LABELS umockdev)
+  mocap_add_test(capture camera_discovery SOURCES camera_discovery_test.cc
+    DEPS mocap::capture mocap_testing_v4l2 -Wl,--no-as-needed umockdev-preload -Wl,--as-needed
+    LABELS umockdev)
 endif()
 mocap_add_test(capture ps3eye_protocol SOURCES ps3eye_protocol_test.cc DEPS mocap::capture)
 mocap_add_test(capture pixel_conversion SOURCES pixel_conversion_test.cc DEPS mocap::capture)
