@@ -310,8 +310,9 @@ TEST(TrackerTest, FreeRunningVelocityCompensation) {
 
 // Frame sets that lack cameras (10% of views lost) leave rays whose partner
 // is missing; the ghost rules and two-ray confirmation must hold.
-TEST(TrackerTest, LostViewsMakeNoGhosts) {
-  testing::PerformerScene scene = MakeScene(4.0, 4.0);
+// Drops one view in ten (a camera's frame lost from its set), keeping the
+// scene's visibility truth in step.
+void LoseViews(testing::PerformerScene& scene) {
   std::mt19937 rng(5);
   for (std::size_t f = 0; f < scene.frames.size(); ++f) {
     auto& views = scene.frames[f].views;
@@ -322,6 +323,11 @@ TEST(TrackerTest, LostViewsMakeNoGhosts) {
       scene.blob_marker[f].erase(scene.blob_marker[f].begin() + static_cast<std::ptrdiff_t>(v));
     }
   }
+}
+
+TEST(TrackerTest, LostViewsMakeNoGhosts) {
+  testing::PerformerScene scene = MakeScene(4.0, 4.0);
+  LoseViews(scene);
   MarkerTracker tracker = MakeTracker(scene.rig);
   const RunFigures f = TrackScene(scene, tracker);
   Print("4 s, 10% of views lost", f);
@@ -426,16 +432,7 @@ TEST(TrackerTest, DISABLED_WholeRoutine) {
     MarkerTracker tracker = MakeTracker(scene.rig);
     const RunFigures all = TrackScene(scene, tracker);
     Print(free_running ? "whole routine, free-running" : "whole routine, hardware sync", all);
-    std::mt19937 rng(5);
-    for (std::size_t f = 0; f < scene.frames.size(); ++f) {
-      auto& views = scene.frames[f].views;
-      for (std::size_t v = views.size(); v-- > 0;) {
-        if (rng() % 10 != 0) continue;
-        for (int m : scene.blob_marker[f][v]) --scene.cameras_seeing[f][static_cast<std::size_t>(m)];
-        views.erase(views.begin() + static_cast<std::ptrdiff_t>(v));
-        scene.blob_marker[f].erase(scene.blob_marker[f].begin() + static_cast<std::ptrdiff_t>(v));
-      }
-    }
+    LoseViews(scene);
     MarkerTracker lossy = MakeTracker(scene.rig);
     const RunFigures lost = TrackScene(scene, lossy);
     Print(free_running ? "whole routine, free-running, 10% of views lost"
