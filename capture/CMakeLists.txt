@@ -15,5 +15,6 @@ mocap_add_library(capture
     src/pixel_conversion.cc
     src/v4l2_source.cc
     src/camera_discovery.cc
+    src/ps3eye_source.cc
   DEPS mocap::core
-  PRIVATE_DEPS opencv_core opencv_imgcodecs)
+  PRIVATE_DEPS opencv_core opencv_imgcodecs PkgConfig::LIBUSB)

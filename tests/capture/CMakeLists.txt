@@ -16,3 +16,8 @@ if(TARGET mocap_testing_v4l2)
 endif()
 mocap_add_test(capture ps3eye_protocol SOURCES ps3eye_protocol_test.cc DEPS mocap::capture)
 mocap_add_test(capture pixel_conversion SOURCES pixel_conversion_test.cc DEPS mocap::capture)
+if(TARGET mocap_testing_ps3eye)
+  mocap_add_test(capture ps3eye_source SOURCES ps3eye_source_test.cc
+    DEPS mocap::capture mocap_testing_ps3eye -Wl,--no-as-needed umockdev-preload -Wl,--as-needed
+    LABELS umockdev)
+endif()
