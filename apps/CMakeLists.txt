@@ -11,6 +11,7 @@ add_executable(mocap
   src/simulate_command.cc
   src/overlay_command.cc
   src/cameras_command.cc
+  src/camera_sources.cc
   src/capture_command.cc
   src/detect_command.cc
   src/take_detections.cc

@@ -15,6 +15,7 @@
 
 #include <fmt/format.h>
 
+#include "camera_sources.h"
 #include "mocap/calib/rig.h"
 #include "mocap/capture/frame_recorder.h"
 #include "mocap/capture/pipeline.h"
@@ -41,12 +42,22 @@ struct CaptureArgs {
   double fps = 120.0;
   std::string sync = "hardware";
   double drop_probability = 0.0;
+  double set_timeout_ms = 5.0;
   bool fast = false;
   bool quiet = false;
   bool frames = false;
   std::uint32_t seed = 1;
   std::string out;
+  // Real cameras.
+  double exposure_us = 0.0;
+  int gain = -1;
+  std::string ps3eye_mode = "640x480";
+  std::string ps3eye_format = "raw";
 };
+
+bool IsHardware(const std::string& source) {
+  return source == "v4l2" || source == "ps3eye" || source == "auto";
+}
 
 int Fail(const Status& status) {
   std::cerr << "mocap capture: error: " << status.ToString() << "\n";
@@ -116,7 +127,20 @@ int RunCapture(const CaptureArgs& args) {
   if (!rig_text.ok()) return Fail(rig_text.status());
 
   std::vector<std::unique_ptr<capture::FrameSource>> cameras;
-  if (replay) {
+  const bool hardware = IsHardware(args.source);
+  HardwareCameras hw;
+  if (hardware) {
+    HardwareOptions hw_options;
+    hw_options.source = args.source;
+    hw_options.gain = args.gain;
+    hw_options.ps3eye_mode = args.ps3eye_mode;
+    hw_options.ps3eye_format = args.ps3eye_format;
+    auto made = MakeHardwareCameras(rig, hw_options);
+    if (!made.ok()) return Fail(made.status());
+    hw = std::move(made).value();
+    for (const std::string& warning : hw.warnings) std::cerr << "mocap capture: warning: " << warning << "\n";
+    cameras = std::move(hw.sources);
+  } else if (replay) {
     auto listed = capture::ListReplayCameras(replay_dir);
     if (!listed.ok()) return Fail(listed.status());
     for (const CameraId& id : listed.value()) {
@@ -198,6 +222,7 @@ int RunCapture(const CaptureArgs& args) {
 
   capture::PipelineOptions options;
   options.sync.frame_rate_hz = args.fps;
+  options.sync.set_timeout_s = args.set_timeout_ms * 1e-3;
   options.simulated_time = args.fast;
   if (frames) {
     capture::FrameRecorder* recorder = frames.get();
@@ -209,17 +234,88 @@ int RunCapture(const CaptureArgs& args) {
   }
   options.sync.mode = args.sync == "free" ? capture::SyncMode::kFreeRunning
                                           : capture::SyncMode::kHardwareTrigger;
+  if (hardware) {
+    // A camera that is missing or fails is recorded and the take goes on.
+    options.continue_without_failed_cameras = true;
+    options.exposure_us = args.exposure_us;
+    for (const auto& camera : rig.cameras) {
+      options.camera_formats.push_back(
+          {camera.model.width_px(), camera.model.height_px(), capture::PixelFormat::kGrey8, 0});
+    }
+  }
+  // What cameras.json says of each camera, filled in as the take goes.
+  auto report = [&](const capture::PipelineStats* stats) {
+    std::vector<CameraReportEntry> entries;
+    for (std::size_t c = 0; c < rig.cameras.size(); ++c) {
+      CameraReportEntry entry;
+      entry.id = rig.cameras[c].id.str();
+      entry.kind = hardware ? hw.cameras[c].kind : replay ? "replay" : "sim";
+      entry.device = hardware ? hw.cameras[c].device : "";
+      if (stats != nullptr && c < stats->cameras.size()) {
+        entry.stats = stats->cameras[c];
+        entry.dropped = entry.stats.queue_drops;
+        if (c < stats->sync.cameras.size()) {
+          const capture::CameraSyncStats& sync = stats->sync.cameras[c];
+          entry.dropped += sync.dropped;
+          entry.rejected = sync.late + sync.held_out + sync.displaced;
+        }
+      }
+      if (hardware) entry.dropped += DriverDrops(hw.cameras[c]);
+      entries.push_back(std::move(entry));
+    }
+    const Status written = WriteCameraReport(args.out, entries);
+    if (!written.ok()) std::cerr << "mocap capture: error: " << written.ToString() << "\n";
+  };
   // The sink runs on the pipeline's set thread only.
   auto pipeline = capture::CapturePipeline::Create(
       std::move(cameras), options,
       [&recording](const capture::FrameSet& set) { return recording.Append(set); });
-  if (!pipeline.ok()) return Fail(pipeline.status());
+  if (!pipeline.ok()) {
+    (void)recording.Close();
+    report(nullptr);
+    return Fail(pipeline.status());
+  }
+  if (hardware) {
+    // Calibration is per image size: a camera delivering another size than
+    // the rig has would give detections in the wrong scale.
+    const capture::PipelineStats before = (*pipeline)->Stats();
+    for (std::size_t c = 0; c < rig.cameras.size(); ++c) {
+      if (before.cameras[c].failed_at_start) continue;
+      const capture::FrameFormat& got = hw.cameras[c].source->config().format;
+      const auto& model = rig.cameras[c].model;
+      if (got.width_px != model.width_px() || got.height_px != model.height_px()) {
+        (*pipeline)->Stop();
+        (void)recording.Close();
+        report(nullptr);
+        return Fail(InvalidArgumentError(fmt::format(
+            "camera {} delivers {}x{} frames but the rig has it at {}x{} (set the camera's size, "
+            "e.g. --ps3eye-mode, or make the rig for this size)",
+            rig.cameras[c].id.str(), got.width_px, got.height_px, model.width_px(),
+            model.height_px())));
+      }
+    }
+  }
 
   std::signal(SIGINT, OnInterrupt);
   std::signal(SIGTERM, OnInterrupt);
   const bool tty = isatty(STDERR_FILENO) != 0;
   const auto started = std::chrono::steady_clock::now();
   if (Status s = (*pipeline)->Start(); !s.ok()) return Fail(s);
+  {
+    const capture::PipelineStats at_start = (*pipeline)->Stats();
+    int failed = 0;
+    for (std::size_t c = 0; c < at_start.cameras.size(); ++c) {
+      if (!at_start.cameras[c].failed_at_start) continue;
+      ++failed;
+      std::cerr << "mocap capture: camera " << rig.cameras[c].id << " failed at start: "
+                << at_start.cameras[c].error << "\n";
+    }
+    if (failed > 0) {
+      std::cerr << fmt::format("mocap capture: the take goes on with {} of {} cameras\n",
+                               at_start.cameras.size() - static_cast<std::size_t>(failed),
+                               at_start.cameras.size());
+    }
+  }
   std::cerr << fmt::format("capturing {} cameras at {:g} fps ({} sync, {}) into {}; Ctrl-C stops\n",
                            rig.cameras.size(), args.fps, args.sync,
                            args.fast ? "as fast as possible" : "real time", args.out);
@@ -227,6 +323,8 @@ int RunCapture(const CaptureArgs& args) {
   while (!g_interrupted.load() && !(*pipeline)->finished()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     const auto now = std::chrono::steady_clock::now();
+    // Real cameras stream until told to stop: --duration of wall time.
+    if (hardware && now - started >= std::chrono::duration<double>(args.duration_s)) break;
     if (!args.quiet && now - last_status >= std::chrono::milliseconds(tty ? 250 : 1000)) {
       last_status = now;
       const double elapsed_s = std::chrono::duration<double>(now - started).count();
@@ -246,8 +344,9 @@ int RunCapture(const CaptureArgs& args) {
                              frames->written(), frames->skipped());
     if (!frames_closed.ok()) std::cerr << "mocap capture: error: " << frames_closed.ToString() << "\n";
   }
+  report(&stats);
   for (std::size_t c = 0; c < stats.cameras.size(); ++c) {
-    if (!stats.cameras[c].error.empty()) {
+    if (!stats.cameras[c].error.empty() && !stats.cameras[c].failed_at_start) {
       std::cerr << "mocap capture: camera " << rig.cameras[c].id << ": " << stats.cameras[c].error
                 << "\n";
     }
@@ -279,12 +378,15 @@ void AddCaptureCommand(CLI::App& app, int* exit_code) {
       cmd->add_flag("--default-rig", args->default_rig, "the built-in six-camera rig");
   rig->excludes(default_rig);
   cmd->add_option("--source", args->source,
-                  "where frames come from: sim (the simulator filming --scene), or replay:DIR "
-                  "(the frames of a take folder: mocap simulate's, or mocap capture --frames')")
+                  "where frames come from: sim (the simulator filming --scene), replay:DIR "
+                  "(the frames of a take folder: mocap simulate's, or mocap capture --frames'), "
+                  "or real cameras named by the rig's camera ids: v4l2, ps3eye, or auto (each "
+                  "camera by the kind its id names)")
       ->check([](const std::string& value) {
-        return value == "sim" || (value.rfind("replay:", 0) == 0 && value.size() > 7)
+        return value == "sim" || IsHardware(value) ||
+                       (value.rfind("replay:", 0) == 0 && value.size() > 7)
                    ? std::string()
-                   : std::string("expected sim or replay:DIR");
+                   : std::string("expected sim, replay:DIR, v4l2, ps3eye or auto");
       })
       ->capture_default_str();
   cmd->add_flag("--frames", args->frames,
@@ -303,12 +405,37 @@ void AddCaptureCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--drop-prob", args->drop_probability, "simulated frame drop probability")
       ->check(CLI::Range(0.0, 0.9))
       ->capture_default_str();
+  cmd->add_option("--set-timeout-ms", args->set_timeout_ms,
+                  "how long a frame set waits for a late camera past its expected arrival, ms "
+                  "(frames later than that are rejected and counted)")
+      ->check(CLI::Range(0.1, 2000.0))
+      ->capture_default_str();
+  cmd->add_option("--exposure-us", args->exposure_us,
+                  "real cameras: manual exposure in microseconds (0: the camera's own)")
+      ->check(CLI::Range(0.0, 1e6));
+  cmd->add_option("--gain", args->gain,
+                  "real cameras: sensor gain (V4L2: device units; PS3 Eye: 0-63); -1 leaves it")
+      ->check(CLI::Range(-1, 100000));
+  cmd->add_option("--ps3eye-mode", args->ps3eye_mode, "PS3 Eye image size: 640x480 or 320x240")
+      ->check(CLI::IsMember({"640x480", "320x240"}))
+      ->capture_default_str();
+  cmd->add_option("--ps3eye-format", args->ps3eye_format,
+                  "PS3 Eye output: raw (Bayer, half the USB bandwidth) or yuyv")
+      ->check(CLI::IsMember({"raw", "yuyv"}))
+      ->capture_default_str();
   cmd->add_flag("--fast", args->fast, "simulator: deliver frames as fast as possible, not in real time");
   cmd->add_flag("--quiet", args->quiet, "no live status line");
   cmd->add_option("--seed", args->seed, "simulator random seed")->capture_default_str();
   cmd->add_option("--out", args->out, "take folder to create (must not exist or be empty)")->required();
   cmd->callback([args, exit_code, rig, default_rig] {
     const bool replay = args->source.rfind("replay:", 0) == 0;  // has its own rig.yaml
+    if (IsHardware(args->source) && rig->count() == 0) {
+      std::cerr << "mocap capture: error: --source " << args->source
+                << " needs --rig RIG.yaml naming the cameras by id (`mocap cameras rig` makes "
+                   "one)\n";
+      *exit_code = 2;
+      return;
+    }
     if (rig->count() == 0 && default_rig->count() == 0 && !replay) {
       std::cerr << "mocap capture: error: give --rig RIG.yaml or --default-rig\n";
       *exit_code = 2;

@@ -37,7 +37,8 @@ struct CapturePipeline::Impl {
   // Everything one camera's frames pass through. Each queue has exactly one
   // producer thread and one consumer thread.
   struct Lane {
-    Lane(std::unique_ptr<FrameSource> camera, MarkerDetector marker_detector, int queue_capacity,
+    Lane(std::unique_ptr<FrameSource> camera, std::optional<MarkerDetector> marker_detector,
+         int queue_capacity,
          int buffers)
         : source(std::move(camera)),
           detector(std::move(marker_detector)),
@@ -46,7 +47,8 @@ struct CapturePipeline::Impl {
           detections(static_cast<std::size_t>(queue_capacity)),
           recycled(static_cast<std::size_t>(queue_capacity) + 2) {}
     std::unique_ptr<FrameSource> source;
-    MarkerDetector detector;
+    std::optional<MarkerDetector> detector;  // none when the camera failed at start
+    bool failed_at_start = false;
     SpscQueue<FrameItem> frames;            // capture thread -> worker
     SpscQueue<int> releases;                // worker -> capture thread (buffer slots)
     SpscQueue<DetectionsItem> detections;   // worker -> set thread
@@ -68,6 +70,12 @@ struct CapturePipeline::Impl {
     void SetError(const Status& status) {
       std::lock_guard<std::mutex> lock(error_mutex);
       error = status.ToString();
+    }
+    // Left out of the session: it could not be opened, configured or started.
+    void Fail(const Status& status) {
+      SetError(status);
+      failed_at_start = true;
+      ended.store(true, std::memory_order_release);
     }
   };
 
@@ -181,7 +189,7 @@ void CapturePipeline::Impl::WorkerLoop(std::vector<Lane*> owned) {
       out.detections.exposure_start = item.frame.exposure_start;
       out.detections.arrival = item.frame.arrival;
       out.dequeued = item.dequeued;
-      const Status detected = lane->detector.Detect(item.frame, out.detections.blobs);
+      const Status detected = lane->detector->Detect(item.frame, out.detections.blobs);
       if (detected.ok() && options.frame_tap) options.frame_tap(item.frame, out.detections);
       int buffer = item.frame.buffer;
       lane->releases.TryPush(buffer);  // sized for every buffer: never full
@@ -325,6 +333,9 @@ Result<std::unique_ptr<CapturePipeline>> CapturePipeline::Create(
   if (!options.static_masks.empty() && options.static_masks.size() != cameras.size()) {
     return InvalidArgumentError("pipeline: static_masks must be empty or one per camera");
   }
+  if (!options.camera_formats.empty() && options.camera_formats.size() != cameras.size()) {
+    return InvalidArgumentError("pipeline: camera_formats must be empty or one per camera");
+  }
   auto impl = std::make_unique<Impl>();
   impl->options = options;
   impl->options.sync.num_cameras = static_cast<int>(cameras.size());
@@ -332,23 +343,42 @@ Result<std::unique_ptr<CapturePipeline>> CapturePipeline::Create(
   MOCAP_ASSIGN_OR_RETURN(FrameSetSynchronizer synchronizer,
                          FrameSetSynchronizer::Create(impl->options.sync));
   impl->synchronizer.emplace(std::move(synchronizer));
+  int working = 0;
   for (std::size_t c = 0; c < cameras.size(); ++c) {
     FrameSource& camera = *cameras[c];
-    MOCAP_RETURN_IF_ERROR(camera.Open());
-    StreamConfig config;
-    config.frame_rate_hz = options.sync.frame_rate_hz;
-    config.buffer_count = options.buffers_per_camera;
-    MOCAP_RETURN_IF_ERROR(camera.Configure(config));
-    auto detector = MarkerDetector::Create(camera.config().format, options.detector);
-    if (!detector.ok()) return detector.status().WithContext("camera " + camera.id().str());
-    if (!options.static_masks.empty()) {
-      MOCAP_RETURN_IF_ERROR(
-          detector.value().SetStaticMask(options.static_masks[c]).WithContext("camera " + camera.id().str()));
+    auto prepared = [&]() -> Result<MarkerDetector> {
+      MOCAP_RETURN_IF_ERROR(camera.Open());
+      StreamConfig config;
+      config.frame_rate_hz = options.sync.frame_rate_hz;
+      config.exposure_us = options.exposure_us;
+      if (!options.camera_formats.empty()) config.format = options.camera_formats[c];
+      config.buffer_count = options.buffers_per_camera;
+      MOCAP_RETURN_IF_ERROR(camera.Configure(config));
+      auto detector = MarkerDetector::Create(camera.config().format, options.detector);
+      if (!detector.ok()) return detector.status().WithContext("camera " + camera.id().str());
+      if (!options.static_masks.empty()) {
+        MOCAP_RETURN_IF_ERROR(detector.value()
+                                  .SetStaticMask(options.static_masks[c])
+                                  .WithContext("camera " + camera.id().str()));
+      }
+      return detector;
+    }();
+    if (!prepared.ok() && !options.continue_without_failed_cameras) return prepared.status();
+    std::optional<MarkerDetector> detector;
+    if (prepared.ok()) {
+      detector.emplace(std::move(prepared).value());
+      ++working;
+    } else if (camera.state() != SourceState::kClosed) {
+      (void)camera.Close();
     }
-    impl->lanes.push_back(std::make_unique<Impl::Lane>(std::move(cameras[c]),
-                                                       std::move(detector).value(),
-                                                       options.frame_queue_capacity,
-                                                       options.buffers_per_camera));
+    auto lane = std::make_unique<Impl::Lane>(std::move(cameras[c]), std::move(detector),
+                                             options.frame_queue_capacity, options.buffers_per_camera);
+    if (!prepared.ok()) lane->Fail(prepared.status());
+    impl->lanes.push_back(std::move(lane));
+  }
+  if (working == 0) {
+    return Status(ErrorCode::kUnavailable, "pipeline: no camera could be started; first error: " +
+                                               impl->lanes.front()->error);
   }
   return std::unique_ptr<CapturePipeline>(new CapturePipeline(std::move(impl)));
 }
@@ -356,21 +386,34 @@ Result<std::unique_ptr<CapturePipeline>> CapturePipeline::Create(
 Status CapturePipeline::Start() {
   Impl& impl = *impl_;
   if (impl.started) return FailedPreconditionError("pipeline: already started");
+  int live = 0;
   for (auto& lane : impl.lanes) {
+    if (lane->failed_at_start) continue;
     const Status started = lane->source->Start();
-    if (!started.ok()) {
-      for (auto& other : impl.lanes) {
-        if (other->source->state() == SourceState::kStreaming) (void)other->source->Stop();
-      }
-      return started;
+    if (started.ok()) {
+      ++live;
+      continue;
     }
+    if (impl.options.continue_without_failed_cameras) {
+      lane->Fail(started);
+      (void)lane->source->Close();
+      continue;
+    }
+    for (auto& other : impl.lanes) {
+      if (other->source->state() == SourceState::kStreaming) (void)other->source->Stop();
+    }
+    return started;
+  }
+  if (live == 0) {
+    return Status(ErrorCode::kUnavailable, "pipeline: no camera could be started; first error: " +
+                                               impl.lanes.front()->error);
   }
   impl.started = true;
   const int cameras = static_cast<int>(impl.lanes.size());
   const int threads = std::min(cameras, impl.options.detection_threads > 0
                                             ? impl.options.detection_threads
                                             : std::max(1, (cameras + 1) / 2));
-  impl.capture_running.store(cameras);
+  impl.capture_running.store(live);
   impl.workers_running.store(threads);
   for (int w = 0; w < threads; ++w) {
     std::vector<Impl::Lane*> owned;
@@ -379,6 +422,7 @@ Status CapturePipeline::Start() {
   }
   impl.set_thread = std::thread([&impl] { impl.SetLoop(); });
   for (auto& lane : impl.lanes) {
+    if (lane->failed_at_start) continue;
     Impl::Lane* l = lane.get();
     lane->capture_thread = std::thread([&impl, l] { impl.CaptureLoop(*l); });
   }
@@ -419,6 +463,7 @@ PipelineStats CapturePipeline::Stats() const {
                                 static_cast<double>(camera.frames)
                           : 0.0;
     camera.ended = lane->ended.load(std::memory_order_acquire);
+    camera.failed_at_start = lane->failed_at_start;
     {
       std::lock_guard<std::mutex> lock(lane->error_mutex);
       camera.error = lane->error;

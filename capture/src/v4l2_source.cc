@@ -4,6 +4,7 @@
 #include <linux/videodev2.h>
 #include <poll.h>
 #include <sys/ioctl.h>
+#include <sys/mman.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -32,14 +33,32 @@ std::uint32_t FourccOf(PixelFormat format) {
   return 0;
 }
 
-bool PixelFormatOf(std::uint32_t fourcc, PixelFormat& format) {
-  for (PixelFormat f : {PixelFormat::kGrey8, PixelFormat::kY10, PixelFormat::kY16}) {
-    if (FourccOf(f) == fourcc) {
-      format = f;
-      return true;
-    }
+// What a camera may send, best first for the grey IR image: the grey formats
+// as they are, else raw Bayer (no colour processing, half the bandwidth of
+// YUYV) or YUYV, both converted to 8-bit grey.
+struct CameraFormat {
+  std::uint32_t fourcc;
+  PixelFormat delivered;  // what frames carry
+  bool convert;           // to 8-bit grey, into a buffer of ours
+  BayerPattern bayer;     // Bayer formats: colours of the top-left cell
+  int bytes_per_pixel;    // as the camera sends it
+};
+constexpr CameraFormat kCameraFormats[] = {
+    {V4L2_PIX_FMT_GREY, PixelFormat::kGrey8, false, BayerPattern::kGrbg, 1},
+    {V4L2_PIX_FMT_Y16, PixelFormat::kY16, false, BayerPattern::kGrbg, 2},
+    {V4L2_PIX_FMT_Y10, PixelFormat::kY10, false, BayerPattern::kGrbg, 2},
+    {V4L2_PIX_FMT_SGRBG8, PixelFormat::kGrey8, true, BayerPattern::kGrbg, 1},
+    {V4L2_PIX_FMT_SBGGR8, PixelFormat::kGrey8, true, BayerPattern::kBggr, 1},
+    {V4L2_PIX_FMT_SGBRG8, PixelFormat::kGrey8, true, BayerPattern::kGbrg, 1},
+    {V4L2_PIX_FMT_SRGGB8, PixelFormat::kGrey8, true, BayerPattern::kRggb, 1},
+    {V4L2_PIX_FMT_YUYV, PixelFormat::kGrey8, true, BayerPattern::kGrbg, 2},
+};
+
+const CameraFormat* FindCameraFormat(std::uint32_t fourcc) {
+  for (const CameraFormat& f : kCameraFormats) {
+    if (f.fourcc == fourcc) return &f;
   }
-  return false;
+  return nullptr;
 }
 
 constexpr v4l2_buf_type kCapture = V4L2_BUF_TYPE_VIDEO_CAPTURE;
@@ -54,6 +73,7 @@ V4l2Source::V4l2Source(std::string device_path, CameraId camera_id, int camera_i
       options_(options) {}
 
 V4l2Source::~V4l2Source() {
+  UnmapBuffers();
   if (fd_ >= 0) ::close(fd_);
 }
 
@@ -77,10 +97,6 @@ int V4l2Source::Ioctl(unsigned long request, void* arg) const {
 
 Status V4l2Source::DoOpen() {
   warnings_.clear();
-  if (options_.io_method == V4l2IoMethod::kMmap) {
-    return UnsupportedError("camera " + id().str() + " (" + device_path_ +
-                            "): MMAP streaming is not implemented yet; use USERPTR");
-  }
   // Non-blocking: Next waits in poll(), never in DQBUF.
   fd_ = ::open(device_path_.c_str(), O_RDWR | O_NONBLOCK | O_CLOEXEC);
   if (fd_ < 0) {
@@ -132,6 +148,13 @@ Status V4l2Source::SetControl(std::uint32_t id_value, std::int32_t value, const 
 
 Status V4l2Source::DoConfigure(StreamConfig& config) {
   warnings_.clear();
+  for (const double g : {options_.bayer_gains.red, options_.bayer_gains.green,
+                         options_.bayer_gains.blue}) {
+    if (!(g >= 0.0 && g <= 4.0)) {
+      return InvalidArgumentError("camera " + id().str() + " (" + device_path_ +
+                                  "): Bayer gains must be 0 to 4, got " + std::to_string(g));
+    }
+  }
   // Formats the device offers, and which of them we can take as they are.
   std::vector<std::uint32_t> offered;
   for (std::uint32_t index = 0;; ++index) {
@@ -149,28 +172,39 @@ Status V4l2Source::DoConfigure(StreamConfig& config) {
     return Errno(ErrorCode::kIoError, "VIDIOC_G_FMT", e);
   }
   const bool camera_default = config.format.width_px == 0 && config.format.height_px == 0;
-  std::uint32_t fourcc = FourccOf(config.format.pixel_format);
-  if (std::find(offered.begin(), offered.end(), fourcc) == offered.end()) {
-    std::string names;
-    std::uint32_t usable = 0;
-    for (std::uint32_t f : offered) {
-      names += (names.empty() ? "" : ", ") + FourccName(f);
-      PixelFormat ours;
-      if (usable == 0 && PixelFormatOf(f, ours)) usable = f;
-    }
-    if (usable == 0) {
-      return UnsupportedError("camera " + id().str() + " (" + device_path_ +
-                              "): format not supported yet: the device offers only " +
-                              (names.empty() ? std::string("no formats") : names) +
-                              " (GREY, Y10 and Y16 are taken as they are)");
-    }
-    if (!camera_default) {
-      return InvalidArgumentError("camera " + id().str() + " (" + device_path_ + ") has no " +
-                                  std::string(PixelFormatName(config.format.pixel_format)) +
-                                  " format; it offers " + names);
-    }
-    fourcc = usable;
+  auto offers = [&offered](std::uint32_t f) {
+    return std::find(offered.begin(), offered.end(), f) != offered.end();
+  };
+  std::string names;
+  for (std::uint32_t f : offered) names += (names.empty() ? "" : ", ") + FourccName(f);
+  const CameraFormat* best = nullptr;
+  bool offers_grey = false;  // GREY, Y16 or Y10: no conversion needed
+  for (const CameraFormat& f : kCameraFormats) {
+    if (!offers(f.fourcc)) continue;
+    if (best == nullptr) best = &f;
+    if (!f.convert) offers_grey = true;
   }
+  if (best == nullptr) {
+    return UnsupportedError("camera " + id().str() + " (" + device_path_ +
+                            "): no usable format: the device offers " +
+                            (names.empty() ? std::string("no formats") : names) +
+                            "; usable are GREY, Y16, Y10 (as they are), 8-bit Bayer (GRBG, "
+                            "BA81, GBRG, RGGB) and YUYV (converted to grey)");
+  }
+  // The format asked for if offered; else, for the camera's own format or for
+  // grey from a camera without a grey format, the best the camera offers.
+  const CameraFormat* chosen = nullptr;
+  if (offers(FourccOf(config.format.pixel_format))) {
+    chosen = FindCameraFormat(FourccOf(config.format.pixel_format));
+  } else if (camera_default ||
+             (config.format.pixel_format == PixelFormat::kGrey8 && !offers_grey)) {
+    chosen = best;
+  } else {
+    return InvalidArgumentError("camera " + id().str() + " (" + device_path_ + ") has no " +
+                                std::string(PixelFormatName(config.format.pixel_format)) +
+                                " format; it offers " + names);
+  }
+  const std::uint32_t fourcc = chosen->fourcc;
   v4l2_format format{};
   format.type = kCapture;
   format.fmt.pix.width = camera_default ? current.fmt.pix.width
@@ -182,21 +216,34 @@ Status V4l2Source::DoConfigure(StreamConfig& config) {
   if (const int e = Ioctl(VIDIOC_S_FMT, &format); e != 0) {
     return Errno(e == EBUSY ? ErrorCode::kUnavailable : ErrorCode::kIoError, "VIDIOC_S_FMT", e);
   }
-  PixelFormat pixel_format;
-  if (!PixelFormatOf(format.fmt.pix.pixelformat, pixel_format) ||
-      format.fmt.pix.pixelformat != fourcc) {
+  if (format.fmt.pix.pixelformat != fourcc) {
     return UnsupportedError("camera " + id().str() + " (" + device_path_ + "): asked for " +
                             FourccName(fourcc) + ", the driver chose " +
                             FourccName(format.fmt.pix.pixelformat));
   }
   // The driver's size and row pitch win: it may round the size and pad rows.
-  config.format.width_px = static_cast<int>(format.fmt.pix.width);
-  config.format.height_px = static_cast<int>(format.fmt.pix.height);
-  config.format.pixel_format = pixel_format;
-  const int min_stride = config.format.width_px * BytesPerPixel(pixel_format);
-  config.format.stride_bytes = std::max(static_cast<int>(format.fmt.pix.bytesperline), min_stride);
-  image_bytes_ = std::max<std::size_t>(format.fmt.pix.sizeimage, config.format.size_bytes());
+  const int width = static_cast<int>(format.fmt.pix.width);
+  const int height = static_cast<int>(format.fmt.pix.height);
+  const bool bayer = chosen->convert && fourcc != V4L2_PIX_FMT_YUYV;
+  if (width <= 0 || height <= 0 || (bayer && (width % 2 != 0 || height % 2 != 0))) {
+    return UnsupportedError("camera " + id().str() + " (" + device_path_ + "): the driver chose " +
+                            std::to_string(width) + "x" + std::to_string(height) + " " +
+                            FourccName(fourcc) +
+                            (bayer ? ", not whole 2x2 Bayer cells" : ", an empty frame"));
+  }
+  config.format.width_px = width;
+  config.format.height_px = height;
+  config.format.pixel_format = chosen->delivered;
+  camera_stride_bytes_ = std::max(static_cast<int>(format.fmt.pix.bytesperline),
+                                  width * chosen->bytes_per_pixel);
+  camera_frame_bytes_ =
+      static_cast<std::size_t>(camera_stride_bytes_) * static_cast<std::size_t>(height);
+  // Converted frames are ours: 8-bit grey rows without padding.
+  config.format.stride_bytes = chosen->convert ? width : camera_stride_bytes_;
+  image_bytes_ = std::max<std::size_t>(format.fmt.pix.sizeimage, camera_frame_bytes_);
   fourcc_ = fourcc;
+  convert_ = chosen->convert;
+  bayer_pattern_ = chosen->bayer;
 
   // Frame interval.
   v4l2_streamparm parm{};
@@ -237,46 +284,82 @@ Status V4l2Source::DoConfigure(StreamConfig& config) {
   return Status::Ok();
 }
 
+
 Status V4l2Source::DoStart() {
+  const bool mmap = options_.io_method == V4l2IoMethod::kMmap;
+  memory_ = mmap ? V4L2_MEMORY_MMAP : V4L2_MEMORY_USERPTR;
   v4l2_requestbuffers request{};
   request.count = static_cast<std::uint32_t>(config().buffer_count);
   request.type = kCapture;
-  request.memory = V4L2_MEMORY_USERPTR;
+  request.memory = memory_;
   if (const int e = Ioctl(VIDIOC_REQBUFS, &request); e != 0) {
     if (e == ENODEV) return Gone(e);
+    // EINVAL: the driver cannot stream with this kind of buffer.
     return Errno(e == EINVAL ? ErrorCode::kUnsupported : ErrorCode::kIoError,
-                 "VIDIOC_REQBUFS (USERPTR)", e);
+                 mmap ? "VIDIOC_REQBUFS (MMAP)" : "VIDIOC_REQBUFS (USERPTR)", e);
   }
   if (request.count == 0) {
     return Status(ErrorCode::kUnavailable, "VIDIOC_REQBUFS on " + device_path_ + " (camera " +
                                                id().str() + ") granted no buffers");
   }
   buffers_.assign(request.count, Buffer{});
+  auto fail = [this](Status status) {
+    (void)FreeBuffers();
+    return status;
+  };
   for (std::uint32_t i = 0; i < request.count; ++i) {
     Buffer& b = buffers_[i];
-    b.memory.assign(image_bytes_, 0);
     v4l2_buffer buf{};
     buf.type = kCapture;
-    buf.memory = V4L2_MEMORY_USERPTR;
+    buf.memory = memory_;
     buf.index = i;
-    buf.m.userptr = reinterpret_cast<unsigned long>(b.memory.data());
-    buf.length = static_cast<std::uint32_t>(b.memory.size());
+    if (mmap) {
+      if (const int e = Ioctl(VIDIOC_QUERYBUF, &buf); e != 0) {
+        return fail(e == ENODEV ? Gone(e) : Errno(ErrorCode::kIoError, "VIDIOC_QUERYBUF", e));
+      }
+      if (buf.length < camera_frame_bytes_) {
+        return fail(Status(ErrorCode::kIoError,
+                           "VIDIOC_QUERYBUF on " + device_path_ + " (camera " + id().str() +
+                               "): buffer " + std::to_string(i) + " holds " +
+                               std::to_string(buf.length) + " bytes, a frame needs " +
+                               std::to_string(camera_frame_bytes_)));
+      }
+      // Read only: frames are lent out as const pixels.
+      void* mapped = ::mmap(nullptr, buf.length, PROT_READ, MAP_SHARED, fd_, buf.m.offset);
+      if (mapped == MAP_FAILED) {
+        const int error = errno;
+        return fail(error == ENODEV ? Gone(error)
+                                    : Errno(ErrorCode::kIoError, "mmap", error)
+                                          .WithContext("buffer " + std::to_string(i)));
+      }
+      b.mapped = mapped;
+      b.mapped_bytes = buf.length;
+      buf = v4l2_buffer{};
+      buf.type = kCapture;
+      buf.memory = memory_;
+      buf.index = i;
+    } else {
+      b.memory.assign(image_bytes_, 0);
+      buf.m.userptr = reinterpret_cast<unsigned long>(b.memory.data());
+      buf.length = static_cast<std::uint32_t>(b.memory.size());
+    }
+    if (convert_) b.grey.assign(config().format.size_bytes(), 0);
     if (const int e = Ioctl(VIDIOC_QBUF, &buf); e != 0) {
-      const Status status = e == ENODEV ? Gone(e) : Errno(ErrorCode::kIoError, "VIDIOC_QBUF", e);
-      (void)FreeBuffers();
-      return status;
+      return fail(e == ENODEV ? Gone(e) : Errno(ErrorCode::kIoError, "VIDIOC_QBUF", e));
     }
     b.queued = true;
   }
   int type = kCapture;
   if (const int e = Ioctl(VIDIOC_STREAMON, &type); e != 0) {
-    const Status status = e == ENODEV ? Gone(e) : Errno(ErrorCode::kIoError, "VIDIOC_STREAMON", e);
-    (void)FreeBuffers();
-    return status;
+    return fail(e == ENODEV ? Gone(e) : Errno(ErrorCode::kIoError, "VIDIOC_STREAMON", e));
   }
   have_sequence_ = false;
   sequence_base_ = 0;
   return Status::Ok();
+}
+
+const std::uint8_t* V4l2Source::CameraBytes(const Buffer& b) const {
+  return b.mapped != nullptr ? static_cast<const std::uint8_t*>(b.mapped) : b.memory.data();
 }
 
 Result<Frame> V4l2Source::DoNext(std::chrono::nanoseconds timeout) {
@@ -284,7 +367,7 @@ Result<Frame> V4l2Source::DoNext(std::chrono::nanoseconds timeout) {
   for (;;) {
     v4l2_buffer buf{};
     buf.type = kCapture;
-    buf.memory = V4L2_MEMORY_USERPTR;
+    buf.memory = memory_;
     const int e = Ioctl(VIDIOC_DQBUF, &buf);
     if (e == 0) {
       const HostTime arrival = HostClock::now();
@@ -295,7 +378,7 @@ Result<Frame> V4l2Source::DoNext(std::chrono::nanoseconds timeout) {
       Buffer& b = buffers_[buf.index];
       b.queued = false;
       const FrameFormat& format = config().format;
-      if ((buf.flags & V4L2_BUF_FLAG_ERROR) || buf.bytesused < format.size_bytes()) {
+      if ((buf.flags & V4L2_BUF_FLAG_ERROR) || buf.bytesused < camera_frame_bytes_) {
         DoRelease(static_cast<int>(buf.index));  // a corrupt or short frame: the driver drops it
         continue;
       }
@@ -325,7 +408,25 @@ Result<Frame> V4l2Source::DoNext(std::chrono::nanoseconds timeout) {
                                  : "): timestamps mark the end of the frame, not the start of exposure"));
       }
       frame.format = format;
-      frame.pixels = std::span<const std::uint8_t>(b.memory.data(), format.size_bytes());
+      if (convert_) {
+        // Into this slot's grey buffer, which is lent out with the driver's
+        // buffer (both come back at Release).
+        const ConstPlane camera{std::span<const std::uint8_t>(CameraBytes(b), camera_frame_bytes_),
+                                format.width_px, format.height_px, camera_stride_bytes_};
+        const MutablePlane grey{std::span<std::uint8_t>(b.grey), format.width_px,
+                                format.height_px, format.stride_bytes};
+        const Status converted = fourcc_ == V4L2_PIX_FMT_YUYV
+                                     ? YuyvToGrey(camera, grey)
+                                     : BayerToGrey(camera, bayer_pattern_, grey, options_.bayer_gains);
+        if (!converted.ok()) {
+          DoRelease(static_cast<int>(buf.index));
+          return converted.WithContext("camera " + id().str() + " (" + device_path_ +
+                                       "): converting " + FourccName(fourcc_) + " to grey");
+        }
+        frame.pixels = std::span<const std::uint8_t>(b.grey.data(), format.size_bytes());
+      } else {
+        frame.pixels = std::span<const std::uint8_t>(CameraBytes(b), format.size_bytes());
+      }
       frame.buffer = static_cast<int>(buf.index);
       return frame;
     }
@@ -355,7 +456,7 @@ Result<Frame> V4l2Source::DoNext(std::chrono::nanoseconds timeout) {
       // ask DQBUF why (ENODEV after an unplug).
       v4l2_buffer probe{};
       probe.type = kCapture;
-      probe.memory = V4L2_MEMORY_USERPTR;
+      probe.memory = memory_;
       const int pe = Ioctl(VIDIOC_DQBUF, &probe);
       if (pe == 0) {
         buffers_[probe.index].queued = false;
@@ -375,19 +476,31 @@ void V4l2Source::DoRelease(int buffer) {
   if (b.queued) return;
   v4l2_buffer buf{};
   buf.type = kCapture;
-  buf.memory = V4L2_MEMORY_USERPTR;
+  buf.memory = memory_;
   buf.index = static_cast<std::uint32_t>(buffer);
-  buf.m.userptr = reinterpret_cast<unsigned long>(b.memory.data());
-  buf.length = static_cast<std::uint32_t>(b.memory.size());
+  if (memory_ == V4L2_MEMORY_USERPTR) {
+    buf.m.userptr = reinterpret_cast<unsigned long>(b.memory.data());
+    buf.length = static_cast<std::uint32_t>(b.memory.size());
+  }
   // A failure (camera gone) shows up at the next Next as kUnavailable.
   if (Ioctl(VIDIOC_QBUF, &buf) == 0) b.queued = true;
 }
 
+void V4l2Source::UnmapBuffers() {
+  for (Buffer& b : buffers_) {
+    if (b.mapped != nullptr) ::munmap(b.mapped, b.mapped_bytes);
+    b.mapped = nullptr;
+    b.mapped_bytes = 0;
+  }
+}
+
 Status V4l2Source::FreeBuffers() {
+  // Unmap first: vb2 refuses to free buffers that are still mapped (EBUSY).
+  UnmapBuffers();
   v4l2_requestbuffers request{};
   request.count = 0;
   request.type = kCapture;
-  request.memory = V4L2_MEMORY_USERPTR;
+  request.memory = memory_;
   const int e = Ioctl(VIDIOC_REQBUFS, &request);
   buffers_.clear();  // the driver holds no pointers after REQBUFS(0) or unplug
   if (e == 0 || e == ENODEV) return Status::Ok();
@@ -404,6 +517,7 @@ Status V4l2Source::DoStop() {
 }
 
 void V4l2Source::DoClose() {
+  UnmapBuffers();
   if (fd_ >= 0) ::close(fd_);
   fd_ = -1;
   buffers_.clear();

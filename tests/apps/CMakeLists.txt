@@ -32,4 +32,17 @@ if(TARGET mocap_testing_v4l2)
     DEPS mocap_testing_v4l2 nlohmann_json::nlohmann_json LABELS umockdev)
   target_compile_definitions(apps_cameras_cli_test PRIVATE MOCAP_BINARY="$<TARGET_FILE:mocap>")
   add_dependencies(apps_cameras_cli_test mocap)
+  mocap_add_test(apps capture_v4l2_cli SOURCES capture_v4l2_cli_test.cc
+    DEPS mocap_testing_v4l2 mocap::calib mocap::capture nlohmann_json::nlohmann_json
+      -Wl,--no-as-needed umockdev-preload -Wl,--as-needed LABELS umockdev)
+  target_compile_definitions(apps_capture_v4l2_cli_test PRIVATE MOCAP_BINARY="$<TARGET_FILE:mocap>"
+    MOCAP_V4L2_MMAP_SHIM_PATH="$<TARGET_FILE:mocap_v4l2_mmap_shim>")
+  add_dependencies(apps_capture_v4l2_cli_test mocap mocap_v4l2_mmap_shim)
+endif()
+if(TARGET mocap_testing_ps3eye)
+  mocap_add_test(apps capture_ps3eye_cli SOURCES capture_ps3eye_cli_test.cc
+    DEPS mocap_testing_ps3eye mocap::calib mocap::capture nlohmann_json::nlohmann_json
+      -Wl,--no-as-needed umockdev-preload -Wl,--as-needed LABELS umockdev)
+  target_compile_definitions(apps_capture_ps3eye_cli_test PRIVATE MOCAP_BINARY="$<TARGET_FILE:mocap>")
+  add_dependencies(apps_capture_ps3eye_cli_test mocap)
 endif()

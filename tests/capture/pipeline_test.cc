@@ -181,6 +181,50 @@ TEST(CapturePipelineTest, AFailedCameraIsReportedAndTheOthersGoOn) {
   EXPECT_EQ(present_per_set.back(), 2);
 }
 
+// A camera that is not there: Open fails, as for a rig camera not plugged in.
+class AbsentCamera : public FrameSource {
+ public:
+  explicit AbsentCamera(CameraId id) : FrameSource(std::move(id)) {}
+
+ private:
+  Status DoOpen() override { return Status(ErrorCode::kNotFound, "camera " + id().str() + " not connected"); }
+  Status DoConfigure(StreamConfig&) override { return Status::Ok(); }
+  Status DoStart() override { return Status::Ok(); }
+  Result<Frame> DoNext(std::chrono::nanoseconds) override { return NotFoundError("no frames"); }
+  void DoRelease(int) override {}
+  Status DoStop() override { return Status::Ok(); }
+  void DoClose() override {}
+};
+
+TEST(CapturePipelineTest, ACameraFailingAtStartIsLeftOutOnlyWhenAsked) {
+  auto take = WandTake(3, 0.5);
+  {
+    auto cameras = Cameras(take);
+    cameras[2] = std::make_unique<AbsentCamera>(cameras[2]->id());
+    auto strict = CapturePipeline::Create(std::move(cameras), Options(), nullptr);
+    ASSERT_FALSE(strict.ok());
+    EXPECT_THAT(strict.status().message(), HasSubstr("not connected"));
+  }
+  auto cameras = Cameras(take);
+  cameras[2] = std::make_unique<AbsentCamera>(cameras[2]->id());
+  PipelineOptions options = Options();
+  options.continue_without_failed_cameras = true;
+  std::vector<int> present_per_set;
+  auto pipeline = CapturePipeline::Create(std::move(cameras), options, [&](const FrameSet& set) {
+    present_per_set.push_back(set.present_count());
+    return Status::Ok();
+  });
+  ASSERT_TRUE(pipeline.ok()) << pipeline.status();
+  RunToEnd(**pipeline);
+  const PipelineStats stats = (*pipeline)->Stats();
+  EXPECT_TRUE(stats.cameras[2].failed_at_start);
+  EXPECT_THAT(stats.cameras[2].error, HasSubstr("not connected"));
+  EXPECT_EQ(stats.cameras[2].frames, 0);
+  EXPECT_FALSE(stats.cameras[0].failed_at_start);
+  ASSERT_EQ(present_per_set.size(), 50u);
+  for (int present : present_per_set) EXPECT_EQ(present, 2);
+}
+
 TEST(CapturePipelineTest, SinkErrorsAreCountedNotFatal) {
   auto take = WandTake(2, 0.1);
   auto pipeline = CapturePipeline::Create(Cameras(take), Options(), [](const FrameSet&) {

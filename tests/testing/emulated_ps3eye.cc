@@ -568,6 +568,13 @@ int EmulatedPs3Eyes::Add(EmulatedPs3EyeConfig config) {
   return static_cast<int>(m.cameras.size()) - 1;
 }
 
+std::string EmulatedPs3Eyes::root_dir() const {
+  gchar* root = umockdev_testbed_get_root_dir(impl_->testbed);
+  std::string out = root;
+  g_free(root);
+  return out;
+}
+
 std::string EmulatedPs3Eyes::UsbDevice(int camera) const {
   std::lock_guard<std::mutex> lock(impl_->mutex);
   char text[16];

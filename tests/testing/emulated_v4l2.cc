@@ -1,7 +1,9 @@
 #include "mocap/testing/emulated_v4l2.h"
 
+#include <fcntl.h>
 #include <linux/videodev2.h>
 #include <sys/ioctl.h>
+#include <sys/mman.h>
 #include <unistd.h>
 #include <umockdev.h>
 
@@ -16,6 +18,8 @@
 #include <mutex>
 #include <thread>
 
+#include "mocap/testing/v4l2_mmap_shim.h"
+
 namespace mocap::testing {
 namespace {
 
@@ -24,19 +28,29 @@ namespace {
   std::abort();
 }
 
-int BytesPerPixel(std::uint32_t fourcc) { return fourcc == V4L2_PIX_FMT_GREY ? 1 : 2; }
+bool IsBayer8(std::uint32_t fourcc) {
+  return fourcc == V4L2_PIX_FMT_SGRBG8 || fourcc == V4L2_PIX_FMT_SBGGR8 ||
+         fourcc == V4L2_PIX_FMT_SGBRG8 || fourcc == V4L2_PIX_FMT_SRGGB8;
+}
+
+int BytesPerPixel(std::uint32_t fourcc) {
+  return fourcc == V4L2_PIX_FMT_GREY || IsBayer8(fourcc) ? 1 : 2;
+}
 
 std::uint32_t Mask(std::uint32_t fourcc) {
-  if (fourcc == V4L2_PIX_FMT_GREY) return 0xff;
+  if (BytesPerPixel(fourcc) == 1 || fourcc == V4L2_PIX_FMT_YUYV) return 0xff;
   if (fourcc == V4L2_PIX_FMT_Y10) return 0x3ff;
   return 0xffff;
 }
+
+std::size_t PageSize() { return static_cast<std::size_t>(sysconf(_SC_PAGESIZE)); }
 
 }  // namespace
 
 struct EmulatedV4l2::Impl {
   struct Slot {
-    unsigned long userptr = 0;  // client address
+    unsigned long userptr = 0;  // USERPTR: client address
+    std::uint32_t offset = 0;   // MMAP: where the buffer lies in the backing file
     std::uint32_t length = 0;
     bool queued = false;
     bool done = false;
@@ -51,6 +65,14 @@ struct EmulatedV4l2::Impl {
   std::thread thread;
   std::promise<bool> attached;  // outlives the thread's set_value
   std::string syspath;
+  // MMAP buffers: a file in the testbed that clients map through the shim,
+  // mapped here too (shared) so DQBUF writes the frame where they read it.
+  std::string backing_path;
+  int backing_fd = -1;
+  std::uint8_t* backing = nullptr;
+  std::size_t backing_bytes = 0;
+  std::string shim_env_before;  // the shim's variable before this device
+  bool had_shim_env = false;
 
   mutable std::mutex mutex;
   bool unplugged = false;
@@ -83,7 +105,8 @@ struct EmulatedV4l2::Impl {
     const int step = std::max(1, config.width_step_px);
     int w = std::clamp(static_cast<int>(pix.width), step, config.max_width_px);
     w = w / step * step;
-    const int h = std::clamp(static_cast<int>(pix.height), 1, config.max_height_px);
+    int h = std::clamp(static_cast<int>(pix.height), 1, config.max_height_px);
+    if (IsBayer8(pix.pixelformat) && h > 1) h = h / 2 * 2;  // whole 2x2 cells
     pix.width = static_cast<std::uint32_t>(w);
     pix.height = static_cast<std::uint32_t>(h);
   }
@@ -228,20 +251,39 @@ struct EmulatedV4l2::Impl {
       case VIDIOC_REQBUFS: {
         auto* req = static_cast<v4l2_requestbuffers*>(arg);
         if (req->type != V4L2_BUF_TYPE_VIDEO_CAPTURE) return EINVAL;
-        if (req->memory != V4L2_MEMORY_USERPTR) return EINVAL;  // no mmap under umockdev
+        const bool mmap = req->memory == V4L2_MEMORY_MMAP;
+        if (!(mmap && config.supports_mmap) &&
+            !(req->memory == V4L2_MEMORY_USERPTR && config.supports_userptr)) {
+          return EINVAL;
+        }
         if (state.streaming) return EBUSY;
         const std::uint32_t count = std::min<std::uint32_t>(req->count, 32);
         // QUERYBUF reports the plane size the format needs, as vb2 does;
         // USERPTR clients (v4l2-ctl) allocate that much.
         Slot fresh;
         fresh.length = Format().sizeimage;
+        UnmapBacking();
         slots.assign(count, fresh);
+        if (mmap && count > 0) {
+          // Buffer i at i * (plane size rounded up to pages), as the shim expects.
+          const std::size_t stride = (fresh.length + PageSize() - 1) / PageSize() * PageSize();
+          if (!MapBacking(stride * count)) return ENOMEM;
+          for (std::uint32_t i = 0; i < count; ++i) {
+            slots[i].offset = static_cast<std::uint32_t>(i * stride);
+          }
+        }
         queue.clear();
         done.clear();
         state.buffers = static_cast<int>(count);
         state.queued = 0;
+        if (count == 0) {
+          ++state.frees;
+        } else {
+          state.memory = req->memory;
+        }
         req->count = count;
-        req->capabilities = V4L2_BUF_CAP_SUPPORTS_USERPTR;
+        req->capabilities = (config.supports_mmap ? V4L2_BUF_CAP_SUPPORTS_MMAP : 0u) |
+                            (config.supports_userptr ? V4L2_BUF_CAP_SUPPORTS_USERPTR : 0u);
         return 0;
       }
       case VIDIOC_QUERYBUF:
@@ -275,8 +317,12 @@ struct EmulatedV4l2::Impl {
     buf = s.result;  // as vb2: the last fill's fields stay until the next QBUF
     buf.index = static_cast<std::uint32_t>(index);
     buf.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-    buf.memory = V4L2_MEMORY_USERPTR;
-    buf.m.userptr = s.userptr;
+    buf.memory = state.memory;
+    if (state.memory == V4L2_MEMORY_MMAP) {
+      buf.m.offset = s.offset;
+    } else {
+      buf.m.userptr = s.userptr;
+    }
     buf.length = s.length;
     buf.flags |= V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC | V4L2_BUF_FLAG_TSTAMP_SRC_SOE;
     if (s.queued) buf.flags |= V4L2_BUF_FLAG_QUEUED;
@@ -285,7 +331,9 @@ struct EmulatedV4l2::Impl {
 
   int HandleBuffer(unsigned long request, UMockdevIoctlData* data) {
     auto* buf = static_cast<v4l2_buffer*>(static_cast<void*>(data->data));
-    if (buf->type != V4L2_BUF_TYPE_VIDEO_CAPTURE || buf->memory != V4L2_MEMORY_USERPTR) {
+    // As vb2: the memory type must be the one the buffers were requested with.
+    if (buf->type != V4L2_BUF_TYPE_VIDEO_CAPTURE || slots.empty() ||
+        buf->memory != state.memory) {
       return EINVAL;
     }
     if (request == VIDIOC_QUERYBUF) {
@@ -297,9 +345,11 @@ struct EmulatedV4l2::Impl {
       if (buf->index >= slots.size()) return EINVAL;
       Slot& s = slots[buf->index];
       if (s.queued || s.done) return EINVAL;
-      if (buf->m.userptr == 0 || buf->length < Format().sizeimage) return EINVAL;
-      s.userptr = buf->m.userptr;
-      s.length = buf->length;
+      if (state.memory == V4L2_MEMORY_USERPTR) {
+        if (buf->m.userptr == 0 || buf->length < Format().sizeimage) return EINVAL;
+        s.userptr = buf->m.userptr;
+        s.length = buf->length;
+      }
       s.result = {};
       s.queued = true;
       queue.push_back(static_cast<int>(buf->index));
@@ -336,11 +386,25 @@ struct EmulatedV4l2::Impl {
     Describe(index, *buf);
     buf->flags &= ~static_cast<std::uint32_t>(V4L2_BUF_FLAG_DONE);
     ++state.delivered;
-    // The pixels go straight into the client's buffer: resolve its pointer.
     const v4l2_pix_format pix = Format();
     std::vector<std::uint8_t> pixels =
         Pattern(pix.pixelformat, static_cast<int>(pix.width), static_cast<int>(pix.height),
                 static_cast<int>(pix.bytesperline), buf->sequence);
+    if (config.grey_content && pix.pixelformat == V4l2Fourcc('G', 'R', 'E', 'Y')) {
+      std::vector<std::uint8_t> grey;
+      config.grey_content(buf->sequence, static_cast<int>(pix.width), static_cast<int>(pix.height), grey);
+      grey.resize(static_cast<std::size_t>(pix.width) * pix.height);
+      for (std::size_t y = 0; y < pix.height; ++y) {
+        std::memcpy(pixels.data() + y * pix.bytesperline, grey.data() + y * pix.width, pix.width);
+      }
+    }
+    if (state.memory == V4L2_MEMORY_MMAP) {
+      // Into the backing file, which the client maps through the shim.
+      if (s.offset + pixels.size() > backing_bytes) Fail("MMAP buffer outside the backing file");
+      std::memcpy(backing + s.offset, pixels.data(), pixels.size());
+      return 0;
+    }
+    // USERPTR: the pixels go straight into the client's buffer: resolve its pointer.
     GError* error = nullptr;
     UMockdevIoctlData* memory =
         umockdev_ioctl_data_resolve(data, offsetof(v4l2_buffer, m.userptr), pixels.size(), &error);
@@ -352,6 +416,26 @@ struct EmulatedV4l2::Impl {
     umockdev_ioctl_data_update(memory, 0, pixels.data(), static_cast<gint>(pixels.size()));
     g_object_unref(memory);
     return 0;
+  }
+
+  // Sizes the backing file to `bytes` and maps it here.
+  bool MapBacking(std::size_t bytes) {
+    if (::ftruncate(backing_fd, static_cast<off_t>(bytes)) != 0) return false;
+    void* mapped = ::mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_SHARED, backing_fd, 0);
+    if (mapped == MAP_FAILED) return false;
+    backing = static_cast<std::uint8_t*>(mapped);
+    backing_bytes = bytes;
+    return true;
+  }
+
+  // Frees the MMAP buffers: clients that still map them get an empty file.
+  void UnmapBacking() {
+    if (backing != nullptr) ::munmap(backing, backing_bytes);
+    backing = nullptr;
+    backing_bytes = 0;
+    if (backing_fd >= 0 && ::ftruncate(backing_fd, 0) != 0) {
+      Fail("cannot truncate " + backing_path + ": " + std::strerror(errno));
+    }
   }
 
   std::int64_t TimestampNs(std::uint32_t sequence) const {
@@ -399,6 +483,20 @@ EmulatedV4l2::EmulatedV4l2(EmulatedV4l2Config config) : impl_(std::make_unique<I
   m.state.interval_num = 1;
   m.state.interval_den = m.config.frame_rate_hz;
   m.testbed = umockdev_testbed_new();
+  const std::string name = m.config.devnode.substr(m.config.devnode.rfind('/') + 1);
+  // MMAP: the backing file, announced to the shim as "<node>=<file>" before
+  // any other thread runs (getenv in the shim's mmap races with setenv).
+  const std::string root = root_dir();
+  m.backing_path = root + "/mmap-" + name;
+  m.backing_fd = ::open(m.backing_path.c_str(), O_RDWR | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
+  if (m.backing_fd < 0) Fail("cannot create " + m.backing_path + ": " + std::strerror(errno));
+  const char* before = std::getenv(kV4l2MmapShimEnv);
+  m.had_shim_env = before != nullptr;
+  m.shim_env_before = before ? before : "";
+  const std::string entry = root + m.config.devnode + "=" + m.backing_path;
+  const std::string value = m.shim_env_before.empty() ? entry : m.shim_env_before + ";" + entry;
+  if (::setenv(kV4l2MmapShimEnv, value.c_str(), 1) != 0) Fail("setenv failed");
+
   m.handler = umockdev_ioctl_base_new();
   g_signal_connect(m.handler, "handle-ioctl", G_CALLBACK(&Impl::OnIoctl), &m);
   // The handler runs on our own thread's main context, so a client blocked in
@@ -419,7 +517,6 @@ EmulatedV4l2::EmulatedV4l2(EmulatedV4l2Config config) : impl_(std::make_unique<I
     g_main_context_pop_thread_default(m.context);
   });
   if (!m.attached.get_future().get()) Fail("umockdev_testbed_attach_ioctl failed");
-  const std::string name = m.config.devnode.substr(m.config.devnode.rfind('/') + 1);
   const std::string dev = "81:" + std::to_string(m.config.minor);
   // "N:" creates the node itself (add_device with DEVNAME only records it).
   const std::string record = "P: /devices/virtual/video4linux/" + name + "\nN: " +
@@ -451,6 +548,13 @@ EmulatedV4l2::~EmulatedV4l2() {
   g_source_attach(quit, m.context);
   g_source_unref(quit);
   m.thread.join();
+  m.UnmapBacking();
+  if (m.backing_fd >= 0) ::close(m.backing_fd);
+  if (m.had_shim_env) {
+    ::setenv(kV4l2MmapShimEnv, m.shim_env_before.c_str(), 1);
+  } else {
+    ::unsetenv(kV4l2MmapShimEnv);
+  }
   // umockdev 0.17's preload maps the fd of every open() under /dev, even a
   // failed one (-1), and only unmaps it in close(fd); its table has 50 slots,
   // so a process that opens missing nodes (BadDevicePath under
@@ -494,13 +598,22 @@ std::vector<std::uint8_t> EmulatedV4l2::Pattern(std::uint32_t fourcc, int width_
                                    static_cast<std::size_t>(height_px));
   const int bytes = BytesPerPixel(fourcc);
   const std::uint32_t mask = Mask(fourcc);
+  const bool bayer = IsBayer8(fourcc);
+  const bool yuyv = fourcc == V4L2_PIX_FMT_YUYV;
   for (int y = 0; y < height_px; ++y) {
     std::uint8_t* row = pixels.data() + static_cast<std::size_t>(y) * stride_bytes;
     for (int x = 0; x < width_px; ++x) {
-      const std::uint32_t v =
-          (static_cast<std::uint32_t>(x) * 7u + static_cast<std::uint32_t>(y) * 131u +
-           sequence * 1009u) & mask;
-      if (bytes == 1) {
+      const auto ux = static_cast<std::uint32_t>(x);
+      const auto uy = static_cast<std::uint32_t>(y);
+      std::uint32_t v = ux * 7u + uy * 131u + sequence * 1009u;
+      if (bayer) v += ((uy & 1u) * 2u + (ux & 1u)) * 61u;  // the four sites of a cell differ
+      v &= mask;
+      if (yuyv) {
+        // Y at even bytes; U (even x) and V (odd x) shared by a pixel pair.
+        row[2 * x] = static_cast<std::uint8_t>(v);
+        row[2 * x + 1] =
+            static_cast<std::uint8_t>((ux / 2u) * 29u + uy * 17u + sequence * 5u + (ux & 1u) * 128u);
+      } else if (bytes == 1) {
         row[x] = static_cast<std::uint8_t>(v);
       } else {
         row[2 * x] = static_cast<std::uint8_t>(v & 0xff);
@@ -524,6 +637,11 @@ std::string EmulatedV4l2::root_dir() const {
 }
 
 const std::string& EmulatedV4l2::devnode() const { return impl_->config.devnode; }
+
+int EmulatedV4l2::BytesPerLine() const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  return static_cast<int>(impl_->Format().bytesperline);
+}
 
 EmulatedV4l2::State EmulatedV4l2::state() const {
   std::lock_guard<std::mutex> lock(impl_->mutex);

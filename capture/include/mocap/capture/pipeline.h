@@ -27,6 +27,14 @@ struct PipelineOptions {
   int frame_queue_capacity = 8;  // frames per camera waiting for detection
   int buffers_per_camera = 12;   // frame buffers each camera lends out
   std::chrono::milliseconds frame_timeout{50};  // one Next() wait of a capture thread
+  double exposure_us = 0.0;      // every camera's exposure (0: the camera's own)
+  // Per camera, the size and pixel format asked for (stride left to the
+  // camera), or empty: each camera's own.
+  std::vector<FrameFormat> camera_formats;
+  // A camera that cannot be opened, configured or started is reported in its
+  // stats (failed_at_start, error) and the session goes on with the others,
+  // as long as one works; otherwise Create/Start fail naming the camera.
+  bool continue_without_failed_cameras = false;
   // The sources run as fast as they can on a timeline of their own
   // (simulation or replay without pacing): sets wait for late cameras by
   // the slowest camera's latest arrival time, not the wall clock, and a
@@ -45,6 +53,7 @@ struct CameraPipelineStats {
   std::int64_t detect_errors = 0;
   double blobs_per_frame = 0.0;   // mean over the last second or so
   bool ended = false;             // end of stream, or failed (see error)
+  bool failed_at_start = false;   // left out of the session (continue_without_failed_cameras)
   std::string error;              // the last error, "" if none
 };
 

@@ -1,6 +1,10 @@
 // A Linux V4L2 capture device (UVC camera, /dev/videoN) as a frame source:
 // capability and format negotiation, frame interval, IR controls (manual
-// exposure, gain), streaming with a non-blocking poll + DQBUF/QBUF loop.
+// exposure, gain), streaming (MMAP, or USERPTR as an option) with a
+// non-blocking poll + DQBUF/QBUF loop. Cameras are taken in their best format
+// for the grey IR image: GREY, Y16, Y10 as they are, else 8-bit Bayer (GRBG,
+// BGGR, GBRG, RGGB) or YUYV converted to 8-bit grey (pixel_conversion.h) into
+// a buffer of the lent frame, so nothing is allocated per frame.
 // Buffer timestamps (start of exposure on CLOCK_MONOTONIC for uvcvideo) become
 // Frame::exposure_start and the driver's sequence Frame::sequence, so gaps
 // count dropped frames. An unplugged camera reports kUnavailable naming the
@@ -13,21 +17,25 @@
 #include <vector>
 
 #include "mocap/capture/frame_source.h"
+#include "mocap/capture/pixel_conversion.h"
 
 namespace mocap::capture {
 
 enum class V4l2IoMethod {
-  kUserPtr,  // buffers allocated here, handed to the driver (works under umockdev)
-  kMmap,     // driver buffers mapped into this process (not implemented yet)
+  kUserPtr,  // buffers allocated here, handed to the driver
+  kMmap,     // driver buffers mapped into this process (what UVC cameras do best)
 };
 
 struct V4l2Options {
-  V4l2IoMethod io_method = V4l2IoMethod::kUserPtr;
+  V4l2IoMethod io_method = V4l2IoMethod::kMmap;
   // Longest single poll() inside Next; 0 polls for the whole timeout. A short
   // slice makes Next retry DQBUF even when poll() cannot report readiness
   // (emulated devices under umockdev: see tests/testing/emulated_v4l2.h).
   std::chrono::nanoseconds poll_slice{0};
   int gain = -1;  // V4L2_CID_GAIN value (device units); -1 leaves the camera's
+  // Bayer cameras: per-channel gains (0 to 4) before the grey conversion, to
+  // even out the sites' near-IR response (BayerToGrey); 1 leaves them.
+  BayerGains bayer_gains;
 };
 
 class V4l2Source : public FrameSource {
@@ -44,10 +52,16 @@ class V4l2Source : public FrameSource {
   const std::string& driver() const { return driver_; }
   // Controls that Configure wanted but the device lacks (warnings, not errors).
   const std::vector<std::string>& warnings() const { return warnings_; }
+  // The format the camera sends (V4L2 fourcc, valid from configured on);
+  // config().format is what frames carry (8-bit grey for Bayer and YUYV).
+  std::uint32_t camera_fourcc() const { return fourcc_; }
 
  private:
   struct Buffer {
     std::vector<std::uint8_t> memory;  // USERPTR: ours, lent to the driver
+    void* mapped = nullptr;            // MMAP: the driver's buffer, mapped here
+    std::size_t mapped_bytes = 0;
+    std::vector<std::uint8_t> grey;    // converted formats: the frame lent out
     bool queued = false;               // owned by the driver (not lent out)
   };
 
@@ -65,6 +79,9 @@ class V4l2Source : public FrameSource {
   int Ioctl(unsigned long request, void* arg) const;  // retries EINTR; returns errno or 0
   Status SetControl(std::uint32_t id, std::int32_t value, const char* name, bool required);
   Status FreeBuffers();
+  void UnmapBuffers();
+  // The camera's frame in `b` (as it arrived, size camera_frame_bytes_).
+  const std::uint8_t* CameraBytes(const Buffer& b) const;
 
   std::string device_path_;
   int camera_index_;
@@ -72,8 +89,13 @@ class V4l2Source : public FrameSource {
   int fd_ = -1;
   std::string card_;
   std::string driver_;
-  std::uint32_t fourcc_ = 0;
-  std::size_t image_bytes_ = 0;  // sizeimage from S_FMT
+  std::uint32_t fourcc_ = 0;       // what the camera sends
+  std::uint32_t memory_ = 0;       // V4L2_MEMORY_* of the buffers in force
+  bool convert_ = false;           // Bayer or YUYV: converted into Buffer::grey
+  BayerPattern bayer_pattern_ = BayerPattern::kGrbg;
+  int camera_stride_bytes_ = 0;    // bytesperline from S_FMT
+  std::size_t camera_frame_bytes_ = 0;  // camera_stride_bytes_ * height
+  std::size_t image_bytes_ = 0;    // sizeimage from S_FMT (at least a frame)
   std::vector<Buffer> buffers_;
   std::vector<std::string> warnings_;
   bool warned_timestamps_ = false;

@@ -66,6 +66,7 @@ class EmulatedPs3Eyes {
 
   // Plugs in a camera; returns its index here.
   int Add(EmulatedPs3EyeConfig config);
+  std::string root_dir() const;  // the testbed (UMOCKDEV_DIR for a child process)
   // "001:002": the USB device as camera discovery names it.
   std::string UsbDevice(int camera) const;
 

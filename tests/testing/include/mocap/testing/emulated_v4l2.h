@@ -1,7 +1,10 @@
 // An emulated V4L2 capture device for driver tests, built on umockdev: a
 // testbed with a video4linux node whose ioctls are answered here, with the
-// kernel's buffer-queue semantics (USERPTR only: umockdev cannot intercept
-// mmap of the device fd). Frames are produced by count, not by wall time:
+// kernel's buffer-queue semantics, for MMAP and USERPTR streaming. umockdev
+// cannot intercept mmap of the device fd, so MMAP buffers live in a backing
+// file that clients map through the preload shim (v4l2_mmap_shim.h; the
+// emulator announces the file in the shim's environment variable) and that the
+// emulator writes each frame into. Frames are produced by count, not by wall time:
 // Produce(n) makes n frames available; each fills the oldest queued buffer
 // when the client calls DQBUF (EAGAIN when none is available). Timestamps come
 // from a simulated clock (sequence * frame interval, monotonic, start of
@@ -14,10 +17,12 @@
 // before DQBUF (v4l2-ctl).
 //
 // The test binary must be linked with -Wl,--no-as-needed -lumockdev-preload
-// (or run under umockdev-wrapper); one testbed per process.
+// (or run under umockdev-wrapper), and for MMAP clients with the shim
+// (mocap_v4l2_mmap_shim) as well; one testbed per process.
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -48,6 +53,12 @@ struct EmulatedV4l2Config {
   bool has_exposure = true;          // exposure_auto + exposure_absolute controls
   bool has_gain = true;
   bool streaming_capability = true;  // V4L2_CAP_STREAMING advertised
+  bool supports_mmap = true;         // REQBUFS accepts V4L2_MEMORY_MMAP
+  bool supports_userptr = true;      // REQBUFS accepts V4L2_MEMORY_USERPTR
+  // GREY frames' image (width * height bytes) instead of Pattern(), e.g.
+  // markers for tests that go on to detections.
+  std::function<void(std::uint32_t sequence, int width_px, int height_px, std::vector<std::uint8_t>& grey)>
+      grey_content;
 };
 
 class EmulatedV4l2 {
@@ -69,7 +80,11 @@ class EmulatedV4l2 {
   void MarkReadable();
 
   // Pixel content of frame `sequence` as it lands in a buffer: row y, byte x
-  // of the pattern (rows padded with zeros to `stride_bytes`).
+  // of the pattern (rows padded with zeros to `stride_bytes`). GREY, Y10, Y16
+  // and the 8-bit Bayer formats (BA81, GBRG, GRBG, RGGB) hold a ramp of one
+  // value per pixel (Bayer with an offset per site of the 2x2 cell); YUYV holds
+  // that ramp as luma and a different one as chroma, so a converter that reads
+  // the wrong bytes shows.
   static std::vector<std::uint8_t> Pattern(std::uint32_t fourcc, int width_px, int height_px,
                                            int stride_bytes, std::uint32_t sequence);
   // Simulated exposure start of frame `sequence`, in ns on CLOCK_MONOTONIC.
@@ -77,11 +92,15 @@ class EmulatedV4l2 {
 
   std::string root_dir() const;  // the testbed (UMOCKDEV_DIR)
   const std::string& devnode() const;
+  // Row pitch of the format in force (what G_FMT reports as bytesperline).
+  int BytesPerLine() const;
 
   // What the client made of the device (thread-safe snapshots).
   struct State {
     bool streaming = false;
     int buffers = 0;             // REQBUFS count in force
+    std::uint32_t memory = 0;    // V4L2_MEMORY_* of the last REQBUFS with buffers
+    int frees = 0;               // REQBUFS(0) calls seen
     int queued = 0;              // buffers owned by the driver
     std::int64_t delivered = 0;  // frames returned by DQBUF
     std::uint32_t fourcc = 0;

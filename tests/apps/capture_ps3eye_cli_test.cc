@@ -1,0 +1,170 @@
+// `mocap capture --source ps3eye` as a user runs it, against emulated PS3
+// Eyes on umockdev: the binary runs with the umockdev preload, its libusb
+// driver talks to the cameras emulated in this process, the frames go
+// through the capture pipeline to detections, and a camera missing at start
+// and one unplugged mid-take are recorded in cameras.json while the take
+// goes on with the others.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "mocap/calib/rig.h"
+#include "mocap/capture/recording.h"
+#include "mocap/testing/command.h"
+#include "mocap/testing/emulated_ps3eye.h"
+
+namespace mocap {
+namespace {
+
+using ::testing::HasSubstr;
+using testing::EmulatedPs3EyeConfig;
+using testing::EmulatedPs3Eyes;
+
+constexpr int kWidth = 320;
+constexpr int kHeight = 240;
+constexpr int kMarkers = 3;
+
+// Where camera `camera` sees marker `i` (sub-pixel, fixed over the take).
+Eigen::Vector2d MarkerPx(int camera, int i) {
+  return {60.25 + 80.0 * i + 7.0 * camera, 70.5 + 45.0 * i + 3.0 * camera};
+}
+
+// IR frames: a dark background and Gaussian marker images.
+testing::FrameContent Markers(int camera) {
+  return [camera](std::int64_t, int w, int h, std::vector<std::uint8_t>& grey) {
+    grey.assign(static_cast<std::size_t>(w) * static_cast<std::size_t>(h), 8);
+    for (int i = 0; i < kMarkers; ++i) {
+      const Eigen::Vector2d c = MarkerPx(camera, i);
+      for (int y = static_cast<int>(c.y()) - 6; y <= static_cast<int>(c.y()) + 6; ++y) {
+        for (int x = static_cast<int>(c.x()) - 6; x <= static_cast<int>(c.x()) + 6; ++x) {
+          const double r2 = (x - c.x()) * (x - c.x()) + (y - c.y()) * (y - c.y());
+          const double v = 8.0 + 230.0 * std::exp(-r2 / (2.0 * 1.6 * 1.6));
+          grey[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x)] =
+              static_cast<std::uint8_t>(std::lround(std::min(255.0, v)));
+        }
+      }
+    }
+  };
+}
+
+std::string Id(int port) { return "ps3eye:path:usb-1-" + std::to_string(port); }
+
+TEST(CapturePs3EyeCli, StreamsToDetectionsAndRecordsFailedCameras) {
+  EmulatedPs3Eyes bus;
+  constexpr int kConnected = 3;
+  for (int c = 0; c < kConnected; ++c) {
+    EmulatedPs3EyeConfig config;
+    config.port = "1-" + std::to_string(c + 1);
+    config.devnum = 2 + c;
+    config.capabilities = c == 1 ? testing::kUsbCapsContinuation : testing::kUsbCapsScatterGather;
+    config.content = Markers(c);
+    (void)bus.Add(config);
+  }
+  const std::filesystem::path dir = testing::ScratchDir("capture_ps3eye_cli");
+  calib::Rig rig;
+  for (int port : {1, 2, 3, 9}) {  // usb-1-9 is not plugged in
+    rig.cameras.push_back({CameraId(Id(port)),
+                           calib::CameraModel(kWidth, kHeight, {300, 300, 160, 120}, {}),
+                           RigidTransform()});
+  }
+  ASSERT_TRUE(calib::WriteRig(rig, dir / "rig.yaml").ok());
+
+  // The cameras' sensors run at 30 fps once the driver has started them;
+  // camera 2 is unplugged after 45 frames.
+  constexpr int kFrames = 90;
+  std::atomic<bool> stop{false};
+  std::thread sensors([&] {
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+    for (;;) {
+      bool all = true;
+      for (int c = 0; c < kConnected; ++c) all = all && bus.state(c).streaming;
+      if (all || stop.load() || std::chrono::steady_clock::now() > give_up) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    auto next = std::chrono::steady_clock::now();
+    for (int k = 0; k < kFrames && !stop.load(); ++k) {
+      if (k == 45) bus.Unplug(2);
+      for (int c = 0; c < kConnected; ++c) {
+        if (c != 2 || k < 45) bus.Produce(c, 1);
+      }
+      next += std::chrono::microseconds(33333);
+      std::this_thread::sleep_until(next);
+    }
+  });
+  const std::string env = "LD_PRELOAD=libumockdev-preload.so.0 UMOCKDEV_DIR=" +
+                          testing::ShellQuote(bus.root_dir()) + " ";
+  const testing::CommandResult result = testing::RunCommand(
+      env + MOCAP_BINARY,
+      "capture --rig " + testing::ShellQuote(dir / "rig.yaml") +
+          " --source ps3eye --ps3eye-mode 320x240 --fps 30 --sync hardware --duration 8 --quiet "
+          "--set-timeout-ms 300 "
+          "--out " + testing::ShellQuote(dir / "take"));
+  stop.store(true);
+  sensors.join();
+  ASSERT_EQ(result.exit_code, 0) << result.output;
+  EXPECT_THAT(result.stderr_text, HasSubstr(Id(9) + " failed at start"));
+  EXPECT_THAT(result.stderr_text, HasSubstr("not connected"));
+  EXPECT_THAT(result.stderr_text, HasSubstr("goes on with 3 of 4 cameras"));
+
+  const nlohmann::json report = nlohmann::json::parse(testing::ReadFileText(dir / "take" / "cameras.json"));
+  const auto& cameras = report.at("cameras");
+  ASSERT_EQ(cameras.size(), 4u) << report.dump(2);
+  for (int c : {0, 1}) {
+    EXPECT_EQ(cameras[c].at("status"), "ok") << report.dump(2);
+    EXPECT_EQ(cameras[c].at("kind"), "ps3eye");
+    EXPECT_EQ(cameras[c].at("device"), bus.UsbDevice(c));
+    EXPECT_GE(cameras[c].at("frames").get<int>(), kFrames - 5) << report.dump(2);
+  }
+  EXPECT_EQ(cameras[2].at("status"), "failed during take") << report.dump(2);
+  EXPECT_THAT(cameras[2].at("error").get<std::string>(), HasSubstr("unplugged"));
+  EXPECT_LE(cameras[2].at("frames").get<int>(), 46);
+  EXPECT_GE(cameras[2].at("frames").get<int>(), 35);
+  EXPECT_EQ(cameras[3].at("status"), "failed at start");
+  EXPECT_THAT(cameras[3].at("error").get<std::string>(), HasSubstr("not connected"));
+  EXPECT_EQ(cameras[3].at("frames"), 0);
+
+  // The detections: every marker of every frame, where the camera saw it.
+  auto reader = capture::RecordingReader::Open(dir / "take");
+  ASSERT_TRUE(reader.ok()) << reader.status();
+  auto sets = (*reader)->ReadAll();
+  ASSERT_TRUE(sets.ok()) << sets.status();
+  std::vector<int> frames_with_all_markers(4, 0);
+  std::vector<int> present(4, 0);
+  std::string odd;  // what the sets that miss markers look like, for the failure message
+  double worst_px = 0.0;
+  for (const capture::FrameSet& set : sets.value()) {
+    for (int c = 0; c < 4; ++c) {
+      const capture::CameraSlot& slot = set.cameras[static_cast<std::size_t>(c)];
+      if (!slot.present) continue;
+      ASSERT_LT(c, kConnected);
+      int matched = 0;
+      for (int i = 0; i < kMarkers; ++i) {
+        double best = 1e9;
+        for (const auto& blob : slot.detections.blobs) best = std::min(best, (blob.centroid_px - MarkerPx(c, i)).norm());
+        if (best < 0.5) ++matched;
+        worst_px = std::max(worst_px, best);
+      }
+      ++present[static_cast<std::size_t>(c)];
+      if (matched == kMarkers && slot.detections.blobs.size() == kMarkers) {
+        ++frames_with_all_markers[c];
+      } else if (odd.size() < 2000) {
+        odd += "camera " + std::to_string(c) + " seq " + std::to_string(slot.detections.sequence) + ": " +
+               std::to_string(slot.detections.blobs.size()) + " blobs, " + std::to_string(matched) + " matched\n";
+      }
+    }
+  }
+  SCOPED_TRACE(::testing::Message() << "sets " << sets.value().size() << ", present " << present[0] << " "
+                                    << present[1] << " " << present[2] << "\n" << odd);
+  EXPECT_GE(frames_with_all_markers[0], kFrames - 5);
+  EXPECT_GE(frames_with_all_markers[1], kFrames - 5);
+  EXPECT_GE(frames_with_all_markers[2], 35);
+  EXPECT_LT(worst_px, 0.1) << "centroids against the emulated markers' positions";
+}
+
+}  // namespace
+}  // namespace mocap

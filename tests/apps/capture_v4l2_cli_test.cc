@@ -1,0 +1,142 @@
+// `mocap cameras rig` and `mocap capture --source v4l2` as a user runs them,
+// against an emulated V4L2 camera on umockdev (MMAP streaming through the
+// test shim): the starter rig names the camera by its id, the frames go
+// through the capture pipeline to detections, a rig camera that is not
+// connected is recorded as failed at start, and an unplug mid-take as
+// failed during the take, with every frame before it kept.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "mocap/calib/rig.h"
+#include "mocap/capture/recording.h"
+#include "mocap/testing/command.h"
+#include "mocap/testing/emulated_v4l2.h"
+
+namespace mocap {
+namespace {
+
+using ::testing::HasSubstr;
+
+constexpr int kMarkers = 4;
+
+Eigen::Vector2d MarkerPx(int i) { return {100.3 + 110.0 * i, 90.7 + 70.0 * i}; }
+
+void Markers(std::uint32_t, int w, int h, std::vector<std::uint8_t>& grey) {
+  grey.assign(static_cast<std::size_t>(w) * static_cast<std::size_t>(h), 6);
+  for (int i = 0; i < kMarkers; ++i) {
+    const Eigen::Vector2d c = MarkerPx(i);
+    for (int y = static_cast<int>(c.y()) - 7; y <= static_cast<int>(c.y()) + 7; ++y) {
+      for (int x = static_cast<int>(c.x()) - 7; x <= static_cast<int>(c.x()) + 7; ++x) {
+        const double r2 = (x - c.x()) * (x - c.x()) + (y - c.y()) * (y - c.y());
+        grey[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x)] =
+            static_cast<std::uint8_t>(std::lround(6.0 + 240.0 * std::exp(-r2 / (2.0 * 1.8 * 1.8))));
+      }
+    }
+  }
+}
+
+TEST(CaptureV4l2Cli, StarterRigThenCaptureToDetections) {
+  testing::EmulatedV4l2Config config;
+  config.width_px = 640;
+  config.height_px = 480;
+  config.formats = {testing::V4l2Fourcc('G', 'R', 'E', 'Y')};
+  config.grey_content = Markers;
+  testing::EmulatedV4l2 device(config);
+  const std::filesystem::path dir = testing::ScratchDir("capture_v4l2_cli");
+  const std::string env = "LD_PRELOAD='libumockdev-preload.so.0 " MOCAP_V4L2_MMAP_SHIM_PATH
+                          "' UMOCKDEV_DIR=" + testing::ShellQuote(device.root_dir()) + " ";
+
+  // The starter rig: the camera by its id, at the size it streams at.
+  testing::CommandResult result =
+      testing::RunCommand(env + MOCAP_BINARY, "cameras rig --out " + testing::ShellQuote(dir / "rig.yaml"));
+  ASSERT_EQ(result.exit_code, 0) << result.output;
+  EXPECT_THAT(result.stdout_text, HasSubstr("v4l2:dev:video0  640x480"));
+  auto rig = calib::ReadRig(dir / "rig.yaml");
+  ASSERT_TRUE(rig.ok()) << rig.status();
+  ASSERT_EQ(rig->cameras.size(), 1u);
+  EXPECT_EQ(rig->cameras[0].id.str(), "v4l2:dev:video0");
+  EXPECT_NEAR(rig->cameras[0].model.intrinsics().fx_px, 320.0 / std::tan(28.0 * M_PI / 180.0), 1e-6);
+  // A second camera the rig knows but that is not plugged in.
+  calib::RigCamera absent = rig->cameras[0];
+  absent.id = CameraId("v4l2:serial:NOT-HERE");
+  rig->cameras.push_back(absent);
+  ASSERT_TRUE(calib::WriteRig(*rig, dir / "rig.yaml").ok());
+  result = testing::RunCommand(env + MOCAP_BINARY, "cameras rig --out " + testing::ShellQuote(dir / "rig.yaml"));
+  EXPECT_EQ(result.exit_code, 1);
+  EXPECT_THAT(result.stderr_text, HasSubstr("--force"));  // a rig file is never overwritten silently
+
+  constexpr int kFrames = 60;
+  constexpr int kUnplugAt = 40;
+  std::atomic<bool> stop{false};
+  std::thread sensor([&] {
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+    while (!device.state().streaming && !stop.load() && std::chrono::steady_clock::now() < give_up) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    auto next = std::chrono::steady_clock::now();
+    for (int k = 0; k < kFrames && !stop.load(); ++k) {
+      if (k == kUnplugAt) {
+        // Only once the driver has every frame before the unplug.
+        while (device.state().delivered < kUnplugAt && !stop.load()) {
+          std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        }
+        device.Unplug();
+        break;
+      }
+      device.Produce(1);
+      next += std::chrono::microseconds(33333);
+      std::this_thread::sleep_until(next);
+    }
+  });
+  result = testing::RunCommand(
+      env + MOCAP_BINARY, "capture --rig " + testing::ShellQuote(dir / "rig.yaml") +
+                              " --source v4l2 --fps 30 --sync hardware --exposure-us 2000 --duration 6 "
+                              "--set-timeout-ms 300 "
+                              "--quiet --out " + testing::ShellQuote(dir / "take"));
+  stop.store(true);
+  sensor.join();
+  ASSERT_EQ(result.exit_code, 0) << result.output;
+  EXPECT_THAT(result.stderr_text, HasSubstr("v4l2:serial:NOT-HERE failed at start"));
+  EXPECT_EQ(device.state().exposure_absolute, 20);  // 2000 us in 100 us units
+
+  const nlohmann::json report = nlohmann::json::parse(testing::ReadFileText(dir / "take" / "cameras.json"));
+  const auto& cameras = report.at("cameras");
+  ASSERT_EQ(cameras.size(), 2u);
+  EXPECT_EQ(cameras[0].at("kind"), "v4l2");
+  EXPECT_EQ(cameras[0].at("device"), "/dev/video0");
+  EXPECT_EQ(cameras[0].at("status"), "failed during take") << report.dump(2);
+  EXPECT_THAT(cameras[0].at("error").get<std::string>(), HasSubstr("v4l2:dev:video0"));
+  EXPECT_EQ(cameras[0].at("frames"), kUnplugAt) << report.dump(2);
+  EXPECT_EQ(cameras[1].at("status"), "failed at start");
+
+  auto reader = capture::RecordingReader::Open(dir / "take");
+  ASSERT_TRUE(reader.ok()) << reader.status();
+  auto sets = (*reader)->ReadAll();
+  ASSERT_TRUE(sets.ok()) << sets.status();
+  int complete = 0;
+  double worst_px = 0.0;
+  for (const capture::FrameSet& set : sets.value()) {
+    const capture::CameraSlot& slot = set.cameras[0];
+    EXPECT_FALSE(set.cameras[1].present);
+    if (!slot.present) continue;
+    int matched = 0;
+    for (int i = 0; i < kMarkers; ++i) {
+      double best = 1e9;
+      for (const auto& blob : slot.detections.blobs) best = std::min(best, (blob.centroid_px - MarkerPx(i)).norm());
+      worst_px = std::max(worst_px, best);
+      if (best < 0.5) ++matched;
+    }
+    if (matched == kMarkers && slot.detections.blobs.size() == kMarkers) ++complete;
+  }
+  EXPECT_EQ(complete, kUnplugAt);
+  EXPECT_LT(worst_px, 0.1);
+}
+
+}  // namespace
+}  // namespace mocap
