@@ -12,12 +12,13 @@
 #include <cstdlib>
 #include <cstring>
 #include <deque>
-#include <future>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "mocap/capture/ps3eye_protocol.h"
+#include "mocap/testing/umockdev_handler_thread.h"
 
 namespace mocap::testing {
 namespace {
@@ -90,9 +91,7 @@ struct Camera {
 struct EmulatedPs3Eyes::Impl {
   UMockdevTestbed* testbed = nullptr;
   UMockdevIoctlBase* handler = nullptr;
-  GMainContext* context = nullptr;
-  GMainLoop* loop = nullptr;
-  std::thread thread;
+  std::optional<UmockdevHandlerThread> handler_thread;
   mutable std::mutex mutex;
   std::vector<std::unique_ptr<Camera>> cameras;
   std::map<std::string, Camera*> by_devnode;
@@ -473,33 +472,12 @@ EmulatedPs3Eyes::EmulatedPs3Eyes() : impl_(std::make_unique<Impl>()) {
   m.testbed = umockdev_testbed_new();
   m.handler = umockdev_ioctl_base_new();
   g_signal_connect(m.handler, "handle-ioctl", G_CALLBACK(&Impl::OnIoctl), &m);
-  // The handler runs on a thread of its own, so a driver blocked in ioctl()
-  // on the test thread never waits for itself.
-  m.context = g_main_context_new();
-  m.loop = g_main_loop_new(m.context, FALSE);
-  std::promise<void> running;
-  m.thread = std::thread([&m, &running] {
-    g_main_context_push_thread_default(m.context);
-    running.set_value();
-    g_main_loop_run(m.loop);
-    g_main_context_pop_thread_default(m.context);
-  });
-  running.get_future().get();
+  m.handler_thread.emplace();
 }
 
 EmulatedPs3Eyes::~EmulatedPs3Eyes() {
   Impl& m = *impl_;
-  GSource* quit = g_idle_source_new();
-  g_source_set_callback(
-      quit,
-      [](gpointer loop) -> gboolean {
-        g_main_loop_quit(static_cast<GMainLoop*>(loop));
-        return G_SOURCE_REMOVE;
-      },
-      m.loop, nullptr);
-  g_source_attach(quit, m.context);
-  g_source_unref(quit);
-  m.thread.join();
+  m.handler_thread.reset();
   for (auto& cam : m.cameras) {
     for (std::deque<Urb>* queue : {&cam->bulk, &cam->control_done, &cam->discarded}) {
       for (Urb& urb : *queue) urb.Release();
@@ -508,8 +486,6 @@ EmulatedPs3Eyes::~EmulatedPs3Eyes() {
   for (int i = 0; i < 50; ++i) (void)::close(-1);  // see EmulatedV4l2's destructor
   g_object_unref(m.testbed);
   g_object_unref(m.handler);
-  g_main_loop_unref(m.loop);
-  g_main_context_unref(m.context);
 }
 
 int EmulatedPs3Eyes::Add(EmulatedPs3EyeConfig config) {
@@ -528,28 +504,10 @@ int EmulatedPs3Eyes::Add(EmulatedPs3EyeConfig config) {
     m.by_devnode[raw->devnode] = raw;
     m.cameras.push_back(std::move(cam));
   }
-  // Attach on the handler's thread (its main context serves the socket),
-  // before the device exists, so the first open already reaches us.
-  struct Attach {
-    Impl* m;
-    const char* devnode;
-    std::promise<bool> done;
-  } attach{&m, raw->devnode.c_str(), {}};
-  g_main_context_invoke(
-      m.context,
-      [](gpointer p) -> gboolean {
-        auto* a = static_cast<Attach*>(p);
-        GError* error = nullptr;
-        const bool ok = umockdev_testbed_attach_ioctl(a->m->testbed, a->devnode, a->m->handler, &error);
-        if (error != nullptr) {
-          std::fprintf(stderr, "EmulatedPs3Eyes: attach_ioctl: %s\n", error->message);
-          g_error_free(error);
-        }
-        a->done.set_value(ok);
-        return G_SOURCE_REMOVE;
-      },
-      &attach);
-  if (!attach.done.get_future().get()) Fail("umockdev_testbed_attach_ioctl failed for " + raw->devnode);
+  // Attached before the device exists, so the first open already reaches us.
+  if (!m.handler_thread->AttachIoctl(m.testbed, raw->devnode, m.handler)) {
+    Fail("umockdev_testbed_attach_ioctl failed for " + raw->devnode);
+  }
   const std::string record =
       "P: /devices/pci0000:00/0000:00:14.0/usb1/" + raw->config.port + "\nN: " + raw->devnode.substr(5) +
       "\nE: SUBSYSTEM=usb\nE: DEVTYPE=usb_device\nE: DRIVER=usb\nE: BUSNUM=001\nE: DEVNUM=" +

@@ -1,3 +1,4 @@
+#include "mocap/testing/umockdev_handler_thread.h"
 #include "mocap/testing/emulated_v4l2.h"
 
 #include <fcntl.h>
@@ -14,8 +15,8 @@
 #include <cstdlib>
 #include <cstring>
 #include <deque>
-#include <future>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "mocap/testing/v4l2_mmap_shim.h"
@@ -60,10 +61,7 @@ struct EmulatedV4l2::Impl {
   EmulatedV4l2Config config;
   UMockdevTestbed* testbed = nullptr;
   UMockdevIoctlBase* handler = nullptr;
-  GMainContext* context = nullptr;
-  GMainLoop* loop = nullptr;
-  std::thread thread;
-  std::promise<bool> attached;  // outlives the thread's set_value
+  std::optional<UmockdevHandlerThread> handler_thread;
   std::string syspath;
   // MMAP buffers: a file in the testbed that clients map through the shim,
   // mapped here too (shared) so DQBUF writes the frame where they read it.
@@ -499,24 +497,10 @@ EmulatedV4l2::EmulatedV4l2(EmulatedV4l2Config config) : impl_(std::make_unique<I
 
   m.handler = umockdev_ioctl_base_new();
   g_signal_connect(m.handler, "handle-ioctl", G_CALLBACK(&Impl::OnIoctl), &m);
-  // The handler runs on our own thread's main context, so a client blocked in
-  // ioctl() on the test thread never waits for itself.
-  m.context = g_main_context_new();
-  m.loop = g_main_loop_new(m.context, FALSE);
-  m.thread = std::thread([&m] {
-    g_main_context_push_thread_default(m.context);
-    GError* error = nullptr;
-    const bool ok = umockdev_testbed_attach_ioctl(m.testbed, m.config.devnode.c_str(), m.handler,
-                                                  &error);
-    if (error) {
-      std::fprintf(stderr, "EmulatedV4l2: attach_ioctl: %s\n", error->message);
-      g_error_free(error);
-    }
-    m.attached.set_value(ok);
-    g_main_loop_run(m.loop);
-    g_main_context_pop_thread_default(m.context);
-  });
-  if (!m.attached.get_future().get()) Fail("umockdev_testbed_attach_ioctl failed");
+  m.handler_thread.emplace();
+  if (!m.handler_thread->AttachIoctl(m.testbed, m.config.devnode, m.handler)) {
+    Fail("umockdev_testbed_attach_ioctl failed");
+  }
   const std::string dev = "81:" + std::to_string(m.config.minor);
   // "N:" creates the node itself (add_device with DEVNAME only records it).
   const std::string record = "P: /devices/virtual/video4linux/" + name + "\nN: " +
@@ -535,19 +519,7 @@ EmulatedV4l2::EmulatedV4l2(EmulatedV4l2Config config) : impl_(std::make_unique<I
 
 EmulatedV4l2::~EmulatedV4l2() {
   Impl& m = *impl_;
-  // Quit from inside the loop: a g_main_loop_quit before the thread reaches
-  // g_main_loop_run would be lost and the join would hang.
-  GSource* quit = g_idle_source_new();
-  g_source_set_callback(
-      quit,
-      [](gpointer loop) -> gboolean {
-        g_main_loop_quit(static_cast<GMainLoop*>(loop));
-        return G_SOURCE_REMOVE;
-      },
-      m.loop, nullptr);
-  g_source_attach(quit, m.context);
-  g_source_unref(quit);
-  m.thread.join();
+  m.handler_thread.reset();
   m.UnmapBacking();
   if (m.backing_fd >= 0) ::close(m.backing_fd);
   if (m.had_shim_env) {
@@ -563,8 +535,6 @@ EmulatedV4l2::~EmulatedV4l2() {
   for (int i = 0; i < 50; ++i) (void)::close(-1);
   g_object_unref(m.testbed);
   g_object_unref(m.handler);
-  g_main_loop_unref(m.loop);
-  g_main_context_unref(m.context);
 }
 
 void EmulatedV4l2::Produce(int n) {
