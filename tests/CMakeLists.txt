@@ -27,7 +27,10 @@ if(UMOCKDEV_FOUND)
   # Preload shim: MMAP of emulated V4L2 nodes (umockdev does not intercept mmap).
   add_library(mocap_v4l2_mmap_shim SHARED testing/v4l2_mmap_shim.cc)
   target_include_directories(mocap_v4l2_mmap_shim PUBLIC testing/include)
-  target_compile_options(mocap_v4l2_mmap_shim PRIVATE ${MOCAP_WARNING_FLAGS})
+  # Never instrumented: it is preloaded into programs built without the
+  # sanitizers (v4l2-ctl), which have no sanitizer runtime to resolve against.
+  target_compile_options(mocap_v4l2_mmap_shim PRIVATE ${MOCAP_WARNING_FLAGS} -fno-sanitize=all)
+  target_link_options(mocap_v4l2_mmap_shim PRIVATE -fno-sanitize=all)
 else()
   message(STATUS "umockdev-1.0 not found: the emulated-device (umockdev) tests are skipped")
 endif()

@@ -37,14 +37,7 @@ std::string KindOf(const std::string& id) {
 }  // namespace
 
 Result<HardwareCameras> MakeHardwareCameras(const calib::Rig& rig, const HardwareOptions& options) {
-  capture::ps3eye::Mode mode;
-  if (options.ps3eye_mode == "320x240") {
-    mode.width_px = 320;
-    mode.height_px = 240;
-  } else if (options.ps3eye_mode != "640x480") {
-    return InvalidArgumentError("--ps3eye-mode: expected 640x480 or 320x240, got '" +
-                                options.ps3eye_mode + "'");
-  }
+  capture::ps3eye::Mode mode;  // the size comes from the rig (StreamConfig)
   if (options.ps3eye_format == "yuyv") {
     mode.format = capture::ps3eye::OutputFormat::kYuyv;
   } else if (options.ps3eye_format != "raw") {
@@ -101,12 +94,11 @@ Result<HardwareCameras> MakeHardwareCameras(const calib::Rig& rig, const Hardwar
   return out;
 }
 
-std::int64_t DriverDrops(const HardwareCamera& camera) {
-  if (camera.kind == "ps3eye" && camera.source != nullptr) {
-    const auto& stats = static_cast<const capture::Ps3EyeSource*>(camera.source)->stats();
-    return static_cast<std::int64_t>(stats.payloads.frames_dropped() + stats.frames_no_buffer);
-  }
-  return 0;
+std::vector<std::string> DriverWarnings(const HardwareCamera& camera) {
+  if (camera.source == nullptr) return {};
+  if (camera.kind == "ps3eye") return static_cast<const capture::Ps3EyeSource*>(camera.source)->warnings();
+  if (camera.kind == "v4l2") return static_cast<const capture::V4l2Source*>(camera.source)->warnings();
+  return {};
 }
 
 Status WriteCameraReport(const std::string& take_dir, const std::vector<CameraReportEntry>& cameras) {
@@ -122,7 +114,18 @@ Status WriteCameraReport(const std::string& take_dir, const std::vector<CameraRe
                     {"error", camera.stats.error},
                     {"frames", camera.stats.frames},
                     {"dropped", camera.dropped},
-                    {"rejected", camera.rejected}});
+                    {"rejected", camera.rejected},
+                    {"warnings", camera.warnings},
+                    {"sync",
+                     {{"frames_in_sets", camera.sync.frames_in_sets},
+                      {"sets_missed", camera.sync.sets_missed},
+                      {"late", camera.sync.late},
+                      {"held_out", camera.sync.held_out},
+                      {"displaced", camera.sync.displaced},
+                      {"out_of_order", camera.sync.out_of_order},
+                      {"repeated", camera.sync.repeated},
+                      {"realignments", camera.sync.realignments},
+                      {"clock_jumps", camera.sync.clock_jumps}}}});
   }
   const std::filesystem::path path = std::filesystem::path(take_dir) / "cameras.json";
   const std::filesystem::path temporary = path.string() + ".tmp";

@@ -18,8 +18,7 @@ namespace mocap::apps {
 struct HardwareOptions {
   std::string source = "auto";          // v4l2, ps3eye or auto (each camera by its id's kind)
   int gain = -1;                        // -1: the camera's own (PS3 Eye: 0)
-  std::string ps3eye_mode = "640x480";  // or 320x240
-  std::string ps3eye_format = "raw";    // raw Bayer or yuyv
+  std::string ps3eye_format = "raw";    // raw Bayer or yuyv (the size is the rig's)
 };
 
 struct HardwareCamera {
@@ -36,20 +35,23 @@ struct HardwareCameras {
 
 Result<HardwareCameras> MakeHardwareCameras(const calib::Rig& rig, const HardwareOptions& options);
 
-// Frames the driver itself dropped (bad or incomplete frames, no buffer),
-// for sources made here; 0 for others.
-std::int64_t DriverDrops(const HardwareCamera& camera);
+// What the camera's driver adjusted or could not set (a missing control, a
+// rate rounded to the camera's table, a clamped exposure). Call while the
+// source is alive.
+std::vector<std::string> DriverWarnings(const HardwareCamera& camera);
 
 // Writes <take>/cameras.json: per camera its id, kind, device, status
 // ("ok", "failed at start", "failed during take"), error, frames delivered,
-// frames dropped and frames rejected.
+// frames dropped and frames rejected, and the driver's warnings.
 struct CameraReportEntry {
   std::string id;
   std::string kind;
   std::string device;
   capture::CameraPipelineStats stats;
-  std::int64_t dropped = 0;   // never reached the pipeline: sequence gaps, driver, queues
+  std::int64_t dropped = 0;   // sequence gaps: lost on the bus, in the driver or in the pipeline
   std::int64_t rejected = 0;  // delivered but in no set: late, or held out by the synchroniser
+  std::vector<std::string> warnings;
+  capture::CameraSyncStats sync;  // the synchroniser's view of the camera
 };
 Status WriteCameraReport(const std::string& take_dir, const std::vector<CameraReportEntry>& cameras);
 

@@ -51,7 +51,6 @@ struct CaptureArgs {
   // Real cameras.
   double exposure_us = 0.0;
   int gain = -1;
-  std::string ps3eye_mode = "640x480";
   std::string ps3eye_format = "raw";
 };
 
@@ -133,7 +132,6 @@ int RunCapture(const CaptureArgs& args) {
     HardwareOptions hw_options;
     hw_options.source = args.source;
     hw_options.gain = args.gain;
-    hw_options.ps3eye_mode = args.ps3eye_mode;
     hw_options.ps3eye_format = args.ps3eye_format;
     auto made = MakeHardwareCameras(rig, hw_options);
     if (!made.ok()) return Fail(made.status());
@@ -243,6 +241,7 @@ int RunCapture(const CaptureArgs& args) {
           {camera.model.width_px(), camera.model.height_px(), capture::PixelFormat::kGrey8, 0});
     }
   }
+  std::vector<std::vector<std::string>> warnings;  // per camera, the driver's
   // What cameras.json says of each camera, filled in as the take goes.
   auto report = [&](const capture::PipelineStats* stats) {
     std::vector<CameraReportEntry> entries;
@@ -258,9 +257,10 @@ int RunCapture(const CaptureArgs& args) {
           const capture::CameraSyncStats& sync = stats->sync.cameras[c];
           entry.dropped += sync.dropped;
           entry.rejected = sync.late + sync.held_out + sync.displaced;
+          entry.sync = sync;
         }
       }
-      if (hardware) entry.dropped += DriverDrops(hw.cameras[c]);
+      if (c < warnings.size()) entry.warnings = warnings[c];
       entries.push_back(std::move(entry));
     }
     const Status written = WriteCameraReport(args.out, entries);
@@ -276,22 +276,12 @@ int RunCapture(const CaptureArgs& args) {
     return Fail(pipeline.status());
   }
   if (hardware) {
-    // Calibration is per image size: a camera delivering another size than
-    // the rig has would give detections in the wrong scale.
-    const capture::PipelineStats before = (*pipeline)->Stats();
+    // The sources live as long as the pipeline: read what their drivers
+    // adjusted now.
     for (std::size_t c = 0; c < rig.cameras.size(); ++c) {
-      if (before.cameras[c].failed_at_start) continue;
-      const capture::FrameFormat& got = hw.cameras[c].source->config().format;
-      const auto& model = rig.cameras[c].model;
-      if (got.width_px != model.width_px() || got.height_px != model.height_px()) {
-        (*pipeline)->Stop();
-        (void)recording.Close();
-        report(nullptr);
-        return Fail(InvalidArgumentError(fmt::format(
-            "camera {} delivers {}x{} frames but the rig has it at {}x{} (set the camera's size, "
-            "e.g. --ps3eye-mode, or make the rig for this size)",
-            rig.cameras[c].id.str(), got.width_px, got.height_px, model.width_px(),
-            model.height_px())));
+      warnings.push_back(DriverWarnings(hw.cameras[c]));
+      for (const std::string& warning : warnings.back()) {
+        std::cerr << "mocap capture: warning: " << warning << "\n";
       }
     }
   }
@@ -300,7 +290,12 @@ int RunCapture(const CaptureArgs& args) {
   std::signal(SIGTERM, OnInterrupt);
   const bool tty = isatty(STDERR_FILENO) != 0;
   const auto started = std::chrono::steady_clock::now();
-  if (Status s = (*pipeline)->Start(); !s.ok()) return Fail(s);
+  if (Status s = (*pipeline)->Start(); !s.ok()) {
+    const capture::PipelineStats failed = (*pipeline)->Stats();
+    (void)recording.Close();
+    report(&failed);
+    return Fail(s);
+  }
   {
     const capture::PipelineStats at_start = (*pipeline)->Stats();
     int failed = 0;
@@ -416,9 +411,6 @@ void AddCaptureCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--gain", args->gain,
                   "real cameras: sensor gain (V4L2: device units; PS3 Eye: 0-63); -1 leaves it")
       ->check(CLI::Range(-1, 100000));
-  cmd->add_option("--ps3eye-mode", args->ps3eye_mode, "PS3 Eye image size: 640x480 or 320x240")
-      ->check(CLI::IsMember({"640x480", "320x240"}))
-      ->capture_default_str();
   cmd->add_option("--ps3eye-format", args->ps3eye_format,
                   "PS3 Eye output: raw (Bayer, half the USB bandwidth) or yuyv")
       ->check(CLI::IsMember({"raw", "yuyv"}))
@@ -429,6 +421,12 @@ void AddCaptureCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--out", args->out, "take folder to create (must not exist or be empty)")->required();
   cmd->callback([args, exit_code, rig, default_rig] {
     const bool replay = args->source.rfind("replay:", 0) == 0;  // has its own rig.yaml
+    if (IsHardware(args->source) && (args->fast || args->drop_probability > 0.0)) {
+      std::cerr << "mocap capture: error: --fast and --drop-prob are for the simulator, not --source "
+                << args->source << "\n";
+      *exit_code = 2;
+      return;
+    }
     if (IsHardware(args->source) && rig->count() == 0) {
       std::cerr << "mocap capture: error: --source " << args->source
                 << " needs --rig RIG.yaml naming the cameras by id (`mocap cameras rig` makes "

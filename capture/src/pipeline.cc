@@ -343,7 +343,6 @@ Result<std::unique_ptr<CapturePipeline>> CapturePipeline::Create(
   MOCAP_ASSIGN_OR_RETURN(FrameSetSynchronizer synchronizer,
                          FrameSetSynchronizer::Create(impl->options.sync));
   impl->synchronizer.emplace(std::move(synchronizer));
-  int working = 0;
   for (std::size_t c = 0; c < cameras.size(); ++c) {
     FrameSource& camera = *cameras[c];
     auto prepared = [&]() -> Result<MarkerDetector> {
@@ -354,6 +353,16 @@ Result<std::unique_ptr<CapturePipeline>> CapturePipeline::Create(
       if (!options.camera_formats.empty()) config.format = options.camera_formats[c];
       config.buffer_count = options.buffers_per_camera;
       MOCAP_RETURN_IF_ERROR(camera.Configure(config));
+      if (!options.camera_formats.empty()) {
+        const FrameFormat& got = camera.config().format;
+        const FrameFormat& asked = options.camera_formats[c];
+        if (got.width_px != asked.width_px || got.height_px != asked.height_px) {
+          return InvalidArgumentError(
+              "camera " + camera.id().str() + " delivers " + std::to_string(got.width_px) + "x" +
+              std::to_string(got.height_px) + " frames, not the " + std::to_string(asked.width_px) +
+              "x" + std::to_string(asked.height_px) + " asked for (the rig's size for it)");
+        }
+      }
       auto detector = MarkerDetector::Create(camera.config().format, options.detector);
       if (!detector.ok()) return detector.status().WithContext("camera " + camera.id().str());
       if (!options.static_masks.empty()) {
@@ -367,7 +376,6 @@ Result<std::unique_ptr<CapturePipeline>> CapturePipeline::Create(
     std::optional<MarkerDetector> detector;
     if (prepared.ok()) {
       detector.emplace(std::move(prepared).value());
-      ++working;
     } else if (camera.state() != SourceState::kClosed) {
       (void)camera.Close();
     }
@@ -376,10 +384,7 @@ Result<std::unique_ptr<CapturePipeline>> CapturePipeline::Create(
     if (!prepared.ok()) lane->Fail(prepared.status());
     impl->lanes.push_back(std::move(lane));
   }
-  if (working == 0) {
-    return Status(ErrorCode::kUnavailable, "pipeline: no camera could be started; first error: " +
-                                               impl->lanes.front()->error);
-  }
+  // None working is reported by Start, with every camera's error in Stats.
   return std::unique_ptr<CapturePipeline>(new CapturePipeline(std::move(impl)));
 }
 

@@ -320,6 +320,8 @@ void Ps3EyeSource::OnTransferDone(libusb_transfer* transfer) {
 }
 
 void Ps3EyeSource::HandleTransfer(libusb_transfer* transfer) {
+  // One given up on at a stop that libusb returns after all: not ours any more.
+  if (std::find(transfers_.begin(), transfers_.end(), transfer) == transfers_.end()) return;
   switch (transfer->status) {
     case LIBUSB_TRANSFER_COMPLETED:
       consecutive_errors_ = 0;
@@ -334,6 +336,11 @@ void Ps3EyeSource::HandleTransfer(libusb_transfer* transfer) {
       // A halted endpoint: clear it and carry on (the frame in progress is
       // lost; the parser drops it).
       ++stats_.stalls;
+      if (++consecutive_errors_ >= options_.max_consecutive_transfer_errors && failure_.ok()) {
+        failure_ = IoError(Where() + ": the bulk endpoint stalled " + std::to_string(consecutive_errors_) +
+                           " times in a row (check the cable, hub and USB bandwidth)");
+        streaming_ = false;
+      }
       const int r = libusb_clear_halt(handle_, bulk_endpoint_);
       if (r == LIBUSB_ERROR_NO_DEVICE) {
         gone_ = true;
@@ -454,7 +461,13 @@ Result<Frame> Ps3EyeSource::DoNext(std::chrono::nanoseconds timeout) {
     if (remaining <= HostClock::duration::zero()) {
       return Status(ErrorCode::kTimeout, Where() + ": no frame within the timeout");
     }
+    const std::uint64_t done_before = stats_.transfers + stats_.transfer_errors + stats_.stalls;
     HandleEvents(std::min<std::chrono::nanoseconds>(remaining, std::chrono::milliseconds(10)));
+    // An event wait that came back with nothing done: a device node whose
+    // poll() is always ready (emulated ones) would otherwise spin.
+    if (stats_.transfers + stats_.transfer_errors + stats_.stalls == done_before) {
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
   }
 }
 
@@ -478,10 +491,13 @@ void Ps3EyeSource::CancelTransfers() {
 void Ps3EyeSource::FreeTransfers() {
   if (in_flight_ > 0) {
     // Still owned by libusb: freeing them would be a use after free. Leak
-    // them and their memory instead (the context is torn down at close).
+    // them and their memory instead (the context is torn down at close);
+    // later starts do not wait for them again.
     transfers_.clear();
     for (auto& memory : transfer_memory_) abandoned_memory_.push_back(std::move(memory));
     transfer_memory_.clear();
+    abandoned_transfers_ += in_flight_;
+    in_flight_ = 0;
     return;
   }
   for (libusb_transfer* transfer : transfers_) libusb_free_transfer(transfer);

@@ -178,11 +178,9 @@ Status V4l2Source::DoConfigure(StreamConfig& config) {
   std::string names;
   for (std::uint32_t f : offered) names += (names.empty() ? "" : ", ") + FourccName(f);
   const CameraFormat* best = nullptr;
-  bool offers_grey = false;  // GREY, Y16 or Y10: no conversion needed
   for (const CameraFormat& f : kCameraFormats) {
     if (!offers(f.fourcc)) continue;
     if (best == nullptr) best = &f;
-    if (!f.convert) offers_grey = true;
   }
   if (best == nullptr) {
     return UnsupportedError("camera " + id().str() + " (" + device_path_ +
@@ -192,12 +190,12 @@ Status V4l2Source::DoConfigure(StreamConfig& config) {
                             "BA81, GBRG, RGGB) and YUYV (converted to grey)");
   }
   // The format asked for if offered; else, for the camera's own format or for
-  // grey from a camera without a grey format, the best the camera offers.
+  // 8-bit grey from a camera without GREY, the best the camera offers (Y16 or
+  // Y10 as they are, else Bayer or YUYV converted to 8-bit grey).
   const CameraFormat* chosen = nullptr;
   if (offers(FourccOf(config.format.pixel_format))) {
     chosen = FindCameraFormat(FourccOf(config.format.pixel_format));
-  } else if (camera_default ||
-             (config.format.pixel_format == PixelFormat::kGrey8 && !offers_grey)) {
+  } else if (camera_default || config.format.pixel_format == PixelFormat::kGrey8) {
     chosen = best;
   } else {
     return InvalidArgumentError("camera " + id().str() + " (" + device_path_ + ") has no " +

@@ -88,7 +88,14 @@ TEST(CapturePs3EyeCli, StreamsToDetectionsAndRecordsFailedCameras) {
     }
     auto next = std::chrono::steady_clock::now();
     for (int k = 0; k < kFrames && !stop.load(); ++k) {
-      if (k == 45) bus.Unplug(2);
+      if (k == 45) {
+        // Once camera 2's 45 frames are all on the bus (in the driver's hands).
+        const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+        while (bus.state(2).frames_sent < 45 && !stop.load() && std::chrono::steady_clock::now() < deadline) {
+          std::this_thread::sleep_for(std::chrono::milliseconds(2));
+        }
+        bus.Unplug(2);
+      }
       for (int c = 0; c < kConnected; ++c) {
         if (c != 2 || k < 45) bus.Produce(c, 1);
       }
@@ -101,7 +108,7 @@ TEST(CapturePs3EyeCli, StreamsToDetectionsAndRecordsFailedCameras) {
   const testing::CommandResult result = testing::RunCommand(
       env + MOCAP_BINARY,
       "capture --rig " + testing::ShellQuote(dir / "rig.yaml") +
-          " --source ps3eye --ps3eye-mode 320x240 --fps 30 --sync hardware --duration 8 --quiet "
+          " --source ps3eye --fps 30 --sync hardware --duration 8 --quiet "
           "--set-timeout-ms 300 "
           "--out " + testing::ShellQuote(dir / "take"));
   stop.store(true);
@@ -118,12 +125,21 @@ TEST(CapturePs3EyeCli, StreamsToDetectionsAndRecordsFailedCameras) {
     EXPECT_EQ(cameras[c].at("status"), "ok") << report.dump(2);
     EXPECT_EQ(cameras[c].at("kind"), "ps3eye");
     EXPECT_EQ(cameras[c].at("device"), bus.UsbDevice(c));
-    EXPECT_GE(cameras[c].at("frames").get<int>(), kFrames - 5) << report.dump(2);
+    EXPECT_EQ(cameras[c].at("frames"), kFrames) << "the driver lost frames: " << report.dump(2);
+  }
+  // Every frame delivered is in a set or counted as rejected. (Rejections
+  // happen here only because the emulated cameras' delivery jitters with the
+  // machine's load against their exact simulated clocks.)
+  std::vector<int> in_sets;
+  for (int c = 0; c < 4; ++c) {
+    const auto& camera = cameras[static_cast<std::size_t>(c)];
+    in_sets.push_back(camera.at("sync").at("frames_in_sets").get<int>());
+    EXPECT_EQ(in_sets.back() + camera.at("rejected").get<int>(), camera.at("frames").get<int>())
+        << report.dump(2);
   }
   EXPECT_EQ(cameras[2].at("status"), "failed during take") << report.dump(2);
   EXPECT_THAT(cameras[2].at("error").get<std::string>(), HasSubstr("unplugged"));
-  EXPECT_LE(cameras[2].at("frames").get<int>(), 46);
-  EXPECT_GE(cameras[2].at("frames").get<int>(), 35);
+  EXPECT_EQ(cameras[2].at("frames"), 45) << "every frame sent before the unplug is kept";
   EXPECT_EQ(cameras[3].at("status"), "failed at start");
   EXPECT_THAT(cameras[3].at("error").get<std::string>(), HasSubstr("not connected"));
   EXPECT_EQ(cameras[3].at("frames"), 0);
@@ -160,10 +176,43 @@ TEST(CapturePs3EyeCli, StreamsToDetectionsAndRecordsFailedCameras) {
   }
   SCOPED_TRACE(::testing::Message() << "sets " << sets.value().size() << ", present " << present[0] << " "
                                     << present[1] << " " << present[2] << "\n" << odd);
-  EXPECT_GE(frames_with_all_markers[0], kFrames - 5);
-  EXPECT_GE(frames_with_all_markers[1], kFrames - 5);
-  EXPECT_GE(frames_with_all_markers[2], 35);
+  // Every frame in a set has its markers where the camera saw them.
+  for (int c = 0; c < kConnected; ++c) {
+    EXPECT_EQ(frames_with_all_markers[static_cast<std::size_t>(c)], in_sets[static_cast<std::size_t>(c)]);
+    EXPECT_GE(in_sets[static_cast<std::size_t>(c)], c == 2 ? 35 : 70);
+  }
   EXPECT_LT(worst_px, 0.1) << "centroids against the emulated markers' positions";
+}
+
+// Every camera failing at start (a rate the PS3 Eye cannot do, one not
+// plugged in): a clear error, exit 1, and cameras.json still says why.
+TEST(CapturePs3EyeCli, NoCameraStartingIsAClearErrorAndRecorded) {
+  EmulatedPs3Eyes bus;
+  (void)bus.Add({});
+  const std::filesystem::path dir = testing::ScratchDir("capture_ps3eye_cli_none");
+  calib::Rig rig;
+  for (int port : {1, 9}) {
+    rig.cameras.push_back({CameraId(Id(port)), calib::CameraModel(640, 480, {600, 600, 320, 240}, {}),
+                           RigidTransform()});
+  }
+  ASSERT_TRUE(calib::WriteRig(rig, dir / "rig.yaml").ok());
+  const std::string env = "LD_PRELOAD=libumockdev-preload.so.0 UMOCKDEV_DIR=" +
+                          testing::ShellQuote(bus.root_dir()) + " ";
+  const std::string common = "capture --rig " + testing::ShellQuote(dir / "rig.yaml") + " --source auto ";
+  testing::CommandResult result = testing::RunCommand(
+      env + MOCAP_BINARY, common + "--fps 120 --duration 1 --quiet --out " + testing::ShellQuote(dir / "take"));
+  EXPECT_EQ(result.exit_code, 1) << result.output;
+  EXPECT_THAT(result.stderr_text, HasSubstr("no camera could be started"));
+  EXPECT_THAT(result.stderr_text, HasSubstr(Id(1)));
+  const nlohmann::json report = nlohmann::json::parse(testing::ReadFileText(dir / "take" / "cameras.json"));
+  ASSERT_EQ(report.at("cameras").size(), 2u);
+  for (const auto& camera : report.at("cameras")) EXPECT_EQ(camera.at("status"), "failed at start");
+  EXPECT_THAT(report.at("cameras")[0].at("error").get<std::string>(), HasSubstr("75"));  // VGA's top rate
+  // Simulator-only options are refused with real cameras.
+  result = testing::RunCommand(env + MOCAP_BINARY,
+                               common + "--fast --out " + testing::ShellQuote(dir / "take2"));
+  EXPECT_EQ(result.exit_code, 2) << result.output;
+  EXPECT_THAT(result.stderr_text, HasSubstr("for the simulator"));
 }
 
 }  // namespace

@@ -223,6 +223,17 @@ TEST(CapturePipelineTest, ACameraFailingAtStartIsLeftOutOnlyWhenAsked) {
   EXPECT_FALSE(stats.cameras[0].failed_at_start);
   ASSERT_EQ(present_per_set.size(), 50u);
   for (int present : present_per_set) EXPECT_EQ(present, 2);
+
+  // None working: Start says so, and every camera's reason stays in Stats.
+  std::vector<std::unique_ptr<FrameSource>> absent;
+  absent.push_back(std::make_unique<AbsentCamera>(CameraId("a")));
+  absent.push_back(std::make_unique<AbsentCamera>(CameraId("b")));
+  auto none = CapturePipeline::Create(std::move(absent), options, nullptr);
+  ASSERT_TRUE(none.ok()) << none.status();
+  const Status started = (*none)->Start();
+  EXPECT_EQ(started.code(), ErrorCode::kUnavailable);
+  EXPECT_THAT(started.message(), HasSubstr("no camera could be started"));
+  EXPECT_THAT((*none)->Stats().cameras[1].error, HasSubstr("camera b not connected"));
 }
 
 TEST(CapturePipelineTest, SinkErrorsAreCountedNotFatal) {

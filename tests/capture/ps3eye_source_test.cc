@@ -245,31 +245,36 @@ struct Streaming {
     EXPECT_TRUE(source.Configure(rate).ok());
     EXPECT_TRUE(source.Start().ok());
   }
-  // Frames until the emulator has no more for now.
-  std::vector<std::int64_t> Drain() {
+  // The next `count` frames' sequence numbers (each checked bit-exact), then
+  // a check that no further frame comes.
+  std::vector<std::int64_t> Drain(int count) {
     std::vector<std::int64_t> sequences;
-    for (;;) {
-      auto frame = source.Next(300ms);
+    for (int i = 0; i < count; ++i) {
+      auto frame = source.Next(kFrameWait);
       if (!frame.ok()) {
-        EXPECT_EQ(frame.status().code(), ErrorCode::kTimeout) << frame.status();
+        ADD_FAILURE() << "frame " << i << " of " << count << ": " << frame.status();
         return sequences;
       }
       ExpectFrame(source, frame.value(), {}, frame.value().sequence, false);
       sequences.push_back(frame.value().sequence);
       source.Release(frame.value());
     }
+    auto extra = source.Next(100ms);
+    EXPECT_EQ(extra.status().code(), ErrorCode::kTimeout) << "a frame more than expected";
+    if (extra.ok()) source.Release(extra.value());
+    return sequences;
   }
 };
 
 TEST(Ps3EyeSource, TransferErrorLosesOnlyTheFrameItHit) {
   Streaming s;
   s.bus.Produce(s.cam, 1);
-  EXPECT_EQ(s.Drain(), (std::vector<std::int64_t>{0}));
+  EXPECT_EQ(s.Drain(1), (std::vector<std::int64_t>{0}));
   s.bus.FailTransfers(s.cam, 1, EPROTO);
   s.bus.Produce(s.cam, 3);
   // Frame 1 lost its first transfer's bytes: dropped, and its number is
   // skipped so the gap shows as a drop downstream.
-  EXPECT_EQ(s.Drain(), (std::vector<std::int64_t>{2, 3}));
+  EXPECT_EQ(s.Drain(2), (std::vector<std::int64_t>{2, 3}));
   EXPECT_EQ(s.source.stats().transfer_errors, 1u);
   EXPECT_EQ(s.source.stats().payloads.frames_dropped(), 1u);
 }
@@ -278,7 +283,7 @@ TEST(Ps3EyeSource, StalledEndpointIsClearedAndNothingIsLost) {
   Streaming s;
   s.bus.Stall(s.cam);
   s.bus.Produce(s.cam, 3);
-  EXPECT_EQ(s.Drain(), (std::vector<std::int64_t>{0, 1, 2}));
+  EXPECT_EQ(s.Drain(3), (std::vector<std::int64_t>{0, 1, 2}));
   EXPECT_GE(s.source.stats().stalls, 1u);
   EXPECT_GE(s.bus.state(s.cam).clear_halts, 1);
 }
@@ -287,11 +292,11 @@ TEST(Ps3EyeSource, ShortFrameAndErrFlagAreDroppedAndCounted) {
   Streaming s;
   s.bus.ShortFrame(s.cam);
   s.bus.Produce(s.cam, 2);
-  EXPECT_EQ(s.Drain(), (std::vector<std::int64_t>{1}));
+  EXPECT_EQ(s.Drain(1), (std::vector<std::int64_t>{1}));
   EXPECT_EQ(s.source.stats().payloads.dropped_short, 1u);
   s.bus.ErrorFlag(s.cam);
   s.bus.Produce(s.cam, 2);
-  EXPECT_EQ(s.Drain(), (std::vector<std::int64_t>{3}));
+  EXPECT_EQ(s.Drain(1), (std::vector<std::int64_t>{3}));
   EXPECT_EQ(s.source.stats().payloads.dropped_error, 1u);
 }
 

@@ -168,6 +168,18 @@ TEST(V4l2Source, GreyFromACameraWithoutGreyFormatsIsConverted) {
   EXPECT_NE(y16.message().find("YUYV, GRBG"), std::string::npos) << y16;
 }
 
+TEST(V4l2Source, GreyFromACameraWithOnlySixteenBitGreyTakesItAsItIs) {
+  EmulatedV4l2Config config;
+  config.formats = {V4L2_PIX_FMT_Y16};
+  EmulatedV4l2 device(config);
+  V4l2Source source("/dev/video0", CameraId("cam-a"), 0, EmulatedOptions());
+  ASSERT_TRUE(source.Open().ok());
+  ASSERT_OK(source.Configure(Config(320, 240, PixelFormat::kGrey8)));
+  EXPECT_EQ(source.camera_fourcc(), V4L2_PIX_FMT_Y16);
+  EXPECT_EQ(source.config().format.pixel_format, PixelFormat::kY16);  // no precision thrown away
+  EXPECT_EQ(source.config().format.width_px, 320);
+}
+
 TEST(V4l2Source, RefusesACameraWithoutAUsableFormat) {
   EmulatedV4l2Config config;
   config.formats = {V4L2_PIX_FMT_MJPEG, V4L2_PIX_FMT_H264};

@@ -29,11 +29,14 @@ struct PipelineOptions {
   std::chrono::milliseconds frame_timeout{50};  // one Next() wait of a capture thread
   double exposure_us = 0.0;      // every camera's exposure (0: the camera's own)
   // Per camera, the size and pixel format asked for (stride left to the
-  // camera), or empty: each camera's own.
+  // camera), or empty: each camera's own. A camera that delivers another
+  // size fails at start (the pixel format may differ: cameras pick their
+  // best grey).
   std::vector<FrameFormat> camera_formats;
   // A camera that cannot be opened, configured or started is reported in its
-  // stats (failed_at_start, error) and the session goes on with the others,
-  // as long as one works; otherwise Create/Start fail naming the camera.
+  // stats (failed_at_start, error) and the session goes on with the others;
+  // Start fails when none works. Without this, Create or Start fail naming
+  // the first camera that failed.
   bool continue_without_failed_cameras = false;
   // The sources run as fast as they can on a timeline of their own
   // (simulation or replay without pacing): sets wait for late cameras by

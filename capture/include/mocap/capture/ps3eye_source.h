@@ -117,6 +117,7 @@ class Ps3EyeSource : public FrameSource {
   std::vector<std::vector<std::uint8_t>> transfer_memory_;
   std::vector<std::vector<std::uint8_t>> abandoned_memory_;  // of transfers libusb never returned
   int in_flight_ = 0;
+  int abandoned_transfers_ = 0;  // never returned by a wedged device (freed with the context)
   bool streaming_ = false;
   bool gone_ = false;
   Status failure_;  // fatal streaming error, reported by Next
