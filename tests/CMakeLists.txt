@@ -1,7 +1,7 @@
 # Tests mirror the modules: tests/<module>/<file>_test.cc, ctest name
 # <module>.<file>. Shared helpers live in tests/testing.
 add_library(mocap_testing STATIC testing/shared_data.cc testing/random_motion.cc
-  testing/command.cc)
+  testing/command.cc testing/marker_image.cc)
 target_include_directories(mocap_testing PUBLIC testing/include)
 target_link_libraries(mocap_testing PUBLIC mocap::core GTest::gtest)
 target_compile_options(mocap_testing PRIVATE ${MOCAP_WARNING_FLAGS})

@@ -17,6 +17,7 @@
 #include "mocap/capture/recording.h"
 #include "mocap/testing/command.h"
 #include "mocap/testing/emulated_ps3eye.h"
+#include "mocap/testing/marker_image.h"
 
 namespace mocap {
 namespace {
@@ -29,26 +30,16 @@ constexpr int kWidth = 320;
 constexpr int kHeight = 240;
 constexpr int kMarkers = 3;
 
-// Where camera `camera` sees marker `i` (sub-pixel, fixed over the take).
-Eigen::Vector2d MarkerPx(int camera, int i) {
-  return {60.25 + 80.0 * i + 7.0 * camera, 70.5 + 45.0 * i + 3.0 * camera};
+// What camera `camera` sees: its own spots at sub-pixel centres, fixed over the take.
+testing::MarkerSpots Spots(int camera) {
+  testing::MarkerSpots spots;
+  for (int i = 0; i < kMarkers; ++i) spots.centres_px.emplace_back(60.25 + 80.0 * i + 7.0 * camera, 70.5 + 45.0 * i + 3.0 * camera);
+  return spots;
 }
 
-// IR frames: a dark background and Gaussian marker images.
 testing::FrameContent Markers(int camera) {
   return [camera](std::int64_t, int w, int h, std::vector<std::uint8_t>& grey) {
-    grey.assign(static_cast<std::size_t>(w) * static_cast<std::size_t>(h), 8);
-    for (int i = 0; i < kMarkers; ++i) {
-      const Eigen::Vector2d c = MarkerPx(camera, i);
-      for (int y = static_cast<int>(c.y()) - 6; y <= static_cast<int>(c.y()) + 6; ++y) {
-        for (int x = static_cast<int>(c.x()) - 6; x <= static_cast<int>(c.x()) + 6; ++x) {
-          const double r2 = (x - c.x()) * (x - c.x()) + (y - c.y()) * (y - c.y());
-          const double v = 8.0 + 230.0 * std::exp(-r2 / (2.0 * 1.6 * 1.6));
-          grey[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x)] =
-              static_cast<std::uint8_t>(std::lround(std::min(255.0, v)));
-        }
-      }
-    }
+    testing::DrawMarkerSpots(Spots(camera), w, h, grey);
   };
 }
 
@@ -158,13 +149,11 @@ TEST(CapturePs3EyeCli, StreamsToDetectionsAndRecordsFailedCameras) {
       const capture::CameraSlot& slot = set.cameras[static_cast<std::size_t>(c)];
       if (!slot.present) continue;
       ASSERT_LT(c, kConnected);
-      int matched = 0;
-      for (int i = 0; i < kMarkers; ++i) {
-        double best = 1e9;
-        for (const auto& blob : slot.detections.blobs) best = std::min(best, (blob.centroid_px - MarkerPx(c, i)).norm());
-        if (best < 0.5) ++matched;
-        worst_px = std::max(worst_px, best);
-      }
+      std::vector<Eigen::Vector2d> centroids;
+      for (const auto& blob : slot.detections.blobs) centroids.push_back(blob.centroid_px);
+      const testing::SpotMatch match = testing::MatchSpots(Spots(c), centroids, 0.5);
+      const int matched = match.matched;
+      worst_px = std::max(worst_px, match.worst_px);
       ++present[static_cast<std::size_t>(c)];
       if (matched == kMarkers && slot.detections.blobs.size() == kMarkers) {
         ++frames_with_all_markers[c];

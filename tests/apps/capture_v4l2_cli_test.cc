@@ -17,6 +17,7 @@
 #include "mocap/capture/recording.h"
 #include "mocap/testing/command.h"
 #include "mocap/testing/emulated_v4l2.h"
+#include "mocap/testing/marker_image.h"
 
 namespace mocap {
 namespace {
@@ -25,20 +26,17 @@ using ::testing::HasSubstr;
 
 constexpr int kMarkers = 4;
 
-Eigen::Vector2d MarkerPx(int i) { return {100.3 + 110.0 * i, 90.7 + 70.0 * i}; }
+testing::MarkerSpots Spots() {
+  testing::MarkerSpots spots;
+  for (int i = 0; i < kMarkers; ++i) spots.centres_px.emplace_back(100.3 + 110.0 * i, 90.7 + 70.0 * i);
+  spots.sigma_px = 1.8;
+  spots.peak_dn = 240.0;
+  spots.background_dn = 6.0;
+  return spots;
+}
 
 void Markers(std::uint32_t, int w, int h, std::vector<std::uint8_t>& grey) {
-  grey.assign(static_cast<std::size_t>(w) * static_cast<std::size_t>(h), 6);
-  for (int i = 0; i < kMarkers; ++i) {
-    const Eigen::Vector2d c = MarkerPx(i);
-    for (int y = static_cast<int>(c.y()) - 7; y <= static_cast<int>(c.y()) + 7; ++y) {
-      for (int x = static_cast<int>(c.x()) - 7; x <= static_cast<int>(c.x()) + 7; ++x) {
-        const double r2 = (x - c.x()) * (x - c.x()) + (y - c.y()) * (y - c.y());
-        grey[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x)] =
-            static_cast<std::uint8_t>(std::lround(6.0 + 240.0 * std::exp(-r2 / (2.0 * 1.8 * 1.8))));
-      }
-    }
-  }
+  testing::DrawMarkerSpots(Spots(), w, h, grey);
 }
 
 TEST(CaptureV4l2Cli, StarterRigThenCaptureToDetections) {
@@ -125,13 +123,11 @@ TEST(CaptureV4l2Cli, StarterRigThenCaptureToDetections) {
     const capture::CameraSlot& slot = set.cameras[0];
     EXPECT_FALSE(set.cameras[1].present);
     if (!slot.present) continue;
-    int matched = 0;
-    for (int i = 0; i < kMarkers; ++i) {
-      double best = 1e9;
-      for (const auto& blob : slot.detections.blobs) best = std::min(best, (blob.centroid_px - MarkerPx(i)).norm());
-      worst_px = std::max(worst_px, best);
-      if (best < 0.5) ++matched;
-    }
+    std::vector<Eigen::Vector2d> centroids;
+    for (const auto& blob : slot.detections.blobs) centroids.push_back(blob.centroid_px);
+    const testing::SpotMatch match = testing::MatchSpots(Spots(), centroids, 0.5);
+    const int matched = match.matched;
+    worst_px = std::max(worst_px, match.worst_px);
     if (matched == kMarkers && slot.detections.blobs.size() == kMarkers) ++complete;
   }
   // Every frame in a set has its markers; every frame delivered is in a set
