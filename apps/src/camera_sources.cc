@@ -115,6 +115,7 @@ Status WriteCameraReport(const std::string& take_dir, const std::vector<CameraRe
                     {"frames", camera.stats.frames},
                     {"dropped", camera.dropped},
                     {"rejected", camera.rejected},
+                    {"pipeline_drops", camera.stats.queue_drops},
                     {"warnings", camera.warnings},
                     {"sync",
                      {{"frames_in_sets", camera.sync.frames_in_sets},

@@ -42,7 +42,8 @@ std::vector<std::string> DriverWarnings(const HardwareCamera& camera);
 
 // Writes <take>/cameras.json: per camera its id, kind, device, status
 // ("ok", "failed at start", "failed during take"), error, frames delivered,
-// frames dropped and frames rejected, and the driver's warnings.
+// frames dropped and frames rejected (and of the dropped ones those the
+// pipeline dropped because detection was behind), and the driver's warnings.
 struct CameraReportEntry {
   std::string id;
   std::string kind;

@@ -15,6 +15,7 @@
 
 #include "mocap/calib/rig.h"
 #include "mocap/capture/recording.h"
+#include "mocap/testing/build_speed.h"
 #include "mocap/testing/command.h"
 #include "mocap/testing/emulated_ps3eye.h"
 #include "mocap/testing/marker_image.h"
@@ -44,6 +45,26 @@ testing::FrameContent Markers(int camera) {
 }
 
 std::string Id(int port) { return "ps3eye:path:usb-1-" + std::to_string(port); }
+
+// What cameras.json says of a camera whose sensor made `produced` frames:
+// every one came out of the driver or shows as a gap in its counter, and
+// every one delivered is in a set, rejected, or dropped by the pipeline:
+// nothing is lost uncounted. Returns the frames in sets.
+int ExpectAccounted(const nlohmann::json& camera, int produced) {
+  const int frames = camera.at("frames").get<int>();
+  const int dropped = camera.at("dropped").get<int>();
+  const int pipeline = camera.at("pipeline_drops").get<int>();
+  const int in_sets = camera.at("sync").at("frames_in_sets").get<int>();
+  const int rejected = camera.at("rejected").get<int>();
+  EXPECT_EQ(in_sets + rejected + pipeline, frames) << camera.dump(2);
+  EXPECT_LE(frames, produced) << camera.dump(2);
+  EXPECT_GE(frames + dropped - pipeline, produced - 2) << camera.dump(2);
+  // At this machine's normal speed the driver keeps up: every frame delivered.
+  if (!testing::kSanitizerBuild) {
+    EXPECT_EQ(frames, produced) << "the driver lost frames: " << camera.dump(2);
+  }
+  return in_sets;
+}
 
 TEST(CapturePs3EyeCli, StreamsToDetectionsAndRecordsFailedCameras) {
   EmulatedPs3Eyes bus;
@@ -116,21 +137,13 @@ TEST(CapturePs3EyeCli, StreamsToDetectionsAndRecordsFailedCameras) {
     EXPECT_EQ(cameras[c].at("status"), "ok") << report.dump(2);
     EXPECT_EQ(cameras[c].at("kind"), "ps3eye");
     EXPECT_EQ(cameras[c].at("device"), bus.UsbDevice(c));
-    EXPECT_EQ(cameras[c].at("frames"), kFrames) << "the driver lost frames: " << report.dump(2);
   }
-  // Every frame delivered is in a set or counted as rejected. (Rejections
-  // happen here only because the emulated cameras' delivery jitters with the
-  // machine's load against their exact simulated clocks.)
-  std::vector<int> in_sets;
-  for (int c = 0; c < 4; ++c) {
-    const auto& camera = cameras[static_cast<std::size_t>(c)];
-    in_sets.push_back(camera.at("sync").at("frames_in_sets").get<int>());
-    EXPECT_EQ(in_sets.back() + camera.at("rejected").get<int>(), camera.at("frames").get<int>())
-        << report.dump(2);
-  }
+  // (Rejections happen here only because the emulated cameras' delivery
+  // jitters with the machine's load against their exact simulated clocks.)
+  std::vector<int> in_sets = {ExpectAccounted(cameras[0], kFrames), ExpectAccounted(cameras[1], kFrames),
+                              ExpectAccounted(cameras[2], 45)};
   EXPECT_EQ(cameras[2].at("status"), "failed during take") << report.dump(2);
   EXPECT_THAT(cameras[2].at("error").get<std::string>(), HasSubstr("unplugged"));
-  EXPECT_EQ(cameras[2].at("frames"), 45) << "every frame sent before the unplug is kept";
   EXPECT_EQ(cameras[3].at("status"), "failed at start");
   EXPECT_THAT(cameras[3].at("error").get<std::string>(), HasSubstr("not connected"));
   EXPECT_EQ(cameras[3].at("frames"), 0);
@@ -167,8 +180,9 @@ TEST(CapturePs3EyeCli, StreamsToDetectionsAndRecordsFailedCameras) {
                                     << present[1] << " " << present[2] << "\n" << odd);
   // Every frame in a set has its markers where the camera saw them.
   for (int c = 0; c < kConnected; ++c) {
-    EXPECT_EQ(frames_with_all_markers[static_cast<std::size_t>(c)], in_sets[static_cast<std::size_t>(c)]);
-    EXPECT_GE(in_sets[static_cast<std::size_t>(c)], c == 2 ? 35 : 70);
+    const std::size_t i = static_cast<std::size_t>(c);
+    EXPECT_EQ(frames_with_all_markers[i], in_sets[i]);
+    EXPECT_GE(in_sets[i], testing::kSanitizerBuild ? 10 : (c == 2 ? 35 : 70));
   }
   EXPECT_LT(worst_px, 0.1) << "centroids against the emulated markers' positions";
 }

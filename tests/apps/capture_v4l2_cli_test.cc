@@ -15,6 +15,7 @@
 
 #include "mocap/calib/rig.h"
 #include "mocap/capture/recording.h"
+#include "mocap/testing/build_speed.h"
 #include "mocap/testing/command.h"
 #include "mocap/testing/emulated_v4l2.h"
 #include "mocap/testing/marker_image.h"
@@ -110,7 +111,15 @@ TEST(CaptureV4l2Cli, StarterRigThenCaptureToDetections) {
   EXPECT_EQ(cameras[0].at("device"), "/dev/video0");
   EXPECT_EQ(cameras[0].at("status"), "failed during take") << report.dump(2);
   EXPECT_THAT(cameras[0].at("error").get<std::string>(), HasSubstr("v4l2:dev:video0"));
-  EXPECT_EQ(cameras[0].at("frames"), kUnplugAt) << report.dump(2);
+  const int frames = cameras[0].at("frames").get<int>();
+  // At normal speed every frame before the unplug is delivered; a sanitizer
+  // build may drop some (counted: gaps in the camera's counter).
+  if (!testing::kSanitizerBuild) {
+    EXPECT_EQ(frames, kUnplugAt) << report.dump(2);
+  }
+  EXPECT_GE(frames + cameras[0].at("dropped").get<int>() - cameras[0].at("pipeline_drops").get<int>(),
+            kUnplugAt - 2)
+      << report.dump(2);
   EXPECT_EQ(cameras[1].at("status"), "failed at start");
 
   auto reader = capture::RecordingReader::Open(dir / "take");
@@ -135,8 +144,10 @@ TEST(CaptureV4l2Cli, StarterRigThenCaptureToDetections) {
   // machine's load against its exact simulated clock).
   const int in_sets = cameras[0].at("sync").at("frames_in_sets").get<int>();
   EXPECT_EQ(complete, in_sets);
-  EXPECT_EQ(in_sets + cameras[0].at("rejected").get<int>(), kUnplugAt) << report.dump(2);
-  EXPECT_GE(in_sets, 30);
+  EXPECT_EQ(in_sets + cameras[0].at("rejected").get<int>() + cameras[0].at("pipeline_drops").get<int>(),
+            frames)
+      << report.dump(2);
+  EXPECT_GE(in_sets, testing::kSanitizerBuild ? 10 : 30);
   EXPECT_LT(worst_px, 0.1);
 }
 
