@@ -1,7 +1,8 @@
 // Fuzzes the calibration file readers: the rig file, the wand file and the
 // L-frame file (byte 0 picks which). Whatever parses must format, and the
 // formatted text must parse back to the same values (to rounding: the reader
-// normalises quaternions and converts millimetres to metres).
+// normalises quaternions and converts millimetres to metres; prop files keep
+// lengths to the nanometre).
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -18,6 +19,12 @@ using namespace mocap::calib;
 
 void Near(double a, double b) {
   if (!(std::abs(a - b) <= 1e-12 * std::max(1.0, std::abs(a)))) std::abort();
+}
+
+// Prop files (wand, L-frame) write millimetres rounded to the nanometre, so
+// lengths read back within half a nanometre.
+void NearLength(double a_m, double b_m) {
+  if (!(std::abs(a_m - b_m) <= 0.5e-9 + 1e-12 * std::abs(a_m))) std::abort();
 }
 
 void Same(const Rig& a, const Rig& b) {
@@ -43,16 +50,18 @@ void Same(const Rig& a, const Rig& b) {
 
 void Same(const WandGeometry& a, const WandGeometry& b) {
   if (a.name != b.name || a.marker_positions_m.size() != b.marker_positions_m.size()) std::abort();
-  for (std::size_t i = 0; i < a.marker_positions_m.size(); ++i) Near(a.marker_positions_m[i], b.marker_positions_m[i]);
-  Near(a.marker_diameter_m, b.marker_diameter_m);
+  for (std::size_t i = 0; i < a.marker_positions_m.size(); ++i) {
+    NearLength(a.marker_positions_m[i], b.marker_positions_m[i]);
+  }
+  NearLength(a.marker_diameter_m, b.marker_diameter_m);
 }
 
 void Same(const LFrameGeometry& a, const LFrameGeometry& b) {
   if (a.name != b.name || a.markers_m.size() != b.markers_m.size()) std::abort();
   for (std::size_t i = 0; i < a.markers_m.size(); ++i) {
-    for (int k = 0; k < 3; ++k) Near(a.markers_m[i](k), b.markers_m[i](k));
+    for (int k = 0; k < 3; ++k) NearLength(a.markers_m[i](k), b.markers_m[i](k));
   }
-  Near(a.marker_diameter_m, b.marker_diameter_m);
+  NearLength(a.marker_diameter_m, b.marker_diameter_m);
 }
 
 template <typename Parse, typename Format>
