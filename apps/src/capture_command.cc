@@ -252,10 +252,11 @@ int RunCapture(const CaptureArgs& args) {
       entry.device = hardware ? hw.cameras[c].device : "";
       if (stats != nullptr && c < stats->cameras.size()) {
         entry.stats = stats->cameras[c];
-        entry.dropped = entry.stats.queue_drops;
         if (c < stats->sync.cameras.size()) {
           const capture::CameraSyncStats& sync = stats->sync.cameras[c];
-          entry.dropped += sync.dropped;
+          // Gaps in the counter: frames lost on the bus, in the driver, or
+          // dropped by the pipeline (queue_drops, a part of these).
+          entry.dropped = sync.dropped;
           entry.rejected = sync.late + sync.held_out + sync.displaced;
           entry.sync = sync;
         }
