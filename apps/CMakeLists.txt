@@ -1,6 +1,8 @@
 # apps: the `mocap` command line; argument parsing and wiring only.
 add_executable(mocap
   src/main.cc
+  src/cli_args.cc
+  src/cli_output.cc
   src/motion_commands.cc
   src/motion_input.cc
   src/analysis_io.cc

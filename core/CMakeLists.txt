@@ -11,6 +11,8 @@ mocap_add_library(core
     src/body_parts.cc
     src/motion_file.cc
     src/file_io.cc
+    src/safe_text.cc
+    src/json_text.cc
     src/htr.cc
     src/bvh.cc
     src/asf_amc.cc
@@ -24,5 +26,5 @@ mocap_add_library(core
     src/analysis/labels.cc
     src/analysis/motion_database.cc
     src/analysis/evaluation.cc
-  DEPS Eigen3::Eigen
+  DEPS Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE_DEPS SQLite::SQLite3)

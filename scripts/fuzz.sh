@@ -2,9 +2,13 @@
 # Runs every fuzz target in BUILD_DIR for RUNS inputs, seeded with the real
 # sample files (read in place from ../shared/data when present).
 #   scripts/fuzz.sh BUILD_DIR [RUNS]
+#   MOCAP_FUZZ_SEED=N  libFuzzer's random seed (default 1, so that a CI run
+#                      is the same run every time; 0: a fresh random seed,
+#                      as scripts/fuzz-long.sh uses)
 set -euo pipefail
 build=${1:?usage: scripts/fuzz.sh BUILD_DIR [RUNS]}
 runs=${2:-20000}
+fuzz_seed=${MOCAP_FUZZ_SEED:-1}
 data=${MOCAP_SHARED_DIR:-$(cd "$(dirname "$0")/.." && pwd)/../shared}/data
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
@@ -61,11 +65,16 @@ printf 'format: mocap-markerset\nversion: 1\nname: seed\nunits: mm\nup_axis: Z\n
 mkdir -p "$work/seed_ps3eye_payload"
 printf '\x04\x0f\x1c\x0c\x06\x01\x00\x00\x00\x00\x00\x00\x00\x00\x00ABCDEFGHIJKLMNOP\x1c\x0c\x07\x02\x00\x00\x00\x00\x00\x00\x00\x00\x00abcdefghijklmnop' \
   > "$work/seed_ps3eye_payload/two_frames"
-for target in htr bvh asf_amc label_csv detections calib_files trc c3d marker_set ps3eye_payload; do
+# JSON summaries: byte 0 picks the names' source (0 BVH, 1 TRC, 2 raw bytes).
+mkdir -p "$work/seed_json_text"
+printf '\x01PathFileType\t4\t(X/Y/Z)\tw\xe9.trc\nDataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n100\t100\t1\t1\tmm\t100\t1\t1\nFrame#\tTime\tM\xe9\n\t\tX1\tY1\tZ1\n1\t0\t1\t2\t3\n' \
+  > "$work/seed_json_text/trc"
+printf '\x02caf\xc3\xa9\x00w\xe9.c3d\x00\x1b[31m\x00\xf0\x9f\x98\x80' > "$work/seed_json_text/raw"
+for target in htr bvh asf_amc label_csv detections calib_files trc c3d marker_set ps3eye_payload json_text; do
   exe="$build/fuzz/${target}_fuzzer"
   mkdir -p "$work/corpus_$target"
-  echo "-- $target: $runs runs"
-  if ! "$exe" -runs="$runs" -max_len=65536 -timeout=20 -rss_limit_mb=2048 \
+  echo "-- $target: $runs runs, seed $fuzz_seed"
+  if ! "$exe" -seed="$fuzz_seed" -runs="$runs" -max_len=65536 -timeout=20 -rss_limit_mb=2048 \
       -print_final_stats=0 "$work/corpus_$target" "$work/seed_$target" \
       >"$work/$target.log" 2>&1; then
     tail -n 60 "$work/$target.log"

@@ -21,6 +21,7 @@ packages=(
   libyaml-cpp-dev        # rig and configuration files
   nlohmann-json3-dev     # --json output
   libspdlog-dev libfmt-dev  # logging and formatting
+  stress-ng              # scripts/test-under-load.sh: the suite beside a busy machine
 )
 
 missing=()

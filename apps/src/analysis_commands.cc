@@ -1,4 +1,6 @@
 #include "analysis_commands.h"
+#include "cli_args.h"
+#include "cli_output.h"
 
 #include <cstdio>
 #include <filesystem>
@@ -109,13 +111,13 @@ int RunDbBuild(const BuildArgs& a) {
                           {"transitions", p.transitions.size()}});
   }
   if (a.json) {
-    std::cout << j.dump(2) << "\n";
+    PrintJson(j, "mocap");
   } else {
-    std::printf("%s: %zu motions (%zu added), references: %zu\n", a.db.c_str(),
+    PrintOut("%s: %zu motions (%zu added), references: %zu\n", a.db.c_str(),
                 library->motions().size(), library->motions().size() - existing,
                 j["references"].size());
     for (const auto& p : j["parts"]) {
-      std::printf("  %-12s %5d segments %4d primitives  T=%.4g\n",
+      PrintOut("  %-12s %5d segments %4d primitives  T=%.4g\n",
                   p["part"].get<std::string>().c_str(), p["segments"].get<int>(),
                   p["primitives"].get<int>(), p["threshold"].get<double>());
     }
@@ -170,13 +172,13 @@ int RunIndex(const std::string& db, const std::string& input, const AnalysisInpu
                             {"before", SequenceJson(sequence, in.start_frame)},
                             {"after", SequenceJson(repaired, in.start_frame)}});
     } else {
-      std::printf("%-12s %4d segments, unknown %d -> %d after repair\n  before: %s\n  after:  %s\n",
+      PrintOut("%-12s %4d segments, unknown %d -> %d after repair\n  before: %s\n  after:  %s\n",
                   std::string(BodyPartName(sequence.part)).c_str(), n, unknown_before,
                   repaired.CountUnknown(), SequenceText(sequence).c_str(),
                   SequenceText(repaired).c_str());
     }
   }
-  if (json) std::cout << j.dump(2) << "\n";
+  if (json) PrintJson(j, "mocap");
   return 0;
 }
 
@@ -237,16 +239,16 @@ int RunRecognize(const std::string& db, const std::string& input, const Analysis
     for (const FrameRange& b : result->boundaries) {
       j["boundaries"].push_back({{"start_frame", b.begin + o}, {"end_frame", b.end - 1 + o}});
     }
-    std::cout << j.dump(2) << "\n";
+    PrintJson(j, "mocap");
     return 0;
   }
   const int o = in.start_frame;
   for (const RecognizedInterval& i : result->intervals) {
-    std::printf("%6d-%-6d %7.2f-%-7.2f s  %s\n", i.frames.begin + o, i.frames.end - 1 + o,
+    PrintOut("%6d-%-6d %7.2f-%-7.2f s  %s\n", i.frames.begin + o, i.frames.end - 1 + o,
                 (i.frames.begin + o) / motion->frame_rate_hz,
                 (i.frames.end + o) / motion->frame_rate_hz, i.label.c_str());
   }
-  std::printf("%zu motion boundaries (unknown symbols left in %s)\n", result->boundaries.size(),
+  PrintOut("%zu motion boundaries (unknown symbols left in %s)\n", result->boundaries.size(),
               options.parts.size() == 1 ? "the part" : ">= 2 parts");
   return 0;
 }
@@ -277,13 +279,13 @@ int RunSearch(const std::string& db, const std::string& input, const AnalysisInp
                    {"end_s", h.frames.end / m.frame_rate_hz}, {"score", h.score},
                    {"label", label}});
     } else {
-      std::printf("%2d. %-10s frames %6d-%-6d (%.2f-%.2f s) score %.3f %s\n", rank, m.name.c_str(),
+      PrintOut("%2d. %-10s frames %6d-%-6d (%.2f-%.2f s) score %.3f %s\n", rank, m.name.c_str(),
                   h.frames.begin, h.frames.end - 1, h.frames.begin / m.frame_rate_hz,
                   h.frames.end / m.frame_rate_hz, h.score, label.c_str());
     }
     ++rank;
   }
-  if (json) std::cout << nlohmann::json{{"query", input}, {"hits", j}}.dump(2) << "\n";
+  if (json) PrintJson(nlohmann::json{{"query", input}, {"hits", j}}, "mocap search");
   return 0;
 }
 
@@ -300,20 +302,20 @@ void AddAnalysisCommands(CLI::App& app, int* exit_code) {
                  "primitives, transition graphs and reference motions over all it holds");
     cmd->add_option("--db", a->db, "database file (created when absent)")->required();
     cmd->add_option("inputs", a->inputs, "motion files (.htr, .bvh, .amc with --skeleton)")
-        ->check(CLI::ExistingFile);
+        ->check(InputFile());
     AddAnalysisInputOptions(cmd, &a->input);
     cmd->add_option("--labels", a->labels,
                     "per input, in order: labels in the CMU mocap6 format (one integer per "
                     "--frames-per-label frames)")
-        ->check(CLI::ExistingFile);
+        ->check(InputFile());
     cmd->add_option("--label-names", a->label_names, "names file for --labels (line k = label k)")
-        ->check(CLI::ExistingFile);
+        ->check(InputFile());
     cmd->add_option("--frames-per-label", a->frames_per_label, "frames per label in --labels")
         ->capture_default_str()
         ->check(CLI::PositiveNumber);
     cmd->add_option("--labels-csv", a->labels_csv,
                     "per input, in order: CSV start_frame,end_frame,name (end inclusive)")
-        ->check(CLI::ExistingFile);
+        ->check(InputFile());
     cmd->add_option("--threshold", *threshold,
                     "DTW threshold for every part (default: chosen per part from the data)")
         ->check(CLI::PositiveNumber);
@@ -345,7 +347,7 @@ void AddAnalysisCommands(CLI::App& app, int* exit_code) {
     CLI::App* cmd = app.add_subcommand(
         "index", "Symbol table of a motion (per body part), before and after repair");
     cmd->add_option("--db", *db_path, "motion database")->required();
-    cmd->add_option("input", *input, "motion file")->required()->check(CLI::ExistingFile);
+    cmd->add_option("input", *input, "motion file")->required()->check(InputFile());
     AddAnalysisInputOptions(cmd, in.get());
     cmd->add_flag("--json", *json, "machine-readable output");
     cmd->callback([=] { *exit_code = RunIndex(*db_path, *input, *in, *json); });
@@ -360,7 +362,7 @@ void AddAnalysisCommands(CLI::App& app, int* exit_code) {
     CLI::App* cmd = app.add_subcommand(
         "recognize", "Label every frame of a motion with a reference motion name or unknown");
     cmd->add_option("--db", *db_path, "motion database")->required();
-    cmd->add_option("input", *input, "motion file")->required()->check(CLI::ExistingFile);
+    cmd->add_option("input", *input, "motion file")->required()->check(InputFile());
     AddAnalysisInputOptions(cmd, in.get());
     cmd->add_option("--parts", *parts, "comma-separated body parts (default: all in the database)");
     cmd->add_option("--method", *method,
@@ -378,7 +380,7 @@ void AddAnalysisCommands(CLI::App& app, int* exit_code) {
     auto json = std::make_shared<bool>(false);
     CLI::App* cmd = app.add_subcommand("search", "Find takes and time spans similar to a query clip");
     cmd->add_option("--db", *db_path, "motion database")->required();
-    cmd->add_option("query", *input, "query motion file")->required()->check(CLI::ExistingFile);
+    cmd->add_option("query", *input, "query motion file")->required()->check(InputFile());
     AddAnalysisInputOptions(cmd, in.get());
     cmd->add_option("--top", *top, "number of hits")->capture_default_str()->check(CLI::PositiveNumber);
     cmd->add_flag("--json", *json, "machine-readable output");

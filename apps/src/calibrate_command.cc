@@ -1,4 +1,6 @@
 #include "calibrate_command.h"
+#include "cli_args.h"
+#include "cli_output.h"
 
 #include <unistd.h>
 
@@ -17,6 +19,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "mocap/core/file_io.h"
 #include "mocap/calib/calibration_report.h"
 #include "mocap/calib/floor.h"
 #include "mocap/calib/geometry.h"
@@ -48,12 +51,6 @@ struct RigSolveArgs {
   std::string report;
   std::string out;
 };
-
-// Camera ids and paths are bytes from files and the command line: invalid
-// UTF-8 is replaced (U+FFFD), where nlohmann's strict default would throw.
-std::string DumpJson(const nlohmann::json& json) {
-  return json.dump(2, ' ', false, nlohmann::json::error_handler_t::replace);
-}
 
 int Fail(const std::string& command, const Status& status) {
   std::cerr << "mocap calibrate " << command << ": error: " << status.ToString() << "\n";
@@ -204,6 +201,14 @@ int RunRigSolve(const std::string& command, const RigSolveArgs& args) {
   if (args.take.empty() == args.detections.empty()) {
     return Fail(command, InvalidArgumentError("give exactly one of --take DIR and --detections CSV"));
   }
+  {
+    OutputRules rules{.extensions = {".yaml", ".yml"}};
+    for (const std::string* input : {&args.detections, &args.intrinsics, &args.wand}) {
+      if (!input->empty()) rules.inputs.emplace_back(*input);
+    }
+    if (!args.take.empty()) rules.input_folders.emplace_back(args.take);
+    if (Status s = CheckOutputPath(args.out, rules, "-o"); !s.ok()) return Fail(command, s);
+  }
   // Camera ids: the take's, or the intrinsics file's for a CSV.
   std::vector<CameraId> take_ids;
   std::optional<TakeDetections> detections;
@@ -223,6 +228,7 @@ int RunRigSolve(const std::string& command, const RigSolveArgs& args) {
     if (!loaded.ok()) return Fail(command, loaded.status());
     detections = std::move(loaded).value();
   }
+  PrintTakeWarnings(*detections, "mocap calibrate " + command);
   auto frames = ToBlobFrames(*detections, ids);
   if (!frames.ok()) return Fail(command, frames.status());
   if (!args.quiet) {
@@ -316,7 +322,7 @@ int RunRigSolve(const std::string& command, const RigSolveArgs& args) {
     json["rig"] = args.out;
     json["report"] = (report / "report.md").string();
     if (wand_mode) json["identification"] = identification;
-    std::cout << DumpJson(json) << "\n";
+    PrintJson(json, "mocap calibrate");
   } else {
     PrintSummary(*result, args.out, report);
   }
@@ -327,13 +333,13 @@ void AddRigSolveOptions(CLI::App* cmd, const std::shared_ptr<RigSolveArgs>& args
   cmd->add_option("--take", args->take,
                   "take folder: a capture recording (detections.bin), a take with detections.csv, or one with "
                   "frames (run through the marker detector)")
-      ->check(CLI::ExistingDirectory);
+      ->check(InputFolder());
   cmd->add_option("--detections", args->detections, "2-D detections CSV (mocap detect / capture export)")
-      ->check(CLI::ExistingFile);
+      ->check(InputFile());
   cmd->add_option("--intrinsics", args->intrinsics,
                   "camera models: a rig file naming the cameras, or one camera from `mocap calibrate "
                   "intrinsics` for all (default: the take's rig.yaml; its poses are not used)")
-      ->check(CLI::ExistingFile);
+      ->check(InputFile());
   cmd->add_flag("--refine-intrinsics", args->refine_intrinsics, "refine fx, fy, cx, cy of every camera");
   cmd->add_flag("--refine-distortion", args->refine_distortion, "refine k1 k2 p1 p2 k3");
   cmd->add_flag("--shared-lens", args->shared_lens, "all cameras have the same lens: one distortion for all");
@@ -363,6 +369,18 @@ struct FloorArgs {
 };
 
 int RunFloor(const FloorArgs& args) {
+  {
+    // The output may be the input rig (the floor is added to it), but not
+    // the take's files or the L-frame.
+    OutputRules rules{.extensions = {".yaml", ".yml"}};
+    for (const std::string* input : {&args.detections, &args.lframe}) {
+      if (!input->empty()) rules.inputs.emplace_back(*input);
+    }
+    std::error_code ec;
+    const bool into_rig = std::filesystem::equivalent(args.out, args.rig, ec) && !ec;
+    if (!args.take.empty() && !into_rig) rules.input_folders.emplace_back(args.take);
+    if (Status s = CheckOutputPath(args.out, rules, "-o"); !s.ok()) return Fail("floor", s);
+  }
   auto rig = calib::ReadRig(args.rig);
   if (!rig.ok()) return Fail("floor", rig.status());
   std::vector<CameraId> ids;
@@ -372,6 +390,7 @@ int RunFloor(const FloorArgs& args) {
   }
   auto detections = args.take.empty() ? LoadDetectionsCsv(args.detections, ids) : LoadTakeDetections(args.take);
   if (!detections.ok()) return Fail("floor", detections.status());
+  PrintTakeWarnings(*detections, "mocap calibrate floor");
   auto frames = ToBlobFrames(*detections, ids);
   if (!frames.ok()) return Fail("floor", frames.status());
   fs::path lframe_file = args.lframe;
@@ -403,7 +422,7 @@ int RunFloor(const FloorArgs& args) {
     json["scale"] = floor->scale;
     json["marker_error_mm"] = nlohmann::json::array();
     for (double e : floor->marker_error_m) json["marker_error_mm"].push_back(1000.0 * e);
-    std::cout << DumpJson(json) << "\n";
+    PrintJson(json, "mocap calibrate");
     return 0;
   }
   std::cout << fmt::format("L-frame '{}' found in {} frames: fit RMS {:.3f} mm", lframe->name, floor->frames_used,
@@ -471,7 +490,7 @@ int RunCompare(const CompareArgs& args) {
   json["worst_centre_error_mm"] = worst_mm;
   json["worst_angle_error_deg"] = worst_deg;
   if (args.json) {
-    std::cout << DumpJson(json) << "\n";
+    PrintJson(json, "mocap calibrate");
   } else {
     std::cout << fmt::format("worst: {:.4f} mm, {:.5f} deg (alignment: {}{})\n", worst_mm, worst_deg, args.align,
                              args.align == "similarity" ? fmt::format(", scale {:.6f}", align.scale) : "");
@@ -495,7 +514,7 @@ void AddCalibrateCommand(CLI::App& app, int* exit_code) {
               "the rig and a quality report");
   AddRigSolveOptions(wand_cmd, wand);
   wand_cmd->add_option("--wand", wand->wand, "wand file (marker positions in mm; default: the take's wand.yaml)")
-      ->check(CLI::ExistingFile);
+      ->check(InputFile());
   wand_cmd->callback([wand, exit_code] { *exit_code = RunRigSolve("wand", *wand); });
 
   auto points = std::make_shared<RigSolveArgs>();
@@ -512,12 +531,12 @@ void AddCalibrateCommand(CLI::App& app, int* exit_code) {
       "floor", "Set the world frame from an L-frame on the floor: origin at its corner, x along the long arm, "
                "z up (and the scale, for a rig calibrated without one)");
   floor_cmd->add_option("--take", floor->take, "take of the L-frame (detections.bin, detections.csv or frames)")
-      ->check(CLI::ExistingDirectory);
+      ->check(InputFolder());
   floor_cmd->add_option("--detections", floor->detections, "2-D detections CSV of the L-frame")
-      ->check(CLI::ExistingFile);
-  floor_cmd->add_option("--rig", floor->rig, "calibrated rig file")->required()->check(CLI::ExistingFile);
+      ->check(InputFile());
+  floor_cmd->add_option("--rig", floor->rig, "calibrated rig file")->required()->check(InputFile());
   floor_cmd->add_option("--lframe", floor->lframe, "L-frame file (marker centres in mm; default: the take's lframe.yaml)")
-      ->check(CLI::ExistingFile);
+      ->check(InputFile());
   floor_cmd->add_flag("--json", floor->json, "print the figures as JSON");
   floor_cmd->add_option("-o,--out", floor->out, "rig file to write (may be the input)")->required();
   floor_cmd->callback([floor, exit_code] { *exit_code = RunFloor(*floor); });
@@ -526,8 +545,8 @@ void AddCalibrateCommand(CLI::App& app, int* exit_code) {
   CLI::App* compare_cmd = calibrate->add_subcommand(
       "compare", "Camera centre and orientation differences between a rig and a reference rig (the "
                  "simulator's truth, or an earlier calibration)");
-  compare_cmd->add_option("rig", compare->rig, "rig file")->required()->check(CLI::ExistingFile);
-  compare_cmd->add_option("reference", compare->reference, "reference rig file")->required()->check(CLI::ExistingFile);
+  compare_cmd->add_option("rig", compare->rig, "rig file")->required()->check(InputFile());
+  compare_cmd->add_option("reference", compare->reference, "reference rig file")->required()->check(InputFile());
   compare_cmd->add_option("--align", compare->align,
                           "none (same world frame), rigid (best rotation + translation) or similarity (and scale)")
       ->check(CLI::IsMember({"none", "rigid", "similarity"}))

@@ -15,6 +15,8 @@
 #include <vector>
 
 #include "calibrate_command.h"
+#include "cli_output.h"
+#include "mocap/core/file_io.h"
 #include "mocap/calib/intrinsic_calibration.h"
 #include "mocap/calib/rig.h"
 
@@ -170,13 +172,13 @@ void PrintJson(const calib::IntrinsicResult& result, const IntrinsicsArgs& args)
       {"distortion", DistortionJson(result.model.distortion(), args.rational)},
       {"views", views},
   };
-  // The camera id and paths are bytes from the command line: invalid UTF-8
-  // is replaced (U+FFFD), where nlohmann's strict default would throw.
-  std::cout << json.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
+  // The camera id and paths are bytes from the command line (cli_output.h).
+  mocap::apps::PrintJson(json, "mocap calibrate intrinsics");
 }
 
 int RunCalibrateIntrinsics(const IntrinsicsArgs& args) {
   if (args.camera_id.empty()) return Fail(InvalidArgumentError("--camera-id must not be empty"));
+  if (Status s = CheckOutputPath(args.out, {.extensions = {".yaml", ".yml"}}, "-o"); !s.ok()) return Fail(s);
   auto pattern = calib::ParseCalibrationPattern(args.pattern, args.square_mm);
   if (!pattern.ok()) return Fail(pattern.status());
   std::vector<fs::path> images;

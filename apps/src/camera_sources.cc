@@ -1,10 +1,12 @@
 #include "camera_sources.h"
+#include "cli_output.h"
 
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
 
+#include "mocap/core/file_io.h"
 #include "mocap/capture/camera_discovery.h"
 #include "mocap/capture/ps3eye_source.h"
 #include "mocap/capture/v4l2_source.h"
@@ -129,18 +131,7 @@ Status WriteCameraReport(const std::string& take_dir, const std::vector<CameraRe
                       {"clock_jumps", camera.sync.clock_jumps}}}});
   }
   const std::filesystem::path path = std::filesystem::path(take_dir) / "cameras.json";
-  const std::filesystem::path temporary = path.string() + ".tmp";
-  {
-    std::ofstream out(temporary);
-    out << nlohmann::json{{"version", 1}, {"cameras", list}}.dump(2, ' ', false,
-                                                                   nlohmann::json::error_handler_t::replace)
-        << "\n";
-    if (!out.good()) return IoError("cannot write " + temporary.string());
-  }
-  std::error_code error;
-  std::filesystem::rename(temporary, path, error);
-  if (error) return IoError("cannot rename " + temporary.string() + ": " + error.message());
-  return Status::Ok();
+  return WriteFileAtomically(path, JsonFileText(nlohmann::json{{"version", 1}, {"cameras", list}}, "mocap capture"));
 }
 
 }  // namespace mocap::apps

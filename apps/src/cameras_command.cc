@@ -1,4 +1,5 @@
 #include "cameras_command.h"
+#include "cli_output.h"
 
 #include <fmt/format.h>
 
@@ -13,6 +14,7 @@
 #include <filesystem>
 #include <map>
 
+#include "mocap/core/file_io.h"
 #include "mocap/calib/rig.h"
 #include "mocap/capture/camera_discovery.h"
 #include "mocap/capture/v4l2_source.h"
@@ -45,7 +47,7 @@ int RunList(const ListArgs& args) {
                       {"bus_path", camera.bus_path},
                       {"serial", camera.serial}});
     }
-    std::cout << json.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
+    PrintJson(json, "mocap cameras");
     return 0;
   }
   if (cameras.empty()) {
@@ -95,6 +97,9 @@ int RunRig(const RigArgs& args) {
     std::cerr << "mocap cameras rig: error: " << message << "\n";
     return 1;
   };
+  if (Status s = CheckOutputPath(args.out, {.extensions = {".yaml", ".yml"}}, "--out"); !s.ok()) {
+    return fail(s.ToString());
+  }
   if (std::filesystem::exists(args.out) && !args.force) {
     return fail(args.out + " exists (a calibrated rig?); --force replaces it");
   }

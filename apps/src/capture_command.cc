@@ -1,4 +1,5 @@
 #include "capture_command.h"
+#include "cli_args.h"
 
 #include <unistd.h>
 
@@ -39,6 +40,7 @@ struct CaptureArgs {
   std::string source = "sim";
   std::string scene = "performer";
   double duration_s = 10.0;
+  std::int64_t max_sets = 0;  // 0: --duration alone ends the take
   double fps = 120.0;
   std::string sync = "hardware";
   double drop_probability = 0.0;
@@ -321,6 +323,8 @@ int RunCapture(const CaptureArgs& args) {
     const auto now = std::chrono::steady_clock::now();
     // Real cameras stream until told to stop: --duration of wall time.
     if (hardware && now - started >= std::chrono::duration<double>(args.duration_s)) break;
+    // A take of a fixed length in frames (QTM's capture period in frames).
+    if (args.max_sets > 0 && (*pipeline)->Stats().sets >= args.max_sets) break;
     if (!args.quiet && now - last_status >= std::chrono::milliseconds(tty ? 250 : 1000)) {
       last_status = now;
       const double elapsed_s = std::chrono::duration<double>(now - started).count();
@@ -336,8 +340,9 @@ int RunCapture(const CaptureArgs& args) {
   const Status closed = recording.Close();
   if (frames) {
     const Status frames_closed = frames->Close();
-    std::cerr << fmt::format("mocap capture: {} raw frames recorded, {} left out (encoder behind)\n",
-                             frames->written(), frames->skipped());
+    std::cerr << fmt::format("mocap capture: {} raw frames recorded, {} left out (encoder behind), "
+                             "{} could not be written\n",
+                             frames->written(), frames->skipped(), frames->failed());
     if (!frames_closed.ok()) std::cerr << "mocap capture: error: " << frames_closed.ToString() << "\n";
   }
   report(&stats);
@@ -369,7 +374,7 @@ void AddCaptureCommand(CLI::App& app, int* exit_code) {
       "detections.bin). Ctrl-C stops cleanly with everything flushed.");
   auto* rig = cmd->add_option("--rig", args->rig_path,
                               "rig file (YAML); a replay uses the take's rig.yaml by default")
-                  ->check(CLI::ExistingFile);
+                  ->check(InputFile());
   auto* default_rig =
       cmd->add_flag("--default-rig", args->default_rig, "the built-in six-camera rig");
   rig->excludes(default_rig);
@@ -394,6 +399,10 @@ void AddCaptureCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--duration", args->duration_s, "seconds to capture")
       ->check(CLI::Range(0.01, 86400.0))
       ->capture_default_str();
+  cmd->add_option("--sets", args->max_sets,
+                  "stop once this many frame sets are recorded (a take's length in frames; "
+                  "--duration still ends it first)")
+      ->check(CLI::PositiveNumber);
   cmd->add_option("--fps", args->fps, "frame rate, Hz")->check(CLI::Range(1.0, 1000.0))->capture_default_str();
   cmd->add_option("--sync", args->sync, "hardware (triggered) or free (free-running cameras)")
       ->check(CLI::IsMember({"hardware", "free"}))

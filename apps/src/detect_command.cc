@@ -1,4 +1,5 @@
 #include "detect_command.h"
+#include "cli_args.h"
 
 #include <algorithm>
 #include <cmath>
@@ -17,6 +18,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "mocap/core/file_io.h"
 #include "mocap/capture/recording.h"
 #include "take_detections.h"
 
@@ -71,6 +73,9 @@ Result<TruthMap> ReadTruth(const fs::path& path) {
 
 int RunDetect(const DetectArgs& args) {
   const fs::path take(args.take);
+  if (Status s = CheckOutputPath(args.out, {.extensions = {".csv"}, .input_folders = {take}}, "-o"); !s.ok()) {
+    return Fail(s);
+  }
   capture::DetectorOptions detector;
   if (args.threshold_dn > 0) {
     detector.threshold_mode = capture::ThresholdMode::kFixed;
@@ -81,6 +86,7 @@ int RunDetect(const DetectArgs& args) {
   detector.split_merged_blobs = args.split;
   auto detected = DetectTakeFrames(take, detector);
   if (!detected.ok()) return Fail(detected.status());
+  PrintTakeWarnings(*detected, "mocap detect");
   const std::vector<capture::FrameSet>& sets = detected->sets;
   const std::vector<CameraId>& ids = detected->cameras;
   if (Status s = capture::WriteDetectionsCsv(args.out, sets, ids, detected->origin); !s.ok()) return Fail(s);
@@ -140,7 +146,7 @@ void AddDetectCommand(CLI::App& app, int* exit_code) {
       "simulated take, also report the centroid error against its 2-D truth");
   cmd->add_option("take", args->take, "take folder with frames.csv and frames/")
       ->required()
-      ->check(CLI::ExistingDirectory);
+      ->check(InputFolder());
   cmd->add_option("-o,--out", args->out, "detections CSV to write")->required();
   cmd->add_option("--threshold-dn", args->threshold_dn,
                   "fixed threshold in DN (8-bit scale); default automatic (background + 6 sigma)")

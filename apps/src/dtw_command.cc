@@ -1,4 +1,5 @@
 #include "dtw_command.h"
+#include "cli_output.h"
 
 #include <cctype>
 #include <charconv>
@@ -147,10 +148,10 @@ int RunDtw(const DtwArgs& args) {
     j["dimensions"] = a->cols();
     j["band"] = args.band ? nlohmann::json(*args.band) : nlohmann::json(nullptr);
     j["normalized"] = args.normalize;
-    std::cout << j.dump(2) << "\n";
+    PrintJson(j, "mocap");
     return 0;
   }
-  std::printf("%.17g\n", *distance);
+  PrintOut("%.17g\n", *distance);
   return 0;
 }
 

@@ -4,6 +4,8 @@
 #include <CLI/CLI.hpp>
 
 #include "analysis_commands.h"
+#include "cli_args.h"
+#include "cli_output.h"
 #include "calibrate_command.h"
 #include "cameras_command.h"
 #include "capture_command.h"
@@ -37,10 +39,6 @@ int main(int argc, char** argv) {
   mocap::apps::AddCalibrateCommand(app, &exit_code);
   mocap::apps::AddReconstructCommands(app, &exit_code);
   mocap::apps::AddDemoCommand(app, &exit_code);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e);
-  }
-  return exit_code;
+  mocap::apps::InstallSafeTerminalStreams();
+  return mocap::apps::RunCommandLine(app, argc, argv, exit_code);
 }

@@ -1,4 +1,6 @@
 #include "motion_commands.h"
+#include "cli_args.h"
+#include "cli_output.h"
 
 #include <cctype>
 #include <cmath>
@@ -16,6 +18,7 @@
 #include "mocap/core/asf_amc.h"
 #include "mocap/core/body_parts.h"
 #include "mocap/core/bvh.h"
+#include "mocap/core/file_io.h"
 #include "mocap/core/htr.h"
 #include "mocap/core/kinematics.h"
 #include "mocap/core/motion_file.h"
@@ -33,11 +36,20 @@ struct InputOptions : MotionInputOptions {
 };
 
 void AddInputOptions(CLI::App* cmd, InputOptions* in, const char* what) {
-  cmd->add_option("input", in->path, what)->required()->check(CLI::ExistingFile);
+  cmd->add_option("input", in->path, what)->required()->check(InputFile());
   AddMotionInputOptions(cmd, in);
 }
 
 Result<LoadedMotion> Load(const InputOptions& in) { return LoadMotionInput(in.path, in); }
+
+// What an output of a command reading `in` must not be.
+OutputRules InputRules(const InputOptions& in, std::vector<std::string> extensions) {
+  OutputRules rules;
+  rules.extensions = std::move(extensions);
+  rules.inputs = {in.path};
+  if (!in.skeleton.empty()) rules.inputs.emplace_back(in.skeleton);
+  return rules;
+}
 
 int Fail(const Status& status) {
   std::cerr << "mocap: error: " << status.ToString() << "\n";
@@ -63,8 +75,8 @@ Result<reconstruct::LoadedMarkers> LoadMarkers(const InputOptions& in) {
   return reconstruct::ReadMarkerFile(in.path);
 }
 
-void PrintWarnings(const reconstruct::LoadedMarkers& loaded) {
-  for (const std::string& w : loaded.warnings) std::cerr << "mocap: warning: " << w << "\n";
+void PrintWarnings(const std::vector<std::string>& warnings, const char* verb) {
+  for (const std::string& w : warnings) std::cerr << "mocap " << verb << ": warning: " << w << "\n";
 }
 
 double MissingFraction(const reconstruct::MarkerTrajectories& t) {
@@ -100,24 +112,25 @@ int RunMarkerInfo(const InputOptions& in, bool json) {
       j["analog_channels"] = loaded->analog_channels;
     }
     j["warnings"] = loaded->warnings;
-    std::cout << j.dump(2) << "\n";
+    PrintJson(j, "mocap");
     return 0;
   }
-  PrintWarnings(*loaded);
-  std::printf("file:          %s\n", in.path.c_str());
+  PrintWarnings(loaded->warnings, "info");
+  PrintOut("file:          %s\n", in.path.c_str());
   if (c3d) {
-    std::printf("format:        C3D (%s, %s storage, %d analog channels not read)\n",
-                loaded->processor.c_str(), loaded->storage.c_str(), loaded->analog_channels);
+    PrintOut("format:        C3D (%s, %s storage, %d analog channels%s)\n",
+             loaded->processor.c_str(), loaded->storage.c_str(), loaded->analog_channels,
+             loaded->analog.num_channels() == loaded->analog_channels ? "" : " not read");
   } else {
-    std::printf("format:        TRC\n");
+    PrintOut("format:        TRC\n");
   }
-  std::printf("markers:       %d\n", t.num_markers());
-  std::printf("frames:        %d at %.6g Hz (%.3f s), first frame %d\n", t.num_frames,
+  PrintOut("markers:       %d\n", t.num_markers());
+  PrintOut("frames:        %d at %.6g Hz (%.3f s), first frame %d\n", t.num_frames,
               t.frame_rate_hz, duration_s, t.first_frame_number);
-  std::printf("units:         length %s (read as metres)\n", loaded->length_unit.c_str());
-  std::printf("up axis:       %s%s\n", std::string(AxisName(t.up_axis)).c_str(),
+  PrintOut("units:         length %s (read as metres)\n", loaded->length_unit.c_str());
+  PrintOut("up axis:       %s%s\n", std::string(AxisName(t.up_axis)).c_str(),
               c3d ? "" : " (TRC does not say; Y assumed)");
-  std::printf("missing:       %.1f%% of samples\n", 100.0 * MissingFraction(t));
+  PrintOut("missing:       %.1f%% of samples\n", 100.0 * MissingFraction(t));
   return 0;
 }
 
@@ -133,9 +146,10 @@ int RunMarkerConvert(const InputOptions& in, const std::string& out, const std::
     return Fail(InvalidArgumentError("output " + out + " must end in .trc or .c3d for the marker file " +
                                      in.path));
   }
+  if (Status s = CheckOutputPath(out, {.inputs = {in.path}}, "output"); !s.ok()) return Fail(s);
   auto loaded = LoadMarkers(in);
   if (!loaded.ok()) return Fail(loaded.status());
-  if (!json) PrintWarnings(*loaded);
+  if (!json) PrintWarnings(loaded->warnings, "convert");
   LengthUnit out_unit = LengthUnit::kMillimetre;
   if (units_given) {
     out_unit = *ParseLengthUnit(unit);
@@ -146,8 +160,12 @@ int RunMarkerConvert(const InputOptions& in, const std::string& out, const std::
              file_unit && (*file_unit == LengthUnit::kMetre || *file_unit == LengthUnit::kCentimetre)) {
     out_unit = *file_unit;
   }
-  const Status written = reconstruct::WriteMarkerFile(loaded->trajectories, out, out_unit);
-  if (!written.ok()) return Fail(written);
+  // What the output cannot hold of the input (analog channels into TRC, ...)
+  // is said, never dropped silently.
+  auto written = reconstruct::WriteMarkerFile(*loaded, out, out_unit);
+  if (!written.ok()) return Fail(written.status());
+  if (!json) PrintWarnings(*written, "convert");
+  loaded->warnings.insert(loaded->warnings.end(), written->begin(), written->end());
   const reconstruct::MarkerTrajectories& t = loaded->trajectories;
   std::string out_format = fs::path(out).extension().string().substr(1);
   for (char& c : out_format) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
@@ -162,10 +180,10 @@ int RunMarkerConvert(const InputOptions& in, const std::string& out, const std::
     j["frame_rate_hz"] = t.frame_rate_hz;
     j["length_unit"] = std::string(LengthUnitName(out_unit));
     j["warnings"] = loaded->warnings;
-    std::cout << j.dump(2) << "\n";
+    PrintJson(j, "mocap");
     return 0;
   }
-  std::printf("wrote %s: %d markers, %d frames at %.6g Hz, %s (%s -> %s)\n", out.c_str(),
+  PrintOut("wrote %s: %d markers, %d frames at %.6g Hz, %s (%s -> %s)\n", out.c_str(),
               t.num_markers(), t.num_frames, t.frame_rate_hz,
               std::string(LengthUnitName(out_unit)).c_str(),
               std::string(reconstruct::MarkerFileFormatName(loaded->format)).c_str(), out_format.c_str());
@@ -204,23 +222,23 @@ int RunInfo(const InputOptions& in, bool json) {
         parts ? nlohmann::json(std::string(SkeletonConventionName(parts->convention)))
               : nlohmann::json(nullptr);
     j["warnings"] = loaded->warnings;
-    std::cout << j.dump(2) << "\n";
+    PrintJson(j, "mocap");
     return 0;
   }
   PrintWarnings(*loaded);
-  std::printf("file:          %s\n", in.path.c_str());
-  std::printf("format:        %s\n", std::string(MotionFormatName(loaded->format)).c_str());
-  std::printf("segments:      %d (%d joints, %d end sites), roots: ", s.size(), joints,
+  PrintOut("file:          %s\n", in.path.c_str());
+  PrintOut("format:        %s\n", std::string(MotionFormatName(loaded->format)).c_str());
+  PrintOut("segments:      %d (%d joints, %d end sites), roots: ", s.size(), joints,
               s.size() - joints);
   for (std::size_t i = 0; i < roots.size(); ++i) {
-    std::printf("%s%s", i ? ", " : "", roots[i].c_str());
+    PrintOut("%s%s", i ? ", " : "", roots[i].c_str());
   }
-  std::printf("\nframes:        %d at %.6g Hz (%.3f s)\n", m.num_frames(), m.frame_rate_hz(),
+  PrintOut("\nframes:        %d at %.6g Hz (%.3f s)\n", m.num_frames(), m.frame_rate_hz(),
               duration_s);
-  std::printf("units:         length %s, angles %s (read as metres, radians)\n",
+  PrintOut("units:         length %s, angles %s (read as metres, radians)\n",
               loaded->length_unit.c_str(), loaded->angle_unit.c_str());
-  std::printf("up axis:       %s\n", std::string(AxisName(m.up_axis())).c_str());
-  std::printf("body parts:    %s\n",
+  PrintOut("up axis:       %s\n", std::string(AxisName(m.up_axis())).c_str());
+  PrintOut("body parts:    %s\n",
               parts ? std::string(SkeletonConventionName(parts->convention)).c_str()
                     : "no known naming convention");
   return 0;
@@ -232,9 +250,7 @@ int RunConvert(const InputOptions& in, const std::string& out, const std::string
     return Fail(InvalidArgumentError("marker files (" + out + ") are written from TRC or C3D input; " +
                                      in.path + " is a motion"));
   }
-  if (fs::path(out).extension() != ".htr") {
-    return Fail(InvalidArgumentError("output " + out + " must end in .htr"));
-  }
+  if (Status s = CheckOutputPath(out, InputRules(in, {".htr"}), "output"); !s.ok()) return Fail(s);
   auto loaded = Load(in);
   if (!loaded.ok()) return Fail(loaded.status());
   if (!json) PrintWarnings(*loaded);
@@ -253,10 +269,10 @@ int RunConvert(const InputOptions& in, const std::string& out, const std::string
     j["frames"] = loaded->motion.num_frames();
     j["frame_rate_hz"] = loaded->motion.frame_rate_hz();
     j["warnings"] = loaded->warnings;
-    std::cout << j.dump(2) << "\n";
+    PrintJson(j, "mocap");
     return 0;
   }
-  std::printf("wrote %s: %d segments, %d frames at %.6g Hz (%s)\n", out.c_str(),
+  PrintOut("wrote %s: %d segments, %d frames at %.6g Hz (%s)\n", out.c_str(),
               loaded->motion.num_segments(), loaded->motion.num_frames(),
               loaded->motion.frame_rate_hz(),
               std::string(MotionFormatName(loaded->format)).c_str());
@@ -265,40 +281,41 @@ int RunConvert(const InputOptions& in, const std::string& out, const std::string
 
 int RunPositions(const InputOptions& in, const std::string& frame_name, const std::string& out,
                  bool json) {
+  if (Status s = CheckOutputPath(out, InputRules(in, {".csv"}), "-o"); !s.ok()) return Fail(s);
   auto loaded = Load(in);
   if (!loaded.ok()) return Fail(loaded.status());
   if (!json) PrintWarnings(*loaded);
   auto trajectories = ComputeJointTrajectories(loaded->motion, *ParseTrajectoryFrame(frame_name));
   if (!trajectories.ok()) return Fail(trajectories.status());
-  const fs::path tmp = out + ".partial";
-  {
-    std::ofstream csv(tmp);
-    if (!csv) return Fail(IoError(out + ": cannot open for writing"));
-    csv << "frame,time_s";
-    for (const std::string& name : trajectories->joint_names) {
-      csv << ',' << name << "_x," << name << "_y," << name << "_z";
-    }
-    csv << '\n';
-    char buffer[32];
-    for (int f = 0; f < trajectories->num_frames(); ++f) {
-      std::snprintf(buffer, sizeof(buffer), "%.6f",
-                    SampleTime(f, trajectories->frame_rate_hz).count());
-      csv << f << ',' << buffer;
-      for (Eigen::Index c = 0; c < trajectories->positions_m.cols(); ++c) {
-        const double v = trajectories->positions_m(f, c);
-        csv << ',';
-        if (std::isfinite(v)) {  // missing samples are empty cells
-          std::snprintf(buffer, sizeof(buffer), "%.9g", v);
-          csv << buffer;
-        }
-      }
-      csv << '\n';
-    }
-    if (!csv.flush()) return Fail(IoError(out + ": write failed"));
+  // Written in pieces through a temporary file: a failure (a full disk)
+  // leaves neither a partial file nor a damaged previous one.
+  auto file = AtomicFileWriter::Open(out);
+  if (!file.ok()) return Fail(file.status());
+  std::string csv = "frame,time_s";
+  for (const std::string& name : trajectories->joint_names) {
+    csv += "," + name + "_x," + name + "_y," + name + "_z";
   }
-  std::error_code ec;
-  fs::rename(tmp, out, ec);
-  if (ec) return Fail(IoError(out + ": " + ec.message()));
+  csv += '\n';
+  char buffer[32];
+  for (int f = 0; f < trajectories->num_frames(); ++f) {
+    std::snprintf(buffer, sizeof(buffer), "%.6f", SampleTime(f, trajectories->frame_rate_hz).count());
+    csv += std::to_string(f) + ',' + buffer;
+    for (Eigen::Index c = 0; c < trajectories->positions_m.cols(); ++c) {
+      const double v = trajectories->positions_m(f, c);
+      csv += ',';
+      if (std::isfinite(v)) {  // missing samples are empty cells
+        std::snprintf(buffer, sizeof(buffer), "%.9g", v);
+        csv += buffer;
+      }
+    }
+    csv += '\n';
+    if (csv.size() >= (1u << 20)) {
+      if (Status s = file->Write(csv); !s.ok()) return Fail(s);
+      csv.clear();
+    }
+  }
+  if (Status s = file->Write(csv); !s.ok()) return Fail(s);
+  if (Status s = file->Commit(); !s.ok()) return Fail(s);
   if (json) {
     nlohmann::json j;
     j["input"] = in.path;
@@ -309,10 +326,10 @@ int RunPositions(const InputOptions& in, const std::string& frame_name, const st
     j["frame_rate_hz"] = trajectories->frame_rate_hz;
     j["unit"] = "m";
     j["warnings"] = loaded->warnings;
-    std::cout << j.dump(2) << "\n";
+    PrintJson(j, "mocap");
     return 0;
   }
-  std::printf("wrote %s: %d joints x %d frames, %s frame, metres\n", out.c_str(),
+  PrintOut("wrote %s: %d joints x %d frames, %s frame, metres\n", out.c_str(),
               trajectories->num_joints(), trajectories->num_frames(), frame_name.c_str());
   return 0;
 }

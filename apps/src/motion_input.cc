@@ -1,4 +1,5 @@
 #include "motion_input.h"
+#include "cli_args.h"
 
 #include <cctype>
 #include <filesystem>
@@ -11,7 +12,7 @@ namespace mocap::apps {
 
 void AddMotionInputOptions(CLI::App* cmd, MotionInputOptions* in) {
   cmd->add_option("--skeleton", in->skeleton, "ASF skeleton of an AMC motion")
-      ->check(CLI::ExistingFile);
+      ->check(InputFile());
   cmd->add_option("--bvh-unit", in->bvh_unit,
                   "length unit of a BVH file: m, cm, mm, in or cmu (default: "
                   "guessed from the skeleton's height)")

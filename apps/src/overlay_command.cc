@@ -1,4 +1,5 @@
 #include "overlay_command.h"
+#include "cli_args.h"
 
 #include <algorithm>
 #include <cmath>
@@ -15,6 +16,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "mocap/core/file_io.h"
 #include "mocap/core/status.h"
 
 namespace mocap::apps {
@@ -60,6 +62,9 @@ int RunOverlay(const OverlayArgs& args) {
     return 1;
   };
   const fs::path take(args.take);
+  if (Status s = CheckOutputPath(args.out, {.extensions = {".png"}, .input_folders = {take}}, "-o"); !s.ok()) {
+    return fail(s);
+  }
   const fs::path frames_path = take / "frames.csv";
   const fs::path truth_path = take / "truth_2d.csv";
   std::ifstream frames(frames_path);
@@ -213,7 +218,11 @@ int RunOverlay(const OverlayArgs& args) {
                           truth.size(), scale > 1 ? fmt::format(", x{}", scale) : ""),
               {6, picture.rows - 8}, cv::FONT_HERSHEY_SIMPLEX, 0.4, green, 1, cv::LINE_AA);
   try {
-    if (!cv::imwrite(args.out, picture)) return fail(IoError("cannot write " + args.out));
+    std::vector<std::uint8_t> png;
+    if (!cv::imencode(".png", picture, png)) return fail(IoError(args.out + ": cannot encode the PNG"));
+    const Status written = WriteFileAtomically(
+        args.out, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
+    if (!written.ok()) return fail(written);
   } catch (const cv::Exception& e) {
     return fail(IoError("cannot write " + args.out + ": " + e.what()));
   }
@@ -230,7 +239,7 @@ void AddOverlayCommand(CLI::App& app, int* exit_code) {
       "overlay", "Draw a simulated take's 2-D truth over one of its frames (PNG), for looking at");
   cmd->add_option("take", args->take, "take folder written by mocap simulate")
       ->required()
-      ->check(CLI::ExistingDirectory);
+      ->check(InputFolder());
   cmd->add_option("--camera", args->camera, "camera id")->capture_default_str();
   cmd->add_option("--sequence", args->sequence,
                   "frame sequence number (default: the frame with the most markers)");

@@ -1,7 +1,10 @@
 #include "reconstruct_command.h"
+#include "cli_args.h"
+#include "cli_output.h"
 
 #include <cmath>
 #include <filesystem>
+#include <tuple>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -13,6 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "mocap/calib/rig.h"
+#include "mocap/core/file_io.h"
 #include "mocap/core/htr.h"
 #include "mocap/reconstruct/marker_files.h"
 #include "mocap/reconstruct/marker_set.h"
@@ -40,10 +44,6 @@ struct ReconstructArgs {
   bool no_skeleton = false;
   bool json = false;
 };
-
-std::string DumpJson(const nlohmann::json& json) {
-  return json.dump(2, ' ', false, nlohmann::json::error_handler_t::replace);
-}
 
 int Fail(const std::string& command, const Status& status) {
   std::cerr << "mocap " << command << ": error: " << status.ToString() << "\n";
@@ -103,10 +103,24 @@ int RunReconstruct(const ReconstructArgs& args) {
     }
     std::cerr << "mocap reconstruct: note: using the take's own rig " << rig_path.string() << "\n";
   }
-  auto rig = calib::ReadRig(rig_path);
-  if (!rig.ok()) return Fail(cmd, rig.status());
   fs::path set_path = args.marker_set;
   if (set_path.empty()) set_path = take / "markerset.yaml";
+  // The take and the files read are never written over (a mistyped
+  // --c3d TAKE/detections.bin destroyed the only copy of a capture).
+  {
+    OutputRules rules;
+    rules.inputs = {rig_path, set_path};
+    rules.input_folders = {take};
+    for (const auto& [option, path, ext] : {std::tuple{"-o", &args.out_htr, ".htr"},
+                                            std::tuple{"--trc", &args.trc, ".trc"},
+                                            std::tuple{"--c3d", &args.c3d, ".c3d"}}) {
+      if (path->empty()) continue;
+      rules.extensions = {ext};
+      if (Status s = CheckOutputPath(*path, rules, option); !s.ok()) return Fail(cmd, s);
+    }
+  }
+  auto rig = calib::ReadRig(rig_path);
+  if (!rig.ok()) return Fail(cmd, rig.status());
   if (!fs::exists(set_path)) {
     return Fail(cmd, NotFoundError("no marker set: pass --markerset SET.yaml (" + set_path.string() +
                                    " does not exist)"));
@@ -116,6 +130,7 @@ int RunReconstruct(const ReconstructArgs& args) {
 
   auto detections = LoadTakeDetections(take);
   if (!detections.ok()) return Fail(cmd, detections.status());
+  PrintTakeWarnings(*detections, "mocap reconstruct");
   std::vector<CameraId> rig_ids;
   for (const auto& camera : rig.value().cameras) rig_ids.push_back(camera.id);
   auto frames = ToBlobFrames(detections.value(), rig_ids);
@@ -178,11 +193,12 @@ int RunReconstruct(const ReconstructArgs& args) {
     nlohmann::json j = SummaryJson(r.summary);
     j["take"] = args.take;
     j["detections"] = detections.value().source;
+    j["recording_warnings"] = detections.value().warnings;
     j["rig"] = rig_path.string();
     j["marker_set"] = set_path.string();
     j["frame_rate_hz"] = rate.value();
     j["outputs"] = {{"htr", args.out_htr}, {"trc", args.trc}, {"c3d", args.c3d}};
-    std::cout << DumpJson(j) << "\n";
+    PrintJson(j, "mocap");
   } else {
     std::cout << fmt::format("reconstructed {} ({} frame sets at {:g} Hz, {} markers in {})\n",
                              args.take, frames.value().size(), rate.value(),
@@ -264,7 +280,7 @@ int RunEvaluate(const EvaluateArgs& args) {
     j["take"] = args.take;
     j["markers"] = markers_path.string();
     j["motion"] = motion_path.string();
-    std::cout << DumpJson(j) << "\n";
+    PrintJson(j, "mocap");
     return 0;
   }
   std::cout << fmt::format(
@@ -330,12 +346,12 @@ void AddReconstructCommands(CLI::App& app, int* exit_code) {
       "reconstruction", "3-D error, reconstruction rate, labelling and joint angles of a result");
   ecmd->add_option("--take", eargs->take, "simulated take folder (markers.csv, truth_2d.csv)")
       ->required()
-      ->check(CLI::ExistingDirectory);
+      ->check(InputFolder());
   ecmd->add_option("--result", eargs->result,
                    "the reconstruction: a .c3d or .trc (with the .htr of the same name if present), "
                    "or the .htr (with its .c3d or .trc)")
       ->required()
-      ->check(CLI::ExistingFile);
+      ->check(InputFile());
   ecmd->add_option("--motion", eargs->motion, "the solved skeleton, if not beside the markers");
   ecmd->add_flag("--json", eargs->json, "machine-readable output");
   ecmd->callback([eargs, exit_code] { *exit_code = RunEvaluate(*eargs); });

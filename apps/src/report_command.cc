@@ -1,4 +1,6 @@
 #include "report_command.h"
+#include "cli_args.h"
+#include "cli_output.h"
 
 #include <cstdio>
 #include <filesystem>
@@ -13,6 +15,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "analysis_io.h"
+#include "mocap/core/file_io.h"
 #include "mocap/core/analysis/evaluation.h"
 #include "mocap/core/analysis/labels.h"
 #include "mocap/core/analysis/motion_database.h"
@@ -258,13 +261,11 @@ int RunReport(const ReportArgs& a) {
       !PlotSymbolTable(*test, *table, shown, names, symbols)) {
     return Fail(IoError(a.out_dir + ": cannot write the plots"));
   }
-  for (const auto& [name, text] : {std::pair{"report.md", md}, std::pair{"report.json", j.dump(2) + "\n"}}) {
-    std::ofstream file(fs::path(a.out_dir) / name);
-    file << text;
-    if (!file.flush()) return Fail(IoError((fs::path(a.out_dir) / name).string() + ": write failed"));
+  for (const auto& [name, text] : {std::pair{"report.md", md}, std::pair{"report.json", JsonFileText(j, "mocap report")}}) {
+    if (Status s = WriteFileAtomically(fs::path(a.out_dir) / name, text); !s.ok()) return Fail(s);
   }
   if (a.json) {
-    std::cout << j.dump(2) << "\n";
+    PrintJson(j, "mocap report");
   } else {
     std::cout << md;
   }
@@ -283,16 +284,16 @@ void AddReportCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--db", a->db, "motion database built with mocap db build")->required();
   cmd->add_option("--test", a->test, "held-out motion to index and recognise")
       ->required()
-      ->check(CLI::ExistingFile);
+      ->check(InputFile());
   AddAnalysisInputOptions(cmd, &a->input);
   cmd->add_option("--test-labels", a->test_labels, "labels of the held-out motion (mocap6 format)")
-      ->check(CLI::ExistingFile);
+      ->check(InputFile());
   cmd->add_option("--label-names", a->label_names, "names file for --test-labels")
-      ->check(CLI::ExistingFile);
+      ->check(InputFile());
   cmd->add_option("--frames-per-label", a->frames_per_label, "frames per label")
       ->capture_default_str();
   cmd->add_option("--test-labels-csv", a->test_labels_csv, "labels as start_frame,end_frame,name")
-      ->check(CLI::ExistingFile);
+      ->check(InputFile());
   cmd->add_option("-o,--output", a->out_dir, "output folder")->required();
   cmd->add_flag("--json", a->json, "print the figures as JSON");
   cmd->callback([=] { *exit_code = RunReport(*a); });

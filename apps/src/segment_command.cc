@@ -1,4 +1,6 @@
 #include "segment_command.h"
+#include "cli_args.h"
+#include "cli_output.h"
 
 #include <cmath>
 #include <cstdio>
@@ -149,20 +151,20 @@ int RunSegment(const SegmentArgs& args) {
         {"spatial_match", std::string(SpatialMatchName(options.spatial_match))},
     };
     j["warnings"] = loaded->warnings;
-    std::cout << j.dump(2) << "\n";
+    PrintJson(j, "mocap");
     return 0;
   }
   for (const std::string& w : loaded->warnings) std::cerr << "mocap: warning: " << w << "\n";
-  std::printf(
+  PrintOut(
       "%s (segment %s, %s frame): %d frames at %.6g Hz -> %d segments (%d velocity candidates, "
       "%d after variance check; %s options)\n",
       args.part.c_str(), segment_name.c_str(), args.frame.c_str(),
       static_cast<int>(positions_m.rows()), trajectories->frame_rate_hz, num_segments,
       result->num_velocity_candidates, result->num_after_variance_check,
       args.literal ? "literal" : "default");
-  std::printf("breakpoints:");
-  for (int b : result->breakpoints) std::printf(" %d", b);
-  std::printf("\n");
+  PrintOut("breakpoints:");
+  for (int b : result->breakpoints) PrintOut(" %d", b);
+  PrintOut("\n");
   return 0;
 }
 
@@ -176,7 +178,7 @@ void AddSegmentCommand(CLI::App& app, int* exit_code) {
       "Fig. 2-4) and print the breakpoints (frame indices; first and last frame included)");
   cmd->add_option("input", args->path, "motion file (.htr, .bvh, .amc with --skeleton)")
       ->required()
-      ->check(CLI::ExistingFile);
+      ->check(InputFile());
   AddMotionInputOptions(cmd, &args->input);
   cmd->add_option("--part", args->part,
                   "body part (" + PartNames() + ") or a segment name of the skeleton")

@@ -1,4 +1,5 @@
 #include "simulate_command.h"
+#include "cli_args.h"
 
 #include <chrono>
 #include <cmath>
@@ -322,7 +323,7 @@ void AddSimulateCommand(CLI::App& app, int* exit_code) {
       "motion.htr and labels.csv. Deterministic for a given --seed. See "
       "README.md#simulated-takes.");
   auto* rig = cmd->add_option("--rig", args->rig_path, "rig file (YAML, as calibration writes it)")
-                  ->check(CLI::ExistingFile);
+                  ->check(InputFile());
   auto* default_rig =
       cmd->add_flag("--default-rig", args->default_rig,
                     "use the built-in rig: cameras on a 4.5 m circle, 2.8 m high, around a "
@@ -341,7 +342,7 @@ void AddSimulateCommand(CLI::App& app, int* exit_code) {
   auto* motion = cmd->add_option("--motion", args->motion_path,
                                  "performer: drive it with this motion (.htr, .bvh, .amc with "
                                  "--skeleton); it is stood upright and centred in the volume")
-                     ->check(CLI::ExistingFile);
+                     ->check(InputFile());
   AddMotionInputOptions(cmd, &args->motion_input);
   auto* routine = cmd->add_option("--routine", args->routine,
                                   "performer: built-in routine (default: calisthenics, with "

@@ -3,10 +3,12 @@
 #include <algorithm>
 #include <chrono>
 #include <fstream>
+#include <iostream>
 #include <map>
 #include <memory>
 #include <thread>
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "mocap/calib/rig.h"
@@ -90,6 +92,17 @@ Result<TakeDetections> DetectTakeFrames(const fs::path& take, const capture::Det
     if (!stats.cameras[c].error.empty()) {
       return IoError("camera " + out.cameras[c].str() + ": " + stats.cameras[c].error);
     }
+    // Frames the recording lacks (left out by the encoder, or lost) and
+    // frames the detector could not read are the take's damage: counted.
+    const std::int64_t missing = c < stats.sync.cameras.size() ? stats.sync.cameras[c].dropped : 0;
+    if (missing > 0) {
+      out.warnings.push_back(fmt::format("{}: camera {}: {} frames missing from the recording (gaps in its "
+                                         "sequence numbers)", take.string(), out.cameras[c].str(), missing));
+    }
+    if (stats.cameras[c].detect_errors > 0) {
+      out.warnings.push_back(fmt::format("{}: camera {}: {} frames could not be detected",
+                                         take.string(), out.cameras[c].str(), stats.cameras[c].detect_errors));
+    }
   }
   return out;
 }
@@ -106,6 +119,12 @@ Result<TakeDetections> LoadDetectionsCsv(const fs::path& csv, std::span<const Ca
   return out;
 }
 
+void PrintTakeWarnings(const TakeDetections& detections, const std::string& command) {
+  for (const std::string& warning : detections.warnings) {
+    std::cerr << command << ": warning: " << warning << "\n";
+  }
+}
+
 Result<TakeDetections> LoadTakeDetections(const fs::path& take, const capture::DetectorOptions& detector) {
   if (fs::exists(take / "detections.bin")) {
     auto reader = capture::RecordingReader::Open(take);
@@ -118,6 +137,21 @@ Result<TakeDetections> LoadTakeDetections(const fs::path& take, const capture::D
     auto sets = (*reader)->ReadAll();
     if (!sets.ok()) return sets.status();
     out.sets = std::move(sets).value();
+    int corrupt = 0, truncated = 0;
+    for (const capture::ReadWarning& warning : (*reader)->warnings()) {
+      (warning.kind == capture::ReadWarning::Kind::kTruncatedTail ? truncated : corrupt)++;
+      out.warnings.push_back(warning.message);
+    }
+    if (!(*reader)->complete()) {
+      out.warnings.push_back(take.string() +
+                             ": the take was never closed (the capture was killed or crashed): "
+                             "its last frame sets may be missing");
+    }
+    if (corrupt + truncated > 0) {
+      out.warnings.push_back(fmt::format("{}: {} damaged chunk(s) skipped, {} cut at the end of the file; "
+                                         "{} frame sets read",
+                                         out.source, corrupt, truncated, out.sets.size()));
+    }
     return out;
   }
   if (fs::exists(take / "detections.csv")) {

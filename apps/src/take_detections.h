@@ -23,7 +23,14 @@ struct TakeDetections {
   HostTime origin;                        // host times are relative to this
   std::string source;                     // what was read, for messages
   double frame_rate_hz = 0.0;             // nominal set rate of the take
+  // Damage the reader found and read past (corrupt or cut chunks, a take
+  // that was never closed), one sentence each, counts last: every command
+  // that reads a take shows them.
+  std::vector<std::string> warnings;
 };
+
+// Prints `detections.warnings` to stderr as "<command>: warning: ...".
+void PrintTakeWarnings(const TakeDetections& detections, const std::string& command);
 
 // Camera order of a take folder: its rig.yaml's where there is one (only
 // cameras with frames), else as the frames list them.

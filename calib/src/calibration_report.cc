@@ -15,6 +15,7 @@
 #include <fmt/printf.h>
 
 #include "mocap/core/file_io.h"
+#include "mocap/core/json_text.h"
 
 namespace mocap::calib {
 namespace {
@@ -377,12 +378,8 @@ Status WriteCalibrationReport(const RigCalibrationResult& result,
     images.push_back(name);
   }
   MOCAP_RETURN_IF_ERROR(
-      // Camera ids are bytes from a rig file: invalid UTF-8 is replaced (U+FFFD),
-      // where the strict default would throw.
-      WriteFileAtomically(dir / "report.json",
-                          CalibrationReportJson(result).dump(
-                              2, ' ', false, nlohmann::json::error_handler_t::replace) +
-                              "\n")
+      // Camera ids are bytes from a rig file: made valid UTF-8 (DumpJson).
+      WriteFileAtomically(dir / "report.json", DumpJson(CalibrationReportJson(result)).text)
           .WithContext("calibration report"));
   return WriteFileAtomically(dir / "report.md", CalibrationReportMarkdown(result, images))
       .WithContext("calibration report");

@@ -3,6 +3,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "mocap/core/file_io.h"
+#include "mocap/core/safe_text.h"
 
 #include <cmath>
 #include <fstream>
@@ -177,6 +178,14 @@ Status ValidateRig(const Rig& rig) {
   std::set<std::string> ids;
   for (const RigCamera& c : rig.cameras) {
     if (c.id.empty()) return InvalidArgumentError("a camera has an empty id");
+    // Ids are bus paths and serials: no control characters, which YAML
+    // writes as escapes that do not read back as the same bytes next to
+    // bytes that are not UTF-8, and which terminals act on. (Latin-1 ids
+    // stay allowed: they round-trip.)
+    if (EscapeControlBytes(c.id.str()) != c.id.str()) {
+      return InvalidArgumentError("camera id '" + EscapeControlBytes(c.id.str()) +
+                                  "' holds control characters");
+    }
     if (!ids.insert(c.id.str()).second) {
       return InvalidArgumentError("camera id '" + c.id.str() + "' appears twice");
     }
@@ -191,11 +200,8 @@ Result<Rig> ParseRig(std::string_view text, std::string_view file_name) {
 }
 
 Result<Rig> ReadRig(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return NotFoundError(path.string() + ": cannot open rig file");
-  std::ostringstream text;
-  text << in.rdbuf();
-  return ParseRig(text.str(), path.string());
+  MOCAP_ASSIGN_OR_RETURN(const std::string text, ReadInputFile(path, "rig file"));
+  return ParseRig(text, path.string());
 }
 
 Result<std::string> FormatRig(const Rig& rig) {

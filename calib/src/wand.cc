@@ -320,12 +320,7 @@ class PropReader {
 };
 
 Result<std::string> ReadText(const std::filesystem::path& path, std::string_view kind) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return NotFoundError(path.string() + ": cannot open " + std::string(kind) + " file");
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) return IoError(path.string() + ": cannot read " + std::string(kind) + " file");
-  return text.str();
+  return ReadInputFile(path, std::string(kind) + " file");
 }
 
 std::string QuotedName(const std::string& name) {

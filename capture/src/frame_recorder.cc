@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "mocap/capture/frame_files.h"
+#include "mocap/core/file_io.h"
 
 namespace mocap::capture {
 namespace {
@@ -97,10 +98,9 @@ void FrameRecorder::EncodeLoop() {
       status = encoded.status().WithContext(relative);
     }
     if (status.ok()) {
-      std::ofstream out(take_dir_ / relative, std::ios::binary);
-      out.write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
-      out.close();
-      if (!out) status = IoError("cannot write " + (take_dir_ / relative).string());
+      // Atomically: a full disk leaves no truncated PNG behind.
+      status = WriteFileAtomically(take_dir_ / relative,
+                                   std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
     }
     const double sensor_s =
         std::chrono::duration<double>(frame.exposure_start.time_since_epoch()).count();
@@ -112,7 +112,7 @@ void FrameRecorder::EncodeLoop() {
       index_ << camera_ids_[static_cast<std::size_t>(frame.camera)].str() << row << relative << "\n";
       ++written_;
     } else {
-      ++skipped_;
+      ++failed_;
       if (error_.ok()) error_ = status;
     }
     free_.push_back(std::move(job));
@@ -140,6 +140,11 @@ Status FrameRecorder::Close() {
 std::int64_t FrameRecorder::written() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return written_;
+}
+
+std::int64_t FrameRecorder::failed() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return failed_;
 }
 
 std::int64_t FrameRecorder::skipped() const {

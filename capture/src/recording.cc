@@ -281,6 +281,10 @@ __extension__ using Int128 = __int128;
 // The file's bytes, but no more than max_bytes + 1 of them: a caller that
 // gets more than max_bytes knows the file is too large without reading it all.
 Result<std::string> ReadFileLimited(const fs::path& path, std::int64_t max_bytes) {
+  // A FIFO or device would block or stream forever: regular files only.
+  if (Status regular = CheckInputFile(path); !regular.ok() && regular.code() != ErrorCode::kNotFound) {
+    return regular;
+  }
   std::FILE* file = std::fopen(path.c_str(), "rb");
   if (file == nullptr) {
     const int err = errno;
@@ -798,6 +802,10 @@ DetectionsReader::~DetectionsReader() {
 
 Result<std::unique_ptr<DetectionsReader>> DetectionsReader::Open(const fs::path& path,
                                                                  int camera_count, HostTime start) {
+  // A FIFO or device would block or stream forever: regular files only.
+  if (Status regular = CheckInputFile(path); !regular.ok() && regular.code() != ErrorCode::kNotFound) {
+    return regular;
+  }
   std::FILE* file = std::fopen(path.c_str(), "rb");
   if (file == nullptr) {
     const int err = errno;

@@ -49,7 +49,7 @@
 // - Leaf bones get an end-site segment "<bone>_end" (end_site = true) with
 //   parent_from_end = T(C_b^-1 * dir_b * len_b), so head top, finger and toe
 //   tips are in the model.
-// - A bone absent from an AMC frame is at its base pose (zero dof values; for
+// - A bone that no AMC frame lists is at its base pose (zero dof values; for
 //   the root, the ASF position). `l` (length) dofs are read and ignored, with
 //   a warning. `limits` are read and ignored.
 //
@@ -57,10 +57,25 @@
 // - AMC files carry no frame rate; 120 Hz (CMU's rate) is assumed, with a
 //   warning. Frames are taken in row order; frame numbers must increase
 //   (a gap is warned about, a repeat or step back is an error).
+// - Every frame of a CMU or HDM05 AMC lists every bone that has dofs. A frame
+//   that lacks a bone other frames list (a file cut mid-frame, an edited or
+//   damaged file) is reported, never silently filled: one warning names the
+//   first such frame, its line and missing bones, and counts the others; a
+//   cut last frame gets a warning of its own. The missing bone holds its
+//   value from the frame before (before its first listing: its first listed
+//   value), as players and DCC tools hold the nearest key; the base pose would
+//   make the body jump to a T-pose for one frame, and marking the sample
+//   absent would drop the bone's whole subtree from the frame. A last frame
+//   with no bone lines at all (the file ends after its frame number) is left
+//   out with a warning; an AMC whose frames have no bone lines at all is an
+//   error, as nothing in it is motion.
+// - A last bone line that runs to the end of the file without a newline may
+//   have lost digits ("-16.7771" cut to "-16.77" still parses): a warning.
 //
 // Input is bytes, not UTF-8 (HDM05 comments are Latin-1); LineReader accepts
 // CRLF. Nothing is sized from counts in the file: storage grows with the
-// data actually read, under a cap on frames x segments.
+// data actually read, and the motion (frames x segments) is capped in
+// proportion to the size of the two files (kMinBytesPerSample).
 
 #include "mocap/core/asf_amc.h"
 
@@ -99,10 +114,22 @@ using Fields = std::vector<std::string_view>;
 constexpr double kMetresPerInch = 0.0254;
 // CMU records at 120 Hz and AMC files do not say their rate.
 constexpr double kAssumedFrameRateHz = 120.0;
-// Frames x segments cap: a short AMC that lists only frame numbers against
-// a large ASF would otherwise allocate a dense motion far larger than the
-// input. 2^26 samples is ~70 times the largest CMU trial.
+// Frames x segments caps. A Motion stores every segment in every frame (one
+// RigidTransform, 64 bytes, per sample) and the reader one row of all dof
+// values per frame, so a short AMC that lists only frame numbers against a
+// large ASF would otherwise allocate a dense motion far larger than the
+// input (1.3 MB of frame numbers under CMU's 38 segments: 600 MB). CMU AMCs
+// spend about 21 bytes of text per sample (13_29.amc), an AMC of all-zero
+// values about 8, so a motion may hold one sample per kMinBytesPerSample
+// bytes of ASF and AMC, plus kFreeSamples so that short AMCs of large
+// skeletons still read: the motion stays within about 32 times the input
+// (plus 4 MB). The BVH reader applies the same rule. 2^26 samples, ~70 times
+// the largest CMU trial, is an absolute cap on top.
 constexpr std::int64_t kMaxSamples = std::int64_t{1} << 26;
+constexpr std::int64_t kMinBytesPerSample = 2;
+constexpr std::int64_t kFreeSamples = std::int64_t{1} << 16;
+// Missing bones named in a warning before "and N more".
+constexpr std::size_t kNamedMissingBones = 3;
 constexpr char kRootName[] = "root";
 
 enum class Dof { kRx, kRy, kRz, kTx, kTy, kTz, kLength };
@@ -788,13 +815,151 @@ struct AmcData {
   bool degrees = true;
 };
 
-Result<AmcData> ParseAmc(const AsfModel& model, int num_segments, std::string_view text,
-                         std::string_view name, std::vector<std::string>* warnings) {
+// Where a frame stands in the AMC, for warnings about it.
+struct AmcFrame {
+  long long number = 0;  // as written
+  int line = 0;          // of its frame number
+  int bones_listed = 0;  // lines of bones with dofs
+};
+
+// "a, b, c and 4 more" for the bones (node ids) in `ids`.
+std::string NameBones(const AsfModel& model, const std::vector<int>& ids) {
+  std::string out;
+  for (std::size_t i = 0; i < ids.size() && i < kNamedMissingBones; ++i) {
+    if (i > 0) out += ", ";
+    out += Quote(model.nodes[static_cast<std::size_t>(ids[i])].name);
+  }
+  if (ids.size() > kNamedMissingBones) {
+    out += " and " + std::to_string(ids.size() - kNamedMissingBones) + " more";
+  }
+  return out;
+}
+
+// Checks and completes the frames ParseAmc read: reports frames that lack
+// bones other frames list, drops a last frame the file ends in before any
+// bone line, and gives each missing bone the value it had in the frame
+// before (or, before its first listing, its first listed value); see the
+// conventions at the top. `listed` holds, per frame and node, whether the
+// frame listed the node.
+Status CompleteAmcFrames(const AsfModel& model, const LineReader& reader,
+                         std::vector<AmcFrame>& frames, std::vector<unsigned char>& listed,
+                         AmcData& amc, std::vector<std::string>* warnings) {
+  const std::size_t num_nodes = model.nodes.size();
+  const std::size_t row = static_cast<std::size_t>(model.num_values);
+  auto is_listed = [&](std::size_t frame, std::size_t node) {
+    return listed[frame * num_nodes + node] != 0;
+  };
+  auto at = [&](const AmcFrame& frame) {
+    return reader.file_name() + ":" + std::to_string(frame.line) + ": ";
+  };
+  if (frames.empty()) return Status::Ok();
+  // Bones with dofs that some frame lists: what every frame should list.
+  std::vector<int> expected;
+  std::vector<int> first_frame(num_nodes, -1);
+  for (std::size_t n = 0; n < num_nodes; ++n) {
+    if (model.nodes[n].dofs.empty()) continue;
+    for (std::size_t f = 0; f < frames.size(); ++f) {
+      if (is_listed(f, n)) {
+        first_frame[n] = static_cast<int>(f);
+        expected.push_back(static_cast<int>(n));
+        break;
+      }
+    }
+  }
+  const bool has_dofs = model.num_values > 0;
+  if (has_dofs && expected.empty()) {
+    return reader.ErrorAt(frames.front().line,
+                          std::to_string(frames.size()) +
+                              (frames.size() == 1 ? " frame number" : " frame numbers") +
+                              " but no bone lines (expected bone values after each frame "
+                              "number); nothing in the AMC is motion");
+  }
+  auto missing_in = [&](std::size_t f) {
+    std::vector<int> missing;
+    for (int n : expected) {
+      if (!is_listed(f, static_cast<std::size_t>(n))) missing.push_back(n);
+    }
+    return missing;
+  };
+  const int num_expected = static_cast<int>(expected.size());
+  bool last_reported = false;  // the cut last frame has its own warning
+  if (frames.size() > 1 && frames.back().bones_listed == 0 && has_dofs) {
+    const AmcFrame& last = frames.back();
+    warnings->push_back(at(last) + "the file ends after frame number " +
+                        std::to_string(last.number) +
+                        " with no bone lines (the file may be cut); that frame is left out");
+    frames.pop_back();
+    amc.num_frames = static_cast<int>(frames.size());
+    amc.values.resize(frames.size() * row);
+    listed.resize(frames.size() * num_nodes);
+  } else if (frames.size() > 1 && frames.back().bones_listed < num_expected) {
+    const AmcFrame& last = frames.back();
+    const std::vector<int> missing = missing_in(frames.size() - 1);
+    warnings->push_back(
+        at(last) + "the file ends inside frame " + std::to_string(last.number) +
+        " (the file may be cut): it lists " + std::to_string(last.bones_listed) + " of the " +
+        std::to_string(num_expected) + " bones that other frames list; " +
+        std::to_string(missing.size()) + " missing (" + NameBones(model, missing) +
+        ") keep their values from frame " + std::to_string(frames[frames.size() - 2].number));
+    last_reported = true;
+  }
+  // The other frames that lack bones: one warning for all of them.
+  const std::size_t last_checked = frames.size() - (last_reported ? 1 : 0);
+  std::size_t lacking = 0;
+  std::size_t empty = 0;
+  std::size_t first_lacking = 0;
+  for (std::size_t f = 0; f < last_checked; ++f) {
+    if (frames[f].bones_listed >= num_expected) continue;
+    if (lacking == 0) first_lacking = f;
+    ++lacking;
+    if (frames[f].bones_listed == 0) ++empty;
+  }
+  if (lacking > 0) {
+    const AmcFrame& first = frames[first_lacking];
+    const std::vector<int> missing = missing_in(first_lacking);
+    std::string message = at(first) + "frame " + std::to_string(first.number) + " lacks " +
+                          std::to_string(missing.size()) + " of the " +
+                          std::to_string(num_expected) + " bones that other frames list (" +
+                          NameBones(model, missing) + ")";
+    if (lacking > 1) {
+      message += "; " + std::to_string(lacking) + " frames lack bones";
+    }
+    if (empty > 0) {
+      message += (lacking > 1 ? ", " : "; ") + std::to_string(empty) +
+                 (empty == 1 ? " frame has" : " frames have") + " no bone lines at all";
+    }
+    message +=
+        "; a missing bone keeps its value from the frame before (before its first listing, "
+        "its first listed value)";
+    warnings->push_back(std::move(message));
+  }
+  // Fill: forward from the frame before, and backward before a first listing.
+  for (int n : expected) {
+    const Node& node = model.nodes[static_cast<std::size_t>(n)];
+    const std::size_t offset = static_cast<std::size_t>(node.value_offset);
+    const std::size_t first = static_cast<std::size_t>(first_frame[static_cast<std::size_t>(n)]);
+    for (std::size_t f = 0; f < frames.size(); ++f) {
+      if (is_listed(f, static_cast<std::size_t>(n))) continue;
+      const std::size_t from = f < first ? first : f - 1;
+      std::copy_n(amc.values.begin() + static_cast<std::ptrdiff_t>(from * row + offset),
+                  node.dofs.size(),
+                  amc.values.begin() + static_cast<std::ptrdiff_t>(f * row + offset));
+    }
+  }
+  return Status::Ok();
+}
+
+// `input_bytes`: the sizes of the ASF and the AMC together, which bound the
+// motion (kMinBytesPerSample).
+Result<AmcData> ParseAmc(const AsfModel& model, int num_segments, std::size_t input_bytes,
+                         std::string_view text, std::string_view name,
+                         std::vector<std::string>* warnings) {
   LineReader reader(text, std::string(name));
   AmcData amc;
   amc.degrees = model.asf_degrees;
-  // One frame's row before its lines are read: bones a frame omits stay at
-  // their base pose.
+  // One frame's row before its lines are read; CompleteAmcFrames replaces
+  // the values of bones a frame omits but other frames list, so what stays
+  // is the base pose of bones no frame lists.
   std::vector<double> defaults(static_cast<std::size_t>(model.num_values), 0.0);
   for (const Node& node : model.nodes) {
     const std::vector<double> d = DefaultValues(model, node);
@@ -802,13 +967,21 @@ Result<AmcData> ParseAmc(const AsfModel& model, int num_segments, std::string_vi
       defaults[static_cast<std::size_t>(node.value_offset) + i] = d[i];
     }
   }
-  // Frame in which each node was last listed, to catch a bone given twice.
-  std::vector<int> listed_in(model.nodes.size(), -1);
+  const std::size_t num_nodes = model.nodes.size();
+  std::vector<AmcFrame> frames;
+  // Per frame and node: listed in that frame (frames x nodes bytes, within
+  // the sample cap); also catches a bone given twice.
+  std::vector<unsigned char> listed;
   bool in_frames = false;
   long long last_frame_number = 0;
   bool warned_gap = false;
-  std::vector<bool> warned_length(model.nodes.size(), false);
+  std::vector<bool> warned_length(num_nodes, false);
   const std::int64_t segments = std::max(1, num_segments);
+  const std::int64_t most_samples = std::min(
+      kMaxSamples, kFreeSamples + static_cast<std::int64_t>(input_bytes) / kMinBytesPerSample);
+  // The last value of the last bone line, to see whether the file ends in it.
+  std::string_view last_value;
+  int last_value_line = 0;
 
   std::string_view raw;
   while (reader.Next(&raw)) {
@@ -848,14 +1021,24 @@ Result<AmcData> ParseAmc(const AsfModel& model, int num_segments, std::string_vi
                               "; frames are read in row order");
         }
       }
-      if ((static_cast<std::int64_t>(amc.num_frames) + 1) * segments > kMaxSamples) {
-        return reader.Error("too many frames for " + std::to_string(segments) +
-                            " segments (limit " + std::to_string(kMaxSamples) + " samples)");
+      if ((static_cast<std::int64_t>(amc.num_frames) + 1) * segments > most_samples) {
+        std::size_t empty = 0;
+        for (const AmcFrame& frame : frames) empty += frame.bones_listed == 0 ? 1 : 0;
+        return reader.Error(
+            "too many frames for " + std::to_string(segments) + " segments: frame " +
+            std::to_string(amc.num_frames + 1) + " would make more motion than these " +
+            std::to_string(input_bytes) + " bytes of ASF and AMC can describe (at most " +
+            std::to_string(most_samples) + " frames x segments: one per " +
+            std::to_string(kMinBytesPerSample) + " bytes of input plus " +
+            std::to_string(kFreeSamples) + ", and never more than " + std::to_string(kMaxSamples) +
+            "); " + std::to_string(empty) + " of the frames so far have no bone lines");
       }
       in_frames = true;
       last_frame_number = frame_number;
       ++amc.num_frames;
+      frames.push_back({frame_number, reader.line_number(), 0});
       amc.values.insert(amc.values.end(), defaults.begin(), defaults.end());
+      listed.resize(listed.size() + num_nodes, 0);
       continue;
     }
     const std::string_view bone_name = fields[0];
@@ -871,11 +1054,14 @@ Result<AmcData> ParseAmc(const AsfModel& model, int num_segments, std::string_vi
     }
     const Node& node = model.nodes[it->second];
     const int frame = amc.num_frames - 1;
-    if (listed_in[it->second] == frame) {
+    unsigned char& listed_here =
+        listed[static_cast<std::size_t>(frame) * num_nodes + static_cast<std::size_t>(it->second)];
+    if (listed_here != 0) {
       return reader.Error("bone " + Quote(bone_name) + " listed twice in frame " +
                           std::to_string(last_frame_number));
     }
-    listed_in[it->second] = frame;
+    listed_here = 1;
+    if (!node.dofs.empty()) ++frames.back().bones_listed;
     const std::size_t expected = node.dofs.size();
     if (fields.size() - 1 != expected) {
       return reader.Error("bone " + Quote(bone_name) + " expects " + std::to_string(expected) +
@@ -894,10 +1080,24 @@ Result<AmcData> ParseAmc(const AsfModel& model, int num_segments, std::string_vi
                             ": bone " + Quote(bone_name) + ": dof 'l' (length change) is ignored");
       }
     }
+    if (expected > 0) {
+      last_value = fields.back();
+      last_value_line = reader.line_number();
+    }
   }
   if (amc.num_frames == 0) {
     warnings->push_back(std::string(name) + ": AMC has no frames");
   }
+  // A cut inside the last number still parses as a shorter number. Files
+  // without a final newline are legitimate, hence a warning; a value followed
+  // by a blank or a comment was written whole.
+  if (!last_value.empty() && last_value.data() + last_value.size() == text.data() + text.size()) {
+    warnings->push_back(reader.file_name() + ":" + std::to_string(last_value_line) +
+                        ": the file ends without a newline inside the motion data; its last "
+                        "value may be cut (read as " +
+                        Quote(last_value) + ")");
+  }
+  MOCAP_RETURN_IF_ERROR(CompleteAmcFrames(model, reader, frames, listed, amc, warnings));
   return amc;
 }
 
@@ -929,8 +1129,9 @@ Result<LoadedMotion> ParseAsfAmc(std::string_view asf_text, std::string_view asf
     return loaded;
   }
 
-  MOCAP_ASSIGN_OR_RETURN(AmcData amc,
-                         ParseAmc(model, skeleton.size(), amc_text, amc_name, &loaded.warnings));
+  MOCAP_ASSIGN_OR_RETURN(
+      AmcData amc, ParseAmc(model, skeleton.size(), asf_text.size() + amc_text.size(), amc_text,
+                            amc_name, &loaded.warnings));
   loaded.angle_unit = amc.degrees ? "degrees" : "radians";
   if (!options.frame_rate_hz) {
     loaded.warnings.push_back(

@@ -119,6 +119,19 @@ struct OpenJoint {
   int end_sites = 0;  // End Sites read so far, to name further ones uniquely
 };
 
+// A Motion stores every segment in every frame (one RigidTransform, 64
+// bytes, per sample), End Sites and joints without channels included. A short
+// file with a large hierarchy and one-value frame rows would so make a motion
+// a thousand times its size (200,000 rows of "0" under 32 segments: 0.4 MB
+// of text, 400 MB of motion). Real files spend 15 to 25 bytes of text per
+// sample (CMU 131_01.bvh: 19; rows of integer zeros about 5), so a motion may
+// hold at most one sample per kMinBytesPerSample bytes of input, plus
+// kFreeSamples so that small files with large skeletons still read. The
+// motion then stays within about 32 times the file size (plus 4 MB). The
+// ASF/AMC reader applies the same rule.
+constexpr long long kMinBytesPerSample = 2;
+constexpr long long kFreeSamples = 1 << 16;
+
 // Frame times are written rounded (CMU: ".0083333" for 120 Hz, which inverts
 // to 120.0005 Hz); a rate within 0.05% of a whole number is taken to be that
 // number so that downstream resampling and time stamps see the intended rate.
@@ -133,12 +146,8 @@ double FrameRateFromFrameTime(double frame_time_s) {
 
 class BvhParser {
  public:
-  BvhParser(std::string_view text, std::string_view file_name,
-            const BvhReadOptions& options)
-      : text_size_(text.size()),
-        lines_(text, std::string(file_name)),
-        tokens_(&lines_),
-        options_(options) {}
+  BvhParser(std::string_view text, std::string_view file_name, const BvhReadOptions& options)
+      : text_(text), lines_(text, std::string(file_name)), tokens_(&lines_), options_(options) {}
 
   Result<LoadedMotion> Parse() {
     MOCAP_RETURN_IF_ERROR(ParseHierarchy());
@@ -447,20 +456,52 @@ class BvhParser {
       return Error(frames_line_, "Frames: " + std::to_string(declared_frames_) +
                                      " but the hierarchy declares no channels");
     }
+    return CheckDeclaredFramesFit();
+  }
+
+  // Refuses a Frames: count the file cannot hold before anything is sized
+  // from it, and a motion out of proportion to the file (kMinBytesPerSample).
+  Status CheckDeclaredFramesFit() const {
+    const long long file_bytes = static_cast<long long>(text_.size());
+    // A row is total_channels_ values of at least one character, each
+    // followed by a separator (the last row may lack its newline). The
+    // whole file is a loose bound on the rows' share of it.
+    const long long row_bytes = 2LL * std::max(total_channels_, 1);
+    const long long most_rows = (file_bytes + 1) / row_bytes;
+    if (declared_frames_ > most_rows) {
+      return Error(frames_line_, "truncated file: Frames: " + std::to_string(declared_frames_) +
+                                     " declared here, but this " + std::to_string(file_bytes) +
+                                     "-byte file can hold at most " + std::to_string(most_rows) +
+                                     " frame rows of " + std::to_string(total_channels_) +
+                                     " values");
+    }
+    const long long segments = skeleton_.size();
+    const long long most_samples = kFreeSamples + file_bytes / kMinBytesPerSample;
+    if (declared_frames_ > most_samples / segments) {
+      return Error(frames_line_,
+                   "Frames: " + std::to_string(declared_frames_) + " of " +
+                       std::to_string(segments) + " segments each (" +
+                       std::to_string(total_channels_) +
+                       (total_channels_ == 1 ? " channel" : " channels") +
+                       " per row) is more motion than this " + std::to_string(file_bytes) +
+                       "-byte file can describe: at most " + std::to_string(most_samples) +
+                       " frames x segments (one per " + std::to_string(kMinBytesPerSample) +
+                       " bytes of input, plus " + std::to_string(kFreeSamples) +
+                       "); refused so that memory stays in proportion to the file");
+    }
     return Status::Ok();
   }
 
   // One line per frame with exactly total_channels_ numbers; blank lines
   // (trailing ones are common) are skipped.
   Status ParseFrameRows() {
-    // Every value takes at least two bytes (digit and separator), so this
-    // bounds the reservation by the input, whatever Frames: says.
-    const std::size_t most_values = text_size_ / 2 + 1;
-    const unsigned long long declared_values =
-        static_cast<unsigned long long>(declared_frames_) *
-        static_cast<unsigned long long>(total_channels_);
-    values_.reserve(static_cast<std::size_t>(
-        std::min<unsigned long long>(declared_values, most_values)));
+    // CheckDeclaredFramesFit bounds Frames: by the file size, so this
+    // reservation is at most four times the file (8-byte doubles, values
+    // of two bytes or more).
+    values_.reserve(static_cast<std::size_t>(declared_frames_) *
+                    static_cast<std::size_t>(total_channels_));
+    std::string_view last_value;
+    int last_row_line = 0;
     std::string_view line;
     while (lines_.Next(&line)) {
       const std::vector<std::string_view> fields = internal::SplitFields(line);
@@ -487,7 +528,21 @@ class BvhParser {
         }
         values_.push_back(value);
       }
+      last_value = fields.back();
+      last_row_line = lines_.line_number();
       ++num_rows_;
+    }
+    // A file cut inside the last row's last number still parses, as a
+    // shorter number ("-16.7771" read as "-16.77"). Files without a final
+    // newline are legitimate, so this is a warning, not an error; a last
+    // value followed by a space or tab was written whole and is not warned
+    // about.
+    if (!last_value.empty() &&
+        last_value.data() + last_value.size() == text_.data() + text_.size()) {
+      warnings_.push_back(lines_.file_name() + ":" + std::to_string(last_row_line) +
+                          ": the file ends without a newline inside the motion data; its "
+                          "last value may be cut (read as " +
+                          Quote(last_value) + ")");
     }
     if (num_rows_ < declared_frames_) {
       return Error(
@@ -519,6 +574,7 @@ class BvhParser {
     LoadedMotion loaded;
     loaded.format = MotionFormat::kBvh;
     loaded.angle_unit = "degrees";
+    loaded.warnings = std::move(warnings_);
 
     LengthUnit unit = LengthUnit::kCentimetre;
     if (options_.length_unit) {
@@ -599,7 +655,7 @@ class BvhParser {
     return loaded;
   }
 
-  std::size_t text_size_;
+  std::string_view text_;
   LineReader lines_;
   Tokenizer tokens_;
   const BvhReadOptions& options_;
@@ -613,6 +669,7 @@ class BvhParser {
   double frame_rate_hz_ = 0.0;
   std::vector<double> values_;  // frame-major, total_channels_ per frame
   long long num_rows_ = 0;
+  std::vector<std::string> warnings_;  // file:line ones, before Build's
 };
 
 }  // namespace

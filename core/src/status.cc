@@ -1,5 +1,8 @@
 #include "mocap/core/status.h"
 
+#include <cerrno>
+#include <cstring>
+
 namespace mocap {
 
 std::string_view ErrorCodeName(ErrorCode code) {
@@ -9,6 +12,7 @@ std::string_view ErrorCodeName(ErrorCode code) {
     case ErrorCode::kParseError: return "ParseError";
     case ErrorCode::kNotFound: return "NotFound";
     case ErrorCode::kIoError: return "IoError";
+    case ErrorCode::kPermissionDenied: return "PermissionDenied";
     case ErrorCode::kFailedPrecondition: return "FailedPrecondition";
     case ErrorCode::kUnavailable: return "Unavailable";
     case ErrorCode::kTimeout: return "Timeout";
@@ -41,6 +45,17 @@ Status NotFoundError(std::string message) {
 }
 Status IoError(std::string message) {
   return {ErrorCode::kIoError, std::move(message)};
+}
+Status PermissionDeniedError(std::string message) {
+  return {ErrorCode::kPermissionDenied, std::move(message)};
+}
+Status ErrnoError(std::string_view path, std::string_view action, int errno_value) {
+  std::string message = std::string(path) + ": " + std::string(action) + ": " + std::strerror(errno_value);
+  switch (errno_value) {
+    case ENOENT: case ENOTDIR: return NotFoundError(std::move(message));
+    case EACCES: case EPERM: case EROFS: return PermissionDeniedError(std::move(message));
+    default: return IoError(std::move(message));
+  }
 }
 Status FailedPreconditionError(std::string message) {
   return {ErrorCode::kFailedPrecondition, std::move(message)};

@@ -3,7 +3,8 @@
 // float or scaled-integer samples, analog data interleaved with the points,
 // frame counts that disagree between header and parameters, files cut short.
 // The writer produces the plainest file that every reader accepts: Intel,
-// float storage, points only.
+// float storage, points, analog channels given to it, and parameters
+// carried over from a file read before.
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -38,6 +39,8 @@ constexpr int kLabelsPerParameter = 255;
 // float holds every integer up to 2^24 exactly; POINT:FRAMES as a float is
 // exact only up to there (TRIAL:ACTUAL_*_FIELD carries 32 bits).
 constexpr std::int64_t kFloatExactLimit = std::int64_t{1} << 24;
+// POINT:USED and ANALOG:USED are 16-bit words (read unsigned).
+constexpr std::int64_t kMaxCount = 65535;
 
 enum class Processor { kIntel, kDec, kMips };
 
@@ -137,6 +140,32 @@ std::string_view TrimLabel(std::string_view s) {
   return s;
 }
 
+// `name` is `base` or `base` followed by a number from 2 (LABELS2, ...).
+bool IsContinued(std::string_view name, std::string_view base) {
+  if (name.substr(0, base.size()) != base) return false;
+  const std::string_view rest = name.substr(base.size());
+  if (rest.empty()) return true;
+  if (rest.front() == '0') return false;
+  return std::all_of(rest.begin(), rest.end(), [](char c) { return c >= '0' && c <= '9'; });
+}
+
+// Parameters the writer derives from the trajectories and analog channels,
+// so neither kept by the reader nor written from C3dWriteOptions::parameters.
+bool IsDerivedParameter(std::string_view group, std::string_view name) {
+  if (group == "POINT") {
+    return name == "USED" || name == "FRAMES" || name == "DATA_START" || name == "SCALE" ||
+           name == "RATE" || name == "UNITS" || name == "X_SCREEN" || name == "Y_SCREEN" ||
+           IsContinued(name, "LABELS");
+  }
+  if (group == "ANALOG") {
+    return name == "USED" || name == "RATE" || name == "GEN_SCALE" || IsContinued(name, "LABELS") ||
+           IsContinued(name, "DESCRIPTIONS") || IsContinued(name, "UNITS") ||
+           IsContinued(name, "SCALE") || IsContinued(name, "OFFSET");
+  }
+  if (group == "TRIAL") return name == "ACTUAL_START_FIELD" || name == "ACTUAL_END_FIELD";
+  return group == "MANUFACTURER";  // names the writer, which is then us
+}
+
 // The units C3D files use, with the exact power of ten where there is one so
 // that mm -> m divides by 1000 (correctly rounded) instead of multiplying by
 // an inexact 0.001.
@@ -156,6 +185,9 @@ UnitScale ScaleFor(LengthUnit unit) {
   }
 }
 
+// OK when the writer can write `p` (type, dimensions, sizes).
+Status CheckParameter(const C3dParameter& p);
+
 struct Parameter {
   std::string group;  // upper case
   std::string name;   // upper case
@@ -164,6 +196,7 @@ struct Parameter {
   std::size_t record_offset = 0;  // byte offset of the record in the file
   std::size_t data_offset = 0;
   std::size_t count = 1;  // elements (product of dims; 1 for a scalar)
+  std::string description;
   std::string Key() const { return group + ":" + name; }
 };
 
@@ -197,6 +230,20 @@ class C3dReader {
   std::optional<std::int64_t> CountParam(std::string_view group, std::string_view name) const;
   std::vector<std::string> Strings(const Parameter& p) const;
   std::optional<std::string> String(std::string_view group, std::string_view name) const;
+  // `n` entries of base, base2, base3, ... in turn (LABELS past 255);
+  // fewer if the parameters end first.
+  std::vector<std::string> StringList(std::string_view group, std::string_view base,
+                                      std::size_t n) const;
+  std::vector<double> NumberList(std::string_view group, std::string_view base, std::size_t n,
+                                 bool unsigned_words) const;
+  // The analog channels of `frames` frames: `analog_words` words after the
+  // `point_words` of each frame; false (with a warning) if ANALOG:USED does
+  // not divide them into channels.
+  bool ReadAnalog(std::int64_t frames, std::size_t data_offset, std::size_t frame_bytes,
+                  std::size_t point_words, std::int64_t analog_words, bool is_float,
+                  C3dAnalog* analog);
+  // The parameters kept for the writer, file order, as Intel.
+  std::vector<C3dParameter> KeptParameters();
   // TRIAL:ACTUAL_START_FIELD / END_FIELD: two 16-bit words, low word first.
   std::optional<std::int64_t> TrialField(std::string_view name) const;
 
@@ -205,6 +252,7 @@ class C3dReader {
   std::string file_;
   std::optional<Codec> codec_;
   std::map<std::string, Parameter> params_;
+  std::vector<std::string> order_;  // keys of params_ in file order
   std::vector<std::string> warnings_;
 };
 
@@ -268,6 +316,12 @@ void C3dReader::ParseParameters(std::size_t start, std::size_t end) {
         Warn("byte " + std::to_string(pos) + ": parameter " + Printable(name) +
              "'s data runs past its record; ignored");
       } else {
+        // The description follows the data: a length byte, then the text.
+        const std::size_t d = p.data_offset + p.count * static_cast<std::size_t>(std::abs(p.type));
+        if (d < record_end) {
+          const std::size_t length = std::min<std::size_t>(bytes_[d], record_end - d - 1);
+          p.description = std::string(reinterpret_cast<const char*>(bytes_ + d + 1), length);
+        }
         pending.push_back({id, std::move(p)});
       }
     }
@@ -280,6 +334,8 @@ void C3dReader::ParseParameters(std::size_t start, std::size_t end) {
     const std::string key = item.p.Key();
     if (!params_.emplace(key, std::move(item.p)).second) {
       Warn("parameter " + Printable(key) + " appears twice; the first is used");
+    } else {
+      order_.push_back(key);
     }
   }
 }
@@ -345,6 +401,123 @@ std::optional<std::string> C3dReader::String(std::string_view group, std::string
   std::vector<std::string> s = Strings(*p);
   if (s.empty()) return std::string();
   return s.front();
+}
+
+std::vector<std::string> C3dReader::StringList(std::string_view group, std::string_view base,
+                                               std::size_t n) const {
+  std::vector<std::string> out;
+  for (int k = 1; out.size() < n; ++k) {
+    const Parameter* p =
+        Find(group, k == 1 ? std::string(base) : std::string(base) + std::to_string(k));
+    if (!p || p->type != -1) break;
+    for (std::string& s : Strings(*p)) {
+      if (out.size() == n) break;
+      out.push_back(std::move(s));
+    }
+  }
+  return out;
+}
+
+std::vector<double> C3dReader::NumberList(std::string_view group, std::string_view base,
+                                          std::size_t n, bool unsigned_words) const {
+  std::vector<double> out;
+  for (int k = 1; out.size() < n; ++k) {
+    const Parameter* p =
+        Find(group, k == 1 ? std::string(base) : std::string(base) + std::to_string(k));
+    if (!p || p->type == -1 || p->count == 0) break;
+    for (std::size_t i = 0; i < p->count && out.size() < n; ++i) {
+      if (unsigned_words && p->type == 2) {
+        out.push_back(static_cast<double>(codec_->U16(bytes_ + p->data_offset + 2 * i)));
+      } else {
+        out.push_back(Number(*p, i).value_or(0.0));
+      }
+    }
+  }
+  return out;
+}
+
+bool C3dReader::ReadAnalog(std::int64_t frames, std::size_t data_offset, std::size_t frame_bytes,
+                           std::size_t point_words, std::int64_t analog_words, bool is_float,
+                           C3dAnalog* analog) {
+  const std::optional<std::int64_t> used = CountParam("ANALOG", "USED");
+  if (!used || *used <= 0 || analog_words % *used != 0) {
+    Warn(std::to_string(analog_words) +
+         " analog samples per frame are not a whole number of samples of " +
+         (used ? "the " + std::to_string(*used) + " channels of ANALOG:USED"
+               : std::string("channels (no ANALOG:USED)")) +
+         "; the analog data are read past, not kept");
+    return false;
+  }
+  const auto channels = static_cast<std::size_t>(*used);
+  analog->samples_per_frame = static_cast<int>(analog_words / *used);
+  const std::optional<double> rate = Scalar("ANALOG", "RATE");
+  analog->rate_hz = rate && std::isfinite(*rate) ? *rate : 0.0;
+  const std::optional<double> gen_scale = Scalar("ANALOG", "GEN_SCALE");
+  analog->gen_scale =
+      gen_scale && std::isfinite(*gen_scale) ? static_cast<float>(*gen_scale) : 1.0f;
+  const std::optional<std::string> format = String("ANALOG", "FORMAT");
+  const bool unsigned_samples = format && Upper(TrimLabel(*format)) == "UNSIGNED";
+  analog->labels = StringList("ANALOG", "LABELS", channels);
+  analog->descriptions = StringList("ANALOG", "DESCRIPTIONS", channels);
+  analog->units = StringList("ANALOG", "UNITS", channels);
+  analog->labels.resize(channels);
+  analog->descriptions.resize(channels);
+  analog->units.resize(channels);
+  const std::vector<double> scale = NumberList("ANALOG", "SCALE", channels, false);
+  const std::vector<double> offset = NumberList("ANALOG", "OFFSET", channels, unsigned_samples);
+  analog->scale.assign(channels, 1.0f);
+  analog->offset.assign(channels, 0);
+  for (std::size_t c = 0; c < scale.size(); ++c) analog->scale[c] = static_cast<float>(scale[c]);
+  for (std::size_t c = 0; c < offset.size(); ++c) analog->offset[c] = static_cast<int>(offset[c]);
+  const std::size_t words = static_cast<std::size_t>(analog_words);
+  const std::size_t word_bytes = is_float ? 4 : 2;
+  // At most two bytes of memory per byte of samples: bounded by the file.
+  analog->raw.resize(static_cast<std::size_t>(frames) * words);
+  for (std::size_t f = 0; f < static_cast<std::size_t>(frames); ++f) {
+    const unsigned char* b = bytes_ + data_offset + f * frame_bytes + point_words * word_bytes;
+    float* out = analog->raw.data() + f * words;
+    for (std::size_t w = 0; w < words; ++w) {
+      const unsigned char* word = b + w * word_bytes;
+      out[w] = is_float           ? codec_->F32(word)
+               : unsigned_samples ? static_cast<float>(codec_->U16(word))
+                                  : static_cast<float>(codec_->I16(word));
+    }
+  }
+  return true;
+}
+
+std::vector<C3dParameter> C3dReader::KeptParameters() {
+  std::vector<C3dParameter> out;
+  for (const std::string& key : order_) {
+    const Parameter& p = params_.at(key);
+    if (p.group.empty() || p.group.front() == '#' || IsDerivedParameter(p.group, p.name)) continue;
+    C3dParameter kept;
+    kept.group = p.group;
+    kept.name = p.name;
+    kept.type = p.type;
+    kept.dims = p.dims;
+    kept.description = p.description;
+    const unsigned char* b = bytes_ + p.data_offset;
+    for (std::size_t i = 0; i < p.count; ++i) {
+      if (p.type == 2) {
+        const std::uint16_t v = codec_->U16(b + 2 * i);
+        kept.data += static_cast<char>(v & 0xff);
+        kept.data += static_cast<char>(v >> 8);
+      } else if (p.type == 4) {
+        const std::uint32_t bits = BitsFromFloat(codec_->F32(b + 4 * i));
+        for (int k = 0; k < 4; ++k) kept.data += static_cast<char>((bits >> (8 * k)) & 0xff);
+      } else {
+        kept.data += static_cast<char>(b[i]);
+      }
+    }
+    if (const Status writable = CheckParameter(kept); !writable.ok()) {
+      // Read past, but a C3D written from this file will not have it.
+      warnings_.push_back(file_ + ": " + writable.message() + "; not kept");
+      continue;
+    }
+    out.push_back(std::move(kept));
+  }
+  return out;
 }
 
 std::optional<std::int64_t> C3dReader::TrialField(std::string_view name) const {
@@ -553,6 +726,19 @@ Result<LoadedMarkers> C3dReader::Read() {
     Warn(std::string("header and POINT:SCALE disagree on float storage; reading ") +
          (layout.is_float ? "floats" : "integers"));
   }
+  // Counts past the 16-bit words C3D gives them (a float parameter can say
+  // anything): the file cannot hold them, and a file of no frames would
+  // still have to name them all.
+  if (layout.points > kMaxCount) {
+    return ParamError(*Find("POINT", "USED"), std::to_string(layout.points) +
+                                                  " points: more than C3D holds (" +
+                                                  std::to_string(kMaxCount) + ")");
+  }
+  if (analog_channels && *analog_channels > kMaxCount) {
+    return ParamError(*Find("ANALOG", "USED"), std::to_string(*analog_channels) +
+                                                   " channels: more than C3D holds (" +
+                                                   std::to_string(kMaxCount) + ")");
+  }
   const std::size_t word_bytes = layout.is_float ? 4 : 2;
   const std::uint64_t frame_bytes = frame_bytes_of(layout);
   const int num_points = static_cast<int>(layout.points);
@@ -718,6 +904,13 @@ Result<LoadedMarkers> C3dReader::Read() {
                                  ? static_cast<int>(layout.analog_words / header_analog_per_frame)
                                  : static_cast<int>(layout.analog_words);
   }
+  if (layout.analog_words > 0 &&
+      !ReadAnalog(frames, data_offset, static_cast<std::size_t>(frame_bytes),
+                  4 * static_cast<std::size_t>(num_points), layout.analog_words, layout.is_float,
+                  &loaded.analog)) {
+    loaded.analog = C3dAnalog();
+  }
+  loaded.c3d_parameters = KeptParameters();
   loaded.warnings = std::move(warnings_);
   return loaded;
 }
@@ -775,6 +968,12 @@ class ParameterWriter {
     PutF32(data, value);
     Param(group, name, 4, {}, data, description);
   }
+  void Floats(int group, std::string_view name, const std::vector<float>& values,
+              std::string_view description) {
+    std::string data;
+    for (float v : values) PutF32(data, v);
+    Param(group, name, 4, {static_cast<int>(values.size())}, data, description);
+  }
   void Text(int group, std::string_view name, std::string_view text, std::string_view description) {
     Param(group, name, -1, {static_cast<int>(text.size())}, std::string(text), description);
   }
@@ -826,6 +1025,93 @@ double ResidualScale(const MarkerTrajectories& t, const UnitScale& units) {
   return std::ldexp(1.0, std::min(120, static_cast<int>(std::ceil(std::log2(needed)))));
 }
 
+// Splits `items` into parameters of at most 255 (a dimension is one byte):
+// base, base2, base3, ...; one (empty) parameter when there are none.
+template <typename T, typename Write>
+void Chunked(const std::vector<T>& items, const std::string& base, Write write) {
+  for (std::size_t start = 0, k = 1; start < items.size() || k == 1;
+       start += kLabelsPerParameter, ++k) {
+    const std::size_t end = std::min(items.size(), start + kLabelsPerParameter);
+    write(k == 1 ? base : base + std::to_string(k),
+          std::vector<T>(items.begin() + static_cast<std::ptrdiff_t>(start),
+                         items.begin() + static_cast<std::ptrdiff_t>(end)));
+  }
+}
+
+Status CheckAnalog(const C3dAnalog& a, std::int64_t frames) {
+  const auto channels = static_cast<std::size_t>(a.num_channels());
+  if (a.samples_per_frame < 1) {
+    return InvalidArgumentError("C3D analog channels need at least one sample per frame, not " +
+                                std::to_string(a.samples_per_frame));
+  }
+  if (static_cast<std::int64_t>(channels) * a.samples_per_frame > kMaxCount) {
+    return InvalidArgumentError("C3D holds at most 65535 analog samples per frame, not " +
+                                std::to_string(channels) + " channels x " +
+                                std::to_string(a.samples_per_frame));
+  }
+  if (a.descriptions.size() != channels || a.units.size() != channels ||
+      a.scale.size() != channels || a.offset.size() != channels) {
+    return InvalidArgumentError(
+        "C3D analog channels: labels, descriptions, units, scales and offsets must "
+        "have one entry per channel");
+  }
+  if (a.raw.size() !=
+      static_cast<std::size_t>(frames) * channels * static_cast<std::size_t>(a.samples_per_frame)) {
+    return InvalidArgumentError("C3D analog channels: " + std::to_string(a.raw.size()) +
+                                " samples for " + std::to_string(frames) + " frames of " +
+                                std::to_string(channels) + " channels x " +
+                                std::to_string(a.samples_per_frame));
+  }
+  for (const std::vector<std::string>* texts : {&a.labels, &a.descriptions, &a.units}) {
+    for (const std::string& text : *texts) {
+      if (text.size() > 255) {
+        return InvalidArgumentError("C3D analog text longer than 255 characters: " +
+                                    text.substr(0, 40));
+      }
+      if (TrimLabel(text) != text) {
+        return InvalidArgumentError("C3D analog text '" + text +
+                                    "' starts or ends with blanks, which readers strip");
+      }
+    }
+  }
+  for (int offset : a.offset) {
+    if (offset < -32768 || offset > 65535) {
+      return InvalidArgumentError("C3D analog offset " + std::to_string(offset) +
+                                  " does not fit 16 bits");
+    }
+  }
+  if (!std::isfinite(a.gen_scale)) {
+    return InvalidArgumentError("C3D analog GEN_SCALE is not finite");
+  }
+  return Status::Ok();
+}
+
+Status CheckParameter(const C3dParameter& p) {
+  const std::string key = p.group + ":" + p.name;
+  if (p.group.empty() || p.name.empty() || p.group.size() > 127 || p.name.size() > 127) {
+    return InvalidArgumentError("C3D parameter '" + Printable(key) +
+                                "': names are 1 to 127 characters");
+  }
+  if (p.type != -1 && p.type != 1 && p.type != 2 && p.type != 4) {
+    return InvalidArgumentError("C3D parameter " + Printable(key) + ": type " +
+                                std::to_string(p.type) + " is not -1, 1, 2 or 4");
+  }
+  std::size_t count = 1;
+  for (int d : p.dims) {
+    if (d < 0 || d > 255) {
+      return InvalidArgumentError("C3D parameter " + Printable(key) + ": a dimension is 0..255");
+    }
+    count *= static_cast<std::size_t>(d);
+  }
+  if (p.dims.size() > 7 || count * static_cast<std::size_t>(std::abs(p.type)) != p.data.size() ||
+      p.data.size() + p.description.size() > 65000) {
+    return InvalidArgumentError(
+        "C3D parameter " + Printable(key) + ": " + std::to_string(p.data.size()) +
+        " bytes of data do not match its type and dimensions (or its record is too large)");
+  }
+  return Status::Ok();
+}
+
 Status CheckWritable(const MarkerTrajectories& t) {
   MOCAP_RETURN_IF_ERROR(ValidateTrajectories(t));
   if (t.num_markers() > 65535) {
@@ -854,6 +1140,30 @@ Result<LoadedMarkers> ParseC3d(std::string_view bytes, std::string_view file_nam
 
 Result<std::string> FormatC3d(const MarkerTrajectories& t, const C3dWriteOptions& options) {
   MOCAP_RETURN_IF_ERROR(CheckWritable(t));
+  const C3dAnalog* analog =
+      options.analog != nullptr && options.analog->num_channels() > 0 ? options.analog : nullptr;
+  if (analog) MOCAP_RETURN_IF_ERROR(CheckAnalog(*analog, t.num_frames));
+  // Carried parameters: their groups get ids after ours, in order of appearance.
+  std::vector<const C3dParameter*> carried;
+  std::vector<std::string> carried_groups;
+  if (options.parameters) {
+    for (const C3dParameter& p : *options.parameters) {
+      if (IsDerivedParameter(p.group, p.name)) continue;
+      MOCAP_RETURN_IF_ERROR(CheckParameter(p));
+      carried.push_back(&p);
+      if (p.group != "POINT" && p.group != "ANALOG" && p.group != "TRIAL" &&
+          std::find(carried_groups.begin(), carried_groups.end(), p.group) ==
+              carried_groups.end()) {
+        carried_groups.push_back(p.group);
+      }
+    }
+  }
+  if (carried_groups.size() > 120)
+    return InvalidArgumentError("C3D holds at most 127 parameter groups");
+  const int channels = analog ? analog->num_channels() : 0;
+  const int samples_per_frame = analog ? analog->samples_per_frame : 0;
+  const std::size_t analog_words =
+      static_cast<std::size_t>(channels) * static_cast<std::size_t>(samples_per_frame);
   if (options.unit != LengthUnit::kMillimetre && options.unit != LengthUnit::kCentimetre &&
       options.unit != LengthUnit::kMetre) {
     return InvalidArgumentError("C3D output units must be mm, cm or m, not " +
@@ -894,14 +1204,41 @@ Result<std::string> FormatC3d(const MarkerTrajectories& t, const C3dWriteOptions
     w.Text(kPoint, "UNITS", LengthUnitName(options.unit), "Length unit");
     w.Text(kPoint, "X_SCREEN", x_screen, "Screen right");
     w.Text(kPoint, "Y_SCREEN", y_screen, "Screen up: the lab's vertical axis");
-    for (int start = 0, k = 1; start < n || k == 1; start += kLabelsPerParameter, ++k) {
-      const int end = std::min(n, start + kLabelsPerParameter);
-      std::vector<std::string> chunk(t.marker_names.begin() + start, t.marker_names.begin() + end);
-      w.Texts(kPoint, k == 1 ? "LABELS" : "LABELS" + std::to_string(k), chunk, "Point labels");
-    }
+    Chunked(t.marker_names, "LABELS",
+            [&](const std::string& name, const std::vector<std::string>& chunk) {
+              w.Texts(kPoint, name, chunk, "Point labels");
+            });
     w.Group(kAnalog, "ANALOG", "Analog parameters");
-    w.Int16(kAnalog, "USED", {0}, false, "Number of analog channels");
-    w.Float(kAnalog, "RATE", rate, "Analog rate (Hz)");
+    w.Int16(kAnalog, "USED", {static_cast<std::uint16_t>(channels)}, false,
+            "Number of analog channels");
+    w.Float(kAnalog, "RATE", static_cast<float>(t.frame_rate_hz * std::max(1, samples_per_frame)),
+            "Analog rate (Hz)");
+    if (analog) {
+      w.Float(kAnalog, "GEN_SCALE", analog->gen_scale,
+              "General scale: value = (raw - OFFSET) * SCALE * GEN_SCALE");
+      Chunked(analog->labels, "LABELS",
+              [&](const std::string& name, const std::vector<std::string>& chunk) {
+                w.Texts(kAnalog, name, chunk, "Channel labels");
+              });
+      Chunked(analog->descriptions, "DESCRIPTIONS",
+              [&](const std::string& name, const std::vector<std::string>& chunk) {
+                w.Texts(kAnalog, name, chunk, "Channel descriptions");
+              });
+      Chunked(analog->units, "UNITS",
+              [&](const std::string& name, const std::vector<std::string>& chunk) {
+                w.Texts(kAnalog, name, chunk, "Channel units");
+              });
+      Chunked(analog->scale, "SCALE",
+              [&](const std::string& name, const std::vector<float>& chunk) {
+                w.Floats(kAnalog, name, chunk, "Channel scales");
+              });
+      Chunked(analog->offset, "OFFSET",
+              [&](const std::string& name, const std::vector<int>& chunk) {
+                std::vector<std::uint16_t> words;
+                for (int v : chunk) words.push_back(static_cast<std::uint16_t>(v));
+                w.Int16(kAnalog, name, words, true, "Channel offsets");
+              });
+    }
     w.Group(kTrial, "TRIAL", "Trial parameters");
     auto split = [](std::int64_t v) {
       const auto u = static_cast<std::uint32_t>(std::max<std::int64_t>(v, 0));
@@ -912,6 +1249,21 @@ Result<std::string> FormatC3d(const MarkerTrajectories& t, const C3dWriteOptions
     w.Int16(kTrial, "ACTUAL_END_FIELD", split(frames > 0 ? last : first), true, "Last frame (32 bits)");
     w.Group(kManufacturer, "MANUFACTURER", "Writer");
     w.Text(kManufacturer, "SOFTWARE", "mocap", "Software that wrote the file");
+    for (std::size_t g = 0; g < carried_groups.size(); ++g) {
+      w.Group(kManufacturer + 1 + static_cast<int>(g), carried_groups[g], "");
+    }
+    for (const C3dParameter* p : carried) {
+      int group = p->group == "POINT"    ? kPoint
+                  : p->group == "ANALOG" ? kAnalog
+                  : p->group == "TRIAL"  ? kTrial
+                                         : 0;
+      if (group == 0) {
+        group = kManufacturer + 1 +
+                static_cast<int>(std::find(carried_groups.begin(), carried_groups.end(), p->group) -
+                                 carried_groups.begin());
+      }
+      w.Param(group, p->name, p->type, p->dims, p->data, p->description.substr(0, 255));
+    }
     return w.Finish();
   };
   std::string records = parameters(0);
@@ -924,7 +1276,8 @@ Result<std::string> FormatC3d(const MarkerTrajectories& t, const C3dWriteOptions
   out[0] = 2;  // parameters start in block 2
   out[1] = static_cast<char>(kParameterKey);
   SetU16(out, 2, static_cast<std::uint16_t>(n));
-  SetU16(out, 4, 0);  // analog samples per frame
+  SetU16(out, 4, static_cast<std::uint16_t>(analog_words));        // analog samples per frame
+  SetU16(out, 18, static_cast<std::uint16_t>(samples_per_frame));  // word 10: per channel
   SetU16(out, 6, static_cast<std::uint16_t>(first));
   SetU16(out, 8, static_cast<std::uint16_t>(std::clamp<std::int64_t>(last, 0, kHeaderFrameLimit)));
   SetF32(out, 12, static_cast<float>(-residual_scale));
@@ -941,32 +1294,38 @@ Result<std::string> FormatC3d(const MarkerTrajectories& t, const C3dWriteOptions
   out.resize(param_start + param_blocks * kBlockBytes, '\0');
 
   const std::size_t samples = static_cast<std::size_t>(frames) * static_cast<std::size_t>(n);
-  out.reserve(out.size() + samples * 16 + kBlockBytes);
-  for (std::size_t i = 0; i < samples; ++i) {
-    const Eigen::Vector3d& p = t.positions_m[i];
-    if (!p.allFinite()) {
-      for (int k = 0; k < 3; ++k) PutF32(out, 0.0f);
-      PutF32(out, -1.0f);
-      continue;
-    }
-    for (int k = 0; k < 3; ++k) {
-      const auto v = static_cast<float>(units.FromMetres(p[k]));
-      if (!std::isfinite(v)) {
-        const std::size_t frame = i / static_cast<std::size_t>(n);
-        return InvalidArgumentError("marker " + t.marker_names[i % static_cast<std::size_t>(n)] +
-                                    " at frame " + std::to_string(frame) +
-                                    ": position too large for a 32-bit float in " +
-                                    std::string(LengthUnitName(options.unit)));
+  out.reserve(out.size() + samples * 16 + static_cast<std::size_t>(frames) * analog_words * 4 +
+              kBlockBytes);
+  // Each frame: its points (x, y, z, residual word), then its analog words.
+  for (std::size_t f = 0; f < static_cast<std::size_t>(frames); ++f) {
+    for (std::size_t m = 0; m < static_cast<std::size_t>(n); ++m) {
+      const std::size_t i = f * static_cast<std::size_t>(n) + m;
+      const Eigen::Vector3d& p = t.positions_m[i];
+      if (!p.allFinite()) {
+        for (int k = 0; k < 3; ++k) PutF32(out, 0.0f);
+        PutF32(out, -1.0f);
+        continue;
       }
-      PutF32(out, v);
+      for (int k = 0; k < 3; ++k) {
+        const auto v = static_cast<float>(units.FromMetres(p[k]));
+        if (!std::isfinite(v)) {
+          return InvalidArgumentError("marker " + t.marker_names[m] + " at frame " +
+                                      std::to_string(f) +
+                                      ": position too large for a 32-bit float in " +
+                                      std::string(LengthUnitName(options.unit)));
+        }
+        PutF32(out, v);
+      }
+      long residual_steps = 0;
+      if (!t.residual_m.empty() && t.residual_m[i] > 0 && std::isfinite(t.residual_m[i])) {
+        residual_steps =
+            std::clamp(std::lround(units.FromMetres(t.residual_m[i]) / residual_scale), 0L, 255L);
+      }
+      // Bit 7 of the mask byte is the word's sign, which marks missing samples.
+      const int mask = t.camera_mask.empty() ? 0 : (t.camera_mask[i] & 0x7f);
+      PutF32(out, static_cast<float>(mask << 8 | residual_steps));
     }
-    long residual_steps = 0;
-    if (!t.residual_m.empty() && t.residual_m[i] > 0 && std::isfinite(t.residual_m[i])) {
-      residual_steps = std::clamp(std::lround(units.FromMetres(t.residual_m[i]) / residual_scale), 0L, 255L);
-    }
-    // Bit 7 of the mask byte is the word's sign, which marks missing samples.
-    const int mask = t.camera_mask.empty() ? 0 : (t.camera_mask[i] & 0x7f);
-    PutF32(out, static_cast<float>(mask << 8 | residual_steps));
+    for (std::size_t a = 0; a < analog_words; ++a) PutF32(out, analog->raw[f * analog_words + a]);
   }
   out.resize((out.size() + kBlockBytes - 1) / kBlockBytes * kBlockBytes, '\0');
   return out;

@@ -414,12 +414,8 @@ Result<MarkerSet> ParseMarkerSet(std::string_view text, std::string_view file_na
 }
 
 Result<MarkerSet> ReadMarkerSet(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return NotFoundError(path.string() + ": cannot open marker-set file");
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) return IoError(path.string() + ": cannot read marker-set file");
-  return ParseMarkerSet(text.str(), path.string());
+  MOCAP_ASSIGN_OR_RETURN(const std::string text, ReadInputFile(path, "marker-set file"));
+  return ParseMarkerSet(text, path.string());
 }
 
 Result<std::string> FormatMarkerSet(const MarkerSet& set) {

@@ -92,19 +92,24 @@ class Lines {
     if (end == std::string_view::npos) {
       *line = text_.substr(pos_);
       pos_ = text_.size();
+      terminated_ = false;
     } else {
       *line = text_.substr(pos_, end - pos_);
       pos_ = end + ((text_[end] == '\r' && end + 1 < text_.size() && text_[end + 1] == '\n') ? 2 : 1);
+      terminated_ = true;
     }
     ++number_;
     return true;
   }
   int number() const { return number_; }
+  // Whether the last line Next gave ended in a line break (not the file's end).
+  bool terminated() const { return terminated_; }
 
  private:
   std::string_view text_;
   std::size_t pos_ = 0;
   int number_ = 0;
+  bool terminated_ = true;
 };
 
 // Power of ten from file units to metres, where there is one.
@@ -159,20 +164,26 @@ bool IsNanCell(std::string_view s) {
   return EqualsIgnoreCase(s, "nan");
 }
 
-// Gives duplicate names a _<n> suffix; true if any was renamed.
+// Gives duplicate names a _<n> suffix; true if any was renamed. The sets
+// view the names in place (an element changes only once, before its view
+// is taken), so a million names cost no second copy of them.
 bool MakeUnique(std::vector<std::string>* names) {
-  std::unordered_set<std::string> seen;
-  std::unordered_map<std::string, int> next_suffix;  // keeps many repeats linear
+  std::unordered_set<std::string_view> seen;
+  std::unordered_map<std::string_view, int> next_suffix;  // keeps many repeats linear
+  seen.reserve(names->size());
   bool renamed = false;
-  for (std::string& name : *names) {
+  for (std::size_t i = 0; i < names->size(); ++i) {
+    std::string& name = (*names)[i];
     if (seen.insert(name).second) continue;
     renamed = true;
-    int& suffix = next_suffix.try_emplace(name, 2).first->second;
+    // The first holder of this name is unchanged from here on: view it.
+    int& suffix = next_suffix.try_emplace(*seen.find(name), 2).first->second;
     std::string candidate;
     do {
       candidate = name + "_" + std::to_string(suffix++);
-    } while (!seen.insert(candidate).second);
+    } while (seen.count(candidate) > 0);
     name = std::move(candidate);
+    seen.insert(name);
   }
   return renamed;
 }
@@ -189,7 +200,7 @@ struct Header {
 class TrcParser {
  public:
   TrcParser(std::string_view text, std::string_view file_name)
-      : lines_(text), file_(file_name), max_samples_(16 * text.size() + (std::size_t{1} << 20)) {}
+      : lines_(text), file_(file_name), file_bytes_(text.size()) {}
   Result<LoadedMarkers> Parse();
 
  private:
@@ -201,18 +212,33 @@ class TrcParser {
   // One data row, appended to the trajectories.
   Status ParseRow(std::string_view line);
 
+  // Refuses marker names x rows out of proportion to the rows' bytes,
+  // then reserves the samples once. `first_row` is line 5 when it holds data.
+  Status ReserveRows(std::string_view first_row);
+
   Lines lines_;
   std::string file_;
+  std::size_t file_bytes_;
   LoadedMarkers loaded_;
   std::vector<std::string_view> cells_;
   int num_markers_ = 0;
   int shift_ = 0;
   bool exact_shift_ = true;
   double metres_per_unit_ = 1.0;
-  std::vector<long long> frame_numbers_;
-  // Samples allowed: far more than any real file has per byte of text.
-  std::size_t max_samples_;
+  // Cells of the last row read (before trailing empty ones are dropped),
+  // and the most of any row before it: a last row shorter than the others
+  // may be cut.
+  std::size_t last_row_cells_ = 0;
+  std::size_t most_row_cells_before_last_ = 0;
 };
+
+// Samples (rows x named markers) allowed per byte of rows, plus a floor for
+// small files. A row's missing markers can be empty cells (3 bytes each) or,
+// at its end, not written at all; 2 per byte admits rows of which only a
+// sixth is written while keeping memory (24 bytes a sample) within about 50
+// times the file's size.
+constexpr std::size_t kSamplesPerRowByte = 2;
+constexpr std::size_t kSampleFloor = std::size_t{1} << 16;
 
 Status TrcParser::ParseHeader(std::string_view keys_line, std::string_view values_line, Header* h) {
   const std::vector<std::string_view> keys = Words(keys_line);
@@ -238,12 +264,23 @@ Status TrcParser::ParseHeader(std::string_view keys_line, std::string_view value
     } else if (EqualsIgnoreCase(key, "NumFrames")) {
       if (!is_integer || integer < 0) {
         bad("a frame count");
+      } else if (static_cast<unsigned long long>(integer) > file_bytes_ / 4) {
+        // A row is at least "1 0" and a line break.
+        return ParseError(file_, 3,
+                          "NumFrames " + std::to_string(integer) + " is more rows than a file of " +
+                              std::to_string(file_bytes_) + " bytes holds (is line 3 right?)");
       } else {
         h->num_frames = integer;
       }
     } else if (EqualsIgnoreCase(key, "NumMarkers")) {
       if (!is_integer || integer < 0) {
         bad("a marker count");
+      } else if (static_cast<unsigned long long>(integer) > file_bytes_ / 2) {
+        // A name is at least one character and a separator.
+        return ParseError(file_, 3,
+                          "NumMarkers " + std::to_string(integer) +
+                              " is more names than a file of " + std::to_string(file_bytes_) +
+                              " bytes holds (is line 3 right?)");
       } else {
         h->num_markers = integer;
       }
@@ -262,6 +299,8 @@ Status TrcParser::ParseHeader(std::string_view keys_line, std::string_view value
 
 Status TrcParser::ParseRow(std::string_view line) {
   Cells(line, &cells_);
+  most_row_cells_before_last_ = std::max(most_row_cells_before_last_, last_row_cells_);
+  last_row_cells_ = cells_.size();
   while (!cells_.empty() && cells_.back().empty()) cells_.pop_back();  // trailing tabs
   MarkerTrajectories& t = loaded_.trajectories;
   if (cells_.size() < 2) return Error("expected 'Frame# Time x y z ...', found " + Quote(Trim(line)));
@@ -287,12 +326,7 @@ Status TrcParser::ParseRow(std::string_view line) {
                  std::to_string(num_markers_) + " markers named on line 4 (" +
                  std::to_string(3 * num_markers_) + " expected)");
   }
-  // Short rows leave their last markers missing; a file of nothing but
-  // short rows under a long name line would expand without bound.
-  if (t.positions_m.size() + static_cast<std::size_t>(num_markers_) > max_samples_) {
-    return Error("rows hold far fewer values than the " + std::to_string(num_markers_) +
-                 " markers named on line 4 (is line 4 right?)");
-  }
+  // Short rows leave their last markers missing (ReserveRows bounded them).
   const double nan = std::numeric_limits<double>::quiet_NaN();
   for (int m = 0; m < num_markers_; ++m) {
     Eigen::Vector3d p;
@@ -319,8 +353,32 @@ Status TrcParser::ParseRow(std::string_view line) {
     t.first_frame_number = static_cast<int>(frame_number);
   }
   loaded_.frame_times_s.push_back(time_s);
-  frame_numbers_.push_back(frame_number);
+  loaded_.frame_numbers.push_back(frame_number);
   ++t.num_frames;
+  return Status::Ok();
+}
+
+Status TrcParser::ReserveRows(std::string_view first_row) {
+  std::size_t rows = first_row.empty() ? 0 : 1;
+  std::size_t row_bytes = first_row.size();
+  Lines rest = lines_;
+  std::string_view line;
+  while (rest.Next(&line)) {
+    if (Trim(line).empty()) continue;
+    ++rows;
+    row_bytes += line.size() + 1;
+  }
+  const std::size_t names = static_cast<std::size_t>(num_markers_);
+  const std::size_t allowed = kSamplesPerRowByte * row_bytes + kSampleFloor;
+  if (names > 0 && rows > allowed / names) {
+    return ParseError(file_, 4,
+                      std::to_string(names) + " marker names for " + std::to_string(rows) +
+                          " rows are more samples than the " + std::to_string(row_bytes) +
+                          " bytes of rows hold (is line 4 right?)");
+  }
+  loaded_.trajectories.positions_m.reserve(rows * names);
+  loaded_.frame_times_s.reserve(rows);
+  loaded_.frame_numbers.reserve(rows);
   return Status::Ok();
 }
 
@@ -367,35 +425,68 @@ Result<LoadedMarkers> TrcParser::Parse() {
   metres_per_unit_ = MetresPerUnit(unit);
 
   if (!lines_.Next(&names_line)) return Error("file ends before the marker names (line 4)");
-  {
-    // Names are the non-empty cells after Frame# and Time: real files put
-    // one name every three cells, some (OpenSim's own) every two.
-    std::vector<std::string_view> cells;
-    Cells(names_line, &cells);
-    for (std::size_t i = 2; i < cells.size(); ++i) {
-      if (!cells[i].empty()) t.marker_names.emplace_back(cells[i]);
-    }
-    if (MakeUnique(&t.marker_names)) Warn(4, "marker names repeat; repeats get a _<n> suffix");
+  // Names are the non-empty cells after Frame# and Time: real files put
+  // one name every three cells, some (OpenSim's own) every two. Counted
+  // first, so that names out of proportion to the rows are refused before
+  // they are copied.
+  std::vector<std::string_view> name_cells;
+  Cells(names_line, &name_cells);
+  name_cells.erase(name_cells.begin(),
+                   name_cells.begin() + std::min<std::ptrdiff_t>(2, std::ssize(name_cells)));
+  std::erase_if(name_cells, [](std::string_view cell) { return cell.empty(); });
+  if (name_cells.size() > static_cast<std::size_t>(std::numeric_limits<int>::max())) {
+    return ParseError(file_, 4, "too many marker names");
   }
-  num_markers_ = t.num_markers();
+  num_markers_ = static_cast<int>(name_cells.size());
+
+  // Line 5 holds X1 Y1 Z1 ...; a file without it starts its rows here.
+  std::string_view line;
+  std::string_view first_row;
+  if (lines_.Next(&line) && !Trim(line).empty()) {
+    Cells(line, &cells_);
+    double number = 0;
+    if (!cells_.empty() && ParseNumber(cells_[0], 0, &number) == NumberResult::kOk)
+      first_row = line;
+  }
+  MOCAP_RETURN_IF_ERROR(ReserveRows(first_row));
+
+  t.marker_names.assign(name_cells.begin(), name_cells.end());
+  name_cells = {};
+  if (MakeUnique(&t.marker_names)) Warn(4, "marker names repeat; repeats get a _<n> suffix");
   if (header.num_markers && *header.num_markers != num_markers_) {
     Warn(4, "NumMarkers is " + std::to_string(*header.num_markers) + " but line 4 names " +
                 std::to_string(num_markers_) + " markers; the names are used");
   }
-
-  // Line 5 holds X1 Y1 Z1 ...; a file without it starts its rows here.
-  std::string_view line;
-  if (lines_.Next(&line) && !Trim(line).empty()) {
-    Cells(line, &cells_);
-    double number = 0;
-    if (!cells_.empty() && ParseNumber(cells_[0], 0, &number) == NumberResult::kOk) {
-      Warn(5, "no X1 Y1 Z1 line; data starts on line 5");
-      MOCAP_RETURN_IF_ERROR(ParseRow(line));
-    }
+  if (!first_row.empty()) Warn(5, "no X1 Y1 Z1 line; data starts on line 5");
+  int last_row_line = 0;
+  bool last_row_terminated = true;
+  if (!first_row.empty()) {
+    MOCAP_RETURN_IF_ERROR(ParseRow(first_row));
+    last_row_line = lines_.number();
+    last_row_terminated = lines_.terminated();
   }
   while (lines_.Next(&line)) {
     if (Trim(line).empty()) continue;  // blank line before the data, trailing lines
     MOCAP_RETURN_IF_ERROR(ParseRow(line));
+    last_row_line = lines_.number();
+    last_row_terminated = lines_.terminated();
+  }
+  // The end of the data: a file cut inside its last row reads as a shorter
+  // number or a shorter row, so say where.
+  if (last_row_line > 0) {
+    const std::size_t promised = 2 + 3 * static_cast<std::size_t>(num_markers_);
+    const bool short_row = last_row_cells_ < promised &&
+                           (t.num_frames == 1 || last_row_cells_ < most_row_cells_before_last_);
+    const std::string holds = std::to_string(last_row_cells_ >= 2 ? last_row_cells_ - 2 : 0) +
+                              " of the " + std::to_string(promised - 2) + " values line 4 promises";
+    if (!last_row_terminated) {
+      Warn(last_row_line,
+           "the file ends without a newline inside the data; its last value may be cut" +
+               (short_row ? " (the row holds " + holds + ")" : std::string()));
+    } else if (short_row) {
+      Warn(last_row_line, "the last row holds " + holds +
+                              "; a file cut short? Its missing markers are left missing");
+    }
   }
   if (t.num_frames == 0) {
     const long long start = header.orig_start_frame.value_or(1);
@@ -410,10 +501,11 @@ Result<LoadedMarkers> TrcParser::Parse() {
     Warn(3, "NumFrames is " + std::to_string(*header.num_frames) + " but the file has " +
                 std::to_string(t.num_frames) + " rows; the rows are used");
   }
-  for (std::size_t i = 1; i < frame_numbers_.size(); ++i) {
-    if (frame_numbers_[i] != frame_numbers_[i - 1] + 1) {
-      Warn(0, "Frame# goes from " + std::to_string(frame_numbers_[i - 1]) + " to " +
-                  std::to_string(frame_numbers_[i]) + " at row " + std::to_string(i + 1) +
+  const std::vector<long long>& numbers = loaded_.frame_numbers;
+  for (std::size_t i = 1; i < numbers.size(); ++i) {
+    if (numbers[i] != numbers[i - 1] + 1) {
+      Warn(0, "Frame# goes from " + std::to_string(numbers[i - 1]) + " to " +
+                  std::to_string(numbers[i]) + " at row " + std::to_string(i + 1) +
                   "; rows are taken as consecutive frames");
       break;
     }
@@ -510,6 +602,14 @@ Result<std::string> FormatTrc(const MarkerTrajectories& t, const TrcWriteOptions
     }
   }
   if (!std::isfinite(t.first_time_s)) return InvalidArgumentError("TRC first time is not finite");
+  const std::size_t frame_count = static_cast<std::size_t>(t.num_frames);
+  if ((!options.frame_numbers.empty() && options.frame_numbers.size() != frame_count) ||
+      (!options.frame_times_s.empty() && options.frame_times_s.size() != frame_count)) {
+    return InvalidArgumentError("TRC Frame# and Time columns must have one entry per frame (" +
+                                std::to_string(frame_count) + "), not " +
+                                std::to_string(options.frame_numbers.size()) + " and " +
+                                std::to_string(options.frame_times_s.size()));
+  }
   std::string out;
   const std::size_t m = static_cast<std::size_t>(t.num_markers());
   out.reserve(256 + 16 * m + static_cast<std::size_t>(t.num_frames) * (16 + 30 * m));
@@ -531,11 +631,16 @@ Result<std::string> FormatTrc(const MarkerTrajectories& t, const TrcWriteOptions
   }
   out += "\n\n";
   for (int f = 0; f < t.num_frames; ++f) {
-    out += std::to_string(static_cast<long long>(t.first_frame_number) + f);
+    const auto row = static_cast<std::size_t>(f);
+    out += std::to_string(options.frame_numbers.empty()
+                              ? static_cast<long long>(t.first_frame_number) + f
+                              : options.frame_numbers[row]);
     out += '\t';
     // A time that overflows (absurdly low rates) is left empty, which
     // readers take as "not given".
-    const double time_s = f == 0 ? t.first_time_s : t.TimeS(f);
+    const double time_s = !options.frame_times_s.empty() ? options.frame_times_s[row]
+                          : f == 0                       ? t.first_time_s
+                                                         : t.TimeS(f);
     if (std::isfinite(time_s)) AppendShortest(out, time_s);
     for (std::size_t k = 0; k < m; ++k) {
       const Eigen::Vector3d& p = t.At(f, static_cast<int>(k));

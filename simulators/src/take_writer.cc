@@ -17,6 +17,7 @@
 #include "mocap/capture/frame_files.h"
 #include "mocap/capture/recording.h"
 #include "mocap/core/file_io.h"
+#include "mocap/core/json_text.h"
 #include "mocap/core/htr.h"
 
 namespace mocap::simulators {
@@ -482,7 +483,7 @@ Result<TakeSummary> WriteSimulatedTake(const fs::path& dir, const SimulatedFrame
   if (detection.write) files["detections"] = "detections.csv";
   for (const auto& extra : truth.extra_files) files[fs::path(extra.first).stem().string()] = extra.first;
   take["files"] = files;
-  MOCAP_RETURN_IF_ERROR(WriteFileAtomically(dir / "take.json", take.dump(2) + "\n"));
+  MOCAP_RETURN_IF_ERROR(WriteFileAtomically(dir / "take.json", DumpJson(take).text));
   return summary;
 }
 

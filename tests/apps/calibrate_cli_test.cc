@@ -201,7 +201,7 @@ TEST_F(CalibrateCli, ACameraIdThatIsNotUtf8DoesNotBreakTheJson) {
   const CommandResult run = Mocap("calibrate compare " + ShellQuote(bad) + " " + ShellQuote(bad) + " --json");
   ASSERT_EQ(run.exit_code, 0) << run.output;  // nlohmann's strict dump threw: abort
   const auto json = nlohmann::json::parse(run.stdout_text);
-  EXPECT_EQ(json["cameras"][1]["id"], "sim-\xef\xbf\xbd");  // U+FFFD
+  EXPECT_EQ(json["cameras"][1]["id"], "sim-\\xff");  // the byte written as \xNN (mocap/core/json_text.h)
 }
 
 TEST_F(CalibrateCli, CompareReportsDifferences) {

@@ -39,6 +39,19 @@ std::vector<mocap::capture::FrameSet> ReadSets(const fs::path& take) {
   return sets.ok() ? std::move(sets).value() : std::vector<mocap::capture::FrameSet>{};
 }
 
+// --sets ends a take after that many frame sets (checked every 20 ms of
+// the loop, so a few more may come), long before its --duration.
+TEST(CaptureCliTest, SetsEndsTheTakeByCount) {
+  const fs::path dir = TempDir() / "sets";
+  fs::remove_all(dir);
+  const CommandResult run = Mocap("capture --default-rig --source sim --scene wand --duration 20 "
+                                  "--fps 30 --sets 10 --quiet --out " + ShellQuote(dir));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  const auto sets = ReadSets(dir);
+  EXPECT_GE(sets.size(), 10u);
+  EXPECT_LT(sets.size(), 600u);  // the whole 20 s at 30 fps
+}
+
 TEST(CaptureCliTest, SimulatedTakeReplaysToTheSameDetections) {
   const fs::path dir = TempDir() / "replay";
   fs::remove_all(dir);

@@ -15,7 +15,6 @@
 
 #include "mocap/calib/rig.h"
 #include "mocap/capture/recording.h"
-#include "mocap/testing/build_speed.h"
 #include "mocap/testing/command.h"
 #include "mocap/testing/emulated_ps3eye.h"
 #include "mocap/testing/marker_image.h"
@@ -49,7 +48,8 @@ std::string Id(int port) { return "ps3eye:path:usb-1-" + std::to_string(port); }
 // What cameras.json says of a camera whose sensor made `produced` frames:
 // every one came out of the driver or shows as a gap in its counter, and
 // every one delivered is in a set, rejected, or dropped by the pipeline:
-// nothing is lost uncounted. Returns the frames in sets.
+// nothing is lost uncounted. These are counts, exact whatever the machine's
+// load. Returns the frames in sets.
 int ExpectAccounted(const nlohmann::json& camera, int produced) {
   const int frames = camera.at("frames").get<int>();
   const int dropped = camera.at("dropped").get<int>();
@@ -58,11 +58,11 @@ int ExpectAccounted(const nlohmann::json& camera, int produced) {
   const int rejected = camera.at("rejected").get<int>();
   EXPECT_EQ(in_sets + rejected + pipeline, frames) << camera.dump(2);
   EXPECT_LE(frames, produced) << camera.dump(2);
+  // Gaps in the counter are frames lost after the sensor; the pipeline's
+  // drops are among them. (Frames lost at the very end of a stream leave
+  // no gap to see.)
   EXPECT_GE(frames + dropped - pipeline, produced - 2) << camera.dump(2);
-  // At this machine's normal speed the driver keeps up: every frame delivered.
-  if (!testing::kSanitizerBuild) {
-    EXPECT_EQ(frames, produced) << "the driver lost frames: " << camera.dump(2);
-  }
+  EXPECT_LE(frames + dropped - pipeline, produced) << camera.dump(2);
   return in_sets;
 }
 
@@ -86,42 +86,56 @@ TEST(CapturePs3EyeCli, StreamsToDetectionsAndRecordsFailedCameras) {
   }
   ASSERT_TRUE(calib::WriteRig(rig, dir / "rig.yaml").ok());
 
-  // The cameras' sensors run at 30 fps once the driver has started them;
-  // camera 2 is unplugged after 45 frames.
+  // The cameras' sensors make a frame each on a 30 fps schedule once the
+  // driver has started them, but in step with the bus: frame k + 1 is made
+  // only once every camera's frame k is in the driver's hands, so a slow or
+  // loaded machine delays frames instead of losing them at the sensor. The
+  // schedule stays fixed (a late frame is followed by prompt ones), so the
+  // host clock keeps the rate of the PTS, which the simulated clock gives.
+  // Camera 2 is unplugged after 45 frames, the others once their kFrames
+  // frames are all in the driver's hands: the take ends by count.
   constexpr int kFrames = 90;
+  constexpr int kUnplugAt = 45;
   std::atomic<bool> stop{false};
   std::thread sensors([&] {
-    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(30);
-    for (;;) {
-      bool all = true;
-      for (int c = 0; c < kConnected; ++c) all = all && bus.state(c).streaming;
-      if (all || stop.load() || std::chrono::steady_clock::now() > give_up) break;
-      std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    }
+    const auto wait_for = [&](const auto& done) {
+      const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+      while (!done() && !stop.load() && std::chrono::steady_clock::now() < give_up) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      }
+    };
+    wait_for([&] {
+      for (int c = 0; c < kConnected; ++c) {
+        if (!bus.state(c).streaming) return false;
+      }
+      return true;
+    });
     auto next = std::chrono::steady_clock::now();
     for (int k = 0; k < kFrames && !stop.load(); ++k) {
-      if (k == 45) {
-        // Once camera 2's 45 frames are all on the bus (in the driver's hands).
-        const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-        while (bus.state(2).frames_sent < 45 && !stop.load() && std::chrono::steady_clock::now() < deadline) {
-          std::this_thread::sleep_for(std::chrono::milliseconds(2));
-        }
-        bus.Unplug(2);
-      }
+      if (k == kUnplugAt) bus.Unplug(2);  // its 45 frames are all in the driver's hands
       for (int c = 0; c < kConnected; ++c) {
-        if (c != 2 || k < 45) bus.Produce(c, 1);
+        if (c != 2 || k < kUnplugAt) bus.Produce(c, 1);
       }
+      wait_for([&] {
+        for (int c = 0; c < kConnected; ++c) {
+          if ((c != 2 || k < kUnplugAt) && bus.state(c).frames_sent < k + 1) return false;
+        }
+        return true;
+      });
       next += std::chrono::microseconds(33333);
       std::this_thread::sleep_until(next);
     }
+    for (int c = 0; c < 2; ++c) bus.Unplug(c);
   });
   const std::string env = "LD_PRELOAD=libumockdev-preload.so.0 UMOCKDEV_DIR=" +
                           testing::ShellQuote(bus.root_dir()) + " ";
   const testing::CommandResult result = testing::RunCommand(
       env + MOCAP_BINARY,
       "capture --rig " + testing::ShellQuote(dir / "rig.yaml") +
-          " --source ps3eye --fps 30 --sync hardware --duration 8 --quiet "
-          "--set-timeout-ms 300 "
+          " --source ps3eye --fps 30 --sync hardware --quiet "
+          // The unplugs end the take; --duration only bounds a broken run. A
+          // frame set waits up to 2 s for a camera late on a loaded machine.
+          "--duration 120 --set-timeout-ms 2000 "
           "--out " + testing::ShellQuote(dir / "take"));
   stop.store(true);
   sensors.join();
@@ -134,14 +148,12 @@ TEST(CapturePs3EyeCli, StreamsToDetectionsAndRecordsFailedCameras) {
   const auto& cameras = report.at("cameras");
   ASSERT_EQ(cameras.size(), 4u) << report.dump(2);
   for (int c : {0, 1}) {
-    EXPECT_EQ(cameras[c].at("status"), "ok") << report.dump(2);
+    EXPECT_EQ(cameras[c].at("status"), "failed during take") << report.dump(2);  // unplugged at the end
     EXPECT_EQ(cameras[c].at("kind"), "ps3eye");
     EXPECT_EQ(cameras[c].at("device"), bus.UsbDevice(c));
   }
-  // (Rejections happen here only because the emulated cameras' delivery
-  // jitters with the machine's load against their exact simulated clocks.)
   std::vector<int> in_sets = {ExpectAccounted(cameras[0], kFrames), ExpectAccounted(cameras[1], kFrames),
-                              ExpectAccounted(cameras[2], 45)};
+                              ExpectAccounted(cameras[2], kUnplugAt)};
   EXPECT_EQ(cameras[2].at("status"), "failed during take") << report.dump(2);
   EXPECT_THAT(cameras[2].at("error").get<std::string>(), HasSubstr("unplugged"));
   EXPECT_EQ(cameras[3].at("status"), "failed at start");
@@ -177,13 +189,18 @@ TEST(CapturePs3EyeCli, StreamsToDetectionsAndRecordsFailedCameras) {
     }
   }
   SCOPED_TRACE(::testing::Message() << "sets " << sets.value().size() << ", present " << present[0] << " "
-                                    << present[1] << " " << present[2] << "\n" << odd);
-  // Every frame in a set has its markers where the camera saw them.
+                                    << present[1] << " " << present[2] << "\n" << odd << report.dump(2));
+  // Every frame in a set has its markers where the camera saw them, and
+  // every frame a camera delivered is in the recording.
   for (int c = 0; c < kConnected; ++c) {
     const std::size_t i = static_cast<std::size_t>(c);
     EXPECT_EQ(frames_with_all_markers[i], in_sets[i]);
-    EXPECT_GE(in_sets[i], testing::kSanitizerBuild ? 10 : (c == 2 ? 35 : 70));
+    EXPECT_EQ(present[i], in_sets[i]);
+    EXPECT_GT(in_sets[i], 0);
   }
+  // (How many frames make it into sets depends on the machine's load: the
+  // synchroniser holds out frames whose arrival jumps against their
+  // camera's clock, and counts them, as checked above.)
   EXPECT_LT(worst_px, 0.1) << "centroids against the emulated markers' positions";
 }
 

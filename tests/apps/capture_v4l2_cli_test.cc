@@ -15,7 +15,6 @@
 
 #include "mocap/calib/rig.h"
 #include "mocap/capture/recording.h"
-#include "mocap/testing/build_speed.h"
 #include "mocap/testing/command.h"
 #include "mocap/testing/emulated_v4l2.h"
 #include "mocap/testing/marker_image.h"
@@ -73,30 +72,35 @@ TEST(CaptureV4l2Cli, StarterRigThenCaptureToDetections) {
   constexpr int kFrames = 60;
   constexpr int kUnplugAt = 40;
   std::atomic<bool> stop{false};
+  // The sensor makes a frame about every 33 ms, in step with the driver:
+  // frame k + 1 only once frame k was dequeued, so a loaded machine delays
+  // the take instead of losing frames (timestamps come from the simulated
+  // clock). The unplug after kUnplugAt frames ends the take.
   std::thread sensor([&] {
-    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(30);
-    while (!device.state().streaming && !stop.load() && std::chrono::steady_clock::now() < give_up) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    }
-    auto next = std::chrono::steady_clock::now();
+    const auto wait_for = [&](const auto& done) {
+      const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+      while (!done() && !stop.load() && std::chrono::steady_clock::now() < give_up) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      }
+    };
+    wait_for([&] { return device.state().streaming; });
+    auto next = std::chrono::steady_clock::now();  // a fixed schedule: host time keeps the clock's rate
     for (int k = 0; k < kFrames && !stop.load(); ++k) {
       if (k == kUnplugAt) {
-        // Only once the driver has every frame before the unplug.
-        while (device.state().delivered < kUnplugAt && !stop.load()) {
-          std::this_thread::sleep_for(std::chrono::milliseconds(5));
-        }
-        device.Unplug();
+        device.Unplug();  // the driver has every frame before it
         break;
       }
       device.Produce(1);
+      wait_for([&] { return device.state().delivered >= k + 1; });
       next += std::chrono::microseconds(33333);
       std::this_thread::sleep_until(next);
     }
   });
   result = testing::RunCommand(
       env + MOCAP_BINARY, "capture --rig " + testing::ShellQuote(dir / "rig.yaml") +
-                              " --source v4l2 --fps 30 --sync hardware --exposure-us 2000 --duration 6 "
-                              "--set-timeout-ms 300 "
+                              " --source v4l2 --fps 30 --sync hardware --exposure-us 2000 "
+                              // The unplug ends the take; --duration only bounds a broken run.
+                              "--duration 120 --set-timeout-ms 2000 "
                               "--quiet --out " + testing::ShellQuote(dir / "take"));
   stop.store(true);
   sensor.join();
@@ -112,13 +116,11 @@ TEST(CaptureV4l2Cli, StarterRigThenCaptureToDetections) {
   EXPECT_EQ(cameras[0].at("status"), "failed during take") << report.dump(2);
   EXPECT_THAT(cameras[0].at("error").get<std::string>(), HasSubstr("v4l2:dev:video0"));
   const int frames = cameras[0].at("frames").get<int>();
-  // At normal speed every frame before the unplug is delivered; a sanitizer
-  // build may drop some (counted: gaps in the camera's counter).
-  if (!testing::kSanitizerBuild) {
-    EXPECT_EQ(frames, kUnplugAt) << report.dump(2);
-  }
-  EXPECT_GE(frames + cameras[0].at("dropped").get<int>() - cameras[0].at("pipeline_drops").get<int>(),
-            kUnplugAt - 2)
+  // Every frame the sensor made was dequeued (the sensor waited for it);
+  // the pipeline may drop some on a loaded machine, counted.
+  EXPECT_EQ(frames, kUnplugAt) << report.dump(2);
+  EXPECT_EQ(frames + cameras[0].at("dropped").get<int>() - cameras[0].at("pipeline_drops").get<int>(),
+            kUnplugAt)
       << report.dump(2);
   EXPECT_EQ(cameras[1].at("status"), "failed at start");
 
@@ -147,7 +149,7 @@ TEST(CaptureV4l2Cli, StarterRigThenCaptureToDetections) {
   EXPECT_EQ(in_sets + cameras[0].at("rejected").get<int>() + cameras[0].at("pipeline_drops").get<int>(),
             frames)
       << report.dump(2);
-  EXPECT_GE(in_sets, testing::kSanitizerBuild ? 10 : 30);
+  EXPECT_GT(in_sets, 0);
   EXPECT_LT(worst_px, 0.1);
 }
 

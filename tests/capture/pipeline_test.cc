@@ -56,7 +56,10 @@ PipelineOptions Options() {
 
 void RunToEnd(CapturePipeline& pipeline) {
   ASSERT_TRUE(pipeline.Start().ok());
-  for (int i = 0; i < 2000 && !pipeline.finished(); ++i) {
+  // The simulated cameras end by count; the bound only stops a broken run
+  // (generous: a sanitizer build beside other work is slow).
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::minutes(5);
+  while (!pipeline.finished() && std::chrono::steady_clock::now() < give_up) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   EXPECT_TRUE(pipeline.finished());

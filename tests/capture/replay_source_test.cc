@@ -2,7 +2,13 @@
 // frame recorder come back pixel for pixel with their timing.
 #include "mocap/capture/replay_source.h"
 
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <csignal>
 #include <filesystem>
+#include <random>
 #include <fstream>
 
 #include <gmock/gmock.h>
@@ -110,6 +116,51 @@ TEST(ReplayFrameSourceTest, ReplaysWhatTheFrameRecorderWrote) {
   EXPECT_EQ((*recorder)->skipped(), 0);
   ExpectReplayMatches(dir, *take, 0);
   ExpectReplayMatches(dir, *take, 1);
+}
+
+// Raw frames that cannot be written (a full disk; the file-size limit
+// stands in for it) are counted as failed, not as "encoder behind", and
+// leave no truncated PNG. In a child process, which alone gets the limit.
+TEST(FrameRecorderTest, FailedWritesAreCountedApartAndLeaveNoFile) {
+  const fs::path dir = FreshDir("full_disk");
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    std::signal(SIGXFSZ, SIG_IGN);
+    auto recorder = FrameRecorder::Create(dir, {CameraId("cam0")}, 640 * 480, 4);
+    if (!recorder.ok()) ::_exit(10);
+    // Noise compresses badly: a PNG of about 300 kB, over the 64 kB limit.
+    std::vector<std::uint8_t> pixels(640 * 480);
+    std::mt19937 random(7);
+    for (auto& p : pixels) p = static_cast<std::uint8_t>(random());
+    const rlimit limit{64 * 1024, 64 * 1024};
+    ::setrlimit(RLIMIT_FSIZE, &limit);
+    Frame frame;
+    frame.camera = 0;
+    frame.format = {640, 480, PixelFormat::kGrey8, 640};
+    frame.pixels = pixels;
+    for (int i = 0; i < 3; ++i) {
+      frame.sequence = i;
+      if (!(*recorder)->Offer(frame, HostTime{}, 0)) ::_exit(11);
+    }
+    const Status closed = (*recorder)->Close();
+    const bool reason = closed.message().find("File too large") != std::string::npos;
+    ::_exit((*recorder)->failed() == 3 && (*recorder)->skipped() == 0 && (*recorder)->written() == 0 && reason
+                ? 0
+                : 12);
+  }
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0) << "10: create, 11: offer, 12: counts or message";
+  int files = 0;
+  for (const auto& entry : fs::recursive_directory_iterator(dir)) {
+    if (entry.is_regular_file() && entry.path().filename() != "frames.csv") {
+      ++files;
+      ADD_FAILURE() << "left behind: " << entry.path();
+    }
+  }
+  EXPECT_EQ(files, 0);
 }
 
 TEST(ReplayFrameSourceTest, BadIndexNamesFileAndLine) {

@@ -4,6 +4,8 @@ mocap_add_test(core rigid_transform SOURCES rigid_transform_test.cc DEPS ${core_
 mocap_add_test(core euler SOURCES euler_test.cc DEPS ${core_deps})
 mocap_add_test(core kinematics SOURCES kinematics_test.cc DEPS ${core_deps})
 mocap_add_test(core body_parts SOURCES body_parts_test.cc DEPS ${core_deps})
+mocap_add_test(core safe_text SOURCES safe_text_test.cc DEPS ${core_deps})
+mocap_add_test(core file_io SOURCES file_io_test.cc DEPS ${core_deps})
 mocap_add_test(core text SOURCES text_test.cc DEPS ${core_deps})
 target_include_directories(core_text_test PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
 mocap_add_test(core htr SOURCES htr_test.cc DEPS ${core_deps})

@@ -233,15 +233,24 @@ TEST(AsfAmcTest, LengthDofAcceptedAndIgnoredWithWarning) {
                           [](const std::string& w) { return w.find("'l'") != std::string::npos; }));
 }
 
-TEST(AsfAmcTest, AbsentBonesStayAtBasePose) {
-  const std::string amc = "1\nroot 0 0 0 0 0 0\nupper 90 0 0\nlower 45\n2\nroot 0 0 0 0 0 0\n";
+bool HasWarning(const LoadedMotion& loaded, const std::string& what) {
+  return std::any_of(loaded.warnings.begin(), loaded.warnings.end(),
+                     [&](const std::string& w) { return w.find(what) != std::string::npos; });
+}
+
+// Bones that no frame lists are not missing from any frame: they stay at the
+// base pose without a warning. (Frames that lack a bone other frames list:
+// the MissingBones tests below.)
+TEST(AsfAmcTest, BonesNoFrameListsStayAtBasePose) {
+  const std::string amc = "1\nroot 0 0 0 0 0 0\n2\nroot 0 0 0 0 0 0\n";
   const LoadedMotion loaded = ParseOk(kChainAsf, amc);
   ASSERT_EQ(loaded.motion.num_frames(), 2);
   ExpectNear(JointInWorld(loaded.motion, 1, "lower_end"), {3 * kInch, 2 * kInch, 0});
-  // A frame with no root line leaves the root at its ASF position.
-  const LoadedMotion empty_frame = ParseOk(kChainAsf, "1\n2\nupper 0 0 0\n");
-  ASSERT_EQ(empty_frame.motion.num_frames(), 2);
-  ExpectNear(JointInWorld(empty_frame.motion, 0, "lower"), {0, 2 * kInch, 0});
+  EXPECT_FALSE(HasWarning(loaded, "lacks")) << ::testing::PrintToString(loaded.warnings);
+  // No root line in any frame leaves the root at its ASF position.
+  const LoadedMotion no_root = ParseOk(kChainAsf, "1\nupper 0 0 0\n2\nupper 0 0 0\n");
+  ASSERT_EQ(no_root.motion.num_frames(), 2);
+  ExpectNear(JointInWorld(no_root.motion, 0, "lower"), {0, 2 * kInch, 0});
 }
 
 TEST(AsfAmcTest, FrameRateWarningAndUnits) {
@@ -329,7 +338,7 @@ TEST(AsfAmcTest, CrlfAndLatin1CommentsParse) {
 }
 
 TEST(AsfAmcTest, FrameNumberGapWarns) {
-  const LoadedMotion loaded = ParseOk(kChainAsf, "1\n3\n");
+  const LoadedMotion loaded = ParseOk(kChainAsf, "1\nlower 0\n3\nlower 0\n");
   EXPECT_EQ(loaded.motion.num_frames(), 2);
   EXPECT_TRUE(std::any_of(loaded.warnings.begin(), loaded.warnings.end(), [](const std::string& w) {
     return w.find("skip") != std::string::npos;
@@ -358,6 +367,200 @@ int LineOf(const std::string& text, const std::string& needle) {
 
 std::string At(const std::string& file, int line) {
   return file + ":" + std::to_string(line) + ":";
+}
+
+// --- Missing bones, strict ends and bounded memory (issue 15) --------------
+
+// Three frames of kChainAsf; frame 2 turns upper and lower.
+constexpr char kThreeFrames[] =
+    "1\nroot 0 0 0 0 0 0\nupper 0 0 0\nlower 0\n"     // lines 1-4
+    "2\nroot 1 0 0 0 0 0\nupper 90 0 0\nlower 45\n"   // lines 5-8
+    "3\nroot 2 0 0 0 0 0\nupper 0 0 30\nlower 10\n";  // lines 9-12
+
+// A segment's local transform at a frame.
+RigidTransform Local(const Motion& motion, int frame, const std::string& name) {
+  const auto index = motion.skeleton().Find(name);
+  EXPECT_TRUE(index.has_value()) << name;
+  return motion.parent_from_segment(FrameIndex(frame), index.value_or(SegmentIndex(0)));
+}
+
+void ExpectSameLocal(const Motion& motion, int frame, int other, const std::string& name) {
+  const RigidTransform a = Local(motion, frame, name);
+  const RigidTransform b = Local(motion, other, name);
+  EXPECT_LT(a.rotation().angularDistance(b.rotation()), 1e-12)
+      << name << " in frames " << frame << " and " << other;
+  ExpectNear(a.translation_m(), b.translation_m(), 1e-12);
+}
+
+TEST(AsfAmcMissingBonesTest, BonesMissingFromAFrameKeepTheirPreviousValuesWithAWarning) {
+  const std::string amc = Replace(kThreeFrames, "upper 0 0 30\nlower 10\n", "");
+  const LoadedMotion loaded = ParseOk(kChainAsf, amc +
+                                                     "4\nroot 0 0 0 0 0 0\nupper 0 0 0\n"
+                                                     "lower 0\n");
+  ASSERT_EQ(loaded.motion.num_frames(), 4);
+  EXPECT_TRUE(HasWarning(loaded,
+                         "t.amc:9: frame 3 lacks 2 of the 3 bones that other frames list "
+                         "('upper', 'lower'); a missing bone keeps its value from the "
+                         "frame before"))
+      << ::testing::PrintToString(loaded.warnings);
+  // Frame 3 (index 2) holds frame 2's upper and lower, not the base pose.
+  ExpectSameLocal(loaded.motion, 2, 1, "upper");
+  ExpectSameLocal(loaded.motion, 2, 1, "lower");
+  EXPECT_GT(
+      Local(loaded.motion, 2, "upper").rotation().angularDistance(Eigen::Quaterniond::Identity()),
+      1.0);
+}
+
+TEST(AsfAmcMissingBonesTest, FramesWithNoBoneLinesAreCountedAndHoldTheFrameBefore) {
+  // Frames 2 and 3 have no bone lines; frame 4 lacks lower.
+  const std::string amc =
+      "1\nroot 0 0 0 0 0 0\nupper 90 0 0\nlower 45\n2\n3\n4\nroot 1 0 0 0 0 0\nupper 0 0 0\n"
+      "5\nroot 2 0 0 0 0 0\nupper 0 0 0\nlower 0\n";
+  const LoadedMotion loaded = ParseOk(kChainAsf, amc);
+  ASSERT_EQ(loaded.motion.num_frames(), 5);
+  EXPECT_TRUE(HasWarning(loaded,
+                         "t.amc:5: frame 2 lacks 3 of the 3 bones that other frames list "
+                         "('root', 'upper', 'lower'); 3 frames lack bones, 2 frames have "
+                         "no bone lines at all"))
+      << ::testing::PrintToString(loaded.warnings);
+  for (int f : {1, 2}) {
+    for (const char* name : {"root", "upper", "lower"}) ExpectSameLocal(loaded.motion, f, 0, name);
+  }
+  ExpectSameLocal(loaded.motion, 3, 0, "lower");
+}
+
+TEST(AsfAmcMissingBonesTest, BeforeItsFirstListingABoneTakesItsFirstListedValue) {
+  const std::string amc = Replace(kThreeFrames, "upper 0 0 0\nlower 0\n", "");
+  const LoadedMotion loaded = ParseOk(kChainAsf, amc);
+  EXPECT_TRUE(HasWarning(loaded, "t.amc:1: frame 1 lacks 2 of the 3 bones"))
+      << ::testing::PrintToString(loaded.warnings);
+  ExpectSameLocal(loaded.motion, 0, 1, "upper");
+  ExpectSameLocal(loaded.motion, 0, 1, "lower");
+}
+
+TEST(AsfAmcMissingBonesTest, FileCutInsideTheLastFrameWarnsNamingTheLine) {
+  // Cut after frame 3's root line.
+  const std::string amc = Replace(kThreeFrames, "upper 0 0 30\nlower 10\n", "");
+  const LoadedMotion loaded = ParseOk(kChainAsf, amc);
+  ASSERT_EQ(loaded.motion.num_frames(), 3);
+  EXPECT_TRUE(HasWarning(loaded,
+                         "t.amc:9: the file ends inside frame 3 (the file may be cut): it "
+                         "lists 1 of the 3 bones that other frames list; 2 missing "
+                         "('upper', 'lower') keep their values from frame 2"))
+      << ::testing::PrintToString(loaded.warnings);
+  EXPECT_FALSE(HasWarning(loaded, "lacks"));  // reported once, as the cut
+  ExpectSameLocal(loaded.motion, 2, 1, "upper");
+  ExpectSameLocal(loaded.motion, 2, 1, "lower");
+}
+
+TEST(AsfAmcMissingBonesTest, LastFrameWithNoBoneLinesIsLeftOutWithAWarning) {
+  const LoadedMotion loaded = ParseOk(kChainAsf, std::string(kThreeFrames) + "4\n");
+  EXPECT_EQ(loaded.motion.num_frames(), 3);
+  EXPECT_TRUE(HasWarning(loaded,
+                         "t.amc:13: the file ends after frame number 4 with no bone "
+                         "lines (the file may be cut); that frame is left out"))
+      << ::testing::PrintToString(loaded.warnings);
+  // Without its newline (the frame number itself may be cut) the same.
+  const LoadedMotion no_newline = ParseOk(kChainAsf, std::string(kThreeFrames) + "4");
+  EXPECT_EQ(no_newline.motion.num_frames(), 3);
+}
+
+TEST(AsfAmcMissingBonesTest, FrameNumbersWithoutAnyBoneLineAreAnError) {
+  ExpectParseError(kChainAsf, "1\n2\n3\n", At("file.amc", 1), "3 frame numbers but no bone lines");
+  ExpectParseError(kChainAsf, ":FULLY-SPECIFIED\n:DEGREES\n1\n", At("file.amc", 3),
+                   "1 frame number but no bone lines");
+}
+
+// kChainAsf with its chain continued by `extra` bones b0, b1, ... after
+// lower, each with dof rx: 3 + extra bones and one end site.
+std::string LongChainAsf(int extra) {
+  std::string bones;
+  std::string hierarchy;
+  std::string parent = "lower";
+  for (int i = 0; i < extra; ++i) {
+    const std::string name = "b" + std::to_string(i);
+    bones += "  begin\n    name " + name +
+             "\n    direction 1 0 0\n    length 1\n    axis 0 0 0 XYZ\n    dof rx\n  end\n";
+    hierarchy += "    " + parent + " " + name + "\n";
+    parent = name;
+  }
+  std::string asf = Replace(kChainAsf, ":hierarchy", bones + ":hierarchy");
+  return Replace(asf, "    upper lower\n", "    upper lower\n" + hierarchy);
+}
+
+TEST(AsfAmcMissingBonesTest, ManyMissingBonesAreCountedAndTheFirstFewNamed) {
+  const std::string asf = LongChainAsf(5);
+  std::string full = "upper 0 0 0\nlower 0\n";
+  for (int i = 0; i < 5; ++i) full += "b" + std::to_string(i) + " 1\n";
+  const LoadedMotion loaded = ParseOk(asf, "1\n" + full + "2\nb4 2\n3\n" + full);
+  EXPECT_TRUE(HasWarning(loaded,
+                         "t.amc:9: frame 2 lacks 6 of the 7 bones that other frames list "
+                         "('upper', 'lower', 'b0' and 3 more)"))
+      << ::testing::PrintToString(loaded.warnings);
+}
+
+TEST(AsfAmcStrictEndTest, FileEndingInsideTheLastNumberWarnsWithFileAndLine) {
+  std::string amc = ChainAmc("0 0 0 0 0 0", "0 0 0", "-16.7771");
+  amc.resize(amc.size() - 3);  // "lower -16.77": still a number
+  const LoadedMotion loaded = ParseOk(kChainAsf, amc);
+  EXPECT_TRUE(HasWarning(loaded,
+                         "t.amc:6: the file ends without a newline inside the motion "
+                         "data; its last value may be cut (read as '-16.77')"))
+      << ::testing::PrintToString(loaded.warnings);
+  // A final newline (LF or CRLF), blank or comment: the value was written
+  // whole.
+  for (const std::string& whole :
+       {amc + "\n", amc + "\r\n", amc + " ", amc + " # end", amc + "\n\n"}) {
+    EXPECT_FALSE(HasWarning(ParseOk(kChainAsf, whole), "without a newline")) << whole;
+  }
+}
+
+TEST(AsfAmcStrictEndTest, NumberCutSoThatItNoLongerParsesIsAnError) {
+  for (const char* cut : {"1.5e", "1.5e-", "-", "."}) {
+    std::string amc = ChainAmc("0 0 0 0 0 0", "0 0 0", cut);
+    amc.pop_back();
+    ExpectParseError(kChainAsf, amc, At("file.amc", 6), "bad number '" + std::string(cut) + "'");
+  }
+}
+
+// `frames` frame numbers, each followed by `bone_lines` (which may be empty).
+std::string AmcOf(int frames, const std::string& bone_lines) {
+  std::string amc = ":FULLY-SPECIFIED\n:DEGREES\n";
+  for (int f = 1; f <= frames; ++f) amc += std::to_string(f) + "\n" + bone_lines;
+  return amc;
+}
+
+// The pathological files of issue 15: frame numbers only (1.3 MB made a
+// 600 MB motion against CMU's 38 segments), or one frame of data followed by
+// frame numbers only. The reader refuses them with file:line, or keeps the
+// motion in proportion to its input; full frames of the same skeleton read.
+TEST(AsfAmcMemoryTest, MotionSizeIsBoundedByTheInputSize) {
+  const std::string asf = LongChainAsf(34);  // 37 bones and one end site: CMU's 38 segments
+  std::string full = "root 0 0 0 0 0 0\nupper 0 0 0\nlower 0\n";
+  for (int i = 0; i < 34; ++i) full += "b" + std::to_string(i) + " 0\n";
+  const std::string frame_numbers = AmcOf(200000, "");
+  EXPECT_GT(frame_numbers.size(), 1200000u);
+  const std::string one_frame_then_numbers = "1\n" + full + AmcOf(200000, "").substr(28);
+  for (const std::string& amc : {frame_numbers, one_frame_then_numbers, AmcOf(3000, full)}) {
+    const Result<LoadedMotion> loaded = ParseAsfAmc(asf, "t.asf", amc, "t.amc");
+    if (loaded.ok()) {
+      const long long samples =
+          static_cast<long long>(loaded->motion.num_frames()) * loaded->motion.num_segments();
+      EXPECT_LE(samples, 65536 + static_cast<long long>(asf.size() + amc.size()) / 2);
+    } else {
+      EXPECT_EQ(loaded.status().code(), ErrorCode::kParseError);
+      EXPECT_THAT(loaded.status().message(), ::testing::StartsWith("t.amc:"));
+      EXPECT_THAT(loaded.status().message(), HasSubstr("too many frames for 38 segments"));
+    }
+  }
+  // Full frames read, the pathological ones do not.
+  const Result<LoadedMotion> real = ParseAsfAmc(asf, "t.asf", AmcOf(3000, full), "t.amc");
+  ASSERT_TRUE(real.ok()) << real.status();
+  EXPECT_EQ(real->motion.num_frames(), 3000);
+  const Result<LoadedMotion> numbers = ParseAsfAmc(asf, "t.asf", frame_numbers, "t.amc");
+  ASSERT_FALSE(numbers.ok());
+  EXPECT_THAT(numbers.status().message(), HasSubstr("of the frames so far have no bone lines"));
+  EXPECT_FALSE(ParseAsfAmc(asf, "t.asf", one_frame_then_numbers, "t.amc").ok());
 }
 
 TEST(AsfAmcErrorTest, UnknownBoneInHierarchy) {

@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <optional>
@@ -628,6 +629,13 @@ std::string FirstLines(int count) {
       std::vector<std::string>(kBaseLines.begin(), kBaseLines.begin() + count));
 }
 
+// 1-based line of the "Frames:" header.
+int LineOfFrames(const std::string& text) {
+  const std::size_t pos = text.find("Frames:");
+  return 1 +
+         static_cast<int>(std::count(text.begin(), text.begin() + static_cast<long>(pos), '\n'));
+}
+
 void ExpectParseError(const std::string& text, int line,
                       const std::string& what) {
   const Result<LoadedMotion> loaded = ParseBvh(text, "bad.bvh");
@@ -788,6 +796,98 @@ TEST(BvhErrorTest, FramesWithoutChannels) {
   ExpectParseError(text, 7, "declares no channels");
 }
 
+// ---- Strict ends and bounded memory (issue 15) ----
+
+bool HasWarning(const LoadedMotion& loaded, const std::string& what) {
+  for (const std::string& warning : loaded.warnings) {
+    if (warning.find(what) != std::string::npos) return true;
+  }
+  return false;
+}
+
+constexpr const char* kCutWarning =
+    "the file ends without a newline inside the motion data; its last value "
+    "may be cut";
+
+TEST(BvhErrorTest, FileEndingInsideTheLastNumberWarnsWithFileAndLine) {
+  std::string text = Join(kBaseLines);
+  text.pop_back();  // "... 2 1" without its newline: the 1 may be cut
+  const LoadedMotion cut = ParseOk(text);
+  EXPECT_EQ(cut.motion.num_frames(), 2);
+  EXPECT_TRUE(HasWarning(cut, "test.bvh:20: " + std::string(kCutWarning) + " (read as '1')"))
+      << ::testing::PrintToString(cut.warnings);
+  // The cut of "-16.7771" that reads as a shorter number.
+  const std::string whole_last = WithLine(20, "9 8 7 6 5 4 3 2 -16.7771");
+  const LoadedMotion shorter = ParseOk(whole_last.substr(0, whole_last.size() - 3));
+  EXPECT_TRUE(
+      HasWarning(shorter, "test.bvh:20: " + std::string(kCutWarning) + " (read as '-16.77')"))
+      << ::testing::PrintToString(shorter.warnings);
+  // Whole files, with a final newline (LF, CRLF or CR) or a final blank, are
+  // not warned about.
+  for (const std::string& whole :
+       {Join(kBaseLines), ReplaceAll(Join(kBaseLines), "\n", "\r\n"),
+        ReplaceAll(Join(kBaseLines), "\n", "\r"), text + " ", text + "\n\n  "}) {
+    EXPECT_FALSE(HasWarning(ParseOk(whole), "without a newline")) << whole;
+  }
+}
+
+TEST(BvhErrorTest, NumberCutSoThatItNoLongerParsesIsAnError) {
+  for (const char* cut : {"1.5e", "1.5e-", "-", "+", ".", "1e+"}) {
+    std::string text = WithLine(20, std::string("9 8 7 6 5 4 3 2 ") + cut);
+    text.pop_back();
+    ExpectParseError(text, 20, "expected a number as value 9 of frame 1");
+  }
+}
+
+TEST(BvhErrorTest, DeclaredFramesTheFileCannotHoldAreRefusedAtTheHeader) {
+  // 9 values per row take at least 18 bytes; the base file is 311 bytes.
+  ExpectParseError(WithLine(17, "Frames: 100000000"), 17, "-byte file can hold at most ");
+  ExpectParseError(WithLine(17, "Frames: 100000000"), 17, "frame rows of 9 values");
+  // Just over what the bytes can hold: refused at the header, before any
+  // row is read or anything is sized from the count.
+  ExpectParseError(WithLine(17, "Frames: 18"), 17, "can hold at most 17 frame rows");
+}
+
+// A root with one channel over a chain of `joints` joints without channels
+// and an End Site, and `rows` frame rows of one value: the file of issue 15
+// (0.4 MB) that made a 400 MB motion.
+std::string TinyRowsUnderLargeHierarchy(int joints, int rows) {
+  std::string text = "HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 1 Xposition\n";
+  for (int j = 0; j < joints; ++j) {
+    text += "JOINT J" + std::to_string(j) + "\n{\nOFFSET 0 1 0\nCHANNELS 0\n";
+  }
+  text += "End Site\n{\nOFFSET 0 1 0\n}\n";
+  for (int j = 0; j <= joints; ++j) text += "}\n";
+  text += "MOTION\nFrames: " + std::to_string(rows) + "\nFrame Time: 0.01\n";
+  for (int r = 0; r < rows; ++r) text += "0\n";
+  return text;
+}
+
+TEST(BvhErrorTest, MotionSizeIsBoundedByTheFileSize) {
+  for (int rows : {10, 1000, 20000, 200000}) {
+    const std::string text = TinyRowsUnderLargeHierarchy(30, rows);
+    const Result<LoadedMotion> loaded = ParseBvh(text, "rows.bvh");
+    if (loaded.ok()) {
+      // Samples stored: one RigidTransform each.
+      const long long samples =
+          static_cast<long long>(loaded->motion.num_frames()) * loaded->motion.num_segments();
+      EXPECT_LE(samples, 65536 + static_cast<long long>(text.size()) / 2)
+          << rows << " rows, " << text.size() << " bytes";
+    } else {
+      EXPECT_EQ(loaded.status().code(), ErrorCode::kParseError);
+      EXPECT_THAT(loaded.status().message(),
+                  StartsWith("rows.bvh:" + std::to_string(LineOfFrames(text)) + ": "));
+      EXPECT_THAT(loaded.status().message(), HasSubstr("more motion than this"));
+    }
+  }
+  // The small cases read; the large one is the pathological file.
+  EXPECT_TRUE(ParseBvh(TinyRowsUnderLargeHierarchy(30, 1000), "rows.bvh").ok());
+  const std::string big = TinyRowsUnderLargeHierarchy(30, 200000);
+  EXPECT_GT(big.size(), 400000u);
+  ExpectParseError(big, LineOfFrames(big),
+                   "Frames: 200000 of 32 segments each (1 channel per row)");
+}
+
 // Every prefix of a valid file either parses or fails with a located parse
 // error; none may crash or read out of bounds (run under ASan to see).
 TEST(BvhErrorTest, EveryTruncationFailsCleanly) {
@@ -799,6 +899,11 @@ TEST(BvhErrorTest, EveryTruncationFailsCleanly) {
           ParseBvh(std::string_view(full).substr(0, size), "cut.bvh");
       if (loaded.ok()) {
         ++ok;
+        // A prefix cut inside a number that still parses is never silent.
+        const char last = size == 0 ? '\n' : full[size - 1];
+        if (last != '\n' && last != '\r' && last != ' ') {
+          EXPECT_TRUE(HasWarning(*loaded, "cut.bvh:")) << "cut at " << size;
+        }
         EXPECT_GE(loaded->motion.num_frames(), 0);
         if (loaded->motion.num_frames() > 0) {
           (void)ComputeWorldFromSegment(loaded->motion, FrameIndex(0));

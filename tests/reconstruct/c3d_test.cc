@@ -2,6 +2,9 @@
 // encoder written independently of the library (VAX floats, big-endian
 // words, analog data, LABELS2, odd frame counts), so that reader and writer
 // cannot share a misreading of the format.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -9,16 +12,15 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <functional>
 #include <limits>
 #include <random>
 #include <string>
 #include <vector>
 
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-
 #include "mocap/reconstruct/marker_files.h"
+#include "mocap/testing/command.h"
 #include "mocap/testing/marker_comparison.h"
 #include "mocap/testing/shared_data.h"
 
@@ -105,8 +107,22 @@ struct BuildSpec {
   // POINT:FRAMES: -1 consistent, -2 absent; written as a float if asked.
   long long point_frames = -1;
   bool point_frames_float = false;
+  // POINT:USED / ANALOG:USED written instead of the true counts when >= 0;
+  // as floats if asked (a float parameter can hold any count).
+  long long point_used = -1;
+  long long analog_used = -1;
+  bool used_as_float = false;
+  // ANALOG:LABELS ("CH<n>"), DESCRIPTIONS, UNITS ("V"), SCALE, OFFSET and
+  // GEN_SCALE (AnalogScale, AnalogOffset, 0.5) for the channels.
+  bool analog_parameters = false;
   std::function<RawSample(int frame, int point)> sample;
 };
+
+// Analog sample `word` (sample-major: sample * channels + channel) of a frame,
+// and the channels' scales and offsets as BuildC3d writes them.
+int AnalogValue(int frame, int word) { return 30000 + word + 3 * frame; }
+float AnalogScale(int channel) { return 0.25f * static_cast<float>(channel + 1); }
+int AnalogOffset(int channel) { return 10 * channel - 5; }
 
 // A record: nchars (negative when locked), id, name, next offset, body.
 void Record(const Encoder& e, std::string& out, std::string_view name, int id, const std::string& body,
@@ -145,7 +161,11 @@ std::string BuildC3d(const BuildSpec& s) {
     return d;
   };
   // Parameters before their group's record, one locked: order is free.
-  Record(e, params, "USED", 1, ParamBody(2, {}, i16(points)), true);
+  auto count = [&](long long v) {
+    return s.used_as_float ? ParamBody(4, {}, f32(static_cast<float>(v)))
+                           : ParamBody(2, {}, i16(static_cast<int>(v)));
+  };
+  Record(e, params, "USED", 1, count(s.point_used >= 0 ? s.point_used : points), true);
   Record(e, params, "POINT", -1, std::string(1, '\0'));
   Record(e, params, "SCALE", 1, ParamBody(4, {}, f32(scale)));
   Record(e, params, "RATE", 1, ParamBody(4, {}, f32(s.rate_hz)));
@@ -182,8 +202,30 @@ std::string BuildC3d(const BuildSpec& s) {
     Record(e, params, "ACTUAL_END_FIELD", 3, ParamBody(2, {2}, field(s.trial_end)));
   }
   Record(e, params, "ANALOG", -2, std::string(1, '\0'));
-  Record(e, params, "USED", 2, ParamBody(2, {}, i16(s.analog_channels)));
+  Record(e, params, "USED", 2, count(s.analog_used >= 0 ? s.analog_used : s.analog_channels));
   Record(e, params, "RATE", 2, ParamBody(4, {}, f32(s.rate_hz * static_cast<float>(s.analog_per_frame))));
+  if (s.analog_parameters && s.analog_channels > 0) {
+    const int n = s.analog_channels;
+    std::string labels, units, descriptions, scales, offsets;
+    for (int c = 0; c < n; ++c) {
+      std::string l = "CH" + std::to_string(c + 1);
+      l.resize(6, ' ');
+      labels += l;
+      units += "V ";
+      descriptions += "d" + std::to_string(c % 10);
+      e.F32(scales, AnalogScale(c));
+      e.U16(offsets, AnalogOffset(c));
+    }
+    Record(e, params, "LABELS", 2, ParamBody(-1, {6, n}, labels));
+    Record(e, params, "UNITS", 2, ParamBody(-1, {2, n}, units));
+    Record(e, params, "DESCRIPTIONS", 2, ParamBody(-1, {2, n}, descriptions));
+    Record(e, params, "SCALE", 2, ParamBody(4, {n}, scales));
+    Record(e, params, "OFFSET", 2, ParamBody(2, {n}, offsets));
+    Record(e, params, "GEN_SCALE", 2, ParamBody(4, {}, f32(0.5f)));
+    // Not interpreted by the reader: carried as it is.
+    Record(e, params, "GAIN", 2,
+           ParamBody(2, {n}, std::string(2 * static_cast<std::size_t>(n), '\1')));
+  }
   const std::size_t param_blocks = (4 + params.size() + 2 + 511) / 512;
   const int data_block = static_cast<int>(2 + param_blocks);
   Record(e, params, "DATA_START", 1, ParamBody(2, {}, i16(data_block)));
@@ -228,9 +270,9 @@ std::string BuildC3d(const BuildSpec& s) {
     // Analog samples that would be read as wild coordinates if not skipped.
     for (int a = 0; a < analog_words; ++a) {
       if (s.float_storage) {
-        e.F32(file, 30000.0f + static_cast<float>(a));
+        e.F32(file, static_cast<float>(AnalogValue(f, a)));
       } else {
-        e.U16(file, 30000 + a);
+        e.U16(file, AnalogValue(f, a));
       }
     }
   }
@@ -379,6 +421,201 @@ TEST(C3dTest, AnalogSamplesAreSkippedEvenWhenTheHeaderMiscountsThem) {
   EXPECT_EQ(loaded->analog_channels, 3);
   ASSERT_FALSE(loaded->warnings.empty());
   EXPECT_THAT(loaded->warnings.front(), HasSubstr("analog"));
+}
+
+void ExpectSameAnalog(const C3dAnalog& a, const C3dAnalog& b) {
+  EXPECT_EQ(a.rate_hz, b.rate_hz);
+  EXPECT_EQ(a.samples_per_frame, b.samples_per_frame);
+  EXPECT_EQ(a.gen_scale, b.gen_scale);
+  EXPECT_EQ(a.labels, b.labels);
+  EXPECT_EQ(a.descriptions, b.descriptions);
+  EXPECT_EQ(a.units, b.units);
+  EXPECT_EQ(a.scale, b.scale);
+  EXPECT_EQ(a.offset, b.offset);
+  ASSERT_EQ(a.raw.size(), b.raw.size());
+  for (std::size_t i = 0; i < a.raw.size(); ++i) {
+    ASSERT_TRUE(mocap::testing::SameDouble(a.raw[i], b.raw[i]))
+        << i << ": " << a.raw[i] << " " << b.raw[i];
+  }
+}
+
+void ExpectSameParameters(const std::vector<C3dParameter>& a, const std::vector<C3dParameter>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    SCOPED_TRACE(a[i].group + ":" + a[i].name);
+    EXPECT_EQ(a[i].group, b[i].group);
+    EXPECT_EQ(a[i].name, b[i].name);
+    EXPECT_EQ(a[i].type, b[i].type);
+    EXPECT_EQ(a[i].dims, b[i].dims);
+    EXPECT_EQ(a[i].data, b[i].data);
+    EXPECT_EQ(a[i].description, b[i].description);
+  }
+}
+
+TEST(C3dTest, AnalogChannelsAreKeptInEveryProcessorAndStorage) {
+  for (Proc proc : {Proc::kIntel, Proc::kDec, Proc::kMips}) {
+    for (bool float_storage : {true, false}) {
+      BuildSpec spec;
+      spec.proc = proc;
+      spec.float_storage = float_storage;
+      spec.scale = float_storage ? -0.25f : 0.5f;
+      spec.frames = 5;
+      spec.sample = TestSample;
+      spec.analog_channels = 2;
+      spec.analog_per_frame = 3;
+      spec.analog_parameters = true;
+      auto loaded = ParseC3d(BuildC3d(spec), "analog.c3d");
+      ASSERT_TRUE(loaded.ok()) << loaded.status();
+      SCOPED_TRACE(loaded->processor + " " + loaded->storage);
+      EXPECT_TRUE(loaded->warnings.empty()) << loaded->warnings.front();
+      ExpectTestSamples(*loaded, spec);
+      const C3dAnalog& a = loaded->analog;
+      ASSERT_EQ(a.num_channels(), 2);
+      EXPECT_EQ(a.samples_per_frame, 3);
+      EXPECT_EQ(a.rate_hz, 300.0);
+      EXPECT_EQ(a.labels, (std::vector<std::string>{"CH1", "CH2"}));
+      EXPECT_EQ(a.units, (std::vector<std::string>{"V", "V"}));
+      EXPECT_EQ(a.descriptions, (std::vector<std::string>{"d0", "d1"}));
+      EXPECT_EQ(a.scale, (std::vector<float>{AnalogScale(0), AnalogScale(1)}));
+      EXPECT_EQ(a.offset, (std::vector<int>{AnalogOffset(0), AnalogOffset(1)}));
+      EXPECT_EQ(a.gen_scale, 0.5f);
+      ASSERT_EQ(a.raw.size(), 5u * 3 * 2);
+      for (int f = 0; f < 5; ++f) {
+        for (int sample = 0; sample < 3; ++sample) {
+          for (int c = 0; c < 2; ++c) {
+            const int word = sample * 2 + c;
+            EXPECT_EQ(a.raw[static_cast<std::size_t>(f * 6 + word)], AnalogValue(f, word));
+            EXPECT_DOUBLE_EQ(a.Value(f, sample, c), (AnalogValue(f, word) - AnalogOffset(c)) *
+                                                        double{AnalogScale(c)} * 0.5);
+          }
+        }
+      }
+      // The parameter the reader does not interpret is kept, as Intel.
+      ASSERT_EQ(loaded->c3d_parameters.size(), 1u);
+      EXPECT_EQ(loaded->c3d_parameters[0].name, "GAIN");
+      EXPECT_EQ(loaded->c3d_parameters[0].data, std::string(4, '\1'));
+
+      // Written (Intel floats) and read again: the same numbers.
+      C3dWriteOptions options;
+      options.analog = &loaded->analog;
+      options.parameters = &loaded->c3d_parameters;
+      auto bytes = FormatC3d(loaded->trajectories, options);
+      ASSERT_TRUE(bytes.ok()) << bytes.status();
+      auto back = ParseC3d(*bytes, "back.c3d");
+      ASSERT_TRUE(back.ok()) << back.status();
+      EXPECT_TRUE(back->warnings.empty()) << back->warnings.front();
+      EXPECT_EQ(back->analog_channels, 2);
+      ExpectSameAnalog(loaded->analog, back->analog);
+      ExpectSameParameters(loaded->c3d_parameters, back->c3d_parameters);
+      ExpectIdentical(loaded->trajectories, back->trajectories);
+    }
+  }
+}
+
+TEST(C3dTest, AnalogChannelsRoundTripThroughTheWriter) {
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<float> volts(-10.0f, 10.0f);
+  for (const auto& [channels, per_frame] : {std::pair{3, 4}, std::pair{300, 1}}) {
+    SCOPED_TRACE(std::to_string(channels) + " channels");
+    const MarkerTrajectories t = ExactC3dTrajectories(8, 5, 9, 1000.0);
+    C3dAnalog analog;
+    analog.samples_per_frame = per_frame;
+    analog.rate_hz = 120.0 * per_frame;
+    analog.gen_scale = 0.125f;
+    for (int c = 0; c < channels; ++c) {
+      analog.labels.push_back("EMG" + std::to_string(c));
+      analog.descriptions.push_back(c % 2 ? "muscle " + std::to_string(c) : "");
+      analog.units.push_back(c % 3 ? "mV" : "N");
+      analog.scale.push_back(volts(rng));
+      analog.offset.push_back(c - 100);
+    }
+    analog.raw.resize(static_cast<std::size_t>(t.num_frames * per_frame * channels));
+    for (float& v : analog.raw) v = volts(rng);
+    C3dWriteOptions options;
+    options.analog = &analog;
+    auto bytes = FormatC3d(t, options);
+    ASSERT_TRUE(bytes.ok()) << bytes.status();
+    auto back = ParseC3d(*bytes, "analog.c3d");
+    ASSERT_TRUE(back.ok()) << back.status();
+    EXPECT_TRUE(back->warnings.empty()) << back->warnings.front();
+    EXPECT_EQ(back->analog_channels, channels);
+    ExpectSameAnalog(analog, back->analog);
+    ExpectIdentical(t, back->trajectories);
+    EXPECT_TRUE(back->c3d_parameters.empty());
+  }
+  // What C3D cannot hold is refused.
+  const MarkerTrajectories t = ExactC3dTrajectories(8, 2, 3, 1000.0);
+  C3dAnalog bad;
+  bad.labels = {"a"};
+  bad.descriptions = {""};
+  bad.units = {""};
+  bad.scale = {1.0f};
+  bad.offset = {0};
+  bad.samples_per_frame = 2;
+  bad.raw.resize(5);  // 3 frames x 2 samples
+  C3dWriteOptions options;
+  options.analog = &bad;
+  EXPECT_THAT(FormatC3d(t, options).status().message(), HasSubstr("5 samples for 3 frames"));
+  bad.raw.resize(6);
+  bad.offset = {70000};
+  EXPECT_THAT(FormatC3d(t, options).status().message(), HasSubstr("does not fit 16 bits"));
+}
+
+TEST(C3dTest, AnalogDataOfAnUnderstoodLayoutOnlyAreKept) {
+  // ANALOG:USED (50) does not divide the 12 analog words of each frame.
+  BuildSpec spec;
+  spec.sample = TestSample;
+  spec.analog_channels = 3;
+  spec.analog_per_frame = 4;
+  spec.analog_used = 50;
+  auto loaded = ParseC3d(BuildC3d(spec), "odd.c3d");
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  ExpectTestSamples(*loaded, spec);
+  EXPECT_EQ(loaded->analog_channels, 50);
+  EXPECT_EQ(loaded->analog.num_channels(), 0);
+  ASSERT_FALSE(loaded->warnings.empty());
+  EXPECT_THAT(loaded->warnings.back(), HasSubstr("the analog data are read past, not kept"));
+  // Converting says that they are lost.
+  const std::filesystem::path dir = mocap::testing::ScratchDir("c3d_odd_analog_test");
+  auto written = WriteMarkerFile(*loaded, dir / "copy.c3d", LengthUnit::kMillimetre);
+  ASSERT_TRUE(written.ok()) << written.status();
+  ASSERT_EQ(written->size(), 1u);
+  EXPECT_THAT(written->front(), HasSubstr("50 analog channels not written"));
+  // And to TRC: the channels, residuals and camera masks.
+  auto trc = WriteMarkerFile(*loaded, dir / "copy.trc", LengthUnit::kMillimetre);
+  ASSERT_TRUE(trc.ok()) << trc.status();
+  ASSERT_EQ(trc->size(), 2u) << ::testing::PrintToString(*trc);
+  EXPECT_THAT(
+      (*trc)[0],
+      HasSubstr("copy.trc: 50 analog channels not written: TRC holds marker positions only"));
+  EXPECT_THAT((*trc)[1], HasSubstr("residuals and camera masks not written"));
+  std::filesystem::remove_all(dir);
+}
+
+TEST(C3dTest, CountsPastSixteenBitsAreRefused) {
+  // A float POINT:USED or ANALOG:USED can claim any count; a file of no
+  // frames would still have had to name every point.
+  for (long long points : {70000LL, 2000000000LL}) {
+    BuildSpec spec;
+    spec.sample = TestSample;
+    spec.frames = 0;
+    spec.point_used = points;
+    spec.used_as_float = true;
+    auto loaded = ParseC3d(BuildC3d(spec), "points.c3d");
+    ASSERT_FALSE(loaded.ok()) << points << " points read";
+    EXPECT_THAT(loaded.status().message(), HasSubstr("points.c3d: parameter POINT:USED (byte"));
+    EXPECT_THAT(loaded.status().message(),
+                HasSubstr(std::to_string(points) + " points: more than C3D holds (65535)"));
+  }
+  BuildSpec spec;
+  spec.sample = TestSample;
+  spec.frames = 0;
+  spec.analog_used = 2000000000;
+  spec.analog_per_frame = 1;
+  spec.used_as_float = true;
+  auto loaded = ParseC3d(BuildC3d(spec), "analog.c3d");
+  ASSERT_FALSE(loaded.ok());
+  EXPECT_THAT(loaded.status().message(), HasSubstr("analog.c3d: parameter ANALOG:USED (byte"));
 }
 
 TEST(C3dTest, LabelsContinueInLabels2PastTwoHundredFiftyFive) {
@@ -695,6 +932,51 @@ TEST(C3dTest, ReadsWalking2) {
   // RTH1 at frame index 600, as the floats in the file (mm).
   EXPECT_EQ(t.At(600, 0), Eigen::Vector3d(-32.21225357055664, 353.0517578125, 871.8483276367188) / 1000.0);
   EXPECT_FALSE(t.Present(0, 0));
+}
+
+TEST(C3dTest, Walking2AnalogChannelsSurviveC3dToC3d) {
+  MOCAP_SHARED_DATA_OR_SKIP(path, "opensim/walking2.c3d");
+  auto loaded = ReadC3d(path);
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  // Two force plates: Fx1 .. Mz2 at 2000 Hz, 8 samples a frame.
+  const C3dAnalog& a = loaded->analog;
+  ASSERT_EQ(a.num_channels(), 12);
+  EXPECT_EQ(a.samples_per_frame, 8);
+  EXPECT_EQ(a.rate_hz, 2000.0);
+  EXPECT_EQ(a.labels.front(), "Fx1");
+  EXPECT_EQ(a.units[2], "N");
+  EXPECT_EQ(a.units[3], "Nmm");
+  EXPECT_EQ(a.raw.size(), 1249u * 8 * 12);
+  double largest_fz = 0;
+  for (int f = 0; f < 1249; ++f) largest_fz = std::max(largest_fz, std::abs(a.Value(f, 0, 2)));
+  EXPECT_GT(largest_fz, 100.0);  // someone stands on plate 1 (newtons)
+  bool force_plates = false;
+  for (const C3dParameter& p : loaded->c3d_parameters)
+    force_plates |= p.group == "FORCE_PLATFORM" && p.name == "CORNERS";
+  EXPECT_TRUE(force_plates);
+
+  const std::filesystem::path dir = mocap::testing::ScratchDir("c3d_walking2_analog_test");
+  auto written = WriteMarkerFile(*loaded, dir / "copy.c3d", LengthUnit::kMillimetre);
+  ASSERT_TRUE(written.ok()) << written.status();
+  EXPECT_TRUE(written->empty()) << written->front();
+  auto copy = ReadC3d(dir / "copy.c3d");
+  ASSERT_TRUE(copy.ok()) << copy.status();
+  EXPECT_TRUE(copy->warnings.empty()) << copy->warnings.front();
+  EXPECT_EQ(copy->analog_channels, 12);
+  ExpectSameAnalog(loaded->analog, copy->analog);
+  ExpectSameParameters(loaded->c3d_parameters, copy->c3d_parameters);
+  ExpectIdentical(loaded->trajectories, copy->trajectories);
+
+  // To TRC the analog channels and parameters are lost: said (the file's
+  // residuals are all 0 and it names no cameras, so nothing else is lost).
+  auto trc = WriteMarkerFile(*loaded, dir / "copy.trc", LengthUnit::kMillimetre);
+  ASSERT_TRUE(trc.ok()) << trc.status();
+  ASSERT_EQ(trc->size(), 2u) << ::testing::PrintToString(*trc);
+  EXPECT_THAT((*trc)[0],
+              HasSubstr("12 analog channels (Fx1, Fy1, Fz1, Mx1, My1, Mz1, ...) not written"));
+  EXPECT_THAT((*trc)[1],
+              HasSubstr("39 C3D parameters (TRIAL, SUBJECTS, POINT, ANALOG, FORCE_PLATFORM,"));
+  std::filesystem::remove_all(dir);
 }
 
 // OpenSim's C3DFileAdapter wrote std_walking2_markers.trc from this file:

@@ -1,15 +1,17 @@
 // TRC reader and writer: the sloppiness of real files (all of OpenSim's
 // samples), exact write/read round trips, errors that say file:line.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 #include <random>
+#include <sstream>
 #include <string>
 #include <vector>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "mocap/reconstruct/marker_files.h"
 #include "mocap/testing/command.h"
@@ -99,7 +101,11 @@ TEST(TrcTest, MissingMarkersAsBlankCellsAndNanInAnyCase) {
   EXPECT_FALSE(t.Present(2, 1));  // Nan nan NAN
   EXPECT_EQ(t.At(1, 0), Eigen::Vector3d(-0.273, 0.0745, -1.57));
   EXPECT_EQ(t.first_time_s, 0.01);
-  EXPECT_TRUE(loaded->warnings.empty()) << loaded->warnings.front();
+  // The sample ends inside its last row, without a newline: its last value
+  // could have been cut, which the reader cannot tell, so it says so.
+  ASSERT_EQ(loaded->warnings.size(), 1u);
+  EXPECT_THAT(loaded->warnings[0],
+              HasSubstr("exampleFormat.trc:10: the file ends without a newline inside the data"));
 
   MOCAP_SHARED_DATA_OR_SKIP(nans, "opensim/dataWithNaNsOfDifferentCases.trc");
   auto mixed = ReadTrc(nans);
@@ -251,6 +257,113 @@ TEST(TrcTest, ErrorsSayFileLineAndWhat) {
   EXPECT_DOUBLE_EQ(inches->trajectories.At(0, 0).x(), 0.0254);
 }
 
+// -------------------------------------------------------- strict ends
+
+TEST(TrcTest, FileCutInsideItsLastRowIsSaid) {
+  const std::string whole = SmallTrc("1\t0\t1\t2\t3\t4\t5\t6\n2\t0.01\t1\t2\t3\t4\t5\t-16.7771\n");
+  auto complete = ParseTrc(whole, "w.trc");
+  ASSERT_TRUE(complete.ok()) << complete.status();
+  EXPECT_TRUE(complete->warnings.empty()) << complete->warnings.front();
+
+  // Cut inside the last number: it reads as a shorter number, and is said.
+  const std::string cut = whole.substr(0, whole.size() - 3);  // ...\t-16.77
+  auto in_number = ParseTrc(cut, "c.trc");
+  ASSERT_TRUE(in_number.ok()) << in_number.status();
+  EXPECT_EQ(in_number->trajectories.At(1, 1).z(), -0.01677);
+  ASSERT_EQ(in_number->warnings.size(), 1u);
+  EXPECT_THAT(
+      in_number->warnings[0],
+      HasSubstr(
+          "c.trc:7: the file ends without a newline inside the data; its last value may be cut"));
+
+  // Cut between two cells: the row is short, too.
+  auto in_row = ParseTrc(whole.substr(0, whole.find("\t5\t-16")), "r.trc");
+  ASSERT_TRUE(in_row.ok()) << in_row.status();
+  ASSERT_EQ(in_row->warnings.size(), 1u);
+  EXPECT_THAT(in_row->warnings[0], HasSubstr("r.trc:7: the file ends without a newline"));
+  EXPECT_THAT(in_row->warnings[0], HasSubstr("the row holds 4 of the 6 values line 4 promises"));
+  EXPECT_FALSE(in_row->trajectories.Present(1, 1));
+
+  // A last row shorter than the rows before it, even with its newline.
+  auto short_last = ParseTrc(SmallTrc("1\t0\t1\t2\t3\t4\t5\t6\n2\t0.01\t1\t2\t3\t4\n"), "s.trc");
+  ASSERT_TRUE(short_last.ok()) << short_last.status();
+  ASSERT_EQ(short_last->warnings.size(), 1u);
+  EXPECT_THAT(short_last->warnings[0], HasSubstr("s.trc:7: the last row holds 4 of the 6 values"));
+
+  // Rows that all leave their missing last marker out are a writer's habit.
+  auto habit = ParseTrc(SmallTrc("1\t0\t1\t2\t3\n2\t0.01\t1\t2\t3\n"), "h.trc");
+  ASSERT_TRUE(habit.ok()) << habit.status();
+  EXPECT_TRUE(habit->warnings.empty()) << habit->warnings.front();
+  // Blank lines after the data end it cleanly.
+  auto trailing = ParseTrc(whole + "\n  \n", "t.trc");
+  ASSERT_TRUE(trailing.ok());
+  EXPECT_TRUE(trailing->warnings.empty()) << trailing->warnings.front();
+}
+
+// ---------------------------------------------------- memory and counts
+
+// A header, `names` one-letter marker names (repeats, renamed) and `rows`
+// rows holding Frame#, Time and the first `written` markers.
+std::string ManyNamesTrc(std::size_t names, int rows, int written = 1) {
+  std::string text =
+      "PathFileType\t4\t(X/Y/Z)\tmany.trc\n"
+      "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\n"
+      "100\t100\t" +
+      std::to_string(rows) + "\t" + std::to_string(names) + "\tmm\nFrame#\tTime";
+  text.reserve(text.size() + 2 * names + 64 * static_cast<std::size_t>(rows));
+  for (std::size_t i = 0; i < names; ++i) text += "\ta";
+  text += "\n\t\tX1\tY1\tZ1\n\n";
+  for (int r = 0; r < rows; ++r) {
+    text += std::to_string(r + 1) + "\t" + std::to_string(r * 0.01);
+    for (int m = 0; m < written; ++m) text += "\t1\t2\t3";
+    text += "\n";
+  }
+  return text;
+}
+
+TEST(TrcTest, MemoryStaysInProportionToTheFile) {
+  // A 2 MB file naming a million markers over two short rows used to be
+  // read as 2 million samples (and 40 rows as 1.7 GB): refused now, naming
+  // the line of names.
+  for (int rows : {2, 40}) {
+    const std::string text = ManyNamesTrc(1000000, rows);
+    auto loaded = ParseTrc(text, "many.trc");
+    ASSERT_FALSE(loaded.ok()) << rows << " rows read as " << loaded->trajectories.positions_m.size()
+                              << " samples";
+    EXPECT_EQ(loaded.status().code(), ErrorCode::kParseError);
+    EXPECT_THAT(loaded.status().message(),
+                HasSubstr("many.trc:4: 1000000 marker names for " + std::to_string(rows) +
+                          " rows are more samples than"));
+  }
+  // What is accepted is stored in a small multiple of the file's size:
+  // many names over rows that write few of them, just under the limit
+  // (two samples per byte of rows).
+  const std::string near = ManyNamesTrc(3000, 200, 260);
+  auto loaded = ParseTrc(near, "near.trc");
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  const MarkerTrajectories& t = loaded->trajectories;
+  EXPECT_EQ(t.num_markers(), 3000);
+  EXPECT_EQ(t.num_frames, 200);
+  const std::size_t stored = t.positions_m.capacity() * sizeof(Eigen::Vector3d);
+  EXPECT_LE(stored, 64 * near.size() + 2 * (std::size_t{1} << 20)) << near.size() << " bytes";
+  EXPECT_EQ(t.positions_m.capacity(), t.positions_m.size());  // reserved once, not grown
+  EXPECT_EQ(t.marker_names[1], "a_2");
+
+  // Declared counts the file cannot hold are refused, naming the line.
+  std::string frames = SmallTrc("1\t0\t1\t2\t3\t4\t5\t6\n", "mm", 1);
+  frames.replace(frames.find("100\t100\t1\t"), 10, "100\t100\t1000000000\t");
+  auto many_frames = ParseTrc(frames, "f.trc");
+  ASSERT_FALSE(many_frames.ok());
+  EXPECT_THAT(many_frames.status().message(),
+              HasSubstr("f.trc:3: NumFrames 1000000000 is more rows than a file of"));
+  std::string markers = SmallTrc("1\t0\t1\t2\t3\t4\t5\t6\n");
+  markers.replace(markers.find("\t2\tmm"), 6, "\t99999999999\tmm");
+  auto many_markers = ParseTrc(markers, "m.trc");
+  ASSERT_FALSE(many_markers.ok());
+  EXPECT_THAT(many_markers.status().message(),
+              HasSubstr("m.trc:3: NumMarkers 99999999999 is more names"));
+}
+
 // ------------------------------------------------------------- round trip
 
 MarkerTrajectories RandomTrajectories(std::uint32_t seed) {
@@ -325,6 +438,82 @@ TEST(TrcTest, WriterRejectsWhatTrcCannotHold) {
   EXPECT_EQ(FormatTrc(t, inches).status().code(), ErrorCode::kInvalidArgument);
   t.frame_rate_hz = 0;
   EXPECT_EQ(FormatTrc(t).status().code(), ErrorCode::kInvalidArgument);
+}
+
+// A downsampled file (every other frame kept: Frame# 1, 3, 5 at times
+// 0, 0.02, 0.04 under DataRate 100) and one with uneven times.
+std::string DownsampledTrc(const std::string& times) {
+  std::string rows;
+  std::istringstream in(times);
+  int frame = 1;
+  for (std::string time; in >> time; frame += 2) {
+    rows += std::to_string(frame) + "\t" + time + "\t1\t2\t3\t4\t5\t6\n";
+  }
+  return SmallTrc(rows, "mm", 3);
+}
+
+TEST(TrcTest, ConversionKeepsFrameNumbersAndTimes) {
+  const fs::path dir = mocap::testing::ScratchDir("trc_times_test");
+  for (const std::string times : {"0 0.02 0.04", "0 0.013 0.05"}) {
+    SCOPED_TRACE(times);
+    std::ofstream(dir / "in.trc") << DownsampledTrc(times);
+    auto source = ReadTrc(dir / "in.trc");
+    ASSERT_TRUE(source.ok()) << source.status();
+    EXPECT_EQ(source->frame_numbers, (std::vector<long long>{1, 3, 5}));
+    auto written = WriteMarkerFile(*source, dir / "out.trc", LengthUnit::kMillimetre);
+    ASSERT_TRUE(written.ok()) << written.status();
+    EXPECT_TRUE(written->empty()) << written->front();  // TRC -> TRC loses nothing
+    auto back = ReadTrc(dir / "out.trc");
+    ASSERT_TRUE(back.ok()) << back.status();
+    EXPECT_EQ(back->frame_numbers, source->frame_numbers);
+    EXPECT_EQ(back->frame_times_s, source->frame_times_s);
+    ExpectIdentical(source->trajectories, back->trajectories);
+    EXPECT_EQ(back->warnings.size(), source->warnings.size());  // the same oddities, said again
+  }
+
+  // To C3D: a regular grid keeps its times (here at 50 Hz, not DataRate).
+  std::ofstream(dir / "in.trc") << DownsampledTrc("0 0.02 0.04");
+  auto regular = ReadTrc(dir / "in.trc");
+  ASSERT_TRUE(regular.ok());
+  auto to_c3d = WriteMarkerFile(*regular, dir / "out.c3d", LengthUnit::kMillimetre);
+  ASSERT_TRUE(to_c3d.ok()) << to_c3d.status();
+  ASSERT_EQ(to_c3d->size(), 2u);
+  EXPECT_THAT((*to_c3d)[0], HasSubstr("the C3D is written at 50 Hz, keeping the times"));
+  EXPECT_THAT((*to_c3d)[1], HasSubstr("Frame# 3 (row 2) becomes C3D frame 2"));
+  auto c3d = ReadMarkerFile(dir / "out.c3d");
+  ASSERT_TRUE(c3d.ok()) << c3d.status();
+  EXPECT_EQ(c3d->trajectories.frame_rate_hz, 50.0);
+  for (int f = 0; f < 3; ++f) EXPECT_DOUBLE_EQ(c3d->trajectories.TimeS(f), 0.02 * f);
+  EXPECT_EQ(c3d->trajectories.positions_m, regular->trajectories.positions_m);
+
+  // Uneven times: C3D cannot hold them, which is said with the largest move.
+  std::ofstream(dir / "in.trc") << DownsampledTrc("0 0.013 0.05");
+  auto uneven = ReadTrc(dir / "in.trc");
+  ASSERT_TRUE(uneven.ok());
+  auto uneven_c3d = WriteMarkerFile(*uneven, dir / "out.c3d", LengthUnit::kMillimetre);
+  ASSERT_TRUE(uneven_c3d.ok()) << uneven_c3d.status();
+  ASSERT_EQ(uneven_c3d->size(), 1u);
+  EXPECT_THAT((*uneven_c3d)[0],
+              HasSubstr("the Time column is not a regular grid that C3D can hold (uneven steps)"));
+  EXPECT_THAT((*uneven_c3d)[0], HasSubstr("moves row 3 from 0.05 s to 0.02 s"));
+
+  // A TRC we wrote (times at the rate, a cut from frame 185) converts
+  // without a word, frame numbers and all.
+  MarkerTrajectories cut = MakeEmptyTrajectories({"A", "B"}, 60.0, 10);
+  cut.first_frame_number = 185;
+  cut.first_time_s = 184 / 60.0;
+  cut.At(3, 1) = {0.25, -0.5, 1.0};
+  ASSERT_TRUE(WriteMarkerFile(cut, dir / "plain.trc", LengthUnit::kMetre).ok());
+  auto plain = ReadTrc(dir / "plain.trc");
+  ASSERT_TRUE(plain.ok());
+  auto plain_c3d = WriteMarkerFile(*plain, dir / "plain.c3d", LengthUnit::kMetre);
+  ASSERT_TRUE(plain_c3d.ok()) << plain_c3d.status();
+  EXPECT_TRUE(plain_c3d->empty()) << plain_c3d->front();
+  auto plain_back = ReadMarkerFile(dir / "plain.c3d");
+  ASSERT_TRUE(plain_back.ok()) << plain_back.status();
+  EXPECT_EQ(plain_back->trajectories.first_frame_number, 185);
+  EXPECT_EQ(plain_back->trajectories.At(3, 1), cut.At(3, 1));
+  fs::remove_all(dir);
 }
 
 TEST(TrcTest, FilesOnDiskAndDispatchByExtension) {

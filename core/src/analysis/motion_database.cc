@@ -115,11 +115,21 @@ class Database {
       }
       return 0;
     }
-    MOCAP_ASSIGN_OR_RETURN(Stmt v, Prepare("SELECT value FROM meta WHERE key='schema_version'"));
-    if (sqlite3_step(v.get()) != SQLITE_ROW) {
+    // Another program's table called 'meta' has other columns: say what the
+    // file is rather than passing on SQLite's "no such column".
+    auto v = Prepare("SELECT value FROM meta WHERE key='schema_version'");
+    if (!v.ok()) return InvalidArgumentError(path_ + ": is an SQLite file but not a motion database");
+    if (sqlite3_step(v->get()) != SQLITE_ROW) {
       return InvalidArgumentError(path_ + ": motion database without a schema version");
     }
-    return std::atoi(reinterpret_cast<const char*>(sqlite3_column_text(v.get(), 0)));
+    const unsigned char* text = sqlite3_column_text(v->get(), 0);
+    const std::string value = text != nullptr ? reinterpret_cast<const char*>(text) : "";
+    if (value.empty() || value.size() > 6 || value.find_first_not_of("0123456789") != std::string::npos ||
+        std::stoi(value) == 0) {
+      return InvalidArgumentError(path_ + ": is an SQLite file but not a motion database (schema version '" +
+                                  value.substr(0, 20) + "')");
+    }
+    return std::stoi(value);
   }
 
   Status CheckVersion(bool allow_new) {

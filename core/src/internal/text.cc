@@ -1,5 +1,7 @@
 #include "internal/text.h"
 
+#include "mocap/core/file_io.h"
+
 #include <cctype>
 #include <charconv>
 #include <cmath>
@@ -8,18 +10,7 @@
 
 namespace mocap::internal {
 
-Result<std::string> ReadFileBytes(const std::filesystem::path& path) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) {
-    return IoError(path.string() + ": is a directory, expected a file");
-  }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return NotFoundError(path.string() + ": cannot open file");
-  std::ostringstream buffer;
-  buffer << in.rdbuf();
-  if (in.bad()) return IoError(path.string() + ": read failed");
-  return buffer.str();
-}
+Result<std::string> ReadFileBytes(const std::filesystem::path& path) { return ReadInputFile(path); }
 
 bool LineReader::Next(std::string_view* line) {
   if (pos_ >= text_.size()) return false;

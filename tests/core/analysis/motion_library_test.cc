@@ -243,6 +243,29 @@ TEST_F(DatabaseTest, RejectsOtherFilesAndVersions) {
   EXPECT_FALSE(SaveMotionLibrary(db, TrainingLibrary()).ok());
 }
 
+// Another program's SQLite file, with a table of our name but other columns
+// (it gave SQLite's "no such column: value"), or a non-numeric version.
+TEST_F(DatabaseTest, ForeignSqliteFilesAreNamedAsSuch) {
+  for (const char* sql : {"CREATE TABLE meta (id INTEGER, note TEXT)",
+                          "CREATE TABLE meta (key TEXT, value TEXT); "
+                          "INSERT INTO meta VALUES ('schema_version', 'beta')",
+                          "CREATE TABLE meta (key TEXT, value TEXT); "
+                          "INSERT INTO meta VALUES ('schema_version', NULL)"}) {
+    SCOPED_TRACE(sql);
+    const fs::path db = dir_ / "foreign.db";
+    fs::remove(db);
+    sqlite3* raw = nullptr;
+    ASSERT_EQ(sqlite3_open(db.string().c_str(), &raw), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(raw, sql, nullptr, nullptr, nullptr), SQLITE_OK);
+    sqlite3_close(raw);
+    auto loaded = LoadMotionLibrary(db);
+    ASSERT_FALSE(loaded.ok());
+    EXPECT_THAT(loaded.status().message(), HasSubstr("not a motion database"));
+    EXPECT_FALSE(LoadDatabaseMotions(db).ok());
+    EXPECT_FALSE(SaveMotionLibrary(db, TrainingLibrary()).ok());
+  }
+}
+
 TEST_F(DatabaseTest, RejectsInconsistentContentWithoutCrashing) {
   const fs::path db = dir_ / "motions.db";
   const char* corruptions[] = {

@@ -45,7 +45,8 @@ class FrameRecorder {
   Status Close();
 
   std::int64_t written() const;
-  std::int64_t skipped() const;
+  std::int64_t skipped() const;  // no free copy: the encoder was behind
+  std::int64_t failed() const;   // encoding or writing failed (a full disk); no file is left for them
 
  private:
   struct Job {
@@ -70,6 +71,7 @@ class FrameRecorder {
   std::condition_variable freed_;
   std::int64_t written_ = 0;
   std::int64_t skipped_ = 0;
+  std::int64_t failed_ = 0;
   Status error_;
   std::thread encoder_;
 };

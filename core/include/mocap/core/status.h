@@ -19,6 +19,7 @@ enum class ErrorCode {
   kParseError,          // malformed file content; message starts "file:line:"
   kNotFound,            // file, camera, segment or key does not exist
   kIoError,             // read/write failed at the OS level
+  kPermissionDenied,    // the OS refused access to a file or device
   kFailedPrecondition,  // call in the wrong state (message names the state)
   kUnavailable,         // device gone or busy
   kTimeout,
@@ -56,6 +57,10 @@ std::ostream& operator<<(std::ostream& os, const Status& status);
 Status InvalidArgumentError(std::string message);
 Status NotFoundError(std::string message);
 Status IoError(std::string message);
+Status PermissionDeniedError(std::string message);
+// "<path>: <action>: <system reason>" with the code that fits `errno_value`
+// (ENOENT: NotFound, EACCES/EPERM: PermissionDenied, else IoError).
+Status ErrnoError(std::string_view path, std::string_view action, int errno_value);
 Status FailedPreconditionError(std::string message);
 Status UnsupportedError(std::string message);
 Status InternalError(std::string message);

@@ -21,21 +21,71 @@ namespace mocap::reconstruct {
 enum class MarkerFileFormat { kTrc, kC3d };
 std::string_view MarkerFileFormatName(MarkerFileFormat format);  // "TRC", "C3D"
 
+// C3D analog channels (force plates, EMG, ...) kept as the file stores them,
+// so that a C3D written from them holds the same numbers: the value of a
+// sample is (raw - offset) * scale * gen_scale, in the channel's units.
+struct C3dAnalog {
+  double rate_hz = 0.0;       // ANALOG:RATE as in the file
+  int samples_per_frame = 0;  // per channel and point frame (ANALOG:RATE / POINT:RATE)
+  float gen_scale = 1.0f;     // ANALOG:GEN_SCALE
+  // One per channel; LABELS, DESCRIPTIONS, UNITS are "" where the file has
+  // none, SCALE 1 and OFFSET 0 where it has none.
+  std::vector<std::string> labels;
+  std::vector<std::string> descriptions;
+  std::vector<std::string> units;
+  std::vector<float> scale;
+  std::vector<int> offset;
+  // [(frame * samples_per_frame + sample) * num_channels() + channel]: the
+  // stored numbers (integers as their value, DEC floats converted).
+  std::vector<float> raw;
+  int num_channels() const { return static_cast<int>(labels.size()); }
+  double Value(int frame, int sample, int channel) const {
+    const std::size_t c = static_cast<std::size_t>(channel);
+    const std::size_t i =
+        (static_cast<std::size_t>(frame) * static_cast<std::size_t>(samples_per_frame) +
+         static_cast<std::size_t>(sample)) *
+            labels.size() +
+        c;
+    return (static_cast<double>(raw[i]) - offset[c]) * scale[c] * gen_scale;
+  }
+};
+
+// A C3D parameter kept as the file holds it (numbers re-encoded as Intel:
+// little-endian words, IEEE floats), so that a C3D written from the file
+// carries what this library does not interpret (FORCE_PLATFORM, EVENT,
+// SUBJECTS, POINT:DESCRIPTIONS, ...).
+struct C3dParameter {
+  std::string group;  // upper case
+  std::string name;   // upper case
+  int type = -1;      // -1 char, 1 byte, 2 int16, 4 float
+  std::vector<int> dims;
+  std::string data;  // product(dims) * |type| bytes
+  std::string description;
+};
+
 // Trajectories plus what the file said about itself.
 struct LoadedMarkers {
   MarkerFileFormat format = MarkerFileFormat::kTrc;
   MarkerTrajectories trajectories;  // metres
   std::string length_unit;          // as in the file ("mm", "m", ...)
   // C3D only: "Intel", "DEC" or "MIPS"; "float" or "integer" storage;
-  // analog channels present (read past, not kept).
+  // analog channels present.
   std::string processor;
   std::string storage;
   int analog_channels = 0;
+  // C3D only: the analog channels, when their layout is understood
+  // (analog.num_channels() == analog_channels; else they were read past,
+  // with a warning), and every parameter the C3D writer does not derive
+  // from the trajectories and the analog channels (file order).
+  C3dAnalog analog;
+  std::vector<C3dParameter> c3d_parameters;
   std::vector<std::string> warnings;  // accepted oddities (NumFrames disagrees, ...)
-  // TRC only: the Time column as written, one per row (NaN where empty).
-  // It can disagree with DataRate (OpenSim's downsampled files keep the
-  // original rate); the reader then warns, and the rows still count as
-  // consecutive frames at DataRate.
+  // TRC only: the Frame# and Time columns as written, one per row (time
+  // NaN where empty). They can disagree with DataRate (OpenSim's downsampled
+  // files keep the original rate); the reader then warns, and the rows
+  // still count as consecutive frames at DataRate in `trajectories`, while
+  // WriteMarkerFile(LoadedMarkers) writes the columns back as they were.
+  std::vector<long long> frame_numbers;
   std::vector<double> frame_times_s;
 };
 
@@ -43,6 +93,11 @@ struct LoadedMarkers {
 // rows (the rows win, with a warning), missing markers as empty cells or NaN
 // in any case, CRLF, e-notation, a blank line before the data. Units from
 // the header (mm, cm, m). Up axis Y unless the caller knows better.
+// Warnings name file:line for a last row that ends without a newline (its
+// last value may be cut) or holds fewer values than the rows before it.
+// Refused, naming the line: NumFrames or NumMarkers larger than the file
+// could hold, and marker names x rows out of proportion to the data's
+// bytes (memory stays a small multiple of the file's size).
 // The writer puts missing samples as empty cells and keeps coordinates as
 // they are (TRC records no up axis).
 Result<LoadedMarkers> ReadTrc(const std::filesystem::path& path);
@@ -52,6 +107,12 @@ struct TrcWriteOptions {
   LengthUnit unit = LengthUnit::kMillimetre;  // mm, cm or m
   // Shown on line 1 (informational); WriteTrc uses the file's name.
   std::string file_name;
+  // The Frame# and Time columns, one per frame (times in seconds, NaN: an
+  // empty cell), written as given: a TRC converted to TRC keeps its own
+  // (downsampled or irregular) columns. Empty: Frame# counts up from
+  // first_frame_number, Time from first_time_s at the frame rate.
+  std::vector<long long> frame_numbers{};
+  std::vector<double> frame_times_s{};
 };
 Result<std::string> FormatTrc(const MarkerTrajectories& trajectories,
                               const TrcWriteOptions& options = {});
@@ -61,7 +122,10 @@ Status WriteTrc(const MarkerTrajectories& trajectories, const std::filesystem::p
 // C3D: Intel, DEC (VAX floats) and MIPS (big-endian) files; float and
 // scaled-integer storage; POINT:LABELS continued in LABELS2.. past 255
 // points; POINT:FRAMES (or the data to the end of the file) past 65535
-// frames; analog samples skipped. A header frame range that disagrees with
+// frames; analog channels kept (C3dAnalog) where ANALOG:USED divides the
+// frame's analog words into channels, else skipped with a warning;
+// parameters the writer does not derive kept (C3dParameter). Refused:
+// POINT:USED or ANALOG:USED past 65535. A header frame range that disagrees with
 // the data, or a file cut short, gives the complete frames with a warning;
 // no complete frame is an error. Residual < 0 marks a missing sample.
 // Otherwise the residual word's low byte times |POINT:SCALE| is the
@@ -74,8 +138,17 @@ Result<LoadedMarkers> ParseC3d(std::string_view bytes, std::string_view file_nam
 
 struct C3dWriteOptions {
   LengthUnit unit = LengthUnit::kMillimetre;  // POINT:UNITS: mm, cm or m
+  // Analog channels written after each frame's points, one frame of them
+  // per trajectory frame; null: none. ANALOG:RATE is written as POINT:RATE
+  // x samples_per_frame.
+  const C3dAnalog* analog = nullptr;
+  // Parameters written as well (a C3D read before); those this writer
+  // derives itself (POINT:USED, RATE, LABELS.., ANALOG:SCALE, ..,
+  // TRIAL:ACTUAL_*, the MANUFACTURER group) are skipped. They should
+  // describe the same points and channels. Null: none.
+  const std::vector<C3dParameter>* parameters = nullptr;
 };
-// Intel processor, float storage, no analog data. More than 255 markers go
+// Intel processor, float storage. More than 255 markers (or channels) go
 // on in POINT:LABELS2..; more than 65535 frames are recorded in
 // POINT:FRAMES (the header's 16-bit last frame then saturates).
 // Also written: POINT:RATE (as a float: a rate that is not a float reads
@@ -96,5 +169,15 @@ Result<LoadedMarkers> ReadMarkerFile(const std::filesystem::path& path);
 bool IsMarkerFile(const std::filesystem::path& path);
 Status WriteMarkerFile(const MarkerTrajectories& trajectories, const std::filesystem::path& path,
                        LengthUnit unit = LengthUnit::kMillimetre);
+// Conversion: writes `source` (as read) by `path`'s extension with what
+// that format holds of the source's own record: TRC->TRC keeps Frame# and
+// Time; TRC->C3D takes rate and first frame from the Time column where it
+// is a regular grid; C3D->C3D keeps the analog channels and parameters.
+// Returns one warning for each thing the output does not hold (analog
+// channels, residuals and camera masks into TRC; times off C3D's grid),
+// so that no conversion loses data without a word.
+Result<std::vector<std::string>> WriteMarkerFile(const LoadedMarkers& source,
+                                                 const std::filesystem::path& path,
+                                                 LengthUnit unit = LengthUnit::kMillimetre);
 
 }  // namespace mocap::reconstruct
