@@ -183,7 +183,7 @@ Status ValidateRig(const Rig& rig) {
     // bytes that are not UTF-8, and which terminals act on. (Latin-1 ids
     // stay allowed: they round-trip.)
     if (EscapeControlBytes(c.id.str()) != c.id.str()) {
-      return InvalidArgumentError("camera id '" + EscapeControlBytes(c.id.str()) +
+      return InvalidArgumentError("camera id '" + ToValidUtf8(EscapeControlBytes(c.id.str())) +
                                   "' holds control characters");
     }
     if (!ids.insert(c.id.str()).second) {

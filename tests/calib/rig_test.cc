@@ -66,6 +66,26 @@ TEST(RigTest, RoundTripsExactly) {
   EXPECT_EQ(back->Find(CameraId("nope")), nullptr);
 }
 
+// Ids with control bytes do not survive YAML next to bytes that are not
+// UTF-8 (the calib_files fuzzer found "\377\032"), and terminals act on
+// them: refused, with the id escaped in the message. Latin-1 ids still
+// round-trip.
+TEST(RigTest, CameraIdsWithControlBytesAreRefusedAndLatin1IdsRoundTrip) {
+  Rig rig = SampleRig(2);
+  rig.cameras[0].id = CameraId("\xff\x1a");
+  auto text = FormatRig(rig);
+  ASSERT_FALSE(text.ok());
+  EXPECT_THAT(text.status().message(), HasSubstr("'\\xff\\x1a' holds control characters"));
+  rig.cameras[0].id = CameraId("cam\n1");
+  EXPECT_FALSE(FormatRig(rig).ok());
+  rig.cameras[0].id = CameraId("sim-\xff");
+  text = FormatRig(rig);
+  ASSERT_TRUE(text.ok()) << text.status();
+  auto back = ParseRig(*text, "rig.yaml");
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->cameras[0].id, rig.cameras[0].id);
+}
+
 TEST(RigTest, WriteAndReadFile) {
   const auto path = std::filesystem::temp_directory_path() / "mocap_rig_test.yaml";
   ASSERT_TRUE(WriteRig(SampleRig(2), path).ok());

@@ -368,17 +368,24 @@ TEST(C3dTest, VaxEncodingOfTheTestEncoderMatchesKnownBytes) {
   EXPECT_EQ(VaxBytes(-2.5f), (std::array<unsigned char, 4>{0x20, 0xc1, 0x00, 0x00}));
 }
 
+// A file of `frames` frames with two analog channels sampled three times a
+// frame, in `proc`'s byte order and the given storage.
+BuildSpec ProcessorSpec(Proc proc, bool float_storage, int frames) {
+  BuildSpec spec;
+  spec.proc = proc;
+  spec.float_storage = float_storage;
+  spec.scale = float_storage ? -0.25f : 0.5f;
+  spec.frames = frames;
+  spec.sample = TestSample;
+  spec.analog_channels = 2;
+  spec.analog_per_frame = 3;
+  return spec;
+}
+
 TEST(C3dTest, ReadsEveryProcessorAndStorage) {
   for (Proc proc : {Proc::kIntel, Proc::kDec, Proc::kMips}) {
     for (bool float_storage : {true, false}) {
-      BuildSpec spec;
-      spec.proc = proc;
-      spec.float_storage = float_storage;
-      spec.scale = float_storage ? -0.25f : 0.5f;
-      spec.frames = 6;
-      spec.sample = TestSample;
-      spec.analog_channels = 2;
-      spec.analog_per_frame = 3;
+      const BuildSpec spec = ProcessorSpec(proc, float_storage, 6);
       const std::string bytes = BuildC3d(spec);
       auto loaded = ParseC3d(bytes, "built.c3d");
       ASSERT_TRUE(loaded.ok()) << loaded.status();
@@ -455,14 +462,7 @@ void ExpectSameParameters(const std::vector<C3dParameter>& a, const std::vector<
 TEST(C3dTest, AnalogChannelsAreKeptInEveryProcessorAndStorage) {
   for (Proc proc : {Proc::kIntel, Proc::kDec, Proc::kMips}) {
     for (bool float_storage : {true, false}) {
-      BuildSpec spec;
-      spec.proc = proc;
-      spec.float_storage = float_storage;
-      spec.scale = float_storage ? -0.25f : 0.5f;
-      spec.frames = 5;
-      spec.sample = TestSample;
-      spec.analog_channels = 2;
-      spec.analog_per_frame = 3;
+      BuildSpec spec = ProcessorSpec(proc, float_storage, 5);
       spec.analog_parameters = true;
       auto loaded = ParseC3d(BuildC3d(spec), "analog.c3d");
       ASSERT_TRUE(loaded.ok()) << loaded.status();
