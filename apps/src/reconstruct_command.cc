@@ -265,6 +265,9 @@ int RunEvaluate(const EvaluateArgs& args) {
   }
   auto markers = reconstruct::ReadMarkerFile(markers_path);
   if (!markers.ok()) return Fail(cmd, markers.status());
+  for (const std::string& warning : markers->warnings) {
+    std::cerr << "mocap " << cmd << ": warning: " << warning << "\n";
+  }
   std::optional<Motion> motion;
   if (!motion_path.empty()) {
     auto loaded = ReadHtr(motion_path);
