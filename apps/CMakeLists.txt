@@ -13,14 +13,12 @@ add_executable(mocap
   src/simulate_command.cc
   src/overlay_command.cc
   src/cameras_command.cc
-  src/camera_sources.cc
   src/capture_command.cc
   src/detect_command.cc
   src/take_detections.cc
   src/calibrate_command.cc
   src/calibrate_intrinsics_command.cc
   src/reconstruct_command.cc
-  src/reconstruction_evaluation.cc
   src/demo_command.cc)
 target_include_directories(mocap PRIVATE src)
 target_link_libraries(mocap PRIVATE mocap::core mocap::calib mocap::capture

@@ -16,5 +16,7 @@ mocap_add_library(capture
     src/v4l2_source.cc
     src/camera_discovery.cc
     src/ps3eye_source.cc
+    src/camera_factory.cc
+    src/capture_session.cc
   DEPS mocap::core
   PRIVATE_DEPS opencv_core opencv_imgcodecs PkgConfig::LIBUSB)

@@ -1,5 +1,5 @@
-# core: shared vocabulary, the motion model and its file formats, and (later)
-# the analysis core of the paper. Uses nothing of ours.
+# core: shared vocabulary, the motion model and its file formats, and the
+# analysis core of the paper. Uses nothing of ours.
 mocap_add_library(core
   SOURCES
     src/status.cc
@@ -16,7 +16,8 @@ mocap_add_library(core
     src/htr.cc
     src/bvh.cc
     src/asf_amc.cc
-    src/internal/text.cc
+    src/text.cc
+    src/csv.cc
     src/analysis/dtw.cc
     src/analysis/segmentation.cc
     src/analysis/clustering.cc

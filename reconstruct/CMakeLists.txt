@@ -13,5 +13,6 @@ mocap_add_library(reconstruct
     src/c3d.cc
     src/marker_files.cc
     src/reconstruction.cc
+    src/evaluation.cc
   DEPS mocap::core mocap::calib Eigen3::Eigen
   PRIVATE_DEPS yaml-cpp fmt::fmt Ceres::ceres)

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Reproduces the README's analysis figures on the real CMU calisthenics:
+# Reproduces the analysis figures of docs/results.md on the real CMU calisthenics:
 # builds a motion database on one sequence and reports the paper's tables and
 # recognition accuracy on the other, both ways, with the improved defaults
 # and with the paper's literal algorithms. Output in out/paper/.

@@ -20,7 +20,7 @@ packages=(
   libcli11-dev           # command-line parsing
   libyaml-cpp-dev        # rig and configuration files
   nlohmann-json3-dev     # --json output
-  libspdlog-dev libfmt-dev  # logging and formatting
+  libfmt-dev             # text formatting
   stress-ng              # scripts/test-under-load.sh: the suite beside a busy machine
 )
 

@@ -12,5 +12,8 @@ mocap_add_library(simulators
     src/frame_source.cc
     src/take_writer.cc
     src/simulated_camera.cc
+    src/simulated_capture.cc
+    src/take_reader.cc
+    src/detection_truth.cc
   DEPS mocap::core mocap::calib mocap::capture
   PRIVATE_DEPS fmt::fmt nlohmann_json::nlohmann_json)

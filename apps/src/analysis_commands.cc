@@ -24,10 +24,7 @@ namespace {
 namespace fs = std::filesystem;
 using namespace mocap::analysis;  // NOLINT: command wiring reads better unqualified
 
-int Fail(const Status& status) {
-  std::cerr << "mocap: error: " << status.ToString() << "\n";
-  return 1;
-}
+constexpr std::string_view kCommand = "mocap";
 
 // --- db build -----------------------------------------------------------
 
@@ -50,43 +47,43 @@ struct BuildArgs {
 
 int RunDbBuild(const BuildArgs& a) {
   if (!a.labels.empty() && a.labels.size() != a.inputs.size()) {
-    return Fail(InvalidArgumentError("--labels given " + std::to_string(a.labels.size()) +
+    return Fail(kCommand, InvalidArgumentError("--labels given " + std::to_string(a.labels.size()) +
                                      " times for " + std::to_string(a.inputs.size()) +
                                      " inputs (give one per input, in order)"));
   }
   if (!a.labels_csv.empty() && a.labels_csv.size() != a.inputs.size()) {
-    return Fail(InvalidArgumentError("--labels-csv given " + std::to_string(a.labels_csv.size()) +
+    return Fail(kCommand, InvalidArgumentError("--labels-csv given " + std::to_string(a.labels_csv.size()) +
                                      " times for " + std::to_string(a.inputs.size()) + " inputs"));
   }
   if (!a.labels.empty() && !a.labels_csv.empty()) {
-    return Fail(InvalidArgumentError("give --labels or --labels-csv, not both"));
+    return Fail(kCommand, InvalidArgumentError("give --labels or --labels-csv, not both"));
   }
   if ((!a.labels.empty() || !a.labels_csv.empty()) && a.input.cut()) {
-    return Fail(InvalidArgumentError(
+    return Fail(kCommand, InvalidArgumentError(
         "--start-frame/--end-frame cannot be combined with labels (labels cover whole files)"));
   }
   if (!a.labels.empty() && a.label_names.empty()) {
-    return Fail(InvalidArgumentError("--labels needs --label-names FILE"));
+    return Fail(kCommand, InvalidArgumentError("--labels needs --label-names FILE"));
   }
   auto motions = LoadDatabaseMotions(a.db);
-  if (!motions.ok()) return Fail(motions.status());
+  if (!motions.ok()) return Fail(kCommand, motions.status());
   const std::size_t existing = motions->size();
   for (std::size_t i = 0; i < a.inputs.size(); ++i) {
     std::cerr << "mocap: reading " << a.inputs[i] << "\n";
     auto t = LoadAnalysisInput(a.inputs[i], a.input);
-    if (!t.ok()) return Fail(t.status());
+    if (!t.ok()) return Fail(kCommand, t.status());
     if (!a.labels.empty()) {
       auto labels = ReadFrameLabels(a.labels[i], a.label_names, a.frames_per_label, t->num_frames);
-      if (!labels.ok()) return Fail(labels.status());
+      if (!labels.ok()) return Fail(kCommand, labels.status());
       t->labels = std::move(*labels);
     } else if (!a.labels_csv.empty()) {
       auto labels = ReadLabelCsv(a.labels_csv[i], t->num_frames);
-      if (!labels.ok()) return Fail(labels.status());
+      if (!labels.ok()) return Fail(kCommand, labels.status());
       t->labels = std::move(*labels);
     }
     motions->push_back(std::move(*t));
   }
-  if (motions->empty()) return Fail(InvalidArgumentError("no motions: give INPUT files"));
+  if (motions->empty()) return Fail(kCommand, InvalidArgumentError("no motions: give INPUT files"));
   LibraryOptions options = a.literal ? LiteralLibraryOptions() : DefaultLibraryOptions();
   options.threshold = a.threshold;
   options.threshold_quantile = a.quantile;
@@ -95,9 +92,9 @@ int RunDbBuild(const BuildArgs& a) {
   if (a.normalize) options.dtw.normalize_by_length = true;
   options.progress = [](const std::string& line) { std::cerr << "mocap: " << line << "\n"; };
   auto library = MotionLibrary::Build(std::move(*motions), options);
-  if (!library.ok()) return Fail(library.status());
+  if (!library.ok()) return Fail(kCommand, library.status());
   const Status saved = SaveMotionLibrary(a.db, *library);
-  if (!saved.ok()) return Fail(saved.WithContext("database unchanged"));
+  if (!saved.ok()) return Fail(kCommand, saved.WithContext("database unchanged"));
   nlohmann::json j;
   j["db"] = a.db;
   j["motions"] = library->motions().size();
@@ -149,11 +146,11 @@ std::string SequenceText(const SymbolSequence& s) {
 int RunIndex(const std::string& db, const std::string& input, const AnalysisInputOptions& in,
              bool json) {
   auto library = LoadMotionLibrary(db);
-  if (!library.ok()) return Fail(library.status());
+  if (!library.ok()) return Fail(kCommand, library.status());
   auto motion = LoadAnalysisInput(input, in, library->options().trajectory_frame);
-  if (!motion.ok()) return Fail(motion.status());
+  if (!motion.ok()) return Fail(kCommand, motion.status());
   auto table = library->Index(*motion);
-  if (!table.ok()) return Fail(table.status());
+  if (!table.ok()) return Fail(kCommand, table.status());
   nlohmann::json j;
   j["input"] = input;
   j["frames"] = motion->num_frames;
@@ -208,21 +205,21 @@ Result<std::vector<BodyPart>> ParseParts(const std::string& list) {
 int RunRecognize(const std::string& db, const std::string& input, const AnalysisInputOptions& in,
                  const std::string& parts_list, const std::string& method, bool json) {
   auto library = LoadMotionLibrary(db);
-  if (!library.ok()) return Fail(library.status());
+  if (!library.ok()) return Fail(kCommand, library.status());
   auto motion = LoadAnalysisInput(input, in, library->options().trajectory_frame);
-  if (!motion.ok()) return Fail(motion.status());
+  if (!motion.ok()) return Fail(kCommand, motion.status());
   RecognitionOptions options;
   auto parts = ParseParts(parts_list);
-  if (!parts.ok()) return Fail(parts.status());
+  if (!parts.ok()) return Fail(kCommand, parts.status());
   options.parts = *parts;
   options.method = method == "literal"    ? RecognitionMethod::kLiteral
                    : method == "symbols" ? RecognitionMethod::kWindowedLikelihood
                                          : RecognitionMethod::kNearestReference;
   auto table = library->Index(*motion);
-  if (!table.ok()) return Fail(table.status());
+  if (!table.ok()) return Fail(kCommand, table.status());
   auto result = Recognize(*library, std::move(*table), motion->num_frames, motion->frame_rate_hz,
                           options);
-  if (!result.ok()) return Fail(result.status());
+  if (!result.ok()) return Fail(kCommand, result.status());
   if (json) {
     nlohmann::json j;
     const int o = in.start_frame;  // frames as in the source file
@@ -258,14 +255,14 @@ int RunRecognize(const std::string& db, const std::string& input, const Analysis
 int RunSearch(const std::string& db, const std::string& input, const AnalysisInputOptions& in,
               int top, bool json) {
   auto library = LoadMotionLibrary(db);
-  if (!library.ok()) return Fail(library.status());
+  if (!library.ok()) return Fail(kCommand, library.status());
   auto query = LoadAnalysisInput(input, in, library->options().trajectory_frame);
-  if (!query.ok()) return Fail(query.status());
+  if (!query.ok()) return Fail(kCommand, query.status());
   auto table = library->Index(*query);
-  if (!table.ok()) return Fail(table.status());
+  if (!table.ok()) return Fail(kCommand, table.status());
   for (SymbolSequence& s : table->parts) RepairWithTransitions(*library->FindPart(s.part), &s);
   auto hits = Search(*library, *table, query->num_frames, top);
-  if (!hits.ok()) return Fail(hits.status());
+  if (!hits.ok()) return Fail(kCommand, hits.status());
   nlohmann::json j = nlohmann::json::array();
   int rank = 1;
   for (const SearchHit& h : *hits) {

@@ -27,6 +27,8 @@
 #include "mocap/calib/rig_calibration.h"
 #include "mocap/calib/wand.h"
 #include "mocap/calib/wand_identification.h"
+#include "mocap/capture/recording.h"
+#include "mocap/core/text.h"
 #include "take_detections.h"
 
 namespace mocap::apps {
@@ -52,47 +54,6 @@ struct RigSolveArgs {
   std::string out;
 };
 
-int Fail(const std::string& command, const Status& status) {
-  std::cerr << "mocap calibrate " << command << ": error: " << status.ToString() << "\n";
-  return 1;
-}
-
-// The camera ids a detections CSV names, in the order they first appear;
-// malformed rows are left to the CSV reader to report.
-Result<std::vector<CameraId>> CsvCameraIds(const fs::path& csv) {
-  std::ifstream in(csv);
-  if (!in) return NotFoundError(csv.string() + ": cannot open the detections CSV");
-  const auto fields = [](const std::string& line) {
-    std::vector<std::string> out;
-    std::stringstream row(line);
-    for (std::string field; std::getline(row, field, ',');) {
-      const auto first = field.find_first_not_of(" \t\r");
-      const auto last = field.find_last_not_of(" \t\r");
-      out.push_back(first == std::string::npos ? "" : field.substr(first, last - first + 1));
-    }
-    return out;
-  };
-  std::vector<CameraId> ids;
-  std::set<std::string> seen;
-  std::size_t column = std::string::npos;
-  int line_number = 0;
-  for (std::string line; std::getline(in, line);) {
-    ++line_number;
-    const std::vector<std::string> row = fields(line);
-    if (row.empty() || (row.size() == 1 && row[0].empty())) continue;
-    if (column == std::string::npos) {
-      const auto it = std::find(row.begin(), row.end(), "camera");
-      if (it == row.end()) return ParseError(csv.string(), line_number, "header lacks column 'camera'");
-      column = static_cast<std::size_t>(it - row.begin());
-      continue;
-    }
-    if (column < row.size() && !row[column].empty() && seen.insert(row[column]).second) {
-      ids.emplace_back(row[column]);
-    }
-  }
-  return ids;
-}
-
 // The cameras to calibrate with their intrinsics. From --intrinsics (a rig
 // file naming every camera, or a single-camera file from `calibrate
 // intrinsics` used for all), else from the take's rig.yaml; poses are not
@@ -114,7 +75,7 @@ Result<std::vector<calib::RigCamera>> InitialCameras(const RigSolveArgs& args,
   std::vector<CameraId> ids = take_ids;
   if (ids.empty() && !args.detections.empty() && rig.value().cameras.size() == 1) {
     // One camera from `calibrate intrinsics`: the CSV names the cameras.
-    auto named = CsvCameraIds(args.detections);
+    auto named = capture::ReadDetectionsCsvCameras(args.detections);
     if (!named.ok()) return named.status();
     ids = std::move(named).value();
   }
@@ -199,7 +160,7 @@ void PrintSummary(const calib::RigCalibrationResult& result, const fs::path& out
 int RunRigSolve(const std::string& command, const RigSolveArgs& args) {
   const bool wand_mode = command == "wand";
   if (args.take.empty() == args.detections.empty()) {
-    return Fail(command, InvalidArgumentError("give exactly one of --take DIR and --detections CSV"));
+    return Fail("mocap calibrate " + command, InvalidArgumentError("give exactly one of --take DIR and --detections CSV"));
   }
   {
     OutputRules rules{.extensions = {".yaml", ".yml"}};
@@ -207,30 +168,30 @@ int RunRigSolve(const std::string& command, const RigSolveArgs& args) {
       if (!input->empty()) rules.inputs.emplace_back(*input);
     }
     if (!args.take.empty()) rules.input_folders.emplace_back(args.take);
-    if (Status s = CheckOutputPath(args.out, rules, "-o"); !s.ok()) return Fail(command, s);
+    if (Status s = CheckOutputPath(args.out, rules, "-o"); !s.ok()) return Fail("mocap calibrate " + command, s);
   }
   // Camera ids: the take's, or the intrinsics file's for a CSV.
   std::vector<CameraId> take_ids;
   std::optional<TakeDetections> detections;
   if (!args.take.empty()) {
     auto loaded = LoadTakeDetections(args.take);
-    if (!loaded.ok()) return Fail(command, loaded.status());
+    if (!loaded.ok()) return Fail("mocap calibrate " + command, loaded.status());
     detections = std::move(loaded).value();
     take_ids = detections->cameras;
   }
   std::string intrinsics_from;
   auto cameras = InitialCameras(args, take_ids, &intrinsics_from);
-  if (!cameras.ok()) return Fail(command, cameras.status());
+  if (!cameras.ok()) return Fail("mocap calibrate " + command, cameras.status());
   std::vector<CameraId> ids;
   for (const auto& camera : cameras.value()) ids.push_back(camera.id);
   if (!detections) {
     auto loaded = LoadDetections(args, ids);
-    if (!loaded.ok()) return Fail(command, loaded.status());
+    if (!loaded.ok()) return Fail("mocap calibrate " + command, loaded.status());
     detections = std::move(loaded).value();
   }
   PrintTakeWarnings(*detections, "mocap calibrate " + command);
   auto frames = ToBlobFrames(*detections, ids);
-  if (!frames.ok()) return Fail(command, frames.status());
+  if (!frames.ok()) return Fail("mocap calibrate " + command, frames.status());
   if (!args.quiet) {
     std::cerr << fmt::format("{} frame sets from {}; intrinsics from {}\n", frames->size(), detections->source,
                              intrinsics_from);
@@ -262,12 +223,12 @@ int RunRigSolve(const std::string& command, const RigSolveArgs& args) {
     fs::path wand_file = args.wand;
     if (wand_file.empty()) {
       if (args.take.empty() || !fs::exists(fs::path(args.take) / "wand.yaml")) {
-        return Fail(command, InvalidArgumentError("no wand file: pass --wand WAND.yaml (marker positions in mm)"));
+        return Fail("mocap calibrate " + command, InvalidArgumentError("no wand file: pass --wand WAND.yaml (marker positions in mm)"));
       }
       wand_file = fs::path(args.take) / "wand.yaml";
     }
     auto read = calib::ReadWandGeometry(wand_file);
-    if (!read.ok()) return Fail(command, read.status());
+    if (!read.ok()) return Fail("mocap calibrate " + command, read.status());
     wand = read.value();
     const calib::WandIdentification found =
         calib::IdentifyWand(frames.value(), static_cast<int>(ids.size()), *wand);
@@ -286,21 +247,18 @@ int RunRigSolve(const std::string& command, const RigSolveArgs& args) {
   } else {
     if (!args.scale.empty()) {
       // CAM_A,CAM_B,MM
-      std::stringstream in(args.scale);
-      std::string a, b, mm;
-      std::getline(in, a, ',');
-      std::getline(in, b, ',');
-      std::getline(in, mm);
-      auto index = [&ids](const std::string& id) -> int {
+      const std::vector<std::string_view> fields = text::SplitTrimmed(args.scale, ',');
+      auto index = [&ids](std::string_view id) -> int {
         for (std::size_t i = 0; i < ids.size(); ++i) {
           if (ids[i].str() == id) return static_cast<int>(i);
         }
         return -1;
       };
-      char* end = nullptr;
-      const double distance_mm = std::strtod(mm.c_str(), &end);
-      if (index(a) < 0 || index(b) < 0 || mm.empty() || *end != '\0' || !(distance_mm > 0.0)) {
-        return Fail(command, InvalidArgumentError("--scale '" + args.scale +
+      double distance_mm = 0.0;
+      const bool parsed = fields.size() == 3 && text::ParseDouble(fields[2], &distance_mm);
+      const std::string_view a = parsed ? fields[0] : "", b = parsed ? fields[1] : "";
+      if (!parsed || index(a) < 0 || index(b) < 0 || !(distance_mm > 0.0)) {
+        return Fail("mocap calibrate " + command, InvalidArgumentError("--scale '" + args.scale +
                                                   "': expected CAM_A,CAM_B,MM with two of the rig's camera ids "
                                                   "and their centres' distance in mm"));
       }
@@ -310,13 +268,13 @@ int RunRigSolve(const std::string& command, const RigSolveArgs& args) {
     observations = calib::SingleMarkerObservations(frames.value());
     result = calib::CalibrateRigFromPoints(cameras.value(), observations, options);
   }
-  if (!result.ok()) return Fail(command, result.status());
+  if (!result.ok()) return Fail("mocap calibrate " + command, result.status());
   calib::Rig& rig = result->rig;
   rig.provenance["intrinsics_from"] = intrinsics_from;
   rig.provenance["detections"] = detections->source;
   const fs::path report = ReportDir(args);
-  if (Status s = calib::WriteCalibrationReport(*result, observations, report); !s.ok()) return Fail(command, s);
-  if (Status s = calib::WriteRig(rig, args.out); !s.ok()) return Fail(command, s);
+  if (Status s = calib::WriteCalibrationReport(*result, observations, report); !s.ok()) return Fail("mocap calibrate " + command, s);
+  if (Status s = calib::WriteRig(rig, args.out); !s.ok()) return Fail("mocap calibrate " + command, s);
   if (args.json) {
     nlohmann::json json = calib::CalibrationReportJson(*result);
     json["rig"] = args.out;
@@ -379,41 +337,41 @@ int RunFloor(const FloorArgs& args) {
     std::error_code ec;
     const bool into_rig = std::filesystem::equivalent(args.out, args.rig, ec) && !ec;
     if (!args.take.empty() && !into_rig) rules.input_folders.emplace_back(args.take);
-    if (Status s = CheckOutputPath(args.out, rules, "-o"); !s.ok()) return Fail("floor", s);
+    if (Status s = CheckOutputPath(args.out, rules, "-o"); !s.ok()) return Fail("mocap calibrate floor", s);
   }
   auto rig = calib::ReadRig(args.rig);
-  if (!rig.ok()) return Fail("floor", rig.status());
+  if (!rig.ok()) return Fail("mocap calibrate floor", rig.status());
   std::vector<CameraId> ids;
   for (const auto& camera : rig->cameras) ids.push_back(camera.id);
   if (args.take.empty() == args.detections.empty()) {
-    return Fail("floor", InvalidArgumentError("give exactly one of --take DIR and --detections CSV"));
+    return Fail("mocap calibrate floor", InvalidArgumentError("give exactly one of --take DIR and --detections CSV"));
   }
   auto detections = args.take.empty() ? LoadDetectionsCsv(args.detections, ids) : LoadTakeDetections(args.take);
-  if (!detections.ok()) return Fail("floor", detections.status());
+  if (!detections.ok()) return Fail("mocap calibrate floor", detections.status());
   PrintTakeWarnings(*detections, "mocap calibrate floor");
   auto frames = ToBlobFrames(*detections, ids);
-  if (!frames.ok()) return Fail("floor", frames.status());
+  if (!frames.ok()) return Fail("mocap calibrate floor", frames.status());
   fs::path lframe_file = args.lframe;
   if (lframe_file.empty()) {
     if (args.take.empty() || !fs::exists(fs::path(args.take) / "lframe.yaml")) {
-      return Fail("floor", InvalidArgumentError("no L-frame file: pass --lframe LFRAME.yaml (marker centres in mm)"));
+      return Fail("mocap calibrate floor", InvalidArgumentError("no L-frame file: pass --lframe LFRAME.yaml (marker centres in mm)"));
     }
     lframe_file = fs::path(args.take) / "lframe.yaml";
   }
   auto lframe = calib::ReadLFrameGeometry(lframe_file);
-  if (!lframe.ok()) return Fail("floor", lframe.status());
+  if (!lframe.ok()) return Fail("mocap calibrate floor", lframe.status());
   calib::FloorOptions options;
   const auto scale = rig->provenance.find("scale");
   options.solve_scale = scale != rig->provenance.end() && scale->second == "unknown";
   auto floor = calib::CalibrateFloor(rig.value(), frames.value(), lframe.value(), options);
-  if (!floor.ok()) return Fail("floor", floor.status());
+  if (!floor.ok()) return Fail("mocap calibrate floor", floor.status());
   if (options.solve_scale) {
     floor->rig.provenance["scale"] = "L-frame " + lframe->name;
     // The ray error is in millimetres now (the floor scaled the figures).
     const auto ray = floor->rig.quality.find("mean_ray_error_mm");
     if (ray != floor->rig.quality.end()) floor->rig.provenance["grade"] = calib::CalibrationGrade(ray->second, std::nullopt);
   }
-  if (Status s = calib::WriteRig(floor->rig, args.out); !s.ok()) return Fail("floor", s);
+  if (Status s = calib::WriteRig(floor->rig, args.out); !s.ok()) return Fail("mocap calibrate floor", s);
   if (args.json) {
     nlohmann::json json;
     json["rig"] = args.out;
@@ -450,15 +408,15 @@ struct CompareArgs {
 // simulator's truth, or an earlier calibration), after the best alignment.
 int RunCompare(const CompareArgs& args) {
   auto rig = calib::ReadRig(args.rig);
-  if (!rig.ok()) return Fail("compare", rig.status());
+  if (!rig.ok()) return Fail("mocap calibrate compare", rig.status());
   auto reference = calib::ReadRig(args.reference);
-  if (!reference.ok()) return Fail("compare", reference.status());
+  if (!reference.ok()) return Fail("mocap calibrate compare", reference.status());
   std::vector<Eigen::Vector3d> a, b;
   std::vector<const calib::RigCamera*> pairs_a, pairs_b;
   for (const auto& camera : rig->cameras) {
     const calib::RigCamera* other = reference->Find(camera.id);
     if (other == nullptr) {
-      return Fail("compare", NotFoundError("camera " + camera.id.str() + " is not in " + args.reference));
+      return Fail("mocap calibrate compare", NotFoundError("camera " + camera.id.str() + " is not in " + args.reference));
     }
     a.push_back(camera.cam_from_world.Inverse().translation_m());
     b.push_back(other->cam_from_world.Inverse().translation_m());
@@ -468,7 +426,7 @@ int RunCompare(const CompareArgs& args) {
   calib::Similarity align;
   if (args.align != "none") {
     auto found = calib::AlignPoints(a, b, args.align == "similarity");
-    if (!found) return Fail("compare", InvalidArgumentError("cannot align: fewer than 3 cameras or all in a line"));
+    if (!found) return Fail("mocap calibrate compare", InvalidArgumentError("cannot align: fewer than 3 cameras or all in a line"));
     align = *found;
   }
   nlohmann::json json;

@@ -37,10 +37,7 @@ struct IntrinsicsArgs {
   std::string out;
 };
 
-int Fail(const Status& status) {
-  std::cerr << "mocap calibrate intrinsics: error: " << status.ToString() << "\n";
-  return 1;
-}
+constexpr std::string_view kCommand = "mocap calibrate intrinsics";
 
 // `*` (any run) and `?` (any one character), the whole name.
 bool WildcardMatch(std::string_view pattern, std::string_view name) {
@@ -177,14 +174,14 @@ void PrintJson(const calib::IntrinsicResult& result, const IntrinsicsArgs& args)
 }
 
 int RunCalibrateIntrinsics(const IntrinsicsArgs& args) {
-  if (args.camera_id.empty()) return Fail(InvalidArgumentError("--camera-id must not be empty"));
-  if (Status s = CheckOutputPath(args.out, {.extensions = {".yaml", ".yml"}}, "-o"); !s.ok()) return Fail(s);
+  if (args.camera_id.empty()) return Fail(kCommand, InvalidArgumentError("--camera-id must not be empty"));
+  if (Status s = CheckOutputPath(args.out, {.extensions = {".yaml", ".yml"}}, "-o"); !s.ok()) return Fail(kCommand, s);
   auto pattern = calib::ParseCalibrationPattern(args.pattern, args.square_mm);
-  if (!pattern.ok()) return Fail(pattern.status());
+  if (!pattern.ok()) return Fail(kCommand, pattern.status());
   std::vector<fs::path> images;
   for (const std::string& glob : args.images) {
     auto expanded = ExpandImages(glob);
-    if (!expanded.ok()) return Fail(expanded.status());
+    if (!expanded.ok()) return Fail(kCommand, expanded.status());
     images.insert(images.end(), expanded->begin(), expanded->end());
   }
   calib::IntrinsicOptions options;
@@ -193,7 +190,7 @@ int RunCalibrateIntrinsics(const IntrinsicsArgs& args) {
   options.min_views = args.min_views;
   if (!args.json) std::cerr << fmt::format("calibrating from {} images...\n", images.size());
   auto result = calib::CalibrateIntrinsics(images, *pattern, options);
-  if (!result.ok()) return Fail(result.status());
+  if (!result.ok()) return Fail(kCommand, result.status());
 
   calib::Rig rig;
   rig.cameras.push_back({CameraId(args.camera_id), result->model, RigidTransform::Identity()});
@@ -204,7 +201,7 @@ int RunCalibrateIntrinsics(const IntrinsicsArgs& args) {
   rig.provenance["created"] = NowIsoUtc();
   rig.quality["rms_reprojection_px"] = result->rms_px;
   rig.quality["views_used"] = result->views_used;
-  if (Status s = calib::WriteRig(rig, args.out); !s.ok()) return Fail(s);
+  if (Status s = calib::WriteRig(rig, args.out); !s.ok()) return Fail(kCommand, s);
 
   if (args.json) {
     PrintJson(*result, args);

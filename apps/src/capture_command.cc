@@ -16,16 +16,12 @@
 
 #include <fmt/format.h>
 
-#include "camera_sources.h"
+#include "cli_output.h"
 #include "mocap/calib/rig.h"
-#include "mocap/capture/frame_recorder.h"
-#include "mocap/capture/pipeline.h"
+#include "mocap/capture/camera_factory.h"
+#include "mocap/capture/capture_session.h"
 #include "mocap/capture/replay_source.h"
-#include "mocap/capture/recording.h"
-#include "mocap/simulators/calisthenics.h"
-#include "mocap/simulators/performer.h"
-#include "mocap/simulators/props.h"
-#include "mocap/simulators/simulated_camera.h"
+#include "mocap/simulators/simulated_capture.h"
 #include "mocap/simulators/virtual_rig.h"
 
 namespace mocap::apps {
@@ -60,35 +56,12 @@ bool IsHardware(const std::string& source) {
   return source == "v4l2" || source == "ps3eye" || source == "auto";
 }
 
-int Fail(const Status& status) {
-  std::cerr << "mocap capture: error: " << status.ToString() << "\n";
-  return 1;
-}
+constexpr std::string_view kCommand = "mocap capture";
 
-// The simulated scene the virtual cameras film.
-Result<simulators::SceneTrack> SimScene(const CaptureArgs& args) {
-  using namespace simulators;
-  if (args.scene == "wand") {
-    WandOptions wand;
-    wand.duration_s = args.duration_s;
-    wand.seed = args.seed;
-    return MakeWandTrack(wand);
-  }
-  if (args.scene == "lframe") {
-    LFrameOptions lframe;
-    lframe.duration_s = args.duration_s;
-    return MakeLFrameTrack(lframe);
-  }
-  RoutineOptions routine_options;
-  routine_options.seed = args.seed;
-  MOCAP_ASSIGN_OR_RETURN(Routine routine, MakeCalisthenicsRoutine(routine_options));
-  MOCAP_ASSIGN_OR_RETURN(Performer performer,
-                         MakePerformer(routine.motion.skeleton(), routine.motion.up_axis()));
-  return MakePerformerTrack(performer, routine.motion, RigidTransform());
-}
+void Warn(const std::string& warning) { std::cerr << kCommand << ": warning: " << warning << "\n"; }
 
-std::string StatusLine(const capture::PipelineStats& stats, double elapsed_s,
-                       const capture::RecordingWriter& writer) {
+std::string StatusLine(const capture::CaptureSessionStats& session, double elapsed_s) {
+  const capture::PipelineStats& stats = session.pipeline;
   std::string line = fmt::format("{:6.1f} s | sets {} (partial {}) |", elapsed_s, stats.sets,
                                  stats.sync.partial_sets);
   for (std::size_t c = 0; c < stats.cameras.size(); ++c) {
@@ -104,7 +77,7 @@ std::string StatusLine(const capture::PipelineStats& stats, double elapsed_s,
                         dropped, skew_ms, camera.error.empty() ? "" : " ERR");
   }
   line += fmt::format(" | lat {:.2f}/{:.2f} ms | {:.1f} MB", stats.latency_median_us / 1e3,
-                      stats.latency_p99_us / 1e3, static_cast<double>(writer.written_bytes()) / 1e6);
+                      stats.latency_p99_us / 1e3, static_cast<double>(session.bytes_recorded) / 1e6);
   return line;
 }
 
@@ -115,252 +88,164 @@ Result<calib::Rig> LoadRig(const CaptureArgs& args, const std::string& replay_di
   return simulators::MakeVirtualRig();
 }
 
-int RunCapture(const CaptureArgs& args) {
-  const bool replay = args.source.rfind("replay:", 0) == 0;
-  const std::string replay_dir = replay ? args.source.substr(7) : "";
-  if (replay && !std::filesystem::is_directory(replay_dir)) {
-    return Fail(NotFoundError("--source replay:DIR: no take folder '" + replay_dir + "'"));
-  }
-  auto loaded_rig = LoadRig(args, replay_dir);
-  if (!loaded_rig.ok()) return Fail(loaded_rig.status());
-  calib::Rig rig = std::move(loaded_rig).value();
-  auto rig_text = calib::FormatRig(rig);
-  if (!rig_text.ok()) return Fail(rig_text.status());
+using Cameras = std::vector<std::unique_ptr<capture::FrameSource>>;
 
-  std::vector<std::unique_ptr<capture::FrameSource>> cameras;
-  const bool hardware = IsHardware(args.source);
-  HardwareCameras hw;
-  if (hardware) {
-    HardwareOptions hw_options;
-    hw_options.source = args.source;
-    hw_options.gain = args.gain;
-    hw_options.ps3eye_format = args.ps3eye_format;
-    auto made = MakeHardwareCameras(rig, hw_options);
-    if (!made.ok()) return Fail(made.status());
-    hw = std::move(made).value();
-    for (const std::string& warning : hw.warnings) std::cerr << "mocap capture: warning: " << warning << "\n";
-    cameras = std::move(hw.sources);
-  } else if (replay) {
-    auto listed = capture::ListReplayCameras(replay_dir);
-    if (!listed.ok()) return Fail(listed.status());
-    for (const CameraId& id : listed.value()) {
-      if (rig.Find(id) == nullptr) {
-        return Fail(InvalidArgumentError("camera " + id.str() + " of " + replay_dir +
-                                         " is not in the rig"));
-      }
-    }
-    // Session order is the rig's, as when the take was captured.
-    std::vector<CameraId> ids;
-    for (const auto& camera : rig.cameras) {
-      if (std::find(listed.value().begin(), listed.value().end(), camera.id) != listed.value().end()) {
-        ids.push_back(camera.id);
-      }
-    }
-    auto epoch = std::make_shared<capture::SharedEpoch>();
-    for (std::size_t c = 0; c < ids.size(); ++c) {
-      cameras.push_back(std::make_unique<capture::ReplayFrameSource>(
-          replay_dir, ids[c], static_cast<int>(c), epoch,
-          args.fast ? capture::ReplayPacing::kAsFastAsPossible : capture::ReplayPacing::kRealTime));
-    }
-    // The rig's cameras in the order the take has them.
+// The rig's cameras on their drivers; one that cannot be driven fails at
+// open with the reason, so the session keeps the rig's order and records it.
+Result<Cameras> RealCameras(const CaptureArgs& args, const calib::Rig& rig) {
+  MOCAP_ASSIGN_OR_RETURN(const capture::DiscoveryResult found, capture::DiscoverCameras());
+  for (const std::string& warning : found.warnings) Warn(warning);
+  capture::CameraOpenOptions options;
+  options.kind = args.source == "v4l2"     ? capture::CameraKind::kV4l2
+                 : args.source == "ps3eye" ? capture::CameraKind::kPs3Eye
+                                           : capture::CameraKind::kAuto;
+  options.gain = args.gain;
+  options.ps3eye_yuyv = args.ps3eye_format == "yuyv";
+  Cameras cameras;
+  for (std::size_t c = 0; c < rig.cameras.size(); ++c) {
+    const CameraId& id = rig.cameras[c].id;
+    auto camera = capture::OpenCamera(id, static_cast<int>(c), options, found);
+    cameras.push_back(camera.ok() ? std::move(camera).value() : capture::MakeUnavailableCamera(id, camera.status()));
+  }
+  return cameras;
+}
+
+// The cameras --source names, in session order; a replay's rig keeps only
+// the take's cameras, in the order the take has them.
+Result<Cameras> MakeCameras(const CaptureArgs& args, const std::string& replay_dir, calib::Rig& rig) {
+  if (IsHardware(args.source)) return RealCameras(args, rig);
+  if (!replay_dir.empty()) {
+    std::vector<CameraId> rig_ids;
+    for (const auto& camera : rig.cameras) rig_ids.push_back(camera.id);
+    MOCAP_ASSIGN_OR_RETURN(const std::vector<CameraId> ids, capture::OrderReplayCameras(replay_dir, rig_ids));
     calib::Rig ordered = rig;
     ordered.cameras.clear();
     for (const CameraId& id : ids) ordered.cameras.push_back(*rig.Find(id));
     rig = std::move(ordered);
-  } else {
-    auto track = SimScene(args);
-    if (!track.ok()) return Fail(track.status());
-    simulators::SimulationOptions sim;
-    sim.timing.frame_rate_hz = args.fps;
-    sim.timing.sync = args.sync == "free" ? simulators::SyncMode::kFreeRunning
-                                          : simulators::SyncMode::kHardwareTrigger;
-    sim.timing.drop_probability = args.drop_probability;
-    sim.timing.seed = args.seed;
-    sim.render.seed = args.seed;
-    sim.duration_s = std::min(args.duration_s, track.value().duration_s());
-    auto take = simulators::SimulatedFrameSource::Create(rig, std::move(track).value(), sim);
-    if (!take.ok()) return Fail(take.status());
-    std::shared_ptr<const simulators::SimulatedFrameSource> shared_take(std::move(take).value());
-    auto sim_cameras = simulators::MakeSimulatedCameras(
-        shared_take, args.fast ? simulators::Pacing::kAsFastAsPossible : simulators::Pacing::kRealTime);
-    if (!sim_cameras.ok()) return Fail(sim_cameras.status());
-    for (auto& camera : sim_cameras.value()) cameras.push_back(std::move(camera));
+    return capture::MakeReplayCameras(
+        replay_dir, ids, args.fast ? capture::ReplayPacing::kAsFastAsPossible : capture::ReplayPacing::kRealTime);
   }
+  simulators::SimulatedCaptureOptions sim;
+  sim.scene = args.scene == "wand"     ? simulators::StandardScene::kWand
+              : args.scene == "lframe" ? simulators::StandardScene::kLFrame
+                                       : simulators::StandardScene::kPerformer;
+  sim.duration_s = args.duration_s;
+  sim.frame_rate_hz = args.fps;
+  sim.sync = args.sync == "free" ? capture::SyncMode::kFreeRunning : capture::SyncMode::kHardwareTrigger;
+  sim.drop_probability = args.drop_probability;
+  sim.seed = args.seed;
+  sim.real_time = !args.fast;
+  return simulators::MakeSimulatedCaptureCameras(rig, sim);
+}
 
-  capture::SessionInfo session;
+capture::CaptureSessionConfig SessionConfig(const CaptureArgs& args, const calib::Rig& rig, std::string rig_text) {
+  capture::CaptureSessionConfig config;
+  config.take_dir = args.out;
   for (const auto& camera : rig.cameras) {
     capture::RecordedCamera recorded;
     recorded.id = camera.id;
-    recorded.format = {camera.model.width_px(), camera.model.height_px(),
-                       capture::PixelFormat::kGrey8, camera.model.width_px()};
-    session.cameras.push_back(recorded);
+    recorded.format = {camera.model.width_px(), camera.model.height_px(), capture::PixelFormat::kGrey8,
+                       camera.model.width_px()};
+    config.session.cameras.push_back(recorded);
   }
-  session.nominal_rate_hz = args.fps;
-  session.sync = args.sync == "free" ? capture::SyncMode::kFreeRunning
-                                     : capture::SyncMode::kHardwareTrigger;
-  session.start = HostClock::now();
-  session.rig_snapshot = rig_text.value();
-  auto writer = capture::RecordingWriter::Create(args.out, session);
-  if (!writer.ok()) return Fail(writer.status());
-  capture::RecordingWriter& recording = *writer.value();
+  config.session.nominal_rate_hz = args.fps;
+  config.session.sync = args.sync == "free" ? capture::SyncMode::kFreeRunning : capture::SyncMode::kHardwareTrigger;
+  config.session.rig_snapshot = std::move(rig_text);
+  config.set_timeout_s = args.set_timeout_ms * 1e-3;
+  config.simulated_time = args.fast;
+  config.record_frames = args.frames;
+  config.real_cameras = IsHardware(args.source);
+  config.exposure_us = args.exposure_us;
+  return config;
+}
 
-  std::unique_ptr<capture::FrameRecorder> frames;
+// What the session says once stopped; the exit status.
+int Report(const capture::CaptureSession& session, const CaptureArgs& args, const Status& closed,
+           double elapsed_s, const calib::Rig& rig) {
+  const capture::CaptureSessionStats stats = session.Statistics();
+  if (!args.quiet) std::cerr << (isatty(STDERR_FILENO) != 0 ? "\r" : "") << StatusLine(stats, elapsed_s) << "\n";
   if (args.frames) {
-    std::vector<CameraId> ids;
-    std::size_t max_bytes = 0;
-    for (const auto& camera : rig.cameras) {
-      ids.push_back(camera.id);
-      max_bytes = std::max(max_bytes, static_cast<std::size_t>(camera.model.width_px()) *
-                                          static_cast<std::size_t>(camera.model.height_px()) * 2);
-    }
-    // Live: frames the encoder cannot keep up with are left out; --fast
-    // sources wait for it instead, so every frame is kept.
-    auto recorder = capture::FrameRecorder::Create(args.out, ids, max_bytes, 32, args.fast);
-    if (!recorder.ok()) return Fail(recorder.status());
-    frames = std::move(recorder).value();
+    std::cerr << fmt::format("{}: {} raw frames recorded, {} left out (encoder behind), {} could not be written\n",
+                             kCommand, stats.frames_written, stats.frames_skipped, stats.frames_failed);
+    if (!stats.frames_error.empty()) std::cerr << kCommand << ": error: " << stats.frames_error << "\n";
   }
+  for (const std::string& note : session.notes()) Warn(note);
+  const capture::PipelineStats& pipeline = stats.pipeline;
+  for (std::size_t c = 0; c < pipeline.cameras.size(); ++c) {
+    if (!pipeline.cameras[c].error.empty() && !pipeline.cameras[c].failed_at_start) {
+      std::cerr << kCommand << ": camera " << rig.cameras[c].id << ": " << pipeline.cameras[c].error << "\n";
+    }
+  }
+  if (pipeline.sink_errors > 0) {
+    std::cerr << fmt::format("{}: {} frame sets could not be recorded: {}\n", kCommand, pipeline.sink_errors,
+                             pipeline.sink_error);
+  }
+  if (!closed.ok()) return Fail(kCommand, closed);
+  std::cout << fmt::format("recorded {} frame sets ({} partial) from {} cameras in {:.1f} s to {}{}\n",
+                           stats.sets_recorded, pipeline.sync.partial_sets, rig.cameras.size(), elapsed_s,
+                           args.out, g_interrupted.load() ? " (interrupted)" : "");
+  return pipeline.sink_errors > 0 ? kExitError : kExitOk;
+}
 
-  capture::PipelineOptions options;
-  options.sync.frame_rate_hz = args.fps;
-  options.sync.set_timeout_s = args.set_timeout_ms * 1e-3;
-  options.simulated_time = args.fast;
-  if (frames) {
-    capture::FrameRecorder* recorder = frames.get();
-    const HostTime zero = session.start;
-    options.frame_tap = [recorder, zero](const capture::Frame& frame,
-                                         const capture::FrameDetections& detections) {
-      recorder->Offer(frame, zero, static_cast<int>(detections.blobs.size()));
-    };
+void ReportFailedCameras(const capture::PipelineStats& at_start, const calib::Rig& rig) {
+  int failed = 0;
+  for (std::size_t c = 0; c < at_start.cameras.size(); ++c) {
+    if (!at_start.cameras[c].failed_at_start) continue;
+    ++failed;
+    std::cerr << kCommand << ": camera " << rig.cameras[c].id << " failed at start: " << at_start.cameras[c].error
+              << "\n";
   }
-  options.sync.mode = args.sync == "free" ? capture::SyncMode::kFreeRunning
-                                          : capture::SyncMode::kHardwareTrigger;
-  if (hardware) {
-    // A camera that is missing or fails is recorded and the take goes on.
-    options.continue_without_failed_cameras = true;
-    options.exposure_us = args.exposure_us;
-    for (const auto& camera : rig.cameras) {
-      options.camera_formats.push_back(
-          {camera.model.width_px(), camera.model.height_px(), capture::PixelFormat::kGrey8, 0});
-    }
+  if (failed > 0) {
+    std::cerr << fmt::format("{}: the take goes on with {} of {} cameras\n", kCommand,
+                             at_start.cameras.size() - static_cast<std::size_t>(failed), at_start.cameras.size());
   }
-  std::vector<std::vector<std::string>> warnings;  // per camera, the driver's
-  // What cameras.json says of each camera, filled in as the take goes.
-  auto report = [&](const capture::PipelineStats* stats) {
-    std::vector<CameraReportEntry> entries;
-    for (std::size_t c = 0; c < rig.cameras.size(); ++c) {
-      CameraReportEntry entry;
-      entry.id = rig.cameras[c].id.str();
-      entry.kind = hardware ? hw.cameras[c].kind : replay ? "replay" : "sim";
-      entry.device = hardware ? hw.cameras[c].device : "";
-      if (stats != nullptr && c < stats->cameras.size()) {
-        entry.stats = stats->cameras[c];
-        if (c < stats->sync.cameras.size()) {
-          const capture::CameraSyncStats& sync = stats->sync.cameras[c];
-          // Gaps in the counter: frames lost on the bus, in the driver, or
-          // dropped by the pipeline (queue_drops, a part of these).
-          entry.dropped = sync.dropped;
-          entry.rejected = sync.late + sync.held_out + sync.displaced;
-          entry.sync = sync;
-        }
-      }
-      if (c < warnings.size()) entry.warnings = warnings[c];
-      entries.push_back(std::move(entry));
-    }
-    const Status written = WriteCameraReport(args.out, entries);
-    if (!written.ok()) std::cerr << "mocap capture: error: " << written.ToString() << "\n";
-  };
-  // The sink runs on the pipeline's set thread only.
-  auto pipeline = capture::CapturePipeline::Create(
-      std::move(cameras), options,
-      [&recording](const capture::FrameSet& set) { return recording.Append(set); });
-  if (!pipeline.ok()) {
-    (void)recording.Close();
-    report(nullptr);
-    return Fail(pipeline.status());
-  }
-  if (hardware) {
-    // The sources live as long as the pipeline: read what their drivers
-    // adjusted now.
-    for (std::size_t c = 0; c < rig.cameras.size(); ++c) {
-      warnings.push_back(DriverWarnings(hw.cameras[c]));
-      for (const std::string& warning : warnings.back()) {
-        std::cerr << "mocap capture: warning: " << warning << "\n";
-      }
-    }
-  }
+}
 
+int RunCapture(const CaptureArgs& args) {
+  const bool replay = args.source.rfind("replay:", 0) == 0;
+  const std::string replay_dir = replay ? args.source.substr(7) : "";
+  if (replay && !std::filesystem::is_directory(replay_dir)) {
+    return Fail(kCommand, NotFoundError("--source replay:DIR: no take folder '" + replay_dir + "'"));
+  }
+  auto rig = LoadRig(args, replay_dir);
+  if (!rig.ok()) return Fail(kCommand, rig.status());
+  auto rig_text = calib::FormatRig(*rig);
+  if (!rig_text.ok()) return Fail(kCommand, rig_text.status());
+  auto cameras = MakeCameras(args, replay_dir, *rig);
+  if (!cameras.ok()) return Fail(kCommand, cameras.status());
+
+  capture::CaptureSession session(std::move(cameras).value());
+  const Status configured = session.Configure(SessionConfig(args, *rig, std::move(rig_text).value()));
+  for (const auto& warnings : session.camera_warnings()) {
+    for (const std::string& warning : warnings) Warn(warning);
+  }
+  if (!configured.ok()) return Fail(kCommand, configured);
   std::signal(SIGINT, OnInterrupt);
   std::signal(SIGTERM, OnInterrupt);
-  const bool tty = isatty(STDERR_FILENO) != 0;
   const auto started = std::chrono::steady_clock::now();
-  if (Status s = (*pipeline)->Start(); !s.ok()) {
-    const capture::PipelineStats failed = (*pipeline)->Stats();
-    (void)recording.Close();
-    report(&failed);
-    return Fail(s);
-  }
-  {
-    const capture::PipelineStats at_start = (*pipeline)->Stats();
-    int failed = 0;
-    for (std::size_t c = 0; c < at_start.cameras.size(); ++c) {
-      if (!at_start.cameras[c].failed_at_start) continue;
-      ++failed;
-      std::cerr << "mocap capture: camera " << rig.cameras[c].id << " failed at start: "
-                << at_start.cameras[c].error << "\n";
-    }
-    if (failed > 0) {
-      std::cerr << fmt::format("mocap capture: the take goes on with {} of {} cameras\n",
-                               at_start.cameras.size() - static_cast<std::size_t>(failed),
-                               at_start.cameras.size());
-    }
-  }
+  if (Status s = session.Start(); !s.ok()) return Fail(kCommand, s);
+  ReportFailedCameras(session.Statistics().pipeline, *rig);
   std::cerr << fmt::format("capturing {} cameras at {:g} fps ({} sync, {}) into {}; Ctrl-C stops\n",
-                           rig.cameras.size(), args.fps, args.sync,
+                           rig->cameras.size(), args.fps, args.sync,
                            args.fast ? "as fast as possible" : "real time", args.out);
+  const bool tty = isatty(STDERR_FILENO) != 0;
   auto last_status = started;
-  while (!g_interrupted.load() && !(*pipeline)->finished()) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  while (!g_interrupted.load() && !session.Wait(std::chrono::milliseconds(20))) {
     const auto now = std::chrono::steady_clock::now();
     // Real cameras stream until told to stop: --duration of wall time.
-    if (hardware && now - started >= std::chrono::duration<double>(args.duration_s)) break;
+    if (IsHardware(args.source) && now - started >= std::chrono::duration<double>(args.duration_s)) break;
     // A take of a fixed length in frames (QTM's capture period in frames).
-    if (args.max_sets > 0 && (*pipeline)->Stats().sets >= args.max_sets) break;
+    if (args.max_sets > 0 && session.Statistics().pipeline.sets >= args.max_sets) break;
     if (!args.quiet && now - last_status >= std::chrono::milliseconds(tty ? 250 : 1000)) {
       last_status = now;
       const double elapsed_s = std::chrono::duration<double>(now - started).count();
-      std::cerr << (tty ? "\r" : "") << StatusLine((*pipeline)->Stats(), elapsed_s, recording)
-                << (tty ? "" : "\n") << std::flush;
+      std::cerr << (tty ? "\r" : "") << StatusLine(session.Statistics(), elapsed_s) << (tty ? "" : "\n")
+                << std::flush;
     }
   }
-  (*pipeline)->Stop();
-  const capture::PipelineStats stats = (*pipeline)->Stats();
-  const double elapsed_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-  if (!args.quiet) std::cerr << (tty ? "\r" : "") << StatusLine(stats, elapsed_s, recording) << "\n";
-  const Status closed = recording.Close();
-  if (frames) {
-    const Status frames_closed = frames->Close();
-    std::cerr << fmt::format("mocap capture: {} raw frames recorded, {} left out (encoder behind), "
-                             "{} could not be written\n",
-                             frames->written(), frames->skipped(), frames->failed());
-    if (!frames_closed.ok()) std::cerr << "mocap capture: error: " << frames_closed.ToString() << "\n";
-  }
-  report(&stats);
-  for (std::size_t c = 0; c < stats.cameras.size(); ++c) {
-    if (!stats.cameras[c].error.empty() && !stats.cameras[c].failed_at_start) {
-      std::cerr << "mocap capture: camera " << rig.cameras[c].id << ": " << stats.cameras[c].error
-                << "\n";
-    }
-  }
-  if (stats.sink_errors > 0) {
-    std::cerr << "mocap capture: " << stats.sink_errors
-              << " frame sets could not be recorded: " << stats.sink_error << "\n";
-  }
-  if (!closed.ok()) return Fail(closed);
-  std::cout << fmt::format("recorded {} frame sets ({} partial) from {} cameras in {:.1f} s to {}{}\n",
-                           recording.written_sets(), stats.sync.partial_sets, rig.cameras.size(),
-                           elapsed_s, args.out, g_interrupted.load() ? " (interrupted)" : "");
-  return stats.sink_errors > 0 ? 1 : 0;
+  const Status closed = session.Stop();
+  const double elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  return Report(session, args, closed, elapsed_s, *rig);
 }
 
 }  // namespace
@@ -434,19 +319,19 @@ void AddCaptureCommand(CLI::App& app, int* exit_code) {
     if (IsHardware(args->source) && (args->fast || args->drop_probability > 0.0)) {
       std::cerr << "mocap capture: error: --fast and --drop-prob are for the simulator, not --source "
                 << args->source << "\n";
-      *exit_code = 2;
+      *exit_code = kExitUsage;
       return;
     }
     if (IsHardware(args->source) && rig->count() == 0) {
       std::cerr << "mocap capture: error: --source " << args->source
                 << " needs --rig RIG.yaml naming the cameras by id (`mocap cameras rig` makes "
                    "one)\n";
-      *exit_code = 2;
+      *exit_code = kExitUsage;
       return;
     }
     if (rig->count() == 0 && default_rig->count() == 0 && !replay) {
       std::cerr << "mocap capture: error: give --rig RIG.yaml or --default-rig\n";
-      *exit_code = 2;
+      *exit_code = kExitUsage;
       return;
     }
     *exit_code = RunCapture(*args);

@@ -93,4 +93,9 @@ std::string JsonFileText(const nlohmann::json& document, std::string_view comman
   return std::move(json.text);
 }
 
+int Fail(std::string_view command, const Status& status) {
+  std::cerr << command << ": error: " << status.ToString() << "\n";
+  return kExitError;
+}
+
 }  // namespace mocap::apps

@@ -1,11 +1,13 @@
 // How the command line writes to the terminal and prints JSON: one policy
-// for every verb (README.md#exit-status-and-output).
+// for every verb (docs/cli.md#exit-status-and-output).
 #pragma once
 
 #include <string>
 #include <string_view>
 
 #include <nlohmann/json.hpp>
+
+#include "mocap/core/status.h"
 
 namespace mocap::apps {
 
@@ -27,6 +29,10 @@ std::string SafeName(std::string_view name);
 
 // printf to std::cout (so that stdout's escaping applies to it too).
 void PrintOut(const char* format, ...) __attribute__((format(printf, 1, 2)));
+
+// "<command>: error: <status>" on stderr (command: "mocap capture");
+// returns kExitError.
+int Fail(std::string_view command, const Status& status);
 
 // `document` on stdout as JSON (valid UTF-8 whatever the strings held); on
 // stderr, "<command>: note: ..." when strings had to be repaired.

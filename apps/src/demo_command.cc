@@ -18,7 +18,10 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "mocap/core/analysis/evaluation.h"
+#include "mocap/core/analysis/labels.h"
 #include "mocap/core/file_io.h"
+#include "mocap/core/htr.h"
 #include "mocap/core/status.h"
 #include "reconstruct_command.h"
 
@@ -108,53 +111,15 @@ class Demo {
   std::vector<std::pair<std::string, double>> timings_;
 };
 
-// Frame labels of labels.csv (start_frame,end_frame,name; frames inclusive).
-std::vector<std::pair<std::pair<int, int>, std::string>> ReadLabels(const fs::path& path) {
-  std::vector<std::pair<std::pair<int, int>, std::string>> out;
-  std::ifstream in(path);
-  std::string line;
-  std::getline(in, line);  // header
-  while (std::getline(in, line)) {
-    std::stringstream row(line);
-    std::string a, b, name;
-    if (!std::getline(row, a, ',') || !std::getline(row, b, ',') || !std::getline(row, name)) continue;
-    out.push_back({{std::atoi(a.c_str()), std::atoi(b.c_str())}, name});
+// The intervals `mocap recognize --json` printed, `offset` frames later
+// (into the truth's frames).
+analysis::Recognition PrintedRecognition(const nlohmann::json& printed, int offset) {
+  analysis::Recognition recognition;
+  for (const auto& i : printed["intervals"]) {
+    recognition.intervals.push_back({{i["start_frame"].get<int>() + offset, i["end_frame"].get<int>() + 1 + offset},
+                                     i["label"].get<std::string>()});
   }
-  return out;
-}
-
-// Share of the truth's labelled frames that recognition labels the same,
-// overall and per exercise; `offset` = truth frame of recognised frame 0.
-struct Agreement {
-  double overall_percent = 0.0;
-  std::map<std::string, double> per_label_percent;
-};
-Agreement CompareLabels(const std::vector<std::pair<std::pair<int, int>, std::string>>& truth,
-                        const nlohmann::json& recognised, int offset) {
-  std::map<int, std::string> label_of_frame;
-  for (const auto& i : recognised["intervals"]) {
-    for (int f = i["start_frame"].get<int>(); f <= i["end_frame"].get<int>(); ++f) {
-      label_of_frame[f + offset] = i["label"].get<std::string>();
-    }
-  }
-  Agreement agreement;
-  std::map<std::string, std::pair<int, int>> counts;
-  int right = 0, total = 0;
-  for (const auto& [range, name] : truth) {
-    for (int f = range.first; f <= range.second; ++f) {
-      const auto it = label_of_frame.find(f);
-      const bool same = it != label_of_frame.end() && it->second == name;
-      right += same;
-      ++total;
-      counts[name].first += same;
-      ++counts[name].second;
-    }
-  }
-  agreement.overall_percent = total > 0 ? 100.0 * right / total : 0.0;
-  for (const auto& [name, c] : counts) {
-    agreement.per_label_percent[name] = c.second > 0 ? 100.0 * c.first / c.second : 0.0;
-  }
-  return agreement;
+  return recognition;
 }
 
 int Demo::Run() {
@@ -268,10 +233,15 @@ int Demo::Run() {
   if (!baseline.ok()) return fail(baseline.status());
 
   // The report.
-  const auto labels = ReadLabels(root_ / "sim_performer" / "labels.csv");
-  const int offset = evaluation.value()["frame_offset"].get<int>();
-  const Agreement solved = CompareLabels(labels, recognised.value(), offset);
-  const Agreement truth = CompareLabels(labels, baseline.value(), 0);
+  auto true_motion = ReadHtr(root_ / "sim_performer" / "motion.htr");
+  if (!true_motion.ok()) return fail(true_motion.status());
+  const int frames = true_motion->motion.num_frames();
+  auto labels = analysis::ReadLabelCsv(root_ / "sim_performer" / "labels.csv", frames);
+  if (!labels.ok()) return fail(labels.status());
+  const analysis::Recognition solved = PrintedRecognition(recognised.value(), evaluation.value()["frame_offset"].get<int>());
+  const analysis::Recognition truth = PrintedRecognition(baseline.value(), 0);
+  const std::map<std::string, double> solved_by_label = analysis::FrameAccuracyByLabel(solved, *labels, frames);
+  const std::map<std::string, double> truth_by_label = analysis::FrameAccuracyByLabel(truth, *labels, frames);
   const nlohmann::json& w = wand.value();
   const nlohmann::json& c = compare.value();
   const nlohmann::json& r = reconstruction.value();
@@ -309,11 +279,12 @@ int Demo::Run() {
     }
   }
   report += fmt::format("| recognition (solved HTR, `{}` method) | {:.1f}% of exercise frames labelled right |\n",
-                        kRecognitionMethod, solved.overall_percent);
-  report += fmt::format("| recognition (true motion) | {:.1f}% |\n\n", truth.overall_percent);
+                        kRecognitionMethod, 100.0 * analysis::FrameAccuracy(solved, *labels, frames));
+  report += fmt::format("| recognition (true motion) | {:.1f}% |\n\n",
+                        100.0 * analysis::FrameAccuracy(truth, *labels, frames));
   report += "| exercise | solved % | true motion % |\n|---|---|---|\n";
-  for (const auto& [name, pct] : solved.per_label_percent) {
-    report += fmt::format("| {} | {:.1f} | {:.1f} |\n", name, pct, truth.per_label_percent.at(name));
+  for (const auto& [name, fraction] : solved_by_label) {
+    report += fmt::format("| {} | {:.1f} | {:.1f} |\n", name, 100.0 * fraction, 100.0 * truth_by_label.at(name));
   }
   report += "\nStage times:\n\n";
   double total = 0.0;

@@ -1,6 +1,8 @@
 #include "detect_command.h"
 #include "cli_args.h"
 
+#include "cli_output.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -20,6 +22,7 @@
 
 #include "mocap/core/file_io.h"
 #include "mocap/capture/recording.h"
+#include "mocap/simulators/detection_truth.h"
 #include "take_detections.h"
 
 namespace mocap::apps {
@@ -37,44 +40,12 @@ struct DetectArgs {
   double match_px = 1.5;
 };
 
-int Fail(const Status& status) {
-  std::cerr << "mocap detect: error: " << status.ToString() << "\n";
-  return 1;
-}
-
-using TruthMap = std::map<std::pair<std::string, std::int64_t>, std::vector<Eigen::Vector2d>>;
-
-// truth_2d.csv of a simulated take: (camera id, sequence) -> true centres.
-Result<TruthMap> ReadTruth(const fs::path& path) {
-  TruthMap truth;
-  std::ifstream in(path);
-  if (!in) return NotFoundError("cannot open " + path.string());
-  std::string line;
-  std::getline(in, line);
-  for (int number = 2; std::getline(in, line); ++number) {
-    std::stringstream row(line);
-    std::vector<std::string> f;
-    for (std::string field; std::getline(row, field, ',');) f.push_back(field);
-    if (f.size() != 8) return ParseError(path.string(), number, "expected 8 fields");
-    char* end_seq = nullptr;
-    char* end_x = nullptr;
-    char* end_y = nullptr;
-    const long long sequence = std::strtoll(f[1].c_str(), &end_seq, 10);
-    const double x = std::strtod(f[4].c_str(), &end_x);
-    const double y = std::strtod(f[5].c_str(), &end_y);
-    if (f[1].empty() || *end_seq != '\0' || f[4].empty() || *end_x != '\0' || f[5].empty() ||
-        *end_y != '\0' || !std::isfinite(x) || !std::isfinite(y)) {
-      return ParseError(path.string(), number, "sequence, x_px and y_px must be numbers");
-    }
-    truth[{f[0], sequence}].emplace_back(x, y);
-  }
-  return truth;
-}
+constexpr std::string_view kCommand = "mocap detect";
 
 int RunDetect(const DetectArgs& args) {
   const fs::path take(args.take);
   if (Status s = CheckOutputPath(args.out, {.extensions = {".csv"}, .input_folders = {take}}, "-o"); !s.ok()) {
-    return Fail(s);
+    return Fail(kCommand, s);
   }
   capture::DetectorOptions detector;
   if (args.threshold_dn > 0) {
@@ -85,11 +56,11 @@ int RunDetect(const DetectArgs& args) {
   detector.min_roundness = args.min_roundness;
   detector.split_merged_blobs = args.split;
   auto detected = DetectTakeFrames(take, detector);
-  if (!detected.ok()) return Fail(detected.status());
+  if (!detected.ok()) return Fail(kCommand, detected.status());
   PrintTakeWarnings(*detected, "mocap detect");
   const std::vector<capture::FrameSet>& sets = detected->sets;
   const std::vector<CameraId>& ids = detected->cameras;
-  if (Status s = capture::WriteDetectionsCsv(args.out, sets, ids, detected->origin); !s.ok()) return Fail(s);
+  if (Status s = capture::WriteDetectionsCsv(args.out, sets, ids, detected->origin); !s.ok()) return Fail(kCommand, s);
   std::int64_t blobs = 0;
   std::int64_t frames = 0;
   for (const auto& set : sets) {
@@ -104,34 +75,14 @@ int RunDetect(const DetectArgs& args) {
 
   // A simulated take knows where every marker really is.
   if (!fs::exists(take / "truth_2d.csv")) return 0;
-  auto read_truth = ReadTruth(take / "truth_2d.csv");
-  if (!read_truth.ok()) return Fail(read_truth.status());
-  const TruthMap& truth = read_truth.value();
-  std::int64_t markers = 0, found = 0;
-  double sum_sq = 0.0, worst = 0.0;
-  for (const auto& set : sets) {
-    for (std::size_t c = 0; c < set.cameras.size(); ++c) {
-      const auto& slot = set.cameras[c];
-      if (!slot.present) continue;
-      const auto it = truth.find({ids[c].str(), slot.detections.sequence});
-      if (it == truth.end()) continue;
-      for (const Eigen::Vector2d& centre : it->second) {
-        ++markers;
-        double best = args.match_px;
-        for (const auto& blob : slot.detections.blobs) best = std::min(best, (blob.centroid_px - centre).norm());
-        if (best < args.match_px) {
-          ++found;
-          sum_sq += best * best;
-          worst = std::max(worst, best);
-        }
-      }
-    }
-  }
+  auto truth = simulators::ReadTruthImagePoints(take);
+  if (!truth.ok()) return Fail(kCommand, truth.status());
+  const simulators::DetectionScore score = simulators::ScoreDetections(sets, ids, *truth, args.match_px);
   std::cout << fmt::format(
       "against the take's truth: {} of {} markers found within {:g} px ({:.1f}%), centroid error "
       "RMS {:.4f} px, max {:.4f} px; {} blobs are not markers (strobes, reflections, merges)\n",
-      found, markers, args.match_px, markers ? 100.0 * found / markers : 0.0,
-      found ? std::sqrt(sum_sq / found) : 0.0, worst, blobs - found);
+      score.found, score.markers, args.match_px, score.found_percent(), score.rms_error_px,
+      score.max_error_px, score.blobs - score.found);
   return 0;
 }
 

@@ -116,19 +116,16 @@ Result<PointSequence> ReadPointCsv(const std::string& path) {
   return PointSequence(Eigen::Map<const PointSequence>(values.data(), rows, columns));
 }
 
-int Fail(const Status& status) {
-  std::cerr << "mocap: error: " << status.ToString() << "\n";
-  return 1;
-}
+constexpr std::string_view kCommand = "mocap";
 
 int RunDtw(const DtwArgs& args) {
   if (args.band && *args.band < 0) {
-    return Fail(InvalidArgumentError("--band must be >= 0, not " + std::to_string(*args.band)));
+    return Fail(kCommand, InvalidArgumentError("--band must be >= 0, not " + std::to_string(*args.band)));
   }
   auto a = ReadPointCsv(args.a_path);
-  if (!a.ok()) return Fail(a.status());
+  if (!a.ok()) return Fail(kCommand, a.status());
   auto b = ReadPointCsv(args.b_path);
-  if (!b.ok()) return Fail(b.status());
+  if (!b.ok()) return Fail(kCommand, b.status());
   analysis::DtwOptions options;
   options.sakoe_chiba_radius = args.band;
   options.normalize_by_length = args.normalize;
@@ -136,7 +133,7 @@ int RunDtw(const DtwArgs& args) {
   const Result<double> distance = analysis::Dtw(*a, *b, options);
   if (!distance.ok()) {
     // axis_weights is what --weights sets.
-    return Fail(distance.status().WithContext("A = " + args.a_path + ", B = " + args.b_path +
+    return Fail(kCommand, distance.status().WithContext("A = " + args.a_path + ", B = " + args.b_path +
                                               (args.weights.empty() ? "" : ", --weights")));
   }
   if (args.json) {

@@ -22,7 +22,7 @@ int main(int argc, char** argv) {
   CLI::App app{
       "mocap: optical motion-capture station (capture, calibration, "
       "reconstruction, motion analysis).\nConventions (frames, units, "
-      "transforms): see README.md#conventions."};
+      "transforms): see docs/conventions.md."};
   app.require_subcommand(1);
   app.set_version_flag("--version", "mocap 0.1.0");
   int exit_code = 0;

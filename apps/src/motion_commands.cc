@@ -51,10 +51,7 @@ OutputRules InputRules(const InputOptions& in, std::vector<std::string> extensio
   return rules;
 }
 
-int Fail(const Status& status) {
-  std::cerr << "mocap: error: " << status.ToString() << "\n";
-  return 1;
-}
+constexpr std::string_view kCommand = "mocap";
 
 void PrintWarnings(const LoadedMotion& loaded) {
   for (const std::string& w : loaded.warnings) std::cerr << "mocap: warning: " << w << "\n";
@@ -88,7 +85,7 @@ double MissingFraction(const reconstruct::MarkerTrajectories& t) {
 
 int RunMarkerInfo(const InputOptions& in, bool json) {
   auto loaded = LoadMarkers(in);
-  if (!loaded.ok()) return Fail(loaded.status());
+  if (!loaded.ok()) return Fail(kCommand, loaded.status());
   const reconstruct::MarkerTrajectories& t = loaded->trajectories;
   const std::string format(reconstruct::MarkerFileFormatName(loaded->format));
   const bool c3d = loaded->format == reconstruct::MarkerFileFormat::kC3d;
@@ -139,22 +136,22 @@ int RunMarkerInfo(const InputOptions& in, bool json) {
 int RunMarkerConvert(const InputOptions& in, const std::string& out, const std::string& unit,
                      bool units_given, bool htr_options_given, bool json) {
   if (htr_options_given) {
-    return Fail(InvalidArgumentError("--euler-order and --radians apply to HTR output, not to "
+    return Fail(kCommand, InvalidArgumentError("--euler-order and --radians apply to HTR output, not to "
                                      "marker files"));
   }
   if (!reconstruct::IsMarkerFile(out)) {
-    return Fail(InvalidArgumentError("output " + out + " must end in .trc or .c3d for the marker file " +
+    return Fail(kCommand, InvalidArgumentError("output " + out + " must end in .trc or .c3d for the marker file " +
                                      in.path));
   }
-  if (Status s = CheckOutputPath(out, {.inputs = {in.path}}, "output"); !s.ok()) return Fail(s);
+  if (Status s = CheckOutputPath(out, {.inputs = {in.path}}, "output"); !s.ok()) return Fail(kCommand, s);
   auto loaded = LoadMarkers(in);
-  if (!loaded.ok()) return Fail(loaded.status());
+  if (!loaded.ok()) return Fail(kCommand, loaded.status());
   if (!json) PrintWarnings(loaded->warnings, "convert");
   LengthUnit out_unit = LengthUnit::kMillimetre;
   if (units_given) {
     out_unit = *ParseLengthUnit(unit);
     if (out_unit == LengthUnit::kInch) {
-      return Fail(InvalidArgumentError("marker files are written in mm, cm or m, not in"));
+      return Fail(kCommand, InvalidArgumentError("marker files are written in mm, cm or m, not in"));
     }
   } else if (auto file_unit = ParseLengthUnit(loaded->length_unit);
              file_unit && (*file_unit == LengthUnit::kMetre || *file_unit == LengthUnit::kCentimetre)) {
@@ -163,7 +160,7 @@ int RunMarkerConvert(const InputOptions& in, const std::string& out, const std::
   // What the output cannot hold of the input (analog channels into TRC, ...)
   // is said, never dropped silently.
   auto written = reconstruct::WriteMarkerFile(*loaded, out, out_unit);
-  if (!written.ok()) return Fail(written.status());
+  if (!written.ok()) return Fail(kCommand, written.status());
   if (!json) PrintWarnings(*written, "convert");
   loaded->warnings.insert(loaded->warnings.end(), written->begin(), written->end());
   const reconstruct::MarkerTrajectories& t = loaded->trajectories;
@@ -195,7 +192,7 @@ int RunMarkerConvert(const InputOptions& in, const std::string& out, const std::
 int RunInfo(const InputOptions& in, bool json) {
   if (reconstruct::IsMarkerFile(in.path)) return RunMarkerInfo(in, json);
   auto loaded = Load(in);
-  if (!loaded.ok()) return Fail(loaded.status());
+  if (!loaded.ok()) return Fail(kCommand, loaded.status());
   const Motion& m = loaded->motion;
   const Skeleton& s = m.skeleton();
   int joints = 0;
@@ -247,19 +244,19 @@ int RunInfo(const InputOptions& in, bool json) {
 int RunConvert(const InputOptions& in, const std::string& out, const std::string& order,
                const std::string& unit, bool radians, bool json) {
   if (reconstruct::IsMarkerFile(out)) {
-    return Fail(InvalidArgumentError("marker files (" + out + ") are written from TRC or C3D input; " +
+    return Fail(kCommand, InvalidArgumentError("marker files (" + out + ") are written from TRC or C3D input; " +
                                      in.path + " is a motion"));
   }
-  if (Status s = CheckOutputPath(out, InputRules(in, {".htr"}), "output"); !s.ok()) return Fail(s);
+  if (Status s = CheckOutputPath(out, InputRules(in, {".htr"}), "output"); !s.ok()) return Fail(kCommand, s);
   auto loaded = Load(in);
-  if (!loaded.ok()) return Fail(loaded.status());
+  if (!loaded.ok()) return Fail(kCommand, loaded.status());
   if (!json) PrintWarnings(*loaded);
   HtrWriteOptions options;
   options.euler_order = *ParseEulerOrder(order);
   options.length_unit = *ParseLengthUnit(unit);
   options.degrees = !radians;
   const Status written = WriteHtr(loaded->motion, out, options);
-  if (!written.ok()) return Fail(written);
+  if (!written.ok()) return Fail(kCommand, written);
   if (json) {
     nlohmann::json j;
     j["input"] = in.path;
@@ -281,16 +278,16 @@ int RunConvert(const InputOptions& in, const std::string& out, const std::string
 
 int RunPositions(const InputOptions& in, const std::string& frame_name, const std::string& out,
                  bool json) {
-  if (Status s = CheckOutputPath(out, InputRules(in, {".csv"}), "-o"); !s.ok()) return Fail(s);
+  if (Status s = CheckOutputPath(out, InputRules(in, {".csv"}), "-o"); !s.ok()) return Fail(kCommand, s);
   auto loaded = Load(in);
-  if (!loaded.ok()) return Fail(loaded.status());
+  if (!loaded.ok()) return Fail(kCommand, loaded.status());
   if (!json) PrintWarnings(*loaded);
   auto trajectories = ComputeJointTrajectories(loaded->motion, *ParseTrajectoryFrame(frame_name));
-  if (!trajectories.ok()) return Fail(trajectories.status());
+  if (!trajectories.ok()) return Fail(kCommand, trajectories.status());
   // Written in pieces through a temporary file: a failure (a full disk)
   // leaves neither a partial file nor a damaged previous one.
   auto file = AtomicFileWriter::Open(out);
-  if (!file.ok()) return Fail(file.status());
+  if (!file.ok()) return Fail(kCommand, file.status());
   std::string csv = "frame,time_s";
   for (const std::string& name : trajectories->joint_names) {
     csv += "," + name + "_x," + name + "_y," + name + "_z";
@@ -310,12 +307,12 @@ int RunPositions(const InputOptions& in, const std::string& frame_name, const st
     }
     csv += '\n';
     if (csv.size() >= (1u << 20)) {
-      if (Status s = file->Write(csv); !s.ok()) return Fail(s);
+      if (Status s = file->Write(csv); !s.ok()) return Fail(kCommand, s);
       csv.clear();
     }
   }
-  if (Status s = file->Write(csv); !s.ok()) return Fail(s);
-  if (Status s = file->Commit(); !s.ok()) return Fail(s);
+  if (Status s = file->Write(csv); !s.ok()) return Fail(kCommand, s);
+  if (Status s = file->Commit(); !s.ok()) return Fail(kCommand, s);
   if (json) {
     nlohmann::json j;
     j["input"] = in.path;

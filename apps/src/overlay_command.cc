@@ -18,6 +18,8 @@
 
 #include "mocap/core/file_io.h"
 #include "mocap/core/status.h"
+#include "mocap/capture/frame_files.h"
+#include "mocap/simulators/take_reader.h"
 
 namespace mocap::apps {
 namespace {
@@ -34,28 +36,6 @@ struct OverlayArgs {
   bool crop = false;
 };
 
-struct TruthRow {
-  std::string marker;
-  double x_px = 0, y_px = 0, radius_px = 0;
-};
-
-std::vector<std::string> SplitCsv(const std::string& line) {
-  std::vector<std::string> fields;
-  std::stringstream in(line);
-  for (std::string field; std::getline(in, field, ',');) fields.push_back(field);
-  if (!line.empty() && line.back() == ',') fields.emplace_back();
-  return fields;
-}
-
-Result<double> ParseNumber(const std::string& text, const fs::path& file, int line) {
-  char* end = nullptr;
-  const double value = std::strtod(text.c_str(), &end);
-  if (text.empty() || *end != '\0' || !std::isfinite(value)) {
-    return ParseError(file.string(), line, "expected a number, got '" + text + "'");
-  }
-  return value;
-}
-
 int RunOverlay(const OverlayArgs& args) {
   auto fail = [](const Status& status) {
     std::cerr << "mocap overlay: error: " << status.ToString() << "\n";
@@ -65,60 +45,29 @@ int RunOverlay(const OverlayArgs& args) {
   if (Status s = CheckOutputPath(args.out, {.extensions = {".png"}, .input_folders = {take}}, "-o"); !s.ok()) {
     return fail(s);
   }
-  const fs::path frames_path = take / "frames.csv";
-  const fs::path truth_path = take / "truth_2d.csv";
-  std::ifstream frames(frames_path);
-  if (!frames) return fail(NotFoundError("cannot open " + frames_path.string()));
-  // frames.csv: camera,sequence,...,markers,image
-  long long sequence = args.sequence;
-  std::string image_name;
-  long long best_markers = -1;
-  std::string line;
-  std::getline(frames, line);
-  for (int number = 2; std::getline(frames, line); ++number) {
-    const auto fields = SplitCsv(line);
-    if (fields.size() != 7) {
-      return fail(ParseError(frames_path.string(), number, "expected 7 fields"));
-    }
-    if (fields[0] != args.camera) continue;
-    auto seq = ParseNumber(fields[1], frames_path, number);
-    auto markers = ParseNumber(fields[5], frames_path, number);
-    if (!seq.ok()) return fail(seq.status());
-    if (!markers.ok()) return fail(markers.status());
-    const auto s = static_cast<long long>(seq.value());
-    if (args.sequence >= 0 ? s == args.sequence
-                           : static_cast<long long>(markers.value()) > best_markers) {
-      sequence = s;
-      best_markers = static_cast<long long>(markers.value());
-      image_name = fields[6];
+  auto frames = capture::ReadFrameIndex(take);
+  if (!frames.ok()) return fail(frames.status());
+  // The frame asked for, else this camera's frame with the most markers.
+  const capture::FrameIndexEntry* chosen = nullptr;
+  for (const capture::FrameIndexEntry& entry : *frames) {
+    if (entry.camera.str() != args.camera || entry.image.empty()) continue;
+    if (args.sequence >= 0 ? entry.sequence == args.sequence : chosen == nullptr || entry.markers > chosen->markers) {
+      chosen = &entry;
       if (args.sequence >= 0) break;
     }
   }
-  if (image_name.empty()) {
+  if (chosen == nullptr) {
     return fail(NotFoundError(fmt::format(
-        "{}: no image for camera '{}'{} (a take made with --no-frames has none)",
-        frames_path.string(), args.camera,
-        args.sequence >= 0 ? fmt::format(" sequence {}", args.sequence) : "")));
+        "{}: no image for camera '{}'{} (a take made with --no-frames has none)", (take / "frames.csv").string(),
+        args.camera, args.sequence >= 0 ? fmt::format(" sequence {}", args.sequence) : "")));
   }
-  std::ifstream truth_in(truth_path);
-  if (!truth_in) return fail(NotFoundError("cannot open " + truth_path.string()));
-  std::vector<TruthRow> truth;
-  std::getline(truth_in, line);
-  for (int number = 2; std::getline(truth_in, line); ++number) {
-    const auto fields = SplitCsv(line);
-    if (fields.size() != 8) return fail(ParseError(truth_path.string(), number, "expected 8 fields"));
-    if (fields[0] != args.camera || fields[1] != std::to_string(sequence)) continue;
-    TruthRow row{fields[3]};
-    auto x = ParseNumber(fields[4], truth_path, number);
-    auto y = ParseNumber(fields[5], truth_path, number);
-    auto r = ParseNumber(fields[6], truth_path, number);
-    if (!x.ok() || !y.ok() || !r.ok()) {
-      return fail(!x.ok() ? x.status() : !y.ok() ? y.status() : r.status());
-    }
-    row.x_px = x.value();
-    row.y_px = y.value();
-    row.radius_px = r.value();
-    truth.push_back(row);
+  const long long sequence = chosen->sequence;
+  const std::string image_name = chosen->image;
+  auto all_truth = simulators::ReadTruthImagePoints(take);
+  if (!all_truth.ok()) return fail(all_truth.status());
+  std::vector<simulators::TruthImagePoint> truth;
+  for (const simulators::TruthImagePoint& point : *all_truth) {
+    if (point.camera.str() == args.camera && point.sequence == sequence) truth.push_back(point);
   }
 
   cv::Mat raw;
@@ -140,11 +89,11 @@ int RunOverlay(const OverlayArgs& args) {
   int scale = 1;
   if (args.crop && !truth.empty()) {
     double x0 = 1e18, y0 = 1e18, x1 = -1e18, y1 = -1e18;
-    for (const TruthRow& row : truth) {
-      x0 = std::min(x0, row.x_px);
-      y0 = std::min(y0, row.y_px);
-      x1 = std::max(x1, row.x_px);
-      y1 = std::max(y1, row.y_px);
+    for (const simulators::TruthImagePoint& row : truth) {
+      x0 = std::min(x0, row.centre_px.x());
+      y0 = std::min(y0, row.centre_px.y());
+      x1 = std::max(x1, row.centre_px.x());
+      y1 = std::max(y1, row.centre_px.y());
     }
     constexpr int kMarginPx = 40;
     region = cv::Rect(cv::Point(static_cast<int>(x0) - kMarginPx, static_cast<int>(y0) - kMarginPx),
@@ -171,8 +120,8 @@ int RunOverlay(const OverlayArgs& args) {
   auto to_picture = [&](double x, double y) {
     return cv::Point2d((x - region.x + 0.5) * scale - 0.5, (y - region.y + 0.5) * scale - 0.5);
   };
-  for (const TruthRow& row : truth) {
-    const cv::Point2d at = to_picture(row.x_px, row.y_px);
+  for (const simulators::TruthImagePoint& row : truth) {
+    const cv::Point2d at = to_picture(row.centre_px.x(), row.centre_px.y());
     cv::circle(picture, {fixed(at.x), fixed(at.y)}, fixed((row.radius_px + 3.0) * scale), green, 1,
                cv::LINE_AA, kShift);
     const double label_offset = (row.radius_px + 3.0) * scale + 2.0;
@@ -182,11 +131,11 @@ int RunOverlay(const OverlayArgs& args) {
   }
   if (!truth.empty() && args.zoom > 1) {
     // The largest blob, magnified, with its true centre as a cross.
-    const TruthRow& big = *std::max_element(truth.begin(), truth.end(),
-        [](const TruthRow& a, const TruthRow& b) { return a.radius_px < b.radius_px; });
+    const simulators::TruthImagePoint& big = *std::max_element(truth.begin(), truth.end(),
+        [](const simulators::TruthImagePoint& a, const simulators::TruthImagePoint& b) { return a.radius_px < b.radius_px; });
     const int half = std::max(6, static_cast<int>(std::ceil(big.radius_px * 2.0)));
-    const cv::Rect window(static_cast<int>(std::lround(big.x_px)) - half,
-                          static_cast<int>(std::lround(big.y_px)) - half, 2 * half + 1, 2 * half + 1);
+    const cv::Rect window(static_cast<int>(std::lround(big.centre_px.x())) - half,
+                          static_cast<int>(std::lround(big.centre_px.y())) - half, 2 * half + 1, 2 * half + 1);
     const cv::Rect inside = window & cv::Rect(0, 0, grey.cols, grey.rows);
     if (inside.area() > 0) {
       // Stretched to its own range: the blob's profile, not its brightness.
@@ -197,8 +146,8 @@ int RunOverlay(const OverlayArgs& args) {
       cv::Mat inset;
       cv::cvtColor(magnified, inset, cv::COLOR_GRAY2BGR);
       // Pixel centre (i, j) of the crop sits at zoom * (i + 0.5) in the inset.
-      const double cx = (big.x_px - inside.x + 0.5) * args.zoom;
-      const double cy = (big.y_px - inside.y + 0.5) * args.zoom;
+      const double cx = (big.centre_px.x() - inside.x + 0.5) * args.zoom;
+      const double cy = (big.centre_px.y() - inside.y + 0.5) * args.zoom;
       const cv::Scalar red(60, 60, 255);
       cv::line(inset, {fixed(cx - 8), fixed(cy)}, {fixed(cx + 8), fixed(cy)}, red, 1, cv::LINE_AA, kShift);
       cv::line(inset, {fixed(cx), fixed(cy - 8)}, {fixed(cx), fixed(cy + 8)}, red, 1, cv::LINE_AA, kShift);

@@ -18,10 +18,11 @@
 #include "mocap/calib/rig.h"
 #include "mocap/core/file_io.h"
 #include "mocap/core/htr.h"
+#include "mocap/reconstruct/evaluation.h"
+#include "mocap/simulators/take_reader.h"
 #include "mocap/reconstruct/marker_files.h"
 #include "mocap/reconstruct/marker_set.h"
 #include "mocap/reconstruct/reconstruction.h"
-#include "reconstruction_evaluation.h"
 #include "take_detections.h"
 
 namespace mocap::apps {
@@ -44,11 +45,6 @@ struct ReconstructArgs {
   bool no_skeleton = false;
   bool json = false;
 };
-
-int Fail(const std::string& command, const Status& status) {
-  std::cerr << "mocap " << command << ": error: " << status.ToString() << "\n";
-  return 1;
-}
 
 // The set instants of a take in seconds from its start, and its rate.
 Result<double> TakeRateHz(const TakeDetections& detections) {
@@ -91,7 +87,7 @@ nlohmann::json SummaryJson(const reconstruct::ReconstructionSummary& s) {
 }
 
 int RunReconstruct(const ReconstructArgs& args) {
-  const std::string cmd = "reconstruct";
+  const std::string cmd = "mocap reconstruct";
   const fs::path take(args.take);
   if (!fs::is_directory(take)) return Fail(cmd, NotFoundError("--take: no folder '" + args.take + "'"));
   fs::path rig_path = args.rig;
@@ -215,7 +211,22 @@ struct EvaluateArgs {
   bool json = false;
 };
 
-nlohmann::json EvaluationJson(const ReconstructionEvaluation& e) {
+// The truth of a simulated take, as the evaluation takes it.
+Result<reconstruct::MarkerTruth> ReadMarkerTruth(const fs::path& take) {
+  MOCAP_ASSIGN_OR_RETURN(simulators::TruthMarkers markers, simulators::ReadTruthMarkers(take));
+  MOCAP_ASSIGN_OR_RETURN(const auto points, simulators::ReadTruthImagePoints(take));
+  MOCAP_ASSIGN_OR_RETURN(const simulators::TakeTiming timing, simulators::ReadTakeTiming(take));
+  reconstruct::MarkerTruth truth;
+  truth.views = simulators::CountViews(markers, points);
+  truth.names = std::move(markers.names);
+  truth.frame_times_s = std::move(markers.frame_times_s);
+  truth.positions_m = std::move(markers.positions_m);
+  truth.exposure_s = timing.exposure_s;
+  truth.free_running = timing.sync == capture::SyncMode::kFreeRunning;
+  return truth;
+}
+
+nlohmann::json EvaluationJson(const reconstruct::ReconstructionEvaluation& e) {
   nlohmann::json j = {{"frame_offset", e.frame_offset},
                       {"visible_samples", e.visible_samples},
                       {"reconstructed_samples", e.reconstructed_samples},
@@ -241,7 +252,7 @@ nlohmann::json EvaluationJson(const ReconstructionEvaluation& e) {
 }
 
 int RunEvaluate(const EvaluateArgs& args) {
-  const std::string cmd = "evaluate reconstruction";
+  const std::string cmd = "mocap evaluate reconstruction";
   fs::path markers_path = args.result;
   fs::path motion_path = args.motion;
   const bool result_is_htr = fs::path(args.result).extension() == ".htr";
@@ -266,7 +277,7 @@ int RunEvaluate(const EvaluateArgs& args) {
   auto markers = reconstruct::ReadMarkerFile(markers_path);
   if (!markers.ok()) return Fail(cmd, markers.status());
   for (const std::string& warning : markers->warnings) {
-    std::cerr << "mocap " << cmd << ": warning: " << warning << "\n";
+    std::cerr << cmd << ": warning: " << warning << "\n";
   }
   std::optional<Motion> motion;
   if (!motion_path.empty()) {
@@ -274,10 +285,19 @@ int RunEvaluate(const EvaluateArgs& args) {
     if (!loaded.ok()) return Fail(cmd, loaded.status());
     motion = std::move(loaded.value().motion);
   }
-  auto eval = EvaluateReconstruction(args.take, markers.value().trajectories,
-                                     motion ? &*motion : nullptr);
+  auto truth = ReadMarkerTruth(args.take);
+  if (!truth.ok()) return Fail(cmd, truth.status());
+  std::optional<Motion> true_motion;
+  if (motion && fs::exists(fs::path(args.take) / "motion.htr")) {
+    auto loaded = ReadHtr(fs::path(args.take) / "motion.htr");
+    if (!loaded.ok()) return Fail(cmd, loaded.status());
+    true_motion = std::move(loaded.value().motion);
+  }
+  auto eval = reconstruct::EvaluateReconstruction(*truth, markers.value().trajectories,
+                                                  true_motion ? &*motion : nullptr,
+                                                  true_motion ? &*true_motion : nullptr);
   if (!eval.ok()) return Fail(cmd, eval.status());
-  const ReconstructionEvaluation& e = eval.value();
+  const reconstruct::ReconstructionEvaluation& e = eval.value();
   if (args.json) {
     nlohmann::json j = EvaluationJson(e);
     j["take"] = args.take;
@@ -336,7 +356,7 @@ void AddReconstructCommands(CLI::App& app, int* exit_code) {
   cmd->add_flag("--json", args->json, "machine-readable summary");
   cmd->callback([args, exit_code] {
     if (args->out_htr.empty() && args->trc.empty() && args->c3d.empty()) {
-      *exit_code = Fail("reconstruct", InvalidArgumentError("nothing to write: give -o OUT.htr, --trc or --c3d"));
+      *exit_code = Fail("mocap reconstruct", InvalidArgumentError("nothing to write: give -o OUT.htr, --trc or --c3d"));
       return;
     }
     *exit_code = RunReconstruct(*args);

@@ -39,10 +39,7 @@ struct ReportArgs {
   bool json = false;
 };
 
-int Fail(const Status& status) {
-  std::cerr << "mocap: error: " << status.ToString() << "\n";
-  return 1;
-}
+constexpr std::string_view kCommand = "mocap";
 
 cv::Scalar SymbolColour(int symbol) {
   if (symbol == kUnknownSymbol) return {0, 0, 0};
@@ -149,33 +146,33 @@ bool PlotSymbolTable(const MotionTrajectories& motion, const SymbolTable& table,
 
 int RunReport(const ReportArgs& a) {
   auto library = LoadMotionLibrary(a.db);
-  if (!library.ok()) return Fail(library.status());
+  if (!library.ok()) return Fail(kCommand, library.status());
   if (!a.test_labels.empty() && !a.test_labels_csv.empty()) {
-    return Fail(InvalidArgumentError("give --test-labels or --test-labels-csv, not both"));
+    return Fail(kCommand, InvalidArgumentError("give --test-labels or --test-labels-csv, not both"));
   }
   if ((!a.test_labels.empty() || !a.test_labels_csv.empty()) && a.input.cut()) {
-    return Fail(InvalidArgumentError(
+    return Fail(kCommand, InvalidArgumentError(
         "--start-frame/--end-frame cannot be combined with test labels"));
   }
   auto test = LoadAnalysisInput(a.test, a.input, library->options().trajectory_frame);
-  if (!test.ok()) return Fail(test.status());
+  if (!test.ok()) return Fail(kCommand, test.status());
   if (!a.test_labels.empty()) {
-    if (a.label_names.empty()) return Fail(InvalidArgumentError("--test-labels needs --label-names"));
+    if (a.label_names.empty()) return Fail(kCommand, InvalidArgumentError("--test-labels needs --label-names"));
     auto labels = ReadFrameLabels(a.test_labels, a.label_names, a.frames_per_label, test->num_frames);
-    if (!labels.ok()) return Fail(labels.status());
+    if (!labels.ok()) return Fail(kCommand, labels.status());
     test->labels = std::move(*labels);
   } else if (!a.test_labels_csv.empty()) {
     auto labels = ReadLabelCsv(a.test_labels_csv, test->num_frames);
-    if (!labels.ok()) return Fail(labels.status());
+    if (!labels.ok()) return Fail(kCommand, labels.status());
     test->labels = std::move(*labels);
   }
   std::error_code ec;
   fs::create_directories(a.out_dir, ec);
-  if (ec) return Fail(IoError(a.out_dir + ": " + ec.message()));
+  if (ec) return Fail(kCommand, IoError(a.out_dir + ": " + ec.message()));
 
   const std::vector<ClusteringRow> table1 = ClusteringTable(*library);
   auto table2 = IndexingTable(*library, *test);
-  if (!table2.ok()) return Fail(table2.status());
+  if (!table2.ok()) return Fail(kCommand, table2.status());
   nlohmann::json j;
   j["db"] = a.db;
   j["test"] = a.test;
@@ -227,12 +224,12 @@ int RunReport(const ReportArgs& a) {
                                      RecognitionMethod::kWindowedLikelihood,
                                      RecognitionMethod::kNearestReference}) {
       auto table = library->Index(*test);
-      if (!table.ok()) return Fail(table.status());
+      if (!table.ok()) return Fail(kCommand, table.status());
       RecognitionOptions options;
       options.method = method;
       auto result = Recognize(*library, std::move(*table), test->num_frames, test->frame_rate_hz,
                               options);
-      if (!result.ok()) return Fail(result.status());
+      if (!result.ok()) return Fail(kCommand, result.status());
       const RecognitionScores scores =
           ScoreRecognition(*result, test->labels, names, test->num_frames);
       char line[160];
@@ -250,7 +247,7 @@ int RunReport(const ReportArgs& a) {
     }
   }
   auto table = library->Index(*test);
-  if (!table.ok()) return Fail(table.status());
+  if (!table.ok()) return Fail(kCommand, table.status());
   for (SymbolSequence& s : table->parts) RepairWithTransitions(*library->FindPart(s.part), &s);
   const std::string fig5 = (fs::path(a.out_dir) / "segmented_trajectory.png").string();
   const std::string symbols = (fs::path(a.out_dir) / "symbol_table.png").string();
@@ -259,10 +256,10 @@ int RunReport(const ReportArgs& a) {
   if (!PlotSegmentedTrajectory(*test, table->parts.front(),
                                static_cast<int>(10 * test->frame_rate_hz), fig5) ||
       !PlotSymbolTable(*test, *table, shown, names, symbols)) {
-    return Fail(IoError(a.out_dir + ": cannot write the plots"));
+    return Fail(kCommand, IoError(a.out_dir + ": cannot write the plots"));
   }
   for (const auto& [name, text] : {std::pair{"report.md", md}, std::pair{"report.json", JsonFileText(j, "mocap report")}}) {
-    if (Status s = WriteFileAtomically(fs::path(a.out_dir) / name, text); !s.ok()) return Fail(s);
+    if (Status s = WriteFileAtomically(fs::path(a.out_dir) / name, text); !s.ok()) return Fail(kCommand, s);
   }
   if (a.json) {
     PrintJson(j, "mocap report");

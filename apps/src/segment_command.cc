@@ -39,10 +39,7 @@ struct SegmentArgs {
   CLI::Option* variance_option = nullptr;
 };
 
-int Fail(const Status& status) {
-  std::cerr << "mocap: error: " << status.ToString() << "\n";
-  return 1;
-}
+constexpr std::string_view kCommand = "mocap";
 
 std::string Num(double v) {
   char buffer[32];
@@ -90,25 +87,25 @@ std::string_view SpatialMatchName(SegmentationOptions::SpatialMatch match) {
 
 int RunSegment(const SegmentArgs& args) {
   auto loaded = LoadMotionInput(args.path, args.input);
-  if (!loaded.ok()) return Fail(loaded.status());
+  if (!loaded.ok()) return Fail(kCommand, loaded.status());
   const Motion& motion = loaded->motion;
   auto segment = FindSegment(motion.skeleton(), args.part);
-  if (!segment.ok()) return Fail(segment.status());
+  if (!segment.ok()) return Fail(kCommand, segment.status());
   const std::string segment_name = motion.skeleton().segment(*segment).name;
   if (motion.num_frames() < 2) {
-    return Fail(InvalidArgumentError(args.path + ": " + std::to_string(motion.num_frames()) +
+    return Fail(kCommand, InvalidArgumentError(args.path + ": " + std::to_string(motion.num_frames()) +
                                      " frames; segmentation needs at least 2"));
   }
 
   auto trajectories = ComputeJointTrajectories(motion, *ParseTrajectoryFrame(args.frame));
-  if (!trajectories.ok()) return Fail(trajectories.status());
+  if (!trajectories.ok()) return Fail(kCommand, trajectories.status());
   const int joint = segment->value();
   const analysis::PointSequence positions_m = trajectories->positions_m.middleCols(3 * joint, 3);
   for (Eigen::Index f = 0; f < positions_m.rows(); ++f) {
     if (!positions_m.row(f).allFinite()) {
       char time[32];
       std::snprintf(time, sizeof(time), "%.3f", SampleTime(f, trajectories->frame_rate_hz).count());
-      return Fail(InvalidArgumentError(
+      return Fail(kCommand, InvalidArgumentError(
           args.path + ": segment '" + segment_name + "' has no position at frame " +
           std::to_string(f) + " (t = " + time +
           " s; missing sample here or in a parent segment); fill or cut the gap first"));
@@ -126,7 +123,7 @@ int RunSegment(const SegmentArgs& args) {
     options.spatial_match = SegmentationOptions::SpatialMatch::kNearestBreakpoint;
   }
   auto result = analysis::SegmentTrajectory(positions_m, trajectories->frame_rate_hz, options);
-  if (!result.ok()) return Fail(result.status());
+  if (!result.ok()) return Fail(kCommand, result.status());
   const int num_segments = static_cast<int>(result->breakpoints.size()) - 1;
   const std::optional<BodyPart> part = ParseBodyPart(args.part);
 

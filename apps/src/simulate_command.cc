@@ -1,6 +1,8 @@
 #include "simulate_command.h"
 #include "cli_args.h"
 
+#include "cli_output.h"
+
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -61,10 +63,7 @@ struct SimulateArgs {
   std::string command_line;
 };
 
-int Fail(const Status& status) {
-  std::cerr << "mocap simulate: error: " << status.ToString() << "\n";
-  return 1;
-}
+constexpr std::string_view kCommand = "mocap simulate";
 
 Result<calib::Rig> LoadRig(const SimulateArgs& args) {
   if (!args.rig_path.empty()) return calib::ReadRig(args.rig_path);
@@ -147,7 +146,7 @@ Motion MotionInWorld(const Motion& motion, const RigidTransform& world_from_moti
 int RunSimulate(const SimulateArgs& args) {
   const auto started = std::chrono::steady_clock::now();
   auto rig = LoadRig(args);
-  if (!rig.ok()) return Fail(rig.status());
+  if (!rig.ok()) return Fail(kCommand, rig.status());
   rig.value().provenance["source"] = "simulator";
 
   SimulationOptions sim;
@@ -158,7 +157,7 @@ int RunSimulate(const SimulateArgs& args) {
   sim.timing.delivery_jitter_s = args.jitter_ms * 1e-3;
   sim.timing.seed = args.seed;
   auto noise = ParseNoise(args.noise);
-  if (!noise.ok()) return Fail(noise.status());
+  if (!noise.ok()) return Fail(kCommand, noise.status());
   sim.render.noise = noise.value();
   sim.render.format = args.bits == 8 ? PixelFormat::kGrey8
                       : args.bits == 10 ? PixelFormat::kY10
@@ -180,7 +179,7 @@ int RunSimulate(const SimulateArgs& args) {
     wand.seed = args.seed;
     const bool single = args.scene == "marker";
     auto made = single ? MakeSingleMarkerTrack(wand) : MakeWandTrack(wand);
-    if (!made.ok()) return Fail(made.status());
+    if (!made.ok()) return Fail(kCommand, made.status());
     track = std::move(made).value();
     if (single) {
       truth.description = "one marker waved through the volume";
@@ -192,7 +191,7 @@ int RunSimulate(const SimulateArgs& args) {
     LFrameOptions lframe;
     lframe.duration_s = args.seconds > 0 ? args.seconds : 1.0;
     auto made = MakeLFrameTrack(lframe);
-    if (!made.ok()) return Fail(made.status());
+    if (!made.ok()) return Fail(kCommand, made.status());
     track = std::move(made).value();
     truth.description = "L-frame on the floor";
     truth.world_from_lframe = lframe.world_from_lframe;
@@ -203,7 +202,7 @@ int RunSimulate(const SimulateArgs& args) {
     RigidTransform world_from_motion;
     if (!args.motion_path.empty()) {
       auto loaded = LoadMotionInput(args.motion_path, args.motion_input);
-      if (!loaded.ok()) return Fail(loaded.status());
+      if (!loaded.ok()) return Fail(kCommand, loaded.status());
       for (const auto& warning : loaded.value().warnings) {
         std::cerr << "mocap simulate: warning: " << args.motion_path << ": " << warning << "\n";
       }
@@ -216,7 +215,7 @@ int RunSimulate(const SimulateArgs& args) {
       routine_options.height_m = args.height_m;
       routine_options.seed = args.seed;
       auto routine = MakeCalisthenicsRoutine(routine_options);
-      if (!routine.ok()) return Fail(routine.status());
+      if (!routine.ok()) return Fail(kCommand, routine.status());
       motion = std::move(routine.value().motion);
       truth.labels = std::move(routine.value().labels);
       truth.repetitions = std::move(routine.value().repetitions);
@@ -232,17 +231,17 @@ int RunSimulate(const SimulateArgs& args) {
     }
     auto performer = MakePerformer(motion.skeleton(), motion.up_axis());
     if (!performer.ok()) {
-      return Fail(performer.status().WithContext(args.motion_path.empty() ? "performer"
+      return Fail(kCommand, performer.status().WithContext(args.motion_path.empty() ? "performer"
                                                                           : args.motion_path));
     }
     // The marker-set model reconstruction labels with and solves the
     // skeleton of (the subject as the simulator dressed it).
     auto marker_set = reconstruct::FormatMarkerSet(
         MarkerSetOfPerformer(performer.value(), motion.up_axis()));
-    if (!marker_set.ok()) return Fail(marker_set.status());
+    if (!marker_set.ok()) return Fail(kCommand, marker_set.status());
     truth.extra_files.emplace_back("markerset.yaml", std::move(marker_set).value());
     auto made = MakePerformerTrack(performer.value(), motion, world_from_motion);
-    if (!made.ok()) return Fail(made.status());
+    if (!made.ok()) return Fail(kCommand, made.status());
     track = std::move(made).value();
     truth.motion = MotionInWorld(motion, world_from_motion);
   }
@@ -253,7 +252,7 @@ int RunSimulate(const SimulateArgs& args) {
   }
 
   auto source = SimulatedFrameSource::Create(std::move(rig).value(), std::move(track), sim);
-  if (!source.ok()) return Fail(source.status());
+  if (!source.ok()) return Fail(kCommand, source.status());
   const SimulatedFrameSource& frames = *source.value();
   std::cout << fmt::format("simulating {} with {} cameras: {:.2f} s at {:g} fps ({} sync), {} frames{}\n",
                            frames.scene().kind, frames.rig().cameras.size(), frames.duration_s(),
@@ -276,13 +275,13 @@ int RunSimulate(const SimulateArgs& args) {
     const fs::path parent = fs::absolute(fs::path(args.out), ec).parent_path();
     const fs::space_info space = fs::space(parent, ec);
     if (!ec && estimate_bytes > 0.9 * static_cast<double>(space.available)) {
-      return Fail(FailedPreconditionError(fmt::format(
+      return Fail(kCommand, FailedPreconditionError(fmt::format(
           "the frames would take about {:.1f} GB but {} has {:.1f} GB free; use --no-frames "
           "(timing and 2-D truth only) or fewer --seconds",
           estimate_bytes / 1e9, parent.string(), static_cast<double>(space.available) / 1e9)));
     }
     if (estimate_bytes > 4e9 && !args.frames_explicit) {
-      return Fail(FailedPreconditionError(fmt::format(
+      return Fail(kCommand, FailedPreconditionError(fmt::format(
           "the frames would take about {:.1f} GB; pass --frames to write them anyway, or "
           "--no-frames for timing and 2-D truth only",
           estimate_bytes / 1e9)));
@@ -296,7 +295,7 @@ int RunSimulate(const SimulateArgs& args) {
   write.detections.outlier_fraction = args.outlier_fraction;
   write.detections.seed = args.seed;
   auto summary = WriteSimulatedTake(args.out, frames, truth, write);
-  if (!summary.ok()) return Fail(summary.status());
+  if (!summary.ok()) return Fail(kCommand, summary.status());
   const double elapsed_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   const TakeSummary& s = summary.value();
@@ -321,7 +320,7 @@ void AddSimulateCommand(CLI::App& app, int* exit_code) {
       "markers.csv (3-D truth), frames/ (PNG images), wand.yaml or lframe.yaml (the prop's "
       "geometry), optionally detections.csv (simulated 2-D detections), and for a performer "
       "motion.htr and labels.csv. Deterministic for a given --seed. See "
-      "README.md#simulated-takes.");
+      "docs/formats.md#simulated-take-folder.");
   auto* rig = cmd->add_option("--rig", args->rig_path, "rig file (YAML, as calibration writes it)")
                   ->check(InputFile());
   auto* default_rig =

@@ -9,35 +9,16 @@
 #include <thread>
 
 #include <fmt/format.h>
-#include <nlohmann/json.hpp>
 
 #include "mocap/calib/rig.h"
 #include "mocap/capture/pipeline.h"
 #include "mocap/capture/recording.h"
 #include "mocap/capture/replay_source.h"
+#include "mocap/simulators/take_reader.h"
 
 namespace mocap::apps {
-namespace {
 
 namespace fs = std::filesystem;
-
-// Frame rate and sync mode the take was made with (simulated takes say so
-// in take.json); defaults otherwise.
-void ReadTiming(const fs::path& take, double& fps, capture::SyncMode& sync) {
-  fps = 120.0;
-  sync = capture::SyncMode::kHardwareTrigger;
-  std::ifstream in(take / "take.json");
-  if (!in) return;
-  const auto json = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
-  if (json.is_discarded() || !json.contains("timing")) return;
-  const auto& timing = json["timing"];
-  if (timing.contains("frame_rate_hz") && timing["frame_rate_hz"].is_number()) {
-    fps = timing["frame_rate_hz"].get<double>();
-  }
-  if (timing.contains("sync") && timing["sync"] == "free") sync = capture::SyncMode::kFreeRunning;
-}
-
-}  // namespace
 
 Result<std::vector<CameraId>> TakeCameraOrder(const fs::path& take) {
   auto listed = capture::ListReplayCameras(take);
@@ -60,10 +41,8 @@ Result<TakeDetections> DetectTakeFrames(const fs::path& take, const capture::Det
   TakeDetections out;
   out.cameras = order.value();
   out.source = (take / "frames").string() + " (marker detector)";
-  double fps = 120.0;
-  capture::SyncMode sync = capture::SyncMode::kHardwareTrigger;
-  ReadTiming(take, fps, sync);
-  out.frame_rate_hz = fps;
+  MOCAP_ASSIGN_OR_RETURN(const simulators::TakeTiming timing, simulators::ReadTakeTiming(take));
+  out.frame_rate_hz = timing.frame_rate_hz;
 
   auto epoch = std::make_shared<capture::SharedEpoch>();
   out.origin = epoch->Get();
@@ -73,8 +52,8 @@ Result<TakeDetections> DetectTakeFrames(const fs::path& take, const capture::Det
         take, out.cameras[c], static_cast<int>(c), epoch, capture::ReplayPacing::kAsFastAsPossible));
   }
   capture::PipelineOptions options;
-  options.sync.frame_rate_hz = fps;
-  options.sync.mode = sync;
+  options.sync.frame_rate_hz = timing.frame_rate_hz;
+  options.sync.mode = timing.sync;
   options.simulated_time = true;
   options.detector = detector;
   std::vector<capture::FrameSet>* sets = &out.sets;
@@ -114,8 +93,8 @@ Result<TakeDetections> LoadDetectionsCsv(const fs::path& csv, std::span<const Ca
   auto sets = capture::ReadDetectionsCsv(csv, cameras, out.origin);
   if (!sets.ok()) return sets.status();
   out.sets = std::move(sets).value();
-  capture::SyncMode sync = capture::SyncMode::kHardwareTrigger;
-  ReadTiming(csv.parent_path(), out.frame_rate_hz, sync);
+  MOCAP_ASSIGN_OR_RETURN(const simulators::TakeTiming timing, simulators::ReadTakeTiming(csv.parent_path()));
+  out.frame_rate_hz = timing.frame_rate_hz;
   return out;
 }
 

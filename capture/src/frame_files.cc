@@ -1,5 +1,9 @@
 #include "mocap/capture/frame_files.h"
 
+#include <limits>
+
+#include "mocap/core/csv.h"
+
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -52,6 +56,47 @@ Result<std::vector<unsigned char>> EncodeFramePng(std::span<const std::uint8_t> 
     return InternalError(std::string("PNG encoding failed: ") + e.what());
   }
   return png;
+}
+
+Result<std::vector<FrameIndexEntry>> ReadFrameIndex(const std::filesystem::path& take_dir) {
+  const std::filesystem::path index = take_dir / "frames.csv";
+  if (!std::filesystem::exists(index)) {
+    return NotFoundError("cannot open " + index.string() + " (a take with frames has one)");
+  }
+  MOCAP_ASSIGN_OR_RETURN(CsvReader csv, CsvReader::Open(index));
+  int columns[7];
+  const char* names[7] = {"camera", "sequence", "exposure_start_host_s", "sensor_timestamp_s",
+                          "arrival_host_s", "markers", "image"};
+  for (int i = 0; i < 7; ++i) {
+    MOCAP_ASSIGN_OR_RETURN(columns[i], csv.Column(names[i]));
+  }
+  std::vector<FrameIndexEntry> entries;
+  while (csv.Next()) {
+    if (csv.row().size() != csv.header().size()) {
+      return csv.Error("expected " + std::to_string(csv.header().size()) + " fields, got " +
+                       std::to_string(csv.row().size()));
+    }
+    FrameIndexEntry entry;
+    entry.line = csv.line_number();
+    entry.camera = CameraId(std::string(csv.row()[static_cast<std::size_t>(columns[0])]));
+    MOCAP_ASSIGN_OR_RETURN(const long long sequence, csv.Int(columns[1]));
+    if (sequence < 0) return csv.Error("column 'sequence': a frame counter is not negative");
+    entry.sequence = sequence;
+    if (csv.row()[static_cast<std::size_t>(columns[2])].empty()) {
+      entry.exposure_start_host_s = std::numeric_limits<double>::quiet_NaN();
+    } else {
+      MOCAP_ASSIGN_OR_RETURN(entry.exposure_start_host_s, csv.Double(columns[2]));
+    }
+    MOCAP_ASSIGN_OR_RETURN(entry.sensor_timestamp_s, csv.Double(columns[3]));
+    MOCAP_ASSIGN_OR_RETURN(entry.arrival_host_s, csv.Double(columns[4]));
+    MOCAP_ASSIGN_OR_RETURN(entry.markers, csv.Int(columns[5]));
+    entry.image = std::string(csv.row()[static_cast<std::size_t>(columns[6])]);
+    if (entry.image.find("..") != std::string::npos || (!entry.image.empty() && entry.image.front() == '/')) {
+      return csv.Error("image path " + text::Quote(entry.image) + " leaves the take folder");
+    }
+    entries.push_back(std::move(entry));
+  }
+  return entries;
 }
 
 }  // namespace mocap::capture

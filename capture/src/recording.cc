@@ -18,7 +18,9 @@
 #include <unordered_map>
 #include <utility>
 
+#include "mocap/core/csv.h"
 #include "mocap/core/file_io.h"
+#include "mocap/core/text.h"
 
 namespace mocap::capture {
 namespace {
@@ -157,42 +159,14 @@ bool AddNs(std::int64_t origin_ns, std::int64_t offset_ns, std::int64_t* sum_ns)
 // Thread-safe, unlike strerror.
 std::string ErrnoText(int err) { return std::error_code(err, std::generic_category()).message(); }
 
-std::string_view Trim(std::string_view s) {
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\t' || s.front() == '\r')) {
-    s.remove_prefix(1);
-  }
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) {
-    s.remove_suffix(1);
-  }
-  return s;
-}
-
-// A field for an error message: shortened, control and non-ASCII bytes
-// escaped, so binary garbage cannot mess up a terminal.
-std::string Quote(std::string_view field) {
-  constexpr std::size_t kMaxShown = 40;
-  std::string out = "'";
-  for (std::size_t i = 0; i < field.size() && i < kMaxShown; ++i) {
-    const auto c = static_cast<unsigned char>(field[i]);
-    if (c >= 0x20 && c < 0x7F) {
-      out.push_back(static_cast<char>(c));
-    } else {
-      static constexpr char kHex[] = "0123456789abcdef";
-      out += "\\x";
-      out.push_back(kHex[c >> 4]);
-      out.push_back(kHex[c & 0xF]);
-    }
-  }
-  if (field.size() > kMaxShown) out += "...";
-  return out + "'";
-}
+using text::Quote;
+using text::Trim;
 
 bool ParseI64(std::string_view field, std::int64_t* value) {
-  if (!field.empty() && field.front() == '+') field.remove_prefix(1);
-  if (field.empty()) return false;
-  const char* end = field.data() + field.size();
-  auto [ptr, ec] = std::from_chars(field.data(), end, *value);
-  return ec == std::errc() && ptr == end;
+  long long parsed = 0;
+  if (!text::ParseInt(field, &parsed)) return false;
+  *value = parsed;
+  return true;
 }
 
 template <typename T>
@@ -569,18 +543,6 @@ constexpr std::array<std::string_view, kColumnCount> kColumnNames = {
     "roundness",      "peak",   "sum",       "sequence", "exposure_sensor_s",
     "arrival_host_s", "skew_s", "set_host_s"};
 constexpr int kRequiredColumns = kColSkew;  // all before skew_s are required
-
-std::vector<std::string_view> SplitCommas(std::string_view line) {
-  std::vector<std::string_view> fields;
-  std::size_t start = 0;
-  while (true) {
-    const std::size_t comma = line.find(',', start);
-    fields.push_back(Trim(line.substr(start, comma - start)));
-    if (comma == std::string_view::npos) break;
-    start = comma + 1;
-  }
-  return fields;
-}
 
 // Per frame being assembled from CSV rows: where each slot and the set time
 // came from, for the messages on disagreement.
@@ -1239,7 +1201,7 @@ Result<std::vector<FrameSet>> ParseDetectionsCsv(std::string_view text, std::str
     pos = end + 1;
     ++line_number;
     if (Trim(line).empty()) continue;
-    const std::vector<std::string_view> fields = SplitCommas(line);
+    const std::vector<std::string_view> fields = text::SplitTrimmed(line);
     const auto error = [&](std::string_view what) {
       return ParseError(file_name, line_number, what);
     };
@@ -1418,6 +1380,18 @@ Result<std::vector<FrameSet>> ReadDetectionsCsv(const fs::path& path,
   MOCAP_ASSIGN_OR_RETURN(const std::string text,
                          ReadFileLimited(path, std::numeric_limits<std::int64_t>::max() - 1));
   return ParseDetectionsCsv(text, path.string(), cameras, origin);
+}
+
+Result<std::vector<CameraId>> ReadDetectionsCsvCameras(const fs::path& path) {
+  MOCAP_ASSIGN_OR_RETURN(CsvReader csv, CsvReader::Open(path));
+  MOCAP_ASSIGN_OR_RETURN(const int column, csv.Column(kColumnNames[kColCamera]));
+  std::vector<CameraId> ids;
+  std::set<std::string_view> seen;
+  while (csv.Next()) {
+    const auto field = csv.Field(column);
+    if (field.ok() && !field->empty() && seen.insert(*field).second) ids.emplace_back(std::string(*field));
+  }
+  return ids;
 }
 
 }  // namespace mocap::capture

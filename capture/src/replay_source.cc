@@ -1,4 +1,5 @@
 #include "mocap/capture/replay_source.h"
+#include "mocap/capture/frame_files.h"
 
 #include <algorithm>
 #include <cmath>
@@ -11,52 +12,8 @@
 #include <opencv2/imgcodecs.hpp>
 
 namespace mocap::capture {
-namespace {
 
 namespace fs = std::filesystem;
-
-constexpr int kIndexColumns = 7;  // camera,sequence,exposure_start_host_s,sensor_timestamp_s,arrival_host_s,markers,image
-
-std::vector<std::string> SplitCsv(const std::string& line) {
-  std::vector<std::string> fields;
-  std::string field;
-  std::stringstream in(line);
-  while (std::getline(in, field, ',')) fields.push_back(field);
-  if (!line.empty() && line.back() == ',') fields.emplace_back();
-  return fields;
-}
-
-bool ParseDouble(const std::string& text, double& value) {
-  char* end = nullptr;
-  value = std::strtod(text.c_str(), &end);
-  return !text.empty() && *end == '\0' && std::isfinite(value);
-}
-
-// Rows of frames.csv, checked: calls `row` with the split fields.
-template <typename RowFn>
-Status ReadIndex(const fs::path& take_dir, RowFn row) {
-  const fs::path index = take_dir / "frames.csv";
-  std::ifstream in(index);
-  if (!in) return NotFoundError("cannot open " + index.string() + " (a take with frames has one)");
-  std::string line;
-  if (!std::getline(in, line) || line.rfind("camera,sequence,", 0) != 0) {
-    return ParseError(index.string(), 1, "expected the header camera,sequence,...");
-  }
-  for (int number = 2; std::getline(in, line); ++number) {
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty()) continue;
-    const auto fields = SplitCsv(line);
-    if (static_cast<int>(fields.size()) != kIndexColumns) {
-      return ParseError(index.string(), number,
-                        "expected " + std::to_string(kIndexColumns) + " fields, got " +
-                            std::to_string(fields.size()));
-    }
-    MOCAP_RETURN_IF_ERROR(row(fields, index.string(), number));
-  }
-  return Status::Ok();
-}
-
-}  // namespace
 
 ReplayFrameSource::ReplayFrameSource(fs::path take_dir, CameraId camera_id, int camera_index,
                                      std::shared_ptr<SharedEpoch> epoch, ReplayPacing pacing)
@@ -68,33 +25,17 @@ ReplayFrameSource::ReplayFrameSource(fs::path take_dir, CameraId camera_id, int 
 
 Status ReplayFrameSource::DoOpen() {
   entries_.clear();
-  MOCAP_RETURN_IF_ERROR(ReadIndex(
-      take_dir_, [&](const std::vector<std::string>& f, const std::string& file, int line) {
-        if (f[0] != id().str()) return Status::Ok();
-        Entry entry;
-        double sequence = 0;
-        if (!ParseDouble(f[1], sequence) || sequence < 0 || sequence != std::floor(sequence)) {
-          return ParseError(file, line, "sequence '" + f[1] + "' is not a non-negative integer");
-        }
-        entry.sequence = static_cast<std::int64_t>(sequence);
-        if (!ParseDouble(f[3], entry.exposure_sensor_s)) {
-          return ParseError(file, line, "sensor_timestamp_s '" + f[3] + "' is not a number");
-        }
-        if (!ParseDouble(f[4], entry.arrival_s)) {
-          return ParseError(file, line, "arrival_host_s '" + f[4] + "' is not a number");
-        }
-        if (f[6].empty()) return ParseError(file, line, "no image recorded for this frame");
-        if (f[6].find("..") != std::string::npos || f[6].front() == '/') {
-          return ParseError(file, line, "image path '" + f[6] + "' leaves the take folder");
-        }
-        if (!entries_.empty() && entry.sequence <= entries_.back().sequence) {
-          return ParseError(file, line, "sequence " + f[1] + " of camera " + id().str() +
+  MOCAP_ASSIGN_OR_RETURN(const std::vector<FrameIndexEntry> index, ReadFrameIndex(take_dir_));
+  const std::string file = (take_dir_ / "frames.csv").string();
+  for (const FrameIndexEntry& row : index) {
+    if (row.camera != id()) continue;
+    if (row.image.empty()) return ParseError(file, row.line, "no image recorded for this frame");
+    if (!entries_.empty() && row.sequence <= entries_.back().sequence) {
+      return ParseError(file, row.line, "sequence " + std::to_string(row.sequence) + " of camera " + id().str() +
                                             " does not increase");
-        }
-        entry.image = f[6];
-        entries_.push_back(std::move(entry));
-        return Status::Ok();
-      }));
+    }
+    entries_.push_back({row.sequence, row.sensor_timestamp_s, row.arrival_host_s, row.image});
+  }
   if (entries_.empty()) {
     return NotFoundError("camera " + id().str() + ": no frames in " +
                          (take_dir_ / "frames.csv").string());
@@ -228,15 +169,39 @@ Status ReplayFrameSource::DoStop() {
 void ReplayFrameSource::DoClose() { entries_.clear(); }
 
 Result<std::vector<CameraId>> ListReplayCameras(const fs::path& take_dir) {
+  MOCAP_ASSIGN_OR_RETURN(const std::vector<FrameIndexEntry> index, ReadFrameIndex(take_dir));
   std::vector<CameraId> ids;
-  MOCAP_RETURN_IF_ERROR(
-      ReadIndex(take_dir, [&](const std::vector<std::string>& f, const std::string&, int) {
-        const CameraId id(f[0]);
-        if (std::find(ids.begin(), ids.end(), id) == ids.end()) ids.push_back(id);
-        return Status::Ok();
-      }));
+  for (const FrameIndexEntry& row : index) {
+    if (std::find(ids.begin(), ids.end(), row.camera) == ids.end()) ids.push_back(row.camera);
+  }
   if (ids.empty()) return NotFoundError("no frames in " + (take_dir / "frames.csv").string());
   return ids;
+}
+
+Result<std::vector<CameraId>> OrderReplayCameras(const fs::path& take_dir,
+                                                 std::span<const CameraId> session_order) {
+  MOCAP_ASSIGN_OR_RETURN(const std::vector<CameraId> listed, ListReplayCameras(take_dir));
+  for (const CameraId& id : listed) {
+    if (std::find(session_order.begin(), session_order.end(), id) == session_order.end()) {
+      return InvalidArgumentError("camera " + id.str() + " of " + take_dir.string() + " is not in the rig");
+    }
+  }
+  std::vector<CameraId> ids;
+  for (const CameraId& id : session_order) {
+    if (std::find(listed.begin(), listed.end(), id) != listed.end()) ids.push_back(id);
+  }
+  return ids;
+}
+
+std::vector<std::unique_ptr<FrameSource>> MakeReplayCameras(const fs::path& take_dir,
+                                                            std::span<const CameraId> ids,
+                                                            ReplayPacing pacing) {
+  auto epoch = std::make_shared<SharedEpoch>();
+  std::vector<std::unique_ptr<FrameSource>> cameras;
+  for (std::size_t c = 0; c < ids.size(); ++c) {
+    cameras.push_back(std::make_unique<ReplayFrameSource>(take_dir, ids[c], static_cast<int>(c), epoch, pacing));
+  }
+  return cameras;
 }
 
 }  // namespace mocap::capture

@@ -91,21 +91,21 @@
 #include <utility>
 #include <vector>
 
-#include "internal/text.h"
+#include "mocap/core/text.h"
 #include "mocap/core/euler.h"
 
 namespace mocap {
 namespace {
 
-using internal::EqualsIgnoreCase;
-using internal::LineReader;
-using internal::ParseDouble;
-using internal::ParseInt;
-using internal::Quote;
-using internal::SplitFields;
-using internal::StripComment;
-using internal::ToLower;
-using internal::Trim;
+using text::EqualsIgnoreCase;
+using text::LineReader;
+using text::ParseDouble;
+using text::ParseInt;
+using text::Quote;
+using text::SplitFields;
+using text::StripComment;
+using text::ToLower;
+using text::Trim;
 
 using Fields = std::vector<std::string_view>;
 
@@ -1153,15 +1153,15 @@ Result<LoadedMotion> ParseAsfAmc(std::string_view asf_text, std::string_view asf
 }
 
 Result<LoadedMotion> ReadAsf(const std::filesystem::path& asf_path) {
-  MOCAP_ASSIGN_OR_RETURN(std::string asf, internal::ReadFileBytes(asf_path));
+  MOCAP_ASSIGN_OR_RETURN(std::string asf, text::ReadFileBytes(asf_path));
   return ParseAsfAmc(asf, asf_path.string(), {}, {});
 }
 
 Result<LoadedMotion> ReadAsfAmc(const std::filesystem::path& asf_path,
                                 const std::filesystem::path& amc_path,
                                 const AsfAmcReadOptions& options) {
-  MOCAP_ASSIGN_OR_RETURN(std::string asf, internal::ReadFileBytes(asf_path));
-  MOCAP_ASSIGN_OR_RETURN(std::string amc, internal::ReadFileBytes(amc_path));
+  MOCAP_ASSIGN_OR_RETURN(std::string asf, text::ReadFileBytes(asf_path));
+  MOCAP_ASSIGN_OR_RETURN(std::string amc, text::ReadFileBytes(amc_path));
   return ParseAsfAmc(asf, asf_path.string(), amc, amc_path.string(), options);
 }
 

@@ -12,15 +12,15 @@
 #include <string>
 #include <vector>
 
-#include "internal/text.h"
+#include "mocap/core/text.h"
 #include "mocap/core/euler.h"
 
 namespace mocap {
 namespace {
 
-using internal::EqualsIgnoreCase;
-using internal::LineReader;
-using internal::Quote;
+using text::EqualsIgnoreCase;
+using text::LineReader;
+using text::Quote;
 
 // A hierarchy token and the line it stands on (1-based).
 struct Token {
@@ -65,7 +65,7 @@ class Tokenizer {
       if (!lines_->Next(&line)) return false;
       pending_.clear();
       next_ = 0;
-      for (std::string_view field : internal::SplitFields(line)) {
+      for (std::string_view field : text::SplitFields(line)) {
         std::size_t start = 0;
         for (std::size_t i = 0; i < field.size(); ++i) {
           if (field[i] != '{' && field[i] != '}') continue;
@@ -181,7 +181,7 @@ class BvhParser {
   Status ExpectNumber(std::string_view what, double* value) {
     Token token;
     if (!tokens_.Next(&token)) return EndOfFile(what);
-    if (!internal::ParseDouble(token.text, value)) {
+    if (!text::ParseDouble(token.text, value)) {
       return Error(token.line, "expected " + std::string(what) + ", got " +
                                    Quote(token.text));
     }
@@ -376,7 +376,7 @@ class BvhParser {
       return EndOfFile("a channel count after CHANNELS");
     }
     long long count = 0;
-    if (!internal::ParseInt(count_token.text, &count)) {
+    if (!text::ParseInt(count_token.text, &count)) {
       return Error(count_token.line,
                    "expected a channel count after CHANNELS, got " +
                        Quote(count_token.text));
@@ -421,7 +421,7 @@ class BvhParser {
     MOCAP_RETURN_IF_ERROR(
         ExpectKeyValue("Frames:", "'Frames:' after MOTION", &value));
     frames_line_ = value.line;
-    if (!internal::ParseInt(value.text, &declared_frames_)) {
+    if (!text::ParseInt(value.text, &declared_frames_)) {
       return Error(value.line,
                    "expected a whole frame count after Frames:, got " +
                        Quote(value.text));
@@ -434,7 +434,7 @@ class BvhParser {
         ExpectKeyword("Frame", "Time: after Frames:", &token));
     MOCAP_RETURN_IF_ERROR(ExpectKeyValue("Time:", "'Frame Time:'", &value));
     double frame_time_s = 0.0;
-    if (!internal::ParseDouble(value.text, &frame_time_s)) {
+    if (!text::ParseDouble(value.text, &frame_time_s)) {
       return Error(
           value.line,
           "expected the frame time in seconds after Frame Time:, got " +
@@ -504,7 +504,7 @@ class BvhParser {
     int last_row_line = 0;
     std::string_view line;
     while (lines_.Next(&line)) {
-      const std::vector<std::string_view> fields = internal::SplitFields(line);
+      const std::vector<std::string_view> fields = text::SplitFields(line);
       if (fields.empty()) continue;
       if (num_rows_ >= declared_frames_ ||
           num_rows_ >= std::numeric_limits<int>::max()) {
@@ -520,7 +520,7 @@ class BvhParser {
       }
       for (std::size_t i = 0; i < fields.size(); ++i) {
         double value = 0.0;
-        if (!internal::ParseDouble(fields[i], &value)) {
+        if (!text::ParseDouble(fields[i], &value)) {
           return lines_.Error("expected a number as value " +
                               std::to_string(i + 1) + " of frame " +
                               std::to_string(num_rows_) + ", got " +
@@ -695,7 +695,7 @@ Result<LoadedMotion> ParseBvh(std::string_view text, std::string_view file_name,
 
 Result<LoadedMotion> ReadBvh(const std::filesystem::path& path,
                              const BvhReadOptions& options) {
-  MOCAP_ASSIGN_OR_RETURN(const std::string text, internal::ReadFileBytes(path));
+  MOCAP_ASSIGN_OR_RETURN(const std::string text, text::ReadFileBytes(path));
   return ParseBvh(text, path.string(), options);
 }
 

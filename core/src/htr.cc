@@ -8,18 +8,18 @@
 #include <set>
 #include <unordered_map>
 
-#include "internal/text.h"
+#include "mocap/core/text.h"
 #include "mocap/core/file_io.h"
 
 namespace mocap {
 namespace {
 
-using internal::EqualsIgnoreCase;
-using internal::LineReader;
-using internal::ParseDouble;
-using internal::ParseInt;
-using internal::Quote;
-using internal::SplitFields;
+using text::EqualsIgnoreCase;
+using text::LineReader;
+using text::ParseDouble;
+using text::ParseInt;
+using text::Quote;
+using text::SplitFields;
 
 // Motion Analysis writes 9999999 for a missing value; anything this large is
 // not a real translation (mm) or angle.
@@ -368,7 +368,7 @@ Result<LoadedMotion> HtrParser::Parse() {
   std::string_view line;
   HtrRow row;
   while (reader_.Next(&line)) {
-    const std::string_view content = internal::Trim(internal::StripComment(line, '#'));
+    const std::string_view content = text::Trim(text::StripComment(line, '#'));
     if (content.empty()) continue;
     if (section_ == Section::kEnd) {
       return Error("content after [EndOfFile]: " + Quote(content));
@@ -519,7 +519,7 @@ Result<LoadedMotion> ParseHtr(std::string_view text, std::string_view file_name,
 
 Result<LoadedMotion> ReadHtr(const std::filesystem::path& path,
                              const HtrReadOptions& options) {
-  MOCAP_ASSIGN_OR_RETURN(std::string text, internal::ReadFileBytes(path));
+  MOCAP_ASSIGN_OR_RETURN(std::string text, text::ReadFileBytes(path));
   return ParseHtr(text, path.string(), options);
 }
 

@@ -1,6 +1,6 @@
 #include "mocap/core/motion_file.h"
 
-#include "internal/text.h"
+#include "mocap/core/text.h"
 #include "mocap/core/asf_amc.h"
 #include "mocap/core/bvh.h"
 #include "mocap/core/htr.h"
@@ -40,7 +40,7 @@ double MetresPerUnit(LengthUnit unit) {
 }
 
 std::optional<LengthUnit> ParseLengthUnit(std::string_view text) {
-  const std::string t = internal::ToLower(text);
+  const std::string t = text::ToLower(text);
   if (t == "m" || t == "meter" || t == "meters" || t == "metre" || t == "metres") return LengthUnit::kMetre;
   if (t == "cm" || t == "centimeters" || t == "centimetres") return LengthUnit::kCentimetre;
   if (t == "mm" || t == "millimeters" || t == "millimetres") return LengthUnit::kMillimetre;
@@ -52,7 +52,7 @@ std::optional<LengthUnit> ParseLengthUnit(std::string_view text) {
 Result<LoadedMotion> ReadMotionFile(
     const std::filesystem::path& path,
     const std::optional<std::filesystem::path>& skeleton_path) {
-  const std::string ext = internal::ToLower(path.extension().string());
+  const std::string ext = text::ToLower(path.extension().string());
   if (ext == ".htr") return ReadHtr(path);
   if (ext == ".bvh") return ReadBvh(path);
   if (ext == ".asf") return ReadAsf(path);

@@ -16,58 +16,22 @@
 #include <unordered_set>
 #include <vector>
 
+#include "mocap/core/text.h"
 #include "mocap/reconstruct/marker_files.h"
 
 namespace mocap::reconstruct {
 namespace {
 
-bool IsBlank(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f'; }
-
-std::string_view Trim(std::string_view s) {
-  while (!s.empty() && IsBlank(s.front())) s.remove_prefix(1);
-  while (!s.empty() && IsBlank(s.back())) s.remove_suffix(1);
-  return s;
-}
-
-bool EqualsIgnoreCase(std::string_view a, std::string_view b) {
-  if (a.size() != b.size()) return false;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    auto lower = [](char c) { return (c >= 'A' && c <= 'Z') ? static_cast<char>(c - 'A' + 'a') : c; };
-    if (lower(a[i]) != lower(b[i])) return false;
-  }
-  return true;
-}
-
-// Shortened, control bytes escaped: safe to print from a damaged file.
-std::string Quote(std::string_view s) {
-  std::string out = "'";
-  for (char c : s.substr(0, 40)) {
-    const auto u = static_cast<unsigned char>(c);
-    out += (u >= 0x20 && u < 0x7f) ? c : '?';
-  }
-  if (s.size() > 40) out += "...";
-  return out + "'";
-}
-
-// Whitespace-separated words (header keys).
-std::vector<std::string_view> Words(std::string_view line) {
-  std::vector<std::string_view> out;
-  std::size_t i = 0;
-  while (i < line.size()) {
-    while (i < line.size() && IsBlank(line[i])) ++i;
-    const std::size_t start = i;
-    while (i < line.size() && !IsBlank(line[i])) ++i;
-    if (i > start) out.push_back(line.substr(start, i - start));
-  }
-  return out;
-}
+using text::EqualsIgnoreCase;
+using text::Quote;
+using text::Trim;
 
 // Cells of a header-value or data line: tab-separated (empty cells kept,
 // each trimmed of padding) when the line has tabs, else space-separated.
 void Cells(std::string_view line, std::vector<std::string_view>* out) {
   out->clear();
   if (line.find('\t') == std::string_view::npos) {
-    *out = Words(line);
+    *out = text::SplitFields(line);
     return;
   }
   std::size_t start = 0;
@@ -122,11 +86,6 @@ std::optional<int> DecimalShift(LengthUnit unit) {
   }
 }
 
-bool ParseInteger(std::string_view s, long long* value) {
-  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
-  const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), *value);
-  return ec == std::errc() && ptr == s.data() + s.size() && !s.empty();
-}
 
 // A whole-cell decimal number; `shift` divides it by 10^shift exactly (the
 // decimal exponent is moved before the conversion to binary).
@@ -142,7 +101,7 @@ NumberResult ParseNumber(std::string_view s, int shift, double* value) {
     const std::size_t e = s.find_first_of("eE");
     if (e != std::string_view::npos) {
       mantissa = s.substr(0, e);
-      if (!ParseInteger(s.substr(e + 1), &exponent)) return NumberResult::kMalformed;
+      if (!text::ParseInt(s.substr(e + 1), &exponent)) return NumberResult::kMalformed;
       if (exponent > 100000 || exponent < -100000) return NumberResult::kOutOfRange;
     }
     if (mantissa.size() + 16 > sizeof(buffer)) return NumberResult::kMalformed;
@@ -241,7 +200,7 @@ constexpr std::size_t kSamplesPerRowByte = 2;
 constexpr std::size_t kSampleFloor = std::size_t{1} << 16;
 
 Status TrcParser::ParseHeader(std::string_view keys_line, std::string_view values_line, Header* h) {
-  const std::vector<std::string_view> keys = Words(keys_line);
+  const std::vector<std::string_view> keys = text::SplitFields(keys_line);
   std::vector<std::string_view> values;
   Cells(values_line, &values);
   if (keys.empty()) return ParseError(file_, 2, "expected the DataRate CameraRate NumFrames ... keys");
@@ -389,7 +348,7 @@ Result<LoadedMarkers> TrcParser::Parse() {
   std::string_view line1, keys, values, names_line;
   if (!lines_.Next(&line1)) return ParseError(file_, 0, "empty file");
   {
-    const std::vector<std::string_view> w = Words(line1);
+    const std::vector<std::string_view> w = text::SplitFields(line1);
     if (w.empty() || !EqualsIgnoreCase(w[0], "PathFileType")) {
       return Error("not a TRC file: line 1 should start with PathFileType, found " +
                    Quote(w.empty() ? std::string_view() : w[0]));
@@ -547,7 +506,7 @@ void AppendCoordinate(std::string& out, double metres, int shift) {
     if (sci[i] != '.') digits += sci[i];
   }
   long long exponent = 0;
-  ParseInteger(sci.substr(e + 1), &exponent);
+  text::ParseInt(sci.substr(e + 1), &exponent);
   exponent += shift;
   if (negative) out += '-';
   const long long n = static_cast<long long>(digits.size());

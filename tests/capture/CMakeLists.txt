@@ -25,3 +25,5 @@ if(TARGET mocap_testing_ps3eye)
     DEPS mocap::capture mocap_testing_ps3eye -Wl,--no-as-needed umockdev-preload -Wl,--as-needed
     LABELS umockdev)
 endif()
+mocap_add_test(capture capture_session SOURCES capture_session_test.cc DEPS mocap::capture mocap::simulators)
+mocap_add_test(capture camera_factory SOURCES camera_factory_test.cc DEPS mocap::capture)

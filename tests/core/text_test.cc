@@ -1,4 +1,4 @@
-#include "internal/text.h"
+#include "mocap/core/text.h"
 
 #include <cstdio>
 #include <filesystem>
@@ -11,7 +11,7 @@
 
 #include <gtest/gtest.h>
 
-namespace mocap::internal {
+namespace mocap::text {
 namespace {
 
 using namespace std::string_literals;
@@ -241,4 +241,4 @@ TEST_F(ReadFileBytesTest, MissingFileAndDirectory) {
 }
 
 }  // namespace
-}  // namespace mocap::internal
+}  // namespace mocap::text

@@ -8,3 +8,4 @@ mocap_add_test(reconstruct skeleton_solver SOURCES skeleton_solver_test.cc DEPS 
 mocap_add_test(reconstruct trc SOURCES trc_test.cc DEPS ${_sim})
 mocap_add_test(reconstruct c3d SOURCES c3d_test.cc DEPS ${_sim})
 mocap_add_test(reconstruct reconstruction SOURCES reconstruction_test.cc DEPS ${_sim})
+mocap_add_test(reconstruct evaluation SOURCES evaluation_test.cc DEPS mocap::reconstruct)

@@ -90,6 +90,22 @@ double FrameAccuracy(const Recognition& recognition, const std::vector<LabelInte
   return labelled ? static_cast<double>(correct) / labelled : 0.0;
 }
 
+std::map<std::string, double> FrameAccuracyByLabel(const Recognition& recognition,
+                                                   const std::vector<LabelInterval>& truth, int num_frames) {
+  const std::vector<std::string> expected = LabelPerFrame(truth, num_frames);
+  const std::vector<std::string> got = recognition.PerFrame(num_frames);
+  std::map<std::string, std::pair<int, int>> counts;  // right, all
+  for (int f = 0; f < num_frames; ++f) {
+    if (expected[f].empty()) continue;
+    auto& [right, all] = counts[expected[f]];
+    right += got[f] == expected[f] ? 1 : 0;
+    ++all;
+  }
+  std::map<std::string, double> out;
+  for (const auto& [label, count] : counts) out[label] = static_cast<double>(count.first) / count.second;
+  return out;
+}
+
 RecognitionScores ScoreRecognition(const Recognition& recognition,
                                    const std::vector<LabelInterval>& truth,
                                    const std::vector<std::string>& references, int num_frames) {

@@ -3,35 +3,35 @@
 #include <algorithm>
 #include <cctype>
 
-#include "internal/text.h"
+#include "mocap/core/text.h"
 
 namespace mocap::analysis {
 
-using internal::LineReader;
+using text::LineReader;
 
 Result<std::vector<LabelInterval>> ReadFrameLabels(const std::filesystem::path& labels_path,
                                                    const std::filesystem::path& names_path,
                                                    int frames_per_label, int num_frames) {
   if (frames_per_label < 1) return InvalidArgumentError("frames per label must be >= 1");
-  MOCAP_ASSIGN_OR_RETURN(std::string names_text, internal::ReadFileBytes(names_path));
+  MOCAP_ASSIGN_OR_RETURN(std::string names_text, text::ReadFileBytes(names_path));
   std::vector<std::string> names;
   {
     LineReader reader(names_text, names_path.string());
     std::string_view line;
-    while (reader.Next(&line)) names.emplace_back(internal::Trim(line));
+    while (reader.Next(&line)) names.emplace_back(text::Trim(line));
     while (!names.empty() && names.back().empty()) names.pop_back();
   }
-  MOCAP_ASSIGN_OR_RETURN(std::string text, internal::ReadFileBytes(labels_path));
+  MOCAP_ASSIGN_OR_RETURN(std::string text, text::ReadFileBytes(labels_path));
   std::vector<LabelInterval> out;
   LineReader reader(text, labels_path.string());
   std::string_view line;
   long long index = 0;
   const long long expected = (static_cast<long long>(num_frames) + frames_per_label - 1) / frames_per_label;
   while (reader.Next(&line)) {
-    for (std::string_view field : internal::SplitFields(line)) {
+    for (std::string_view field : text::SplitFields(line)) {
       long long k = 0;
-      if (!internal::ParseInt(field, &k)) {
-        return reader.Error("expected a label number, got " + internal::Quote(field));
+      if (!text::ParseInt(field, &k)) {
+        return reader.Error("expected a label number, got " + text::Quote(field));
       }
       if (k < 1 || k > static_cast<long long>(names.size()) || names[k - 1].empty()) {
         return reader.Error("label " + std::to_string(k) + " has no name in " +
@@ -65,7 +65,7 @@ Result<std::vector<LabelInterval>> ReadFrameLabels(const std::filesystem::path& 
 }
 
 Result<std::vector<LabelInterval>> ReadLabelCsv(const std::filesystem::path& path, int num_frames) {
-  MOCAP_ASSIGN_OR_RETURN(std::string text, internal::ReadFileBytes(path));
+  MOCAP_ASSIGN_OR_RETURN(std::string text, text::ReadFileBytes(path));
   return ParseLabelCsv(text, path.string(), num_frames);
 }
 
@@ -77,7 +77,7 @@ Result<std::vector<LabelInterval>> ParseLabelCsv(std::string_view text, std::str
   std::vector<LabelInterval> out;
   std::string_view line;
   while (reader.Next(&line)) {
-    const std::string_view trimmed = internal::Trim(line);
+    const std::string_view trimmed = text::Trim(line);
     if (trimmed.empty()) continue;
     if (reader.line_number() == 1 && std::isalpha(static_cast<unsigned char>(trimmed.front()))) {
       continue;  // header
@@ -86,7 +86,7 @@ Result<std::vector<LabelInterval>> ParseLabelCsv(std::string_view text, std::str
     std::size_t start = 0;
     for (std::size_t i = 0; i <= trimmed.size(); ++i) {
       if (i == trimmed.size() || trimmed[i] == ',') {
-        cells.push_back(internal::Trim(trimmed.substr(start, i - start)));
+        cells.push_back(text::Trim(trimmed.substr(start, i - start)));
         start = i + 1;
       }
     }
@@ -96,7 +96,7 @@ Result<std::vector<LabelInterval>> ParseLabelCsv(std::string_view text, std::str
     }
     long long first = 0;
     long long last = 0;
-    if (!internal::ParseInt(cells[0], &first) || !internal::ParseInt(cells[1], &last)) {
+    if (!text::ParseInt(cells[0], &first) || !text::ParseInt(cells[1], &last)) {
       return reader.Error("start_frame and end_frame must be integers");
     }
     if (first < 0 || last < first || last >= num_frames) {

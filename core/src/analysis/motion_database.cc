@@ -11,7 +11,7 @@
 #include <sstream>
 #include <string>
 
-#include "internal/text.h"
+#include "mocap/core/text.h"
 
 namespace mocap::analysis {
 namespace {
@@ -206,7 +206,7 @@ Result<LibraryOptions> OptionsFromMeta(const std::map<std::string, std::string>&
   };
   auto number = [&](const char* key, double* out) -> Status {
     MOCAP_ASSIGN_OR_RETURN(std::string v, get(key));
-    if (!internal::ParseDouble(v, out)) {
+    if (!text::ParseDouble(v, out)) {
       return InvalidArgumentError(path + ": meta '" + key + "' is not a number");
     }
     return Status::Ok();
@@ -234,7 +234,7 @@ Result<LibraryOptions> OptionsFromMeta(const std::map<std::string, std::string>&
   MOCAP_ASSIGN_OR_RETURN(std::string radius, get("dtw.sakoe_chiba_radius"));
   if (!radius.empty()) {
     long long r = 0;
-    if (!internal::ParseInt(radius, &r) || r < 0 || r > 1000000000) {
+    if (!text::ParseInt(radius, &r) || r < 0 || r > 1000000000) {
       return InvalidArgumentError(path + ": bad dtw.sakoe_chiba_radius");
     }
     o.dtw.sakoe_chiba_radius = static_cast<int>(r);
@@ -245,7 +245,7 @@ Result<LibraryOptions> OptionsFromMeta(const std::map<std::string, std::string>&
   std::stringstream ws(weights);
   for (std::string w; std::getline(ws, w, ',');) {
     double v = 0;
-    if (!internal::ParseDouble(w, &v)) return InvalidArgumentError(path + ": bad dtw.axis_weights");
+    if (!text::ParseDouble(w, &v)) return InvalidArgumentError(path + ": bad dtw.axis_weights");
     o.dtw.axis_weights.push_back(v);
   }
   MOCAP_ASSIGN_OR_RETURN(std::string method, get("clustering"));
@@ -255,7 +255,7 @@ Result<LibraryOptions> OptionsFromMeta(const std::map<std::string, std::string>&
   MOCAP_ASSIGN_OR_RETURN(std::string threshold, get("threshold"));
   if (!threshold.empty()) {
     double t = 0;
-    if (!internal::ParseDouble(threshold, &t)) return InvalidArgumentError(path + ": bad threshold");
+    if (!text::ParseDouble(threshold, &t)) return InvalidArgumentError(path + ": bad threshold");
     o.threshold = t;
   }
   MOCAP_RETURN_IF_ERROR(number("threshold_quantile", &o.threshold_quantile));

@@ -14,6 +14,7 @@
 #include <mutex>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "mocap/capture/frame.h"
 #include "mocap/core/ids.h"
@@ -42,6 +43,14 @@ class FrameSource {
   SourceState state() const { return state_; }
   // The configuration in force (valid from configured on).
   const StreamConfig& config() const { return config_; }
+  // What the camera is, for reports: its kind ("v4l2", "ps3eye", "replay",
+  // "sim"; "" for none) and device (/dev/video0, USB 001:005; "" for none).
+  virtual std::string kind() const { return ""; }
+  virtual std::string device() const { return ""; }
+  // What the driver adjusted or could not set (a missing control, a rate
+  // rounded to the camera's table, a clamped exposure): warnings, not
+  // errors. Read it when the camera is not streaming.
+  virtual std::vector<std::string> warnings() const { return {}; }
 
   Status Open();
   // Checks and adjusts `config` to what the camera can do (the source sets

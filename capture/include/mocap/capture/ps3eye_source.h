@@ -16,7 +16,7 @@
 // says. An unplugged camera reports kUnavailable naming the camera and the
 // USB address after the frames already complete have been handed out.
 //
-// External trigger: with the FSIN hardware modification (README, "Capturing
+// External trigger: with the FSIN hardware modification (docs/hardware.md, "Capturing
 // with real cameras") the sensor starts each frame on the trigger and the
 // driver streams exactly as here; run the session with --sync hardware.
 #pragma once
@@ -78,7 +78,9 @@ class Ps3EyeSource : public FrameSource {
   // Device clock rate error against the host as fitted so far, ppm.
   double drift_ppm() const;
   // Settings adjusted to what the camera can do (warnings, not errors).
-  const std::vector<std::string>& warnings() const { return warnings_; }
+  std::vector<std::string> warnings() const override { return warnings_; }
+  std::string kind() const override { return "ps3eye"; }
+  std::string device() const override { return usb_device_; }
 
  private:
   enum class BufferState { kFree, kReady, kLent };

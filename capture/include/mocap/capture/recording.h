@@ -291,5 +291,9 @@ Status WriteDetectionsCsv(const std::filesystem::path& path, std::span<const Fra
                           std::span<const CameraId> cameras, HostTime origin);
 Result<std::vector<FrameSet>> ReadDetectionsCsv(const std::filesystem::path& path,
                                                 std::span<const CameraId> cameras, HostTime origin);
+// The camera ids a detections CSV names, in the order they first appear (for
+// a CSV whose rig is not known yet); malformed rows are ReadDetectionsCsv's
+// to report.
+Result<std::vector<CameraId>> ReadDetectionsCsvCameras(const std::filesystem::path& path);
 
 }  // namespace mocap::capture

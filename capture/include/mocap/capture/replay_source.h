@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,8 @@ class ReplayFrameSource : public FrameSource {
   ReplayFrameSource(std::filesystem::path take_dir, CameraId camera_id, int camera_index,
                     std::shared_ptr<SharedEpoch> epoch,
                     ReplayPacing pacing = ReplayPacing::kAsFastAsPossible);
+
+  std::string kind() const override { return "replay"; }
 
  private:
   struct Entry {
@@ -60,5 +63,16 @@ class ReplayFrameSource : public FrameSource {
 
 // Camera ids in the take's frames.csv, in order of first appearance.
 Result<std::vector<CameraId>> ListReplayCameras(const std::filesystem::path& take_dir);
+
+// The take's cameras in the order of `session_order` (a rig's ids, the
+// order the take was captured in); a camera of the take that
+// `session_order` lacks is an error naming it.
+Result<std::vector<CameraId>> OrderReplayCameras(const std::filesystem::path& take_dir,
+                                                 std::span<const CameraId> session_order);
+
+// One source per camera of `ids` (session order), sharing one timeline.
+std::vector<std::unique_ptr<FrameSource>> MakeReplayCameras(const std::filesystem::path& take_dir,
+                                                            std::span<const CameraId> ids,
+                                                            ReplayPacing pacing);
 
 }  // namespace mocap::capture

@@ -51,7 +51,9 @@ class V4l2Source : public FrameSource {
   const std::string& card() const { return card_; }
   const std::string& driver() const { return driver_; }
   // Controls that Configure wanted but the device lacks (warnings, not errors).
-  const std::vector<std::string>& warnings() const { return warnings_; }
+  std::vector<std::string> warnings() const override { return warnings_; }
+  std::string kind() const override { return "v4l2"; }
+  std::string device() const override { return device_path_; }
   // The format the camera sends (V4L2 fourcc, valid from configured on);
   // config().format is what frames carry (8-bit grey for Bayer and YUYV).
   std::uint32_t camera_fourcc() const { return fourcc_; }

@@ -31,7 +31,7 @@ struct ReconstructionOptions {
   bool fill_gaps = true;
   // Zero-phase low-pass of the labelled trajectories, Hz; 0: raw per-frame
   // triangulation. 10 Hz keeps human movement (calisthenics: < 5 Hz) and
-  // halves the triangulation noise of the default rig (README figures).
+  // halves the triangulation noise of the default rig (docs/results.md).
   double lowpass_cutoff_hz = 10.0;
   bool solve_skeleton = true;
   SkeletonSolveOptions skeleton;

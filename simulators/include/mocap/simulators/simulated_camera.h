@@ -33,6 +33,7 @@ class SimulatedCamera : public capture::FrameSource {
   const CameraFrameTruth& truth(const capture::Frame& frame) const;
   double mid_exposure_host_s(const capture::Frame& frame) const;
   SimulatedCameraStats stats() const { return stats_; }
+  std::string kind() const override { return "sim"; }
 
  private:
   friend Result<std::vector<std::unique_ptr<SimulatedCamera>>> MakeSimulatedCameras(

@@ -3,7 +3,7 @@
 // the 3-D marker truth, and whatever the scene knows (the performer's true
 // motion as HTR, exercise labels, the L-frame's pose and geometry file, the
 // wand's geometry file). The layout is listed in
-// the README ("Simulated takes"). take.json is written last, so a folder
+// docs/formats.md ("Simulated take folder"). take.json is written last, so a folder
 // without it is an unfinished take.
 #pragma once
 

@@ -3,6 +3,7 @@
 // repair (Table 2), per-frame recognition accuracy.
 #pragma once
 
+#include <map>
 #include <string>
 #include <vector>
 
@@ -47,6 +48,9 @@ Result<std::vector<IndexingRow>> IndexingTable(const MotionLibrary& library,
 // Fraction of labelled frames whose recognised label equals the true label.
 double FrameAccuracy(const Recognition& recognition, const std::vector<LabelInterval>& truth,
                      int num_frames);
+// The same per label of `truth`: the fraction of its frames recognised as it.
+std::map<std::string, double> FrameAccuracyByLabel(const Recognition& recognition,
+                                                   const std::vector<LabelInterval>& truth, int num_frames);
 
 struct RecognitionScores {
   double all_frames = 0.0;        // FrameAccuracy: every labelled frame

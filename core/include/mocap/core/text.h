@@ -1,5 +1,7 @@
-// Text-parsing helpers shared by the motion-file readers. Every error they
-// produce names file:line.
+// The text toolkit every reader of outside files uses: lines with any line
+// end, trimming, field splitting, whole-field number parsing, and quoting
+// of untrusted text for messages. Errors name file:line. CSV files with a
+// header: mocap/core/csv.h.
 #pragma once
 
 #include <filesystem>
@@ -9,7 +11,7 @@
 
 #include "mocap/core/status.h"
 
-namespace mocap::internal {
+namespace mocap::text {
 
 // Whole file as bytes (no encoding assumed: HDM05 comments are Latin-1).
 Result<std::string> ReadFileBytes(const std::filesystem::path& path);
@@ -41,6 +43,9 @@ std::string_view StripComment(std::string_view line, char marker);
 std::string_view Trim(std::string_view text);
 // Fields separated by spaces and tabs (and stray CR).
 std::vector<std::string_view> SplitFields(std::string_view line);
+// Fields separated by `separator`, each trimmed; "a,,b" has an empty middle
+// field and "" one empty field.
+std::vector<std::string_view> SplitTrimmed(std::string_view line, char separator = ',');
 
 // Whole-field number parsing: "1.5e3", "-.5", "+2". Rejects partial matches,
 // nan and inf.
@@ -53,4 +58,4 @@ std::string ToLower(std::string_view text);
 // escaped so that binary garbage cannot mess up a terminal.
 std::string Quote(std::string_view field);
 
-}  // namespace mocap::internal
+}  // namespace mocap::text

@@ -1,4 +1,4 @@
-#include "internal/text.h"
+#include "mocap/core/text.h"
 
 #include "mocap/core/file_io.h"
 
@@ -8,7 +8,7 @@
 #include <fstream>
 #include <sstream>
 
-namespace mocap::internal {
+namespace mocap::text {
 
 Result<std::string> ReadFileBytes(const std::filesystem::path& path) { return ReadInputFile(path); }
 
@@ -56,6 +56,18 @@ std::vector<std::string_view> SplitFields(std::string_view line) {
     while (j < line.size() && !IsSpace(line[j])) ++j;
     if (j > i) fields.push_back(line.substr(i, j - i));
     i = j;
+  }
+  return fields;
+}
+
+std::vector<std::string_view> SplitTrimmed(std::string_view line, char separator) {
+  std::vector<std::string_view> fields;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t end = line.find(separator, start);
+    fields.push_back(Trim(line.substr(start, end == std::string_view::npos ? end : end - start)));
+    if (end == std::string_view::npos) break;
+    start = end + 1;
   }
   return fields;
 }
@@ -117,4 +129,4 @@ std::string Quote(std::string_view field) {
   return out + "'";
 }
 
-}  // namespace mocap::internal
+}  // namespace mocap::text
