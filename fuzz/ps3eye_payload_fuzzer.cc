@@ -11,7 +11,7 @@
 #include <span>
 #include <vector>
 
-#include "mocap/capture/ps3eye_protocol.h"
+#include "mocap/capture/internal/ps3eye_protocol.h"
 
 namespace ps3eye = mocap::capture::ps3eye;
 

@@ -16,7 +16,7 @@
 #include <optional>
 #include <system_error>
 
-#include "mocap/capture/ps3eye_protocol.h"
+#include "mocap/capture/internal/ps3eye_protocol.h"
 
 namespace mocap::capture {
 namespace {

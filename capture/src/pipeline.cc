@@ -8,7 +8,7 @@
 #include <mutex>
 #include <thread>
 
-#include "mocap/capture/spsc_queue.h"
+#include "mocap/capture/internal/spsc_queue.h"
 
 namespace mocap::capture {
 namespace {

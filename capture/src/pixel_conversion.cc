@@ -1,4 +1,4 @@
-#include "mocap/capture/pixel_conversion.h"
+#include "mocap/capture/internal/pixel_conversion.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "mocap/capture/ps3eye_protocol.h"
+#include "mocap/capture/internal/ps3eye_protocol.h"
 
 #include <algorithm>
 #include <cmath>

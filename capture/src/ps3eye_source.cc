@@ -7,7 +7,7 @@
 #include <cstdio>
 #include <thread>
 
-#include "mocap/capture/pixel_conversion.h"
+#include "mocap/capture/internal/pixel_conversion.h"
 
 namespace mocap::capture {
 namespace {

@@ -1,4 +1,5 @@
 #include "mocap/reconstruct/tracker.h"
+#include "mocap/reconstruct/internal/correspondence_scratch.h"
 
 #include <algorithm>
 #include <array>

@@ -1,4 +1,5 @@
 #include "mocap/reconstruct/triangulation.h"
+#include "mocap/reconstruct/internal/correspondence_scratch.h"
 
 #include <algorithm>
 #include <cmath>

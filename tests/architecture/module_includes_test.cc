@@ -54,6 +54,11 @@ std::vector<std::string> CheckSource(const std::string& module, const std::strin
       if (used != module && allowed.count(used) == 0) {
         violations.push_back(path + ":" + std::to_string(number) + ": module '" + module +
                              "' may not include '" + header + "'");
+      } else if (used != module && header.find("/internal/") != std::string::npos) {
+        // A module's internal/ headers are its own (and its tests'), as
+        // libcamera keeps its internal headers from applications.
+        violations.push_back(path + ":" + std::to_string(number) + ": module '" + module +
+                             "' may not include '" + header + "', internal to module '" + used + "'");
       }
     }
     if (public_header) {
@@ -107,6 +112,14 @@ TEST(ModuleIncludesTest, CheckerFlagsForbiddenIncludes) {
   EXPECT_TRUE(CheckSource("capture", "c.cc", "#include <linux/videodev2.h>\n", false).empty());
   EXPECT_EQ(CheckCMake("core", "core/CMakeLists.txt", "DEPS mocap::calib  # x\n").size(), 1u);
   EXPECT_TRUE(CheckCMake("core", "core/CMakeLists.txt", "# mocap::calib later\n").empty());
+  // internal/ is the module's own.
+  const std::string internal = "#include \"mocap/capture/internal/spsc_queue.h\"\n";
+  EXPECT_TRUE(CheckSource("capture", "capture/src/pipeline.cc", internal, false).empty());
+  const auto leaked = CheckSource("simulators", "simulators/src/a.cc", internal, false);
+  ASSERT_EQ(leaked.size(), 1u);
+  EXPECT_THAT(leaked[0], ::testing::HasSubstr("simulators/src/a.cc:1:"));
+  EXPECT_THAT(leaked[0], ::testing::HasSubstr("internal to module 'capture'"));
+  EXPECT_EQ(CheckSource("apps", "apps/src/b.cc", internal, false).size(), 1u);
 }
 
 TEST(ModuleIncludesTest, SourceTreeFollowsTheModuleTable) {

@@ -1,5 +1,5 @@
 // Pixel conversions against hand-computed values and a slow obvious version.
-#include "mocap/capture/pixel_conversion.h"
+#include "mocap/capture/internal/pixel_conversion.h"
 
 #include <cstdint>
 #include <random>

@@ -2,7 +2,7 @@
 // rules of the notes (order, values), the SCCB handshake on a fake bridge,
 // frames reassembled bit-exact from a payload generator with faults, and the
 // PTS clock on synthetic arrivals with one-sided jitter.
-#include "mocap/capture/ps3eye_protocol.h"
+#include "mocap/capture/internal/ps3eye_protocol.h"
 
 #include <algorithm>
 #include <cstdint>

@@ -10,7 +10,7 @@
 
 #include <gtest/gtest.h>
 
-#include "mocap/capture/pixel_conversion.h"
+#include "mocap/capture/internal/pixel_conversion.h"
 #include "mocap/testing/emulated_ps3eye.h"
 
 namespace mocap::capture {

@@ -1,4 +1,4 @@
-#include "mocap/capture/spsc_queue.h"
+#include "mocap/capture/internal/spsc_queue.h"
 
 #include <thread>
 #include <vector>

@@ -15,7 +15,7 @@
 
 #include <gtest/gtest.h>
 
-#include "mocap/capture/pixel_conversion.h"
+#include "mocap/capture/internal/pixel_conversion.h"
 #include "mocap/testing/emulated_v4l2.h"
 #include "mocap/testing/v4l2_mmap_shim.h"
 

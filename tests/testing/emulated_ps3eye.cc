@@ -17,7 +17,7 @@
 #include <optional>
 #include <thread>
 
-#include "mocap/capture/ps3eye_protocol.h"
+#include "mocap/capture/internal/ps3eye_protocol.h"
 #include "mocap/testing/umockdev_handler_thread.h"
 
 namespace mocap::testing {

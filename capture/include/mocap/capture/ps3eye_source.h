@@ -28,7 +28,7 @@
 #include <vector>
 
 #include "mocap/capture/frame_source.h"
-#include "mocap/capture/ps3eye_protocol.h"
+#include "mocap/capture/internal/ps3eye_protocol.h"
 
 struct libusb_context;
 struct libusb_device_handle;

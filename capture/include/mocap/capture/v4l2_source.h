@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "mocap/capture/frame_source.h"
-#include "mocap/capture/pixel_conversion.h"
+#include "mocap/capture/internal/pixel_conversion.h"
 
 namespace mocap::capture {
 
