@@ -442,7 +442,7 @@ Result<CameraModel> ToCameraModel(const Solve& solve, cv::Size image_size) {
   distortion.k6 = coefficient(7);
   CameraModel model(image_size.width, image_size.height, intrinsics, distortion);
   if (Status s = model.Validate(); !s.ok()) {
-    return Status(ErrorCode::kNotConverged,
+    return NotConvergedError(
                   "calibration gave an invalid camera (" + s.message() + ")");
   }
   return model;
@@ -561,10 +561,10 @@ Result<IntrinsicResult> Calibrate(std::span<const fs::path> images,
       solve = solve_with(used);
     }
   } catch (const cv::Exception& e) {
-    return Status(ErrorCode::kNotConverged, Cat("OpenCV calibrateCamera failed: ", e.what()));
+    return NotConvergedError(Cat("OpenCV calibrateCamera failed: ", e.what()));
   }
   if (!std::isfinite(solve.rms_px)) {
-    return Status(ErrorCode::kNotConverged, "OpenCV calibrateCamera returned a non-finite error");
+    return NotConvergedError("OpenCV calibrateCamera returned a non-finite error");
   }
   MOCAP_ASSIGN_OR_RETURN(result.model, ToCameraModel(solve, image_size));
   result.rms_px = solve.rms_px;

@@ -1193,11 +1193,9 @@ Result<RigCalibrationResult> CalibrateRigFromPoints(std::span<const RigCamera> c
 
 PropFigures MeasurePropFigures(const Rig& rig, std::span<const MarkerObservation> observations,
                                const WandGeometry* wand, std::span<const bool> use) {
-  if (!use.empty() && use.size() != observations.size()) {
-    // A programming error: reading past `use` would be undefined.
-    fmt::print(stderr, "MeasurePropFigures: {} use flags for {} observations\n", use.size(), observations.size());
-    std::abort();
-  }
+  // Reading past `use` would be undefined.
+  MOCAP_CHECK(use.empty() || use.size() == observations.size(),
+              fmt::format("MeasurePropFigures: {} use flags for {} observations", use.size(), observations.size()));
   PropFigures figures;
   // (frame, marker) -> rays.
   std::map<std::pair<std::int64_t, int>, std::vector<WorldRay>> rays;

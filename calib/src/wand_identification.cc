@@ -138,22 +138,17 @@ WandIdentification IdentifyWand(std::span<const BlobFrame> frames, int camera_co
                                 const WandGeometry& wand,
                                 const WandIdentificationOptions& options) {
   const Status valid = ValidateWandGeometry(wand);
-  if (!valid.ok() || camera_count < 0) {
-    std::cerr << "IdentifyWand: invalid arguments: " << valid << ", camera_count " << camera_count
-              << "\n";
-    std::abort();
-  }
+  MOCAP_CHECK(valid.ok() && camera_count >= 0,
+              "IdentifyWand: invalid arguments: " + valid.ToString() + ", camera_count " + std::to_string(camera_count));
   WandIdentification result;
   result.cameras.resize(static_cast<std::size_t>(camera_count));
   ViewSearch search(wand, options);
   const std::size_t markers = wand.marker_positions_m.size();
   for (const BlobFrame& frame : frames) {
     for (const CameraBlobs& view : frame.views) {
-      if (view.camera < 0 || view.camera >= camera_count) {
-        std::cerr << "IdentifyWand: frame " << frame.frame << " names camera " << view.camera
-                  << " of " << camera_count << "\n";
-        std::abort();
-      }
+      MOCAP_CHECK(view.camera >= 0 && view.camera < camera_count,
+                  "IdentifyWand: frame " + std::to_string(frame.frame) + " names camera " +
+                      std::to_string(view.camera) + " of " + std::to_string(camera_count));
       WandIdentificationStats& stats = result.cameras[static_cast<std::size_t>(view.camera)];
       ++stats.frames;
       Candidate found;

@@ -410,7 +410,7 @@ Status CapturePipeline::Start() {
     return started;
   }
   if (live == 0) {
-    return Status(ErrorCode::kUnavailable, "pipeline: no camera could be started; first error: " +
+    return UnavailableError("pipeline: no camera could be started; first error: " +
                                                impl.lanes.front()->error);
   }
   impl.started = true;

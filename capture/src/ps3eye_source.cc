@@ -147,7 +147,7 @@ Status Ps3EyeSource::DoOpen() {
   }
   Status status;
   if (found == nullptr) {
-    status = Status(ErrorCode::kNotFound, Where() + ": no USB device there (unplugged? run "
+    status = NotFoundError(Where() + ": no USB device there (unplugged? run "
                                                      "`mocap cameras list`)");
   } else {
     libusb_device_descriptor descriptor{};
@@ -447,7 +447,7 @@ Result<Frame> Ps3EyeSource::DoNext(std::chrono::nanoseconds timeout) {
       return pending_[static_cast<std::size_t>(slot)];
     }
     // Frames complete before the fault are handed out first.
-    if (gone_) return Status(ErrorCode::kUnavailable, Where() + ": unplugged");
+    if (gone_) return UnavailableError(Where() + ": unplugged");
     if (!failure_.ok()) return failure_;
     if (std::none_of(buffer_state_.begin(), buffer_state_.end(),
                      [](BufferState s) { return s == BufferState::kFree; })) {
@@ -459,7 +459,7 @@ Result<Frame> Ps3EyeSource::DoNext(std::chrono::nanoseconds timeout) {
     }
     const auto remaining = deadline - HostClock::now();
     if (remaining <= HostClock::duration::zero()) {
-      return Status(ErrorCode::kTimeout, Where() + ": no frame within the timeout");
+      return TimeoutError(Where() + ": no frame within the timeout");
     }
     const std::uint64_t done_before = stats_.transfers + stats_.transfer_errors + stats_.stalls;
     HandleEvents(std::min<std::chrono::nanoseconds>(remaining, std::chrono::milliseconds(10)));

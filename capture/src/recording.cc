@@ -1128,11 +1128,8 @@ std::string FormatDetectionsCsv(std::span<const FrameSet> sets, std::span<const 
     for (std::size_t c = 0; c < set.cameras.size(); ++c) {
       const CameraSlot& slot = set.cameras[c];
       if (!slot.present) continue;
-      if (c >= cameras.size()) {
-        std::fprintf(stderr, "FormatDetectionsCsv: frame set %lld has more slots than cameras\n",
-                     static_cast<long long>(set.index));
-        std::abort();
-      }
+      MOCAP_CHECK(c < cameras.size(), "FormatDetectionsCsv: frame set " + std::to_string(set.index) +
+                                          " has more slots than cameras");
       const FrameDetections& d = slot.detections;
       timing.clear();
       AppendI64(timing, d.sequence);

@@ -91,7 +91,7 @@ Status ReplayFrameSource::DoStart() {
 
 Result<Frame> ReplayFrameSource::DoNext(std::chrono::nanoseconds timeout) {
   if (next_ >= entries_.size()) {
-    return Status(ErrorCode::kNotFound, "camera " + id().str() + ": end of the recording");
+    return NotFoundError("camera " + id().str() + ": end of the recording");
   }
   const Entry& entry = entries_[next_];
   // Recorded arrival times, from the shared epoch.
@@ -101,7 +101,7 @@ Result<Frame> ReplayFrameSource::DoNext(std::chrono::nanoseconds timeout) {
     const HostTime deadline = HostClock::now() + timeout;
     if (arrival > deadline) {
       std::this_thread::sleep_until(deadline);
-      return Status(ErrorCode::kTimeout, "camera " + id().str() + ": no frame within the timeout");
+      return TimeoutError("camera " + id().str() + ": no frame within the timeout");
     }
     std::this_thread::sleep_until(arrival);
   }
@@ -127,7 +127,7 @@ Result<Frame> ReplayFrameSource::DoNext(std::chrono::nanoseconds timeout) {
   const int bytes = BytesPerPixel(format.pixel_format);
   if (image.empty() || image.cols != format.width_px || image.rows != format.height_px ||
       image.channels() != 1 || (bytes == 1) != (image.depth() == CV_8U)) {
-    return Status(ErrorCode::kUnavailable,
+    return UnavailableError(
                   "camera " + id().str() + ": cannot read frame " + std::to_string(entry.sequence) +
                       " (" + path.string() + ")");
   }

@@ -83,7 +83,7 @@ Status V4l2Source::Errno(ErrorCode code, const char* ioctl_name, int error) cons
 }
 
 Status V4l2Source::Gone(int error) const {
-  return Status(ErrorCode::kUnavailable, "camera " + id().str() + " (" + device_path_ +
+  return UnavailableError("camera " + id().str() + " (" + device_path_ +
                                              ") is gone: " + std::strerror(error));
 }
 
@@ -108,7 +108,7 @@ Status V4l2Source::DoOpen() {
   v4l2_capability cap{};
   if (const int e = Ioctl(VIDIOC_QUERYCAP, &cap); e != 0) {
     const Status status =
-        e == ENOTTY ? Status(ErrorCode::kUnsupported, device_path_ + " (camera " + id().str() +
+        e == ENOTTY ? UnsupportedError(device_path_ + " (camera " + id().str() +
                                                           ") is not a V4L2 device")
                     : Errno(ErrorCode::kIoError, "VIDIOC_QUERYCAP", e);
     DoClose();
@@ -297,7 +297,7 @@ Status V4l2Source::DoStart() {
                  mmap ? "VIDIOC_REQBUFS (MMAP)" : "VIDIOC_REQBUFS (USERPTR)", e);
   }
   if (request.count == 0) {
-    return Status(ErrorCode::kUnavailable, "VIDIOC_REQBUFS on " + device_path_ + " (camera " +
+    return UnavailableError("VIDIOC_REQBUFS on " + device_path_ + " (camera " +
                                                id().str() + ") granted no buffers");
   }
   buffers_.assign(request.count, Buffer{});
@@ -316,7 +316,7 @@ Status V4l2Source::DoStart() {
         return fail(e == ENODEV ? Gone(e) : Errno(ErrorCode::kIoError, "VIDIOC_QUERYBUF", e));
       }
       if (buf.length < camera_frame_bytes_) {
-        return fail(Status(ErrorCode::kIoError,
+        return fail(IoError(
                            "VIDIOC_QUERYBUF on " + device_path_ + " (camera " + id().str() +
                                "): buffer " + std::to_string(i) + " holds " +
                                std::to_string(buf.length) + " bytes, a frame needs " +
@@ -437,7 +437,7 @@ Result<Frame> V4l2Source::DoNext(std::chrono::nanoseconds timeout) {
     }
     const auto remaining = deadline - HostClock::now();
     if (remaining <= HostClock::duration::zero()) {
-      return Status(ErrorCode::kTimeout, "camera " + id().str() + " (" + device_path_ +
+      return TimeoutError("camera " + id().str() + " (" + device_path_ +
                                              "): no frame within the timeout");
     }
     auto wait = std::chrono::duration_cast<std::chrono::nanoseconds>(remaining);
@@ -462,7 +462,7 @@ Result<Frame> V4l2Source::DoNext(std::chrono::nanoseconds timeout) {
         continue;
       }
       if (pe != EAGAIN) return Gone(pe);
-      return Status(ErrorCode::kUnavailable,
+      return UnavailableError(
                     "camera " + id().str() + " (" + device_path_ + "): poll reported an error");
     }
   }

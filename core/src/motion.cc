@@ -9,10 +9,7 @@ Motion::Motion(Skeleton skeleton, int num_frames, double frame_rate_hz)
     : skeleton_(std::move(skeleton)),
       num_frames_(num_frames),
       frame_rate_hz_(frame_rate_hz) {
-  if (num_frames < 0) {
-    std::cerr << "Motion: negative frame count\n";
-    std::abort();
-  }
+  MOCAP_CHECK(num_frames >= 0, "Motion: negative frame count");
   const std::size_t n = static_cast<std::size_t>(num_frames) * skeleton_.size();
   local_.resize(n);
   present_.assign(n, 1);
@@ -25,12 +22,10 @@ Motion::Motion(Skeleton skeleton, int num_frames, double frame_rate_hz)
 }
 
 std::size_t Motion::Offset(FrameIndex frame, SegmentIndex segment) const {
-  if (frame.value() < 0 || frame.value() >= num_frames_ ||
-      segment.value() < 0 || segment.value() >= skeleton_.size()) {
-    std::cerr << "Motion: sample (frame " << frame << ", segment " << segment
-              << ") out of range\n";
-    std::abort();
-  }
+  MOCAP_CHECK(frame.value() >= 0 && frame.value() < num_frames_ && segment.value() >= 0 &&
+                  segment.value() < skeleton_.size(),
+              "Motion: sample (frame " + std::to_string(frame.value()) + ", segment " +
+                  std::to_string(segment.value()) + ") out of range");
   return static_cast<std::size_t>(frame.value()) * skeleton_.size() +
          segment.value();
 }

@@ -30,10 +30,8 @@ Result<SegmentIndex> Skeleton::AddSegment(Segment segment) {
 }
 
 const Segment& Skeleton::segment(SegmentIndex index) const {
-  if (!index.valid() || index.value() >= size()) {
-    std::cerr << "Skeleton::segment: index " << index << " out of range\n";
-    std::abort();
-  }
+  MOCAP_CHECK(index.valid() && index.value() < size(),
+              "Skeleton::segment: index " + std::to_string(index.value()) + " out of range");
   return segments_[index.value()];
 }
 

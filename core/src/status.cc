@@ -1,5 +1,8 @@
 #include "mocap/core/status.h"
 
+#include <cstdlib>
+#include <iostream>
+
 #include <cerrno>
 #include <cstring>
 
@@ -66,6 +69,26 @@ Status UnsupportedError(std::string message) {
 Status InternalError(std::string message) {
   return {ErrorCode::kInternal, std::move(message)};
 }
+Status UnavailableError(std::string message) {
+  return {ErrorCode::kUnavailable, std::move(message)};
+}
+Status TimeoutError(std::string message) {
+  return {ErrorCode::kTimeout, std::move(message)};
+}
+Status NotConvergedError(std::string message) {
+  return {ErrorCode::kNotConverged, std::move(message)};
+}
+
+namespace check_internal {
+
+void Fail(const char* file, int line, const char* condition, std::string_view message) {
+  std::cerr << file << ":" << line << ": check failed: " << condition;
+  if (!message.empty()) std::cerr << ": " << message;
+  std::cerr << std::endl;
+  std::abort();
+}
+
+}  // namespace check_internal
 Status ParseError(std::string_view file, int line, std::string_view what) {
   std::string message(file);
   if (line > 0) message += ":" + std::to_string(line);

@@ -19,11 +19,6 @@ constexpr int kMaxExposureSamples = 64;
 constexpr double kSqrt2 = 1.41421356237309505;
 constexpr double kPiD = 3.14159265358979324;
 
-[[noreturn]] void Die(const std::string& what) {
-  std::fprintf(stderr, "IrRenderer: %s\n", what.c_str());
-  std::abort();
-}
-
 // SplitMix64 finaliser: turns counters and seeds into well-mixed 64 bits.
 std::uint64_t Mix(std::uint64_t x) {
   x += 0x9e3779b97f4a7c15ULL;
@@ -401,10 +396,9 @@ struct IrRenderer::CameraState : CameraData {};
 
 
 int IrImage::At(int x, int y) const {
-  if (x < 0 || y < 0 || x >= width_px || y >= height_px) {
-    Die("IrImage::At(" + std::to_string(x) + ", " + std::to_string(y) + ") outside " +
-        std::to_string(width_px) + "x" + std::to_string(height_px));
-  }
+  MOCAP_CHECK(x >= 0 && y >= 0 && x < width_px && y < height_px,
+              "IrImage::At(" + std::to_string(x) + ", " + std::to_string(y) + ") outside " +
+                  std::to_string(width_px) + "x" + std::to_string(height_px));
   const std::uint8_t* p = data.data() + static_cast<std::size_t>(y) * stride_bytes() +
                           static_cast<std::size_t>(x) * BytesPerPixel(format);
   return format == PixelFormat::kGrey8 ? LoadPixel<1>(p) : LoadPixel<2>(p);
@@ -536,17 +530,15 @@ Result<IrRenderer> IrRenderer::Create(const calib::Rig& rig, const RenderOptions
 
 void IrRenderer::ComputeTruth(int camera, const SceneSnapshot& mid_exposure,
                               CameraFrameTruth& truth) const {
-  if (camera < 0 || camera >= static_cast<int>(cameras_.size())) {
-    Die("camera " + std::to_string(camera) + " not in the rig of " +
-        std::to_string(cameras_.size()));
-  }
+  MOCAP_CHECK(camera >= 0 && camera < static_cast<int>(cameras_.size()),
+              "IrRenderer: camera " + std::to_string(camera) + " not in the rig of " +
+                  std::to_string(cameras_.size()));
   const CameraData& cam = *cameras_[static_cast<std::size_t>(camera)];
   const std::vector<Eigen::Vector3d>& markers = mid_exposure.marker_in_world_m;
   const std::vector<double>& diameters = options_.marker_diameters_m;
-  if (!diameters.empty() && diameters.size() != markers.size()) {
-    Die("the snapshot has " + std::to_string(markers.size()) + " markers but options give " +
-        std::to_string(diameters.size()) + " diameters");
-  }
+  MOCAP_CHECK(diameters.empty() || diameters.size() == markers.size(),
+              "IrRenderer: the snapshot has " + std::to_string(markers.size()) +
+                  " markers but options give " + std::to_string(diameters.size()) + " diameters");
   const auto radius_m = [&](std::size_t m) {
     return 0.5 * (diameters.empty() ? options_.marker_diameter_m : diameters[m]);
   };
@@ -592,15 +584,13 @@ void IrRenderer::Render(int camera, const SceneSnapshot& mid_exposure,
                         std::span<const SceneSnapshot> exposure_samples, std::uint64_t frame_seed,
                         IrImage& image, CameraFrameTruth& truth) const {
   ComputeTruth(camera, mid_exposure, truth);  // also checks `camera`
-  if (exposure_samples.empty() || exposure_samples.size() > kMaxExposureSamples) {
-    Die(std::to_string(exposure_samples.size()) + " exposure samples; give 1 to " +
-        std::to_string(kMaxExposureSamples));
-  }
+  MOCAP_CHECK(!exposure_samples.empty() && exposure_samples.size() <= kMaxExposureSamples,
+              "IrRenderer: " + std::to_string(exposure_samples.size()) + " exposure samples; give 1 to " +
+                  std::to_string(kMaxExposureSamples));
   for (const SceneSnapshot& sample : exposure_samples) {
-    if (sample.marker_in_world_m.size() != mid_exposure.marker_in_world_m.size()) {
-      Die("an exposure sample has " + std::to_string(sample.marker_in_world_m.size()) +
-          " markers, mid-exposure " + std::to_string(mid_exposure.marker_in_world_m.size()));
-    }
+    MOCAP_CHECK(sample.marker_in_world_m.size() == mid_exposure.marker_in_world_m.size(),
+                "IrRenderer: an exposure sample has " + std::to_string(sample.marker_in_world_m.size()) +
+                    " markers, mid-exposure " + std::to_string(mid_exposure.marker_in_world_m.size()));
   }
   const CameraData& cam = *cameras_[static_cast<std::size_t>(camera)];
   const Raster raster = MakeRaster(options_);

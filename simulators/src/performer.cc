@@ -441,10 +441,8 @@ Skeleton MakeDefaultSkeleton(double height_m) {
     segment.parent_from_segment_base = RigidTransform::FromTranslation(offset_in_h * h);
     segment.end_site = end_site;
     const Result<SegmentIndex> index = skeleton.AddSegment(std::move(segment));
-    if (!index.ok()) {  // names are fixed here: a clash is a programming error
-      std::cerr << "MakeDefaultSkeleton: " << index.status() << "\n";
-      std::abort();
-    }
+    // Names are fixed here: a clash is a programming error.
+    MOCAP_CHECK(index.ok(), "MakeDefaultSkeleton: " + index.status().ToString());
     // The parent's bone runs to this child: record its signed length (negative
     // for bones hanging down the -Z axis).
     if (parent) {

@@ -72,7 +72,7 @@ Status SimulatedCamera::DoStart() {
 Result<capture::Frame> SimulatedCamera::DoNext(std::chrono::nanoseconds timeout) {
   while (true) {
     if (next_ >= planned_.size()) {
-      return Status(ErrorCode::kNotFound, "camera " + id().str() + ": end of the simulated take");
+      return NotFoundError("camera " + id().str() + ": end of the simulated take");
     }
     const std::int64_t index = planned_[next_];
     const SimulatedFrameTiming& timing = take_->plan().frames[static_cast<std::size_t>(index)];
@@ -81,7 +81,7 @@ Result<capture::Frame> SimulatedCamera::DoNext(std::chrono::nanoseconds timeout)
       const HostTime deadline = HostClock::now() + timeout;
       if (arrival > deadline) {
         std::this_thread::sleep_until(deadline);
-        return Status(ErrorCode::kTimeout, "camera " + id().str() + ": no frame within the timeout");
+        return TimeoutError("camera " + id().str() + ": no frame within the timeout");
       }
       std::this_thread::sleep_until(arrival);
     }
@@ -131,10 +131,8 @@ Status SimulatedCamera::DoStop() {
 void SimulatedCamera::DoClose() {}
 
 const CameraFrameTruth& SimulatedCamera::truth(const capture::Frame& frame) const {
-  if (frame.buffer < 0 || frame.buffer >= static_cast<int>(buffers_.size())) {
-    std::cerr << "SimulatedCamera::truth: frame not from camera " << id() << "\n";
-    std::abort();
-  }
+  MOCAP_CHECK(frame.buffer >= 0 && frame.buffer < static_cast<int>(buffers_.size()),
+              "SimulatedCamera::truth: frame not from camera " + id().str());
   return buffers_[static_cast<std::size_t>(frame.buffer)].truth;
 }
 

@@ -246,5 +246,27 @@ TEST(MacroTest, AssignOrReturnInStatusFunctionWithMoveOnlyValue) {
   EXPECT_EQ(out, 0);
 }
 
+TEST(StatusTest, FactoriesGiveTheirCodes) {
+  EXPECT_EQ(UnavailableError("gone").code(), ErrorCode::kUnavailable);
+  EXPECT_EQ(TimeoutError("late").code(), ErrorCode::kTimeout);
+  EXPECT_EQ(NotConvergedError("no").code(), ErrorCode::kNotConverged);
+  EXPECT_EQ(NotConvergedError("cost still falling").ToString(), "NotConverged: cost still falling");
+}
+
+TEST(CheckDeathTest, AFailedCheckNamesTheConditionTheMessageAndWhere) {
+  EXPECT_DEATH(MOCAP_CHECK(1 + 1 == 3, "arithmetic " + std::to_string(42)),
+               "status_test.cc:[0-9]+: check failed: 1 \\+ 1 == 3: arithmetic 42");
+}
+
+TEST(CheckTest, APassingCheckDoesNotBuildItsMessage) {
+  int built = 0;
+  auto message = [&] {
+    ++built;
+    return std::string("never");
+  };
+  MOCAP_CHECK(2 + 2 == 4, message());
+  EXPECT_EQ(built, 0);
+}
+
 }  // namespace
 }  // namespace mocap

@@ -2,14 +2,21 @@
 // unplugged camera, timeout, no convergence). Programming errors abort instead.
 #pragma once
 
-#include <cstdlib>
-#include <iostream>
+#include <iosfwd>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <type_traits>
 #include <utility>
 #include <variant>
+
+// Programming errors (an API misused, an invariant broken) are checked and
+// abort with the condition, the message and where; expected failures return
+// a Status. `message` (a string) is evaluated only when the check fails.
+#define MOCAP_CHECK(condition, message)                                                     \
+  do {                                                                                       \
+    if (!(condition)) ::mocap::check_internal::Fail(__FILE__, __LINE__, #condition, (message)); \
+  } while (false)
 
 namespace mocap {
 
@@ -64,8 +71,16 @@ Status ErrnoError(std::string_view path, std::string_view action, int errno_valu
 Status FailedPreconditionError(std::string message);
 Status UnsupportedError(std::string message);
 Status InternalError(std::string message);
+Status UnavailableError(std::string message);   // a device gone or busy
+Status TimeoutError(std::string message);
+Status NotConvergedError(std::string message);  // a solver that did not reach its tolerance
 // A parse error located at file:line (line is 1-based; 0 means "whole file").
 Status ParseError(std::string_view file, int line, std::string_view what);
+
+namespace check_internal {
+// Prints "file:line: check failed: condition: message" and aborts.
+[[noreturn]] void Fail(const char* file, int line, const char* condition, std::string_view message);
+}  // namespace check_internal
 
 // Either a value or an error status. Accessing the value of an error aborts:
 // that is a programming error, not an expected failure.
@@ -74,10 +89,7 @@ class [[nodiscard]] Result {
  public:
   Result(T value) : data_(std::move(value)) {}  // NOLINT: implicit by design
   Result(Status status) : data_(std::move(status)) {  // NOLINT
-    if (std::get<Status>(data_).ok()) {
-      std::cerr << "Result constructed from an OK status\n";
-      std::abort();
-    }
+    MOCAP_CHECK(!std::get<Status>(data_).ok(), "a Result made from an OK status has no value");
   }
 
   bool ok() const { return std::holds_alternative<T>(data_); }
@@ -100,11 +112,7 @@ class [[nodiscard]] Result {
 
  private:
   void CheckOk() const {
-    if (!ok()) {
-      std::cerr << "Result::value() on error: " << std::get<Status>(data_)
-                << "\n";
-      std::abort();
-    }
+    MOCAP_CHECK(ok(), "Result::value() on error: " + std::get<Status>(data_).ToString());
   }
   std::variant<T, Status> data_;
 };
