@@ -1,7 +1,7 @@
 # Build helpers: one function to declare a module library, one for a test,
 # one for a benchmark, one for a fuzz target; compiler flags for all targets.
 
-set(MOCAP_WARNING_FLAGS -Wall -Wextra -Wpedantic -Wnon-virtual-dtor
+set(MOCAP_WARNING_FLAGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor
     -Wimplicit-fallthrough)
 if(MOCAP_WERROR)
   list(APPEND MOCAP_WARNING_FLAGS -Werror)

@@ -91,9 +91,9 @@ bool ReprojectWorldPoint(const T* rotation_xyzw, const T* translation, const T* 
 // Marker `position_m` along a wand at `origin` (marker 0) pointing along the
 // unit `direction`.
 struct WandMarkerResidual {
-  WandMarkerResidual(const Eigen::Vector2d& observed, double position_m, const double* rational)
-      : observed(observed), position_m(position_m) {
-    std::copy(rational, rational + 3, this->rational);
+  WandMarkerResidual(const Eigen::Vector2d& observed_px, double marker_position_m, const double* rational_terms)
+      : observed(observed_px), position_m(marker_position_m) {
+    std::copy(rational_terms, rational_terms + 3, rational);
   }
   template <typename T>
   bool operator()(const T* rotation, const T* translation, const T* intrinsics,
@@ -109,8 +109,8 @@ struct WandMarkerResidual {
 };
 
 struct PointResidual {
-  PointResidual(const Eigen::Vector2d& observed, const double* rational) : observed(observed) {
-    std::copy(rational, rational + 3, this->rational);
+  PointResidual(const Eigen::Vector2d& observed_px, const double* rational_terms) : observed(observed_px) {
+    std::copy(rational_terms, rational_terms + 3, rational);
   }
   template <typename T>
   bool operator()(const T* rotation, const T* translation, const T* intrinsics,
@@ -124,7 +124,7 @@ struct PointResidual {
 
 // Distance between two camera centres (C = -R^T t) held at `distance_m`.
 struct CentreDistanceResidual {
-  explicit CentreDistanceResidual(double distance_m) : distance_m(distance_m) {}
+  explicit CentreDistanceResidual(double held_distance_m) : distance_m(held_distance_m) {}
   template <typename T>
   bool operator()(const T* rotation_a, const T* translation_a, const T* rotation_b,
                   const T* translation_b, T* residual) const {

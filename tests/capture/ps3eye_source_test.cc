@@ -171,9 +171,9 @@ TEST_P(Ps3EyeBulkPath, FramesArriveBitExactAcrossThePtsWrap) {
 INSTANTIATE_TEST_SUITE_P(Capabilities, Ps3EyeBulkPath,
                          ::testing::Values(testing::kUsbCapsScatterGather, testing::kUsbCapsContinuation,
                                            std::uint32_t{0}),
-                         [](const ::testing::TestParamInfo<std::uint32_t>& info) {
-                           return info.param == testing::kUsbCapsScatterGather  ? std::string("ScatterGather")
-                                  : info.param == testing::kUsbCapsContinuation ? std::string("Continuation")
+                         [](const ::testing::TestParamInfo<std::uint32_t>& caps) {
+                           return caps.param == testing::kUsbCapsScatterGather  ? std::string("ScatterGather")
+                                  : caps.param == testing::kUsbCapsContinuation ? std::string("Continuation")
                                                                                 : std::string("NoCapabilities");
                          });
 

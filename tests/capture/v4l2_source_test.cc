@@ -406,9 +406,9 @@ INSTANTIATE_TEST_SUITE_P(
                       BayerCase{V4L2_PIX_FMT_SBGGR8, BayerPattern::kBggr, BayerPattern::kRggb},
                       BayerCase{V4L2_PIX_FMT_SGBRG8, BayerPattern::kGbrg, BayerPattern::kGrbg},
                       BayerCase{V4L2_PIX_FMT_SRGGB8, BayerPattern::kRggb, BayerPattern::kBggr}),
-    [](const ::testing::TestParamInfo<BayerCase>& info) {
+    [](const ::testing::TestParamInfo<BayerCase>& bayer) {
       std::string name;
-      for (int i = 0; i < 4; ++i) name += static_cast<char>((info.param.fourcc >> (8 * i)) & 0xff);
+      for (int i = 0; i < 4; ++i) name += static_cast<char>((bayer.param.fourcc >> (8 * i)) & 0xff);
       return name;
     });
 

@@ -298,7 +298,7 @@ INSTANTIATE_TEST_SUITE_P(
         BadHtrCase{"htr2", "DATATYPE HTRS", "DataType HTR2", "HTR2", 4},
         BadHtrCase{"missing_base", "prop	100 200 300 0 0 90 10\n", "",
                    "has no [BasePosition] entry", 28}),
-    [](const auto& info) { return std::string(info.param.name); });
+    [](const auto& bad) { return std::string(bad.param.name); });
 
 TEST(HtrTest, EveryTruncationIsAnErrorOrAWarningNeverACrash) {
   const std::string text = kSmallHtr;

@@ -81,11 +81,11 @@ const Take& JumpingJacks() {
       ADD_FAILURE() << track.status();
       std::abort();
     }
-    Take take{testing::MarkerSetFromPerformer(*performer, Axis::kZ), motion,
+    Take made{testing::MarkerSetFromPerformer(*performer, Axis::kZ), motion,
               MakeEmptyTrajectories(track->marker_names, rate, frames)};
-    take.truth.first_time_s = first / rate;
-    take.truth.positions_m = track->marker_in_world_m;
-    return take;
+    made.truth.first_time_s = first / rate;
+    made.truth.positions_m = track->marker_in_world_m;
+    return made;
   }();
   return take;
 }

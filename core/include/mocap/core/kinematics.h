@@ -37,8 +37,8 @@ struct JointTrajectories {
 
   int num_frames() const { return static_cast<int>(positions_m.rows()); }
   int num_joints() const { return static_cast<int>(joint_names.size()); }
-  Eigen::Vector3d Position(int frame, int joint) const {
-    return positions_m.block<1, 3>(frame, 3 * joint).transpose();
+  Eigen::Vector3d Position(int row, int joint) const {  // row: the frame
+    return positions_m.block<1, 3>(row, 3 * joint).transpose();
   }
 };
 
