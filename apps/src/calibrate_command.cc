@@ -148,7 +148,8 @@ void PrintSummary(const calib::RigCalibrationResult& result, const fs::path& out
     std::cout << fmt::format(", wand length {:.3f} +- {:.3f} mm (nominal {:.1f})", *result.wand_length_mean_mm,
                              *result.wand_length_std_mm, *result.wand_length_nominal_mm);
   }
-  std::cout << fmt::format("\ngrade: {}; {} frames, {} rounds, {} iterations, {:.2f} s\n", result.grade,
+  std::cout << fmt::format("\ngrade: {}; {} frames, {} rounds, {} iterations, {:.2f} s\n",
+                           calib::CalibrationGradeName(result.grade),
                            result.frames_used, result.rounds, result.iterations, result.solve_seconds);
   if (!result.metric) {
     std::cout << "scale: unknown (single marker without --scale): set it with `mocap calibrate floor`\n";
@@ -369,7 +370,7 @@ int RunFloor(const FloorArgs& args) {
     floor->rig.provenance["scale"] = "L-frame " + lframe->name;
     // The ray error is in millimetres now (the floor scaled the figures).
     const auto ray = floor->rig.quality.find("mean_ray_error_mm");
-    if (ray != floor->rig.quality.end()) floor->rig.provenance["grade"] = calib::CalibrationGrade(ray->second, std::nullopt);
+    if (ray != floor->rig.quality.end()) floor->rig.provenance["grade"] = std::string(calib::CalibrationGradeName(calib::GradeCalibration(ray->second, std::nullopt)));
   }
   if (Status s = calib::WriteRig(floor->rig, args.out); !s.ok()) return Fail("mocap calibrate floor", s);
   if (args.json) {

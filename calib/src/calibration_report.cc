@@ -34,14 +34,16 @@ const cv::Scalar kOutlier(0, 0, 255);
 const cv::Scalar kUnused(140, 140, 140);  // not used by the solve (not judged)
 const cv::Scalar kCaption(255, 255, 255);
 
-// The grade scale of CalibrationGrade: the worse of the mean ray error and
+// The grade scale of GradeCalibration: the worse of the mean ray error and
 // (with a wand) the wand-length standard deviation, millimetres.
 struct GradeStep {
-  const char* grade;
+  CalibrationGrade grade;
   double below_mm;
 };
-constexpr GradeStep kGradeScale[] = {{"exceptional", 0.3}, {"excellent", 0.6}, {"great", 1.0},
-                                     {"good", 1.5},        {"fair", 3.0},      {"poor", 0.0}};
+constexpr GradeStep kGradeScale[] = {
+    {CalibrationGrade::kExceptional, 0.3}, {CalibrationGrade::kExcellent, 0.6},
+    {CalibrationGrade::kGreat, 1.0},       {CalibrationGrade::kGood, 1.5},
+    {CalibrationGrade::kFair, 3.0},        {CalibrationGrade::kPoor, 0.0}};
 
 
 std::string Fixed(double value, int digits) {
@@ -64,8 +66,8 @@ std::string Cell(std::string_view text) {
   return out;
 }
 
-std::string GradeMeaning(const std::string& grade) {
-  if (grade.empty()) return "not graded";
+std::string GradeMeaning(CalibrationGrade grade) {
+  if (grade == CalibrationGrade::kUngraded) return "not graded";
   double previous_mm = 0.0;
   for (const GradeStep& step : kGradeScale) {
     if (grade == step.grade) {
@@ -80,14 +82,14 @@ std::string GradeMeaning(const std::string& grade) {
     }
     previous_mm = step.below_mm;
   }
-  return "unknown grade";
+  return "not graded";
 }
 
 std::string GradeScaleText() {
   std::string text;
   for (const GradeStep& step : kGradeScale) {
     if (!text.empty()) text += ", ";
-    text += step.grade;
+    text += CalibrationGradeName(step.grade);
     text += step.below_mm > 0.0 ? fmt::sprintf(" < %.1f mm", step.below_mm) : std::string(" otherwise");
   }
   return text;
@@ -134,7 +136,7 @@ nlohmann::json CalibrationReportJson(const RigCalibrationResult& result) {
     if (result.wand_length_std_mm) wand["std_mm"] = *result.wand_length_std_mm;
     j["wand_length"] = std::move(wand);
   }
-  j["grade"] = result.grade;
+  j["grade"] = std::string(CalibrationGradeName(result.grade));
   j["frames_used"] = result.frames_used;
   j["rounds"] = result.rounds;
   j["iterations"] = result.iterations;
@@ -160,7 +162,7 @@ std::string CalibrationReportMarkdown(const RigCalibrationResult& result,
   // Lengths of a rig without metric scale are in its arbitrary units.
   const std::string length_unit = result.metric ? "mm" : "units (no metric scale)";
   std::string md = "# Rig calibration report\n\n";
-  md += "**Grade: " + (result.grade.empty() ? std::string("none") : Cell(result.grade)) +
+  md += "**Grade: " + std::string(CalibrationGradeName(result.grade)) +
         "**: " + GradeMeaning(result.grade) + ".\n\n";
   md +=
       "Grade scale (the worse of the mean ray error and, with a wand, the wand-length standard "

@@ -287,6 +287,7 @@ class RigSolver {
   std::vector<std::vector<std::size_t>> by_slot_;
   int iterations_ = 0;
   int rounds_done_ = 0;
+  Termination last_termination_ = Termination::kConverged;  // of the latest round
   std::vector<std::string> warnings_;
 };
 
@@ -915,9 +916,11 @@ Status RigSolver::SolveRound(int round, int rounds, ceres::Solver::Summary* summ
   ceres::Solve(solver, &problem, summary);
   iterations_ += static_cast<int>(summary->iterations.size());
   if (summary->termination_type == ceres::FAILURE || !summary->IsSolutionUsable()) {
-    return FailedPreconditionError("bundle adjustment failed in round " + std::to_string(round) + ": " +
-                                   summary->message);
+    return NotConvergedError("bundle adjustment failed in round " + std::to_string(round) + ": " +
+                             summary->message);
   }
+  last_termination_ =
+      summary->termination_type == ceres::CONVERGENCE ? Termination::kConverged : Termination::kIterationLimit;
   return Status::Ok();
 }
 
@@ -1096,8 +1099,9 @@ RigCalibrationResult RigSolver::Summarise(double seconds) const {
   result.solve_seconds = seconds;
   // Without a scale the ray error is in the rig's arbitrary unit: no grade
   // until the floor (or a known distance) sets the scale.
-  result.grade = result.metric ? CalibrationGrade(result.mean_ray_error_mm, result.wand_length_std_mm)
-                               : "ungraded (no scale)";
+  result.grade = result.metric ? GradeCalibration(result.mean_ray_error_mm, result.wand_length_std_mm)
+                               : CalibrationGrade::kUngraded;
+  result.termination = last_termination_;
   if (!result.metric) {
     result.warnings.push_back(
         "no metric scale: the mean ray error is in the rig's own unit (the first cameras' distance); "
@@ -1122,7 +1126,7 @@ RigCalibrationResult RigSolver::Summarise(double seconds) const {
     rig.provenance["scale"] = "unknown";
   }
   rig.provenance["intrinsics"] = options_.refine_intrinsics ? "refined" : "fixed";
-  rig.provenance["grade"] = result.grade;
+  rig.provenance["grade"] = std::string(CalibrationGradeName(result.grade));
   rig.quality["rms_reprojection_px"] = result.rms_reprojection_px;
   rig.quality["mean_ray_error_mm"] = result.mean_ray_error_mm;
   rig.quality["frames_used"] = static_cast<double>(result.frames_used);
@@ -1166,15 +1170,35 @@ Status ValidateRigSolveOptions(const RigSolveOptions& options, int camera_count)
   return Status::Ok();
 }
 
-std::string CalibrationGrade(double mean_ray_error_mm, std::optional<double> wand_length_std_mm) {
+std::string_view CalibrationGradeName(CalibrationGrade grade) {
+  switch (grade) {
+    case CalibrationGrade::kExceptional: return "exceptional";
+    case CalibrationGrade::kExcellent: return "excellent";
+    case CalibrationGrade::kGreat: return "great";
+    case CalibrationGrade::kGood: return "good";
+    case CalibrationGrade::kFair: return "fair";
+    case CalibrationGrade::kPoor: return "poor";
+    case CalibrationGrade::kUngraded: return "ungraded (no scale)";
+  }
+  return "?";
+}
+
+CalibrationGrade GradeCalibration(double mean_ray_error_mm, std::optional<double> wand_length_std_mm) {
   const double figure = std::max(mean_ray_error_mm, wand_length_std_mm.value_or(0.0));
-  if (!std::isfinite(figure)) return "poor";
-  if (figure < 0.3) return "exceptional";
-  if (figure < 0.6) return "excellent";
-  if (figure < 1.0) return "great";
-  if (figure < 1.5) return "good";
-  if (figure < 3.0) return "fair";
-  return "poor";
+  if (!std::isfinite(figure)) return CalibrationGrade::kPoor;
+  if (figure < 0.3) return CalibrationGrade::kExceptional;
+  if (figure < 0.6) return CalibrationGrade::kExcellent;
+  if (figure < 1.0) return CalibrationGrade::kGreat;
+  if (figure < 1.5) return CalibrationGrade::kGood;
+  if (figure < 3.0) return CalibrationGrade::kFair;
+  return CalibrationGrade::kPoor;
+}
+
+std::string RigCalibrationResult::BriefReport() const {
+  return fmt::format("{} cameras, {} frames, {} rounds, {} iterations ({}); reprojection RMS {:.3f} px, "
+                     "ray error {:.3f} mm, grade {}",
+                     cameras.size(), frames_used, rounds, iterations, TerminationName(termination),
+                     rms_reprojection_px, mean_ray_error_mm, CalibrationGradeName(grade));
 }
 
 Result<RigCalibrationResult> CalibrateRigFromWand(std::span<const RigCamera> cameras,

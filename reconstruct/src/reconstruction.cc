@@ -85,7 +85,7 @@ std::string ReconstructionSummary::Report() const {
       tracks);
   text += fmt::format("\ngaps filled: {} from rigid neighbours, {} by spline, {} left open",
                       gap_fill.filled_rigid, gap_fill.filled_spline, gap_fill.gaps_left);
-  if (skeleton) text += "\n" + skeleton->Report();
+  if (skeleton) text += "\n" + skeleton->BriefReport();
   text += fmt::format("\n{:.2f} s", seconds);
   return text;
 }

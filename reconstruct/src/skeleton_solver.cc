@@ -151,6 +151,7 @@ struct ChunkStats {
   std::int64_t samples = 0;
   double max_m = 0.0;
   std::int64_t rejected = 0;
+  std::vector<int> not_converged;  // frames
 };
 
 Result<Model> BuildModel(const MarkerSet& set, const MarkerTrajectories& trajectories,
@@ -305,7 +306,7 @@ class FrameSolver {
         warm = false;
         continue;
       }
-      SolveFrame(warm, stats);
+      if (!SolveFrame(warm, stats)) stats.not_converged.push_back(f);
       warm = true;
       previous_.local = current_.local;
       previous_.world = current_.world;
@@ -349,7 +350,8 @@ class FrameSolver {
   // Fit with outlier rejection from the previous frame's pose (warm) or a
   // global initialisation; a warm fit that rejects markers is tried again
   // from the initialisation, in case the warm start was what went wrong.
-  void SolveFrame(bool warm, ChunkStats& stats) {
+  // Whether the fit kept converged.
+  bool SolveFrame(bool warm, ChunkStats& stats) {
     if (warm) {
       CopyPose(previous_, start_);
       CopyPose(previous_, prior_);
@@ -359,7 +361,8 @@ class FrameSolver {
       CopyPose(current_, prior_);
     }
     double cost = 0.0;
-    int rejected = FitWithRejection(cost);
+    bool converged = false;
+    int rejected = FitWithRejection(cost, converged);
     if (warm && rejected > 0) {
       CopyPose(current_, best_);
       saved_used_.clear();
@@ -369,16 +372,19 @@ class FrameSolver {
       Initialise();
       CopyPose(current_, start_);
       double cold_cost = 0.0;
-      const int cold_rejected = FitWithRejection(cold_cost);
+      bool cold_converged = false;
+      const int cold_rejected = FitWithRejection(cold_cost, cold_converged);
       if (cold_rejected > rejected || (cold_rejected == rejected && cold_cost >= warm_cost)) {
         CopyPose(best_, current_);
         for (std::size_t i = 0; i < observations_.size(); ++i)
           observations_[i].used = saved_used_[i];
       } else {
         rejected = cold_rejected;
+        converged = cold_converged;
       }
     }
     stats.rejected += rejected;
+    return converged;
   }
 
   // Fits from start_, leaves out the markers beyond the outlier distance
@@ -387,8 +393,9 @@ class FrameSolver {
   // an outlier from dragging the first fit far, so the refit starts close;
   // and the fits that look for outliers stop after kDetectionIterations (a
   // limb creeping towards an outlier converges slowly, but its outlier
-  // shows long before). Returns the number left out.
-  int FitWithRejection(double& cost) {
+  // shows long before). Returns the number left out; `converged`: whether
+  // the last fit met its tolerance.
+  int FitWithRejection(double& cost, bool& converged) {
     const int max_rejected =
         static_cast<int>(kMaxRejectedShare * static_cast<double>(observations_.size()));
     const int detection_iterations = std::min(options_.max_iterations, kDetectionIterations);
@@ -396,7 +403,7 @@ class FrameSolver {
     int rejected = 0;
     int iterations_left = options_.max_iterations;
     CopyPose(start_, current_);
-    bool converged = false;
+    converged = false;
     cost = Fit(detection_iterations, converged);
     iterations_left -= detection_iterations;
     for (int round = 0; round < kMaxRejectionRounds; ++round) {
@@ -768,12 +775,14 @@ Status ValidateSkeletonSolveOptions(const SkeletonSolveOptions& options) {
   return Status::Ok();
 }
 
-std::string SkeletonSolveSummary::Report() const {
+std::string SkeletonSolveSummary::BriefReport() const {
   return fmt::format(
       "skeleton: {} frames, {} solved, {} missing; marker error RMS {:.2f} mm, max {:.2f} mm; "
-      "{} marker samples rejected as outliers",
+      "{} marker samples rejected as outliers; {}{}",
       frames, frames_solved, frames_missing, 1e3 * marker_rms_m, 1e3 * marker_max_m,
-      markers_rejected);
+      markers_rejected, TerminationName(termination),
+      frames_not_converged.empty() ? std::string()
+                                   : fmt::format(" ({} frames at the iteration limit)", frames_not_converged.size()));
 }
 
 Result<Motion> SolveSkeleton(const MarkerSet& set, const MarkerTrajectories& trajectories,
@@ -820,10 +829,14 @@ Result<Motion> SolveSkeleton(const MarkerSet& set, const MarkerTrajectories& tra
       summary->frames_missing += s.frames_missing;
       summary->marker_max_m = std::max(summary->marker_max_m, s.max_m);
       summary->markers_rejected += s.rejected;
+      summary->frames_not_converged.insert(summary->frames_not_converged.end(), s.not_converged.begin(),
+                                           s.not_converged.end());
       sum_sq += s.sum_sq_m2;
       samples += s.samples;
     }
     summary->marker_rms_m = samples > 0 ? std::sqrt(sum_sq / static_cast<double>(samples)) : 0.0;
+    summary->termination =
+        summary->frames_not_converged.empty() ? Termination::kConverged : Termination::kIterationLimit;
   }
   return motion;
 }

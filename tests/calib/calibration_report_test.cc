@@ -87,7 +87,7 @@ Sample MakeSample() {
   r.rounds = 3;
   r.iterations = 57;
   r.solve_seconds = 4.25;
-  r.grade = "excellent";  // as CalibrationGrade would give for these figures
+  r.grade = CalibrationGrade::kExcellent;  // as GradeCalibration would give for these figures
   r.warnings = {"camera sim-1: 2 frames only"};
   return s;
 }
@@ -206,7 +206,7 @@ TEST(CalibrationReportTest, MarkdownHasTheFiguresAndCameras) {
 TEST(CalibrationReportTest, MarkdownSaysWhenTheScaleIsNotMetric) {
   Sample s = MakeSample();
   s.result.metric = false;
-  s.result.grade = "poor";
+  s.result.grade = CalibrationGrade::kPoor;
   s.result.warnings.clear();
   const std::string md = CalibrationReportMarkdown(s.result, {});
   EXPECT_THAT(md, HasSubstr("no metric scale"));

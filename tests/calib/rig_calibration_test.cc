@@ -8,6 +8,7 @@
 #include <random>
 #include <string>
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "mocap/calib/geometry.h"
@@ -150,7 +151,12 @@ TEST(RigCalibration, SixCameraWandWaveMatchesTruth) {
   EXPECT_EQ(*result->wand_length_nominal_mm, 500.0);
   EXPECT_GT(result->mean_ray_error_mm, 0.0);
   EXPECT_LT(result->mean_ray_error_mm, 1.03 * floor.mean_ray_error_mm);
-  EXPECT_EQ(result->grade, CalibrationGrade(result->mean_ray_error_mm, result->wand_length_std_mm));
+  EXPECT_EQ(result->grade, GradeCalibration(result->mean_ray_error_mm, result->wand_length_std_mm));
+  EXPECT_EQ(result->termination, Termination::kConverged);
+  const std::string brief = result->BriefReport();
+  EXPECT_THAT(brief, ::testing::HasSubstr("(converged)"));
+  EXPECT_THAT(brief, ::testing::HasSubstr("grade " + std::string(CalibrationGradeName(result->grade))));
+  EXPECT_EQ(brief.find('\n'), std::string::npos);
   EXPECT_TRUE(result->metric);
   EXPECT_GT(result->iterations, 0);
   ASSERT_EQ(result->cameras.size(), 6u);
@@ -432,13 +438,13 @@ TEST(RigCalibrationDeathTest, PropFiguresRefuseUseFlagsOfAnotherLength) {
 }
 
 TEST(RigCalibration, GradeFollowsRayErrorAndWandSpread) {
-  EXPECT_EQ(CalibrationGrade(0.1, 0.1), "exceptional");
-  EXPECT_EQ(CalibrationGrade(0.1, 0.5), "excellent");
-  EXPECT_EQ(CalibrationGrade(0.8, std::nullopt), "great");
-  EXPECT_EQ(CalibrationGrade(1.2, 0.2), "good");
-  EXPECT_EQ(CalibrationGrade(2.0, 0.2), "fair");
-  EXPECT_EQ(CalibrationGrade(5.0, 0.2), "poor");
-  EXPECT_EQ(CalibrationGrade(std::nan(""), std::nullopt), "poor");
+  EXPECT_EQ(GradeCalibration(0.1, 0.1), CalibrationGrade::kExceptional);
+  EXPECT_EQ(GradeCalibration(0.1, 0.5), CalibrationGrade::kExcellent);
+  EXPECT_EQ(GradeCalibration(0.8, std::nullopt), CalibrationGrade::kGreat);
+  EXPECT_EQ(GradeCalibration(1.2, 0.2), CalibrationGrade::kGood);
+  EXPECT_EQ(GradeCalibration(2.0, 0.2), CalibrationGrade::kFair);
+  EXPECT_EQ(GradeCalibration(5.0, 0.2), CalibrationGrade::kPoor);
+  EXPECT_EQ(GradeCalibration(std::nan(""), std::nullopt), CalibrationGrade::kPoor);
 }
 
 TEST(RigCalibration, SingleMarkerObservationsKeepLoneBlobsOnly) {

@@ -1,5 +1,6 @@
 #include "mocap/reconstruct/skeleton_solver.h"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -151,7 +152,7 @@ TEST(SkeletonSolver, ExactMarkersGiveNearlyExactJointAngles) {
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   ASSERT_TRUE(motion.ok()) << motion.status();
-  std::cout << summary.Report() << "\n"
+  std::cout << summary.BriefReport() << "\n"
             << "solve time " << 1e3 * seconds / scene.truth.num_frames << " ms per frame\n";
 
   EXPECT_EQ(motion->num_frames(), scene.truth.num_frames);
@@ -162,6 +163,8 @@ TEST(SkeletonSolver, ExactMarkersGiveNearlyExactJointAngles) {
   EXPECT_EQ(summary.frames_solved, scene.truth.num_frames);
   EXPECT_EQ(summary.frames_missing, 0);
   EXPECT_EQ(summary.markers_rejected, 0);
+  EXPECT_EQ(summary.termination, Termination::kConverged);
+  EXPECT_TRUE(summary.frames_not_converged.empty());
   // The truth markers are sampled a quarter of a millisecond after the
   // frame times the truth motion has; the model fits them to far better
   // than a millimetre.
@@ -199,7 +202,7 @@ TEST(SkeletonSolver, NoisyMarkersGiveSmallJointAngleErrors) {
   SkeletonSolveSummary summary;
   auto motion = SolveSkeleton(scene.marker_set, noisy, {}, &summary);
   ASSERT_TRUE(motion.ok()) << motion.status();
-  std::cout << summary.Report() << "\n";
+  std::cout << summary.BriefReport() << "\n";
   EXPECT_EQ(summary.frames_solved, scene.truth.num_frames);
   EXPECT_EQ(summary.markers_rejected, 0);
   // 3-D error of a 0.5 mm-per-axis marker is 0.87 mm RMS; the fit takes up
@@ -286,7 +289,7 @@ TEST(SkeletonSolver, SwappedMarkersAreRejectedAsOutliers) {
   SkeletonSolveSummary summary;
   auto motion = SolveSkeleton(scene.marker_set, swapped, {}, &summary);
   ASSERT_TRUE(motion.ok()) << motion.status();
-  std::cout << summary.Report() << "\n";
+  std::cout << summary.BriefReport() << "\n";
   EXPECT_EQ(summary.markers_rejected, 2 * (kEnd - kBegin));
   EXPECT_LT(summary.marker_max_m, 1e-3);  // the markers kept fit
   const Figures figures = Compare(*motion, scene);
@@ -479,7 +482,24 @@ TEST(SkeletonSolver, RejectsBadInput) {
   ASSERT_TRUE(nothing.ok()) << nothing.status();
   EXPECT_EQ(nothing->num_frames(), 0);
   EXPECT_EQ(summary.frames_solved, 0);
-  EXPECT_FALSE(summary.Report().empty());
+  EXPECT_FALSE(summary.BriefReport().empty());
+}
+
+// A solve cut off at one iteration says which frames did not converge.
+TEST(SkeletonSolver, FramesAtTheIterationLimitAreReported) {
+  const auto& scene = ArmSwing();
+  SkeletonSolveOptions options;
+  options.max_iterations = 1;
+  SkeletonSolveSummary summary;
+  auto motion = SolveSkeleton(scene.marker_set, scene.truth, options, &summary);
+  ASSERT_TRUE(motion.ok()) << motion.status();
+  EXPECT_EQ(summary.termination, Termination::kIterationLimit);
+  ASSERT_FALSE(summary.frames_not_converged.empty());
+  EXPECT_LE(static_cast<int>(summary.frames_not_converged.size()), summary.frames_solved);
+  EXPECT_TRUE(std::is_sorted(summary.frames_not_converged.begin(), summary.frames_not_converged.end()));
+  EXPECT_GE(summary.frames_not_converged.front(), 0);
+  EXPECT_LT(summary.frames_not_converged.back(), scene.truth.num_frames);
+  EXPECT_THAT(summary.BriefReport(), ::testing::HasSubstr("iteration limit"));
 }
 
 // CompareJointAngles on motions with known differences.

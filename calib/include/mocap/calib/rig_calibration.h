@@ -21,6 +21,7 @@
 #include "mocap/calib/wand.h"
 #include "mocap/core/ids.h"
 #include "mocap/core/status.h"
+#include "mocap/core/termination.h"
 
 namespace mocap::calib {
 
@@ -83,6 +84,10 @@ struct CameraCalibrationQuality {
   double coverage_fraction = 0.0;
 };
 
+enum class CalibrationGrade { kExceptional, kExcellent, kGreat, kGood, kFair, kPoor, kUngraded };
+// "exceptional", ..., "poor", "ungraded (no scale)".
+std::string_view CalibrationGradeName(CalibrationGrade grade);
+
 struct RigCalibrationResult {
   Rig rig;  // solved cameras, in input order; quality and provenance filled
   bool metric = true;  // false: single-marker mode without scale
@@ -103,15 +108,19 @@ struct RigCalibrationResult {
   int rounds = 0;
   int iterations = 0;             // Ceres iterations, all rounds
   double solve_seconds = 0.0;     // initialisation + all rounds, wall clock
-  std::string grade;              // see CalibrationGrade
+  Termination termination = Termination::kConverged;  // of the last round's solve
+  CalibrationGrade grade = CalibrationGrade::kUngraded;
   std::vector<std::string> warnings;  // e.g. "camera sim-3: 34 frames only"
+  // "wand: 6 cameras, 2950 frames, 3 rounds, 41 iterations (converged);
+  // reprojection RMS 0.102 px, ray error 0.35 mm, grade excellent".
+  std::string BriefReport() const;
 };
 
 // Grades a calibration the way vendors do, from the mean ray error and wand
-// length spread: "exceptional" (< 0.3 mm), "excellent" (< 0.6), "great"
-// (< 1.0), "good" (< 1.5), "fair" (< 3.0), "poor". Without a wand only the
-// ray error counts.
-std::string CalibrationGrade(double mean_ray_error_mm, std::optional<double> wand_length_std_mm);
+// length spread: exceptional (< 0.3 mm), excellent (< 0.6), great (< 1.0),
+// good (< 1.5), fair (< 3.0), poor. Without a wand only the ray error
+// counts; without a metric scale there is no grade (kUngraded).
+CalibrationGrade GradeCalibration(double mean_ray_error_mm, std::optional<double> wand_length_std_mm);
 
 // `cameras`: ids and initial models (intrinsics; poses are not used) of the
 // rig's cameras; observation camera indices refer to this list.

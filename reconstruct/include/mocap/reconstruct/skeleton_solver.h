@@ -37,6 +37,7 @@
 
 #include "mocap/core/motion.h"
 #include "mocap/core/status.h"
+#include "mocap/core/termination.h"
 #include "mocap/reconstruct/marker_set.h"
 #include "mocap/reconstruct/marker_trajectories.h"
 
@@ -77,7 +78,11 @@ struct SkeletonSolveSummary {
   double marker_rms_m = 0.0;
   double marker_max_m = 0.0;
   std::int64_t markers_rejected = 0;  // left out as outliers
-  std::string Report() const;         // one line
+  // Solved frames whose fit stopped at max_iterations before converging
+  // (their poses are used; a long list says the limit is too low).
+  std::vector<int> frames_not_converged;
+  Termination termination = Termination::kConverged;  // kIterationLimit when any frame hit it
+  std::string BriefReport() const;  // one line
 };
 
 // `trajectories` markers are matched to the set's by name (at least one
