@@ -27,5 +27,6 @@ mocap_add_library(core
     src/analysis/labels.cc
     src/analysis/motion_database.cc
     src/analysis/evaluation.cc
+    src/analysis/point_csv.cc
   DEPS Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE_DEPS SQLite::SQLite3)

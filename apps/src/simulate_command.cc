@@ -16,6 +16,7 @@
 #include <fmt/format.h>
 
 #include "mocap/calib/rig.h"
+#include "mocap/core/text.h"
 #include "mocap/simulators/calisthenics.h"
 #include "mocap/simulators/frame_source.h"
 #include "mocap/simulators/performer.h"
@@ -94,9 +95,8 @@ Result<NoiseOptions> ParseNoise(const std::string& text) {
     noise.read_noise_dn = 2.5;
     noise.shot_noise_dn2_per_dn = 0.6;
   } else {
-    char* end = nullptr;
-    const double read_noise = std::strtod(text.c_str(), &end);
-    if (end == text.c_str() || *end != '\0' || !(read_noise >= 0.0) || read_noise > 50.0) {
+    double read_noise = 0.0;
+    if (!text::ParseDouble(text, &read_noise) || !(read_noise >= 0.0) || read_noise > 50.0) {
       return InvalidArgumentError("--noise: expected none, low, default, high or a read noise in "
                                   "DN between 0 and 50, got '" + text + "'");
     }
@@ -408,9 +408,8 @@ void AddSimulateCommand(CLI::App& app, int* exit_code) {
   const auto in_range = [](const char* what, double lo, double hi) {
     return CLI::Validator(
         [what, lo, hi](std::string& text) -> std::string {
-          char* end = nullptr;
-          const double v = std::strtod(text.c_str(), &end);
-          if (end == text.c_str() || *end != '\0' || !(v >= lo && v <= hi)) {
+          double v = 0.0;
+          if (!text::ParseDouble(text, &v) || !(v >= lo && v <= hi)) {
             return fmt::format("{} must be between {:g} and {:g}, got '{}'", what, lo, hi, text);
           }
           return "";

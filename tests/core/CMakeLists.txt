@@ -17,3 +17,4 @@ mocap_add_test(core segmentation SOURCES analysis/segmentation_test.cc DEPS ${co
 mocap_add_test(core clustering SOURCES analysis/clustering_test.cc DEPS ${core_deps})
 mocap_add_test(core evaluation SOURCES analysis/evaluation_test.cc DEPS ${core_deps})
 mocap_add_test(core motion_library SOURCES analysis/motion_library_test.cc DEPS ${core_deps} SQLite::SQLite3)
+mocap_add_test(core point_csv SOURCES analysis/point_csv_test.cc DEPS ${core_deps})
