@@ -468,75 +468,100 @@ class AsfParser {
     } else if (EqualsIgnoreCase(key, "id")) {
       // Ids are not used: the hierarchy names bones.
     } else if (EqualsIgnoreCase(key, "name")) {
-      if (fields.size() != 2) {
-        return reader_.Error("bone name expects one field, got " +
-                             std::to_string(fields.size() - 1));
-      }
-      if (!bone.name.empty()) {
-        return reader_.Error("bone " + Quote(bone.name) + " has a second name line");
-      }
-      bone.name = std::string(fields[1]);
-      if (!model_.index_by_name.emplace(bone.name, static_cast<int>(model_.nodes.size()) - 1)
-               .second) {
-        return reader_.Error("duplicate bone name " + Quote(bone.name) +
-                             (bone.name == kRootName ? " (root is the :root section)" : ""));
-      }
+      return BoneName(fields, bone);
     } else if (EqualsIgnoreCase(key, "direction")) {
-      MOCAP_RETURN_IF_ERROR(
-          ParseNumbers(reader_, fields, 1, 3, "direction", bone.direction.data()));
-      const double norm = bone.direction.norm();
-      if (!(norm > 1e-12) || !std::isfinite(norm)) {
-        return reader_.Error(
-            "bone direction is a zero (or overflowing) "
-            "vector (expected a non-zero direction)");
-      }
-      bone.direction /= norm;
-      bone.has_direction = true;
+      return BoneDirection(fields, bone);
     } else if (EqualsIgnoreCase(key, "length")) {
-      MOCAP_RETURN_IF_ERROR(ParseNumbers(reader_, fields, 1, 1, "length", &bone.length_units));
-      if (bone.length_units < 0.0) {
-        return reader_.Error("negative bone length " + Quote(fields[1]) +
-                             " (expected a length >= 0)");
-      }
-      bone.has_length = true;
+      return BoneLength(fields, bone);
     } else if (EqualsIgnoreCase(key, "axis")) {
-      if (fields.size() != 5) {
-        return reader_.Error(
-            "axis expects 3 angles and an order such as XYZ, "
-            "got " +
-            std::to_string(fields.size() - 1) + " fields");
-      }
-      Fields angles(fields.begin(), fields.begin() + 4);
-      MOCAP_RETURN_IF_ERROR(ParseNumbers(reader_, angles, 1, 3, "axis", bone.axis_angles.data()));
-      const auto order = ParseAxisOrder(fields[4]);
-      if (!order) {
-        return reader_.Error("bad axis order " + Quote(fields[4]) +
-                             " (expected a permutation of XYZ)");
-      }
-      bone.axis_order = *order;
-      bone.rotation_order = *order;
-      bone.has_axis = true;
+      return BoneAxis(fields, bone);
     } else if (EqualsIgnoreCase(key, "dof")) {
-      bone.dofs.clear();
-      for (std::size_t i = 1; i < fields.size(); ++i) {
-        const std::optional<Dof> dof = ParseDof(fields[i]);
-        if (!dof) {
-          return reader_.Error("bad dof " + Quote(fields[i]) +
-                               " (expected rx, ry, rz, tx, ty, tz or l)");
-        }
-        for (Dof seen : bone.dofs) {
-          if (seen == *dof) {
-            return reader_.Error("dof " + Quote(fields[i]) + " listed twice");
-          }
-        }
-        bone.dofs.push_back(*dof);
-      }
+      return BoneDofs(fields, bone);
     } else if (key.front() == '(') {
       return reader_.Error("unexpected " + Quote(key) + " (a limits pair without 'limits')");
     } else {
       // Acclaim also defines bodymass and cofmass; nothing here uses them.
       model_.warnings.push_back(reader_.file_name() + ":" + std::to_string(reader_.line_number()) +
                                 ": unknown bone entry " + Quote(key) + " ignored");
+    }
+    return Status::Ok();
+  }
+
+  // The entries of a bone, one function each; `bone` is the bone being read.
+  Status BoneName(const Fields& fields, Node& bone) {
+    if (fields.size() != 2) {
+      return reader_.Error("bone name expects one field, got " +
+                           std::to_string(fields.size() - 1));
+    }
+    if (!bone.name.empty()) {
+      return reader_.Error("bone " + Quote(bone.name) + " has a second name line");
+    }
+    bone.name = std::string(fields[1]);
+    if (!model_.index_by_name.emplace(bone.name, static_cast<int>(model_.nodes.size()) - 1)
+             .second) {
+      return reader_.Error("duplicate bone name " + Quote(bone.name) +
+                           (bone.name == kRootName ? " (root is the :root section)" : ""));
+    }
+    return Status::Ok();
+  }
+
+  Status BoneDirection(const Fields& fields, Node& bone) {
+    MOCAP_RETURN_IF_ERROR(ParseNumbers(reader_, fields, 1, 3, "direction", bone.direction.data()));
+    const double norm = bone.direction.norm();
+    if (!(norm > 1e-12) || !std::isfinite(norm)) {
+      return reader_.Error(
+          "bone direction is a zero (or overflowing) "
+          "vector (expected a non-zero direction)");
+    }
+    bone.direction /= norm;
+    bone.has_direction = true;
+    return Status::Ok();
+  }
+
+  Status BoneLength(const Fields& fields, Node& bone) {
+    MOCAP_RETURN_IF_ERROR(ParseNumbers(reader_, fields, 1, 1, "length", &bone.length_units));
+    if (bone.length_units < 0.0) {
+      return reader_.Error("negative bone length " + Quote(fields[1]) +
+                           " (expected a length >= 0)");
+    }
+    bone.has_length = true;
+    return Status::Ok();
+  }
+
+  Status BoneAxis(const Fields& fields, Node& bone) {
+    if (fields.size() != 5) {
+      return reader_.Error(
+          "axis expects 3 angles and an order such as XYZ, "
+          "got " +
+          std::to_string(fields.size() - 1) + " fields");
+    }
+    Fields angles(fields.begin(), fields.begin() + 4);
+    MOCAP_RETURN_IF_ERROR(ParseNumbers(reader_, angles, 1, 3, "axis", bone.axis_angles.data()));
+    const auto order = ParseAxisOrder(fields[4]);
+    if (!order) {
+      return reader_.Error("bad axis order " + Quote(fields[4]) +
+                           " (expected a permutation of XYZ)");
+    }
+    bone.axis_order = *order;
+    bone.rotation_order = *order;
+    bone.has_axis = true;
+    return Status::Ok();
+  }
+
+  Status BoneDofs(const Fields& fields, Node& bone) {
+    bone.dofs.clear();
+    for (std::size_t i = 1; i < fields.size(); ++i) {
+      const std::optional<Dof> dof = ParseDof(fields[i]);
+      if (!dof) {
+        return reader_.Error("bad dof " + Quote(fields[i]) +
+                             " (expected rx, ry, rz, tx, ty, tz or l)");
+      }
+      for (Dof seen : bone.dofs) {
+        if (seen == *dof) {
+          return reader_.Error("dof " + Quote(fields[i]) + " listed twice");
+        }
+      }
+      bone.dofs.push_back(*dof);
     }
     return Status::Ok();
   }
@@ -835,57 +860,66 @@ std::string NameBones(const AsfModel& model, const std::vector<int>& ids) {
   return out;
 }
 
-// Checks and completes the frames ParseAmc read: reports frames that lack
-// bones other frames list, drops a last frame the file ends in before any
-// bone line, and gives each missing bone the value it had in the frame
-// before (or, before its first listing, its first listed value); see the
-// conventions at the top. `listed` holds, per frame and node, whether the
-// frame listed the node.
-Status CompleteAmcFrames(const AsfModel& model, const LineReader& reader,
-                         std::vector<AmcFrame>& frames, std::vector<unsigned char>& listed,
-                         AmcData& amc, std::vector<std::string>* warnings) {
+// Whether frame `frame` listed node `node` (`listed`: frames x nodes flags).
+bool IsListed(const std::vector<unsigned char>& listed, std::size_t num_nodes, std::size_t frame,
+              std::size_t node) {
+  return listed[frame * num_nodes + node] != 0;
+}
+
+// "file:line: " of a frame's frame number, to start a warning about it.
+std::string FrameLocation(const LineReader& reader, const AmcFrame& frame) {
+  return reader.file_name() + ":" + std::to_string(frame.line) + ": ";
+}
+
+// Bones with dofs that some frame lists: what every frame should list.
+struct ExpectedBones {
+  std::vector<int> nodes;
+  std::vector<int> first_frame;  // per node: the first frame listing it, -1 if none
+};
+
+ExpectedBones FindExpectedBones(const AsfModel& model, std::size_t num_frames,
+                                const std::vector<unsigned char>& listed) {
   const std::size_t num_nodes = model.nodes.size();
-  const std::size_t row = static_cast<std::size_t>(model.num_values);
-  auto is_listed = [&](std::size_t frame, std::size_t node) {
-    return listed[frame * num_nodes + node] != 0;
-  };
-  auto at = [&](const AmcFrame& frame) {
-    return reader.file_name() + ":" + std::to_string(frame.line) + ": ";
-  };
-  if (frames.empty()) return Status::Ok();
-  // Bones with dofs that some frame lists: what every frame should list.
-  std::vector<int> expected;
-  std::vector<int> first_frame(num_nodes, -1);
+  ExpectedBones expected;
+  expected.first_frame.assign(num_nodes, -1);
   for (std::size_t n = 0; n < num_nodes; ++n) {
     if (model.nodes[n].dofs.empty()) continue;
-    for (std::size_t f = 0; f < frames.size(); ++f) {
-      if (is_listed(f, n)) {
-        first_frame[n] = static_cast<int>(f);
-        expected.push_back(static_cast<int>(n));
+    for (std::size_t f = 0; f < num_frames; ++f) {
+      if (IsListed(listed, num_nodes, f, n)) {
+        expected.first_frame[n] = static_cast<int>(f);
+        expected.nodes.push_back(static_cast<int>(n));
         break;
       }
     }
   }
-  const bool has_dofs = model.num_values > 0;
-  if (has_dofs && expected.empty()) {
-    return reader.ErrorAt(frames.front().line,
-                          std::to_string(frames.size()) +
-                              (frames.size() == 1 ? " frame number" : " frame numbers") +
-                              " but no bone lines (expected bone values after each frame "
-                              "number); nothing in the AMC is motion");
+  return expected;
+}
+
+// The expected bones frame `frame` does not list.
+std::vector<int> MissingBones(const ExpectedBones& expected,
+                              const std::vector<unsigned char>& listed, std::size_t num_nodes,
+                              std::size_t frame) {
+  std::vector<int> missing;
+  for (int n : expected.nodes) {
+    if (!IsListed(listed, num_nodes, frame, static_cast<std::size_t>(n))) missing.push_back(n);
   }
-  auto missing_in = [&](std::size_t f) {
-    std::vector<int> missing;
-    for (int n : expected) {
-      if (!is_listed(f, static_cast<std::size_t>(n))) missing.push_back(n);
-    }
-    return missing;
-  };
-  const int num_expected = static_cast<int>(expected.size());
-  bool last_reported = false;  // the cut last frame has its own warning
+  return missing;
+}
+
+// A file cut in its last frame: drops a last frame without bone lines, or
+// warns about a last frame that lacks bones. Returns whether the last frame
+// (still there) has had its own warning.
+bool HandleCutLastFrame(const AsfModel& model, const LineReader& reader,
+                        const ExpectedBones& expected, std::vector<AmcFrame>& frames,
+                        std::vector<unsigned char>& listed, AmcData& amc,
+                        std::vector<std::string>* warnings) {
+  const std::size_t num_nodes = model.nodes.size();
+  const std::size_t row = static_cast<std::size_t>(model.num_values);
+  const bool has_dofs = model.num_values > 0;
+  const int num_expected = static_cast<int>(expected.nodes.size());
   if (frames.size() > 1 && frames.back().bones_listed == 0 && has_dofs) {
     const AmcFrame& last = frames.back();
-    warnings->push_back(at(last) + "the file ends after frame number " +
+    warnings->push_back(FrameLocation(reader, last) + "the file ends after frame number " +
                         std::to_string(last.number) +
                         " with no bone lines (the file may be cut); that frame is left out");
     frames.pop_back();
@@ -894,17 +928,24 @@ Status CompleteAmcFrames(const AsfModel& model, const LineReader& reader,
     listed.resize(frames.size() * num_nodes);
   } else if (frames.size() > 1 && frames.back().bones_listed < num_expected) {
     const AmcFrame& last = frames.back();
-    const std::vector<int> missing = missing_in(frames.size() - 1);
+    const std::vector<int> missing = MissingBones(expected, listed, num_nodes, frames.size() - 1);
     warnings->push_back(
-        at(last) + "the file ends inside frame " + std::to_string(last.number) +
+        FrameLocation(reader, last) + "the file ends inside frame " + std::to_string(last.number) +
         " (the file may be cut): it lists " + std::to_string(last.bones_listed) + " of the " +
         std::to_string(num_expected) + " bones that other frames list; " +
         std::to_string(missing.size()) + " missing (" + NameBones(model, missing) +
         ") keep their values from frame " + std::to_string(frames[frames.size() - 2].number));
-    last_reported = true;
+    return true;
   }
-  // The other frames that lack bones: one warning for all of them.
-  const std::size_t last_checked = frames.size() - (last_reported ? 1 : 0);
+  return false;
+}
+
+// The frames before `last_checked` that lack bones: one warning for all of them.
+void WarnFramesLackingBones(const AsfModel& model, const LineReader& reader,
+                            const ExpectedBones& expected, const std::vector<AmcFrame>& frames,
+                            const std::vector<unsigned char>& listed, std::size_t last_checked,
+                            std::vector<std::string>* warnings) {
+  const int num_expected = static_cast<int>(expected.nodes.size());
   std::size_t lacking = 0;
   std::size_t empty = 0;
   std::size_t first_lacking = 0;
@@ -914,40 +955,254 @@ Status CompleteAmcFrames(const AsfModel& model, const LineReader& reader,
     ++lacking;
     if (frames[f].bones_listed == 0) ++empty;
   }
-  if (lacking > 0) {
-    const AmcFrame& first = frames[first_lacking];
-    const std::vector<int> missing = missing_in(first_lacking);
-    std::string message = at(first) + "frame " + std::to_string(first.number) + " lacks " +
-                          std::to_string(missing.size()) + " of the " +
-                          std::to_string(num_expected) + " bones that other frames list (" +
-                          NameBones(model, missing) + ")";
-    if (lacking > 1) {
-      message += "; " + std::to_string(lacking) + " frames lack bones";
-    }
-    if (empty > 0) {
-      message += (lacking > 1 ? ", " : "; ") + std::to_string(empty) +
-                 (empty == 1 ? " frame has" : " frames have") + " no bone lines at all";
-    }
-    message +=
-        "; a missing bone keeps its value from the frame before (before its first listing, "
-        "its first listed value)";
-    warnings->push_back(std::move(message));
+  if (lacking == 0) return;
+  const AmcFrame& first = frames[first_lacking];
+  const std::vector<int> missing = MissingBones(expected, listed, model.nodes.size(), first_lacking);
+  std::string message = FrameLocation(reader, first) + "frame " + std::to_string(first.number) +
+                        " lacks " + std::to_string(missing.size()) + " of the " +
+                        std::to_string(num_expected) + " bones that other frames list (" +
+                        NameBones(model, missing) + ")";
+  if (lacking > 1) {
+    message += "; " + std::to_string(lacking) + " frames lack bones";
   }
-  // Fill: forward from the frame before, and backward before a first listing.
-  for (int n : expected) {
+  if (empty > 0) {
+    message += (lacking > 1 ? ", " : "; ") + std::to_string(empty) +
+               (empty == 1 ? " frame has" : " frames have") + " no bone lines at all";
+  }
+  message +=
+      "; a missing bone keeps its value from the frame before (before its first listing, "
+      "its first listed value)";
+  warnings->push_back(std::move(message));
+}
+
+// Fill: forward from the frame before, and backward before a first listing.
+void FillMissingBones(const AsfModel& model, const ExpectedBones& expected, std::size_t num_frames,
+                      const std::vector<unsigned char>& listed, AmcData& amc) {
+  const std::size_t num_nodes = model.nodes.size();
+  const std::size_t row = static_cast<std::size_t>(model.num_values);
+  for (int n : expected.nodes) {
     const Node& node = model.nodes[static_cast<std::size_t>(n)];
     const std::size_t offset = static_cast<std::size_t>(node.value_offset);
-    const std::size_t first = static_cast<std::size_t>(first_frame[static_cast<std::size_t>(n)]);
-    for (std::size_t f = 0; f < frames.size(); ++f) {
-      if (is_listed(f, static_cast<std::size_t>(n))) continue;
+    const std::size_t first =
+        static_cast<std::size_t>(expected.first_frame[static_cast<std::size_t>(n)]);
+    for (std::size_t f = 0; f < num_frames; ++f) {
+      if (IsListed(listed, num_nodes, f, static_cast<std::size_t>(n))) continue;
       const std::size_t from = f < first ? first : f - 1;
       std::copy_n(amc.values.begin() + static_cast<std::ptrdiff_t>(from * row + offset),
                   node.dofs.size(),
                   amc.values.begin() + static_cast<std::ptrdiff_t>(f * row + offset));
     }
   }
+}
+
+// Checks and completes the frames ParseAmc read: reports frames that lack
+// bones other frames list, drops a last frame the file ends in before any
+// bone line, and gives each missing bone the value it had in the frame
+// before (or, before its first listing, its first listed value); see the
+// conventions at the top. `listed` holds, per frame and node, whether the
+// frame listed the node.
+Status CompleteAmcFrames(const AsfModel& model, const LineReader& reader,
+                         std::vector<AmcFrame>& frames, std::vector<unsigned char>& listed,
+                         AmcData& amc, std::vector<std::string>* warnings) {
+  if (frames.empty()) return Status::Ok();
+  const ExpectedBones expected = FindExpectedBones(model, frames.size(), listed);
+  const bool has_dofs = model.num_values > 0;
+  if (has_dofs && expected.nodes.empty()) {
+    return reader.ErrorAt(frames.front().line,
+                          std::to_string(frames.size()) +
+                              (frames.size() == 1 ? " frame number" : " frame numbers") +
+                              " but no bone lines (expected bone values after each frame "
+                              "number); nothing in the AMC is motion");
+  }
+  // The cut last frame has its own warning.
+  const bool last_reported =
+      HandleCutLastFrame(model, reader, expected, frames, listed, amc, warnings);
+  const std::size_t last_checked = frames.size() - (last_reported ? 1 : 0);
+  WarnFramesLackingBones(model, reader, expected, frames, listed, last_checked, warnings);
+  FillMissingBones(model, expected, frames.size(), listed, amc);
   return Status::Ok();
 }
+
+// ParseAmc's pass over the lines of an AMC: the state it carries from line
+// to line and one step per kind of line.
+class AmcLineParser {
+ public:
+  // `input_bytes`: the sizes of the ASF and the AMC together, which bound
+  // the motion (kMinBytesPerSample).
+  AmcLineParser(const AsfModel& model, int num_segments, std::size_t input_bytes,
+                const LineReader& reader, std::vector<std::string>* warnings)
+      : model_(model),
+        reader_(reader),
+        warnings_(warnings),
+        input_bytes_(input_bytes),
+        num_nodes_(model.nodes.size()),
+        segments_(std::max(1, num_segments)),
+        most_samples_(std::min(kMaxSamples, kFreeSamples + static_cast<std::int64_t>(input_bytes) /
+                                                               kMinBytesPerSample)),
+        defaults_(static_cast<std::size_t>(model.num_values), 0.0),
+        warned_length_(num_nodes_, false) {
+    amc_.degrees = model.asf_degrees;
+    // One frame's row before its lines are read; CompleteAmcFrames replaces
+    // the values of bones a frame omits but other frames list, so what stays
+    // is the base pose of bones no frame lists.
+    for (const Node& node : model.nodes) {
+      const std::vector<double> d = DefaultValues(model, node);
+      for (std::size_t i = 0; i < d.size(); ++i) {
+        defaults_[static_cast<std::size_t>(node.value_offset) + i] = d[i];
+      }
+    }
+  }
+
+  // One non-empty line, split into fields.
+  Status Line(const Fields& fields) {
+    if (fields[0].front() == ':') return Keyword(fields);
+    long long frame_number = 0;
+    if (fields.size() == 1 && ParseInt(fields[0], &frame_number)) return FrameNumber(frame_number);
+    return BoneValues(fields);
+  }
+
+  // After the last line: the end-of-file checks and CompleteAmcFrames.
+  Result<AmcData> Finish(std::string_view text, std::string_view name) {
+    if (amc_.num_frames == 0) {
+      warnings_->push_back(std::string(name) + ": AMC has no frames");
+    }
+    // A cut inside the last number still parses as a shorter number. Files
+    // without a final newline are legitimate, hence a warning; a value followed
+    // by a blank or a comment was written whole.
+    if (!last_value_.empty() &&
+        last_value_.data() + last_value_.size() == text.data() + text.size()) {
+      warnings_->push_back(reader_.file_name() + ":" + std::to_string(last_value_line_) +
+                           ": the file ends without a newline inside the motion data; its last "
+                           "value may be cut (read as " +
+                           Quote(last_value_) + ")");
+    }
+    MOCAP_RETURN_IF_ERROR(CompleteAmcFrames(model_, reader_, frames_, listed_, amc_, warnings_));
+    return std::move(amc_);
+  }
+
+ private:
+  Status Keyword(const Fields& fields) {
+    if (in_frames_) {
+      return reader_.Error("keyword " + Quote(fields[0]) +
+                           " after frame data (expected keywords before "
+                           "the first frame)");
+    }
+    if (EqualsIgnoreCase(fields[0], ":DEGREES")) {
+      amc_.degrees = true;
+    } else if (EqualsIgnoreCase(fields[0], ":RADIANS")) {
+      amc_.degrees = false;
+    } else if (!EqualsIgnoreCase(fields[0], ":FULLY-SPECIFIED")) {
+      warnings_->push_back(reader_.file_name() + ":" + std::to_string(reader_.line_number()) +
+                           ": unknown keyword " + Quote(fields[0]) + " ignored");
+    }
+    return Status::Ok();
+  }
+
+  Status FrameNumber(long long frame_number) {
+    if (in_frames_) {
+      if (frame_number <= last_frame_number_) {
+        return reader_.Error("frame number " + std::to_string(frame_number) + " after frame " +
+                             std::to_string(last_frame_number_) +
+                             " (expected increasing frame numbers)");
+      }
+      if (frame_number != last_frame_number_ + 1 && !warned_gap_) {
+        warned_gap_ = true;
+        warnings_->push_back(reader_.file_name() + ":" + std::to_string(reader_.line_number()) +
+                             ": frame numbers skip from " + std::to_string(last_frame_number_) +
+                             " to " + std::to_string(frame_number) +
+                             "; frames are read in row order");
+      }
+    }
+    if ((static_cast<std::int64_t>(amc_.num_frames) + 1) * segments_ > most_samples_) {
+      std::size_t empty = 0;
+      for (const AmcFrame& frame : frames_) empty += frame.bones_listed == 0 ? 1 : 0;
+      return reader_.Error(
+          "too many frames for " + std::to_string(segments_) + " segments: frame " +
+          std::to_string(amc_.num_frames + 1) + " would make more motion than these " +
+          std::to_string(input_bytes_) + " bytes of ASF and AMC can describe (at most " +
+          std::to_string(most_samples_) + " frames x segments: one per " +
+          std::to_string(kMinBytesPerSample) + " bytes of input plus " +
+          std::to_string(kFreeSamples) + ", and never more than " + std::to_string(kMaxSamples) +
+          "); " + std::to_string(empty) + " of the frames so far have no bone lines");
+    }
+    in_frames_ = true;
+    last_frame_number_ = frame_number;
+    ++amc_.num_frames;
+    frames_.push_back({frame_number, reader_.line_number(), 0});
+    amc_.values.insert(amc_.values.end(), defaults_.begin(), defaults_.end());
+    listed_.resize(listed_.size() + num_nodes_, 0);
+    return Status::Ok();
+  }
+
+  Status BoneValues(const Fields& fields) {
+    const std::string_view bone_name = fields[0];
+    if (!in_frames_) {
+      return reader_.Error("data " + Quote(bone_name) +
+                           " before the first frame number (expected a line "
+                           "with a frame number)");
+    }
+    const auto it = model_.index_by_name.find(std::string(bone_name));
+    if (it == model_.index_by_name.end()) {
+      return reader_.Error("unknown bone " + Quote(bone_name) +
+                           " (expected a bone of the ASF skeleton)");
+    }
+    const Node& node = model_.nodes[it->second];
+    const int frame = amc_.num_frames - 1;
+    unsigned char& listed_here =
+        listed_[static_cast<std::size_t>(frame) * num_nodes_ + static_cast<std::size_t>(it->second)];
+    if (listed_here != 0) {
+      return reader_.Error("bone " + Quote(bone_name) + " listed twice in frame " +
+                           std::to_string(last_frame_number_));
+    }
+    listed_here = 1;
+    if (!node.dofs.empty()) ++frames_.back().bones_listed;
+    const std::size_t expected = node.dofs.size();
+    if (fields.size() - 1 != expected) {
+      return reader_.Error("bone " + Quote(bone_name) + " expects " + std::to_string(expected) +
+                           " values, got " + std::to_string(fields.size() - 1));
+    }
+    double* row = amc_.values.data() + static_cast<std::size_t>(frame) * model_.num_values +
+                  node.value_offset;
+    for (std::size_t i = 0; i < expected; ++i) {
+      if (!ParseDouble(fields[i + 1], &row[i])) {
+        return reader_.Error("bad number " + Quote(fields[i + 1]) + " for bone " +
+                             Quote(bone_name) + " (expected a number)");
+      }
+      if (node.dofs[i] == Dof::kLength && !warned_length_[it->second]) {
+        warned_length_[it->second] = true;
+        warnings_->push_back(reader_.file_name() + ":" + std::to_string(reader_.line_number()) +
+                             ": bone " + Quote(bone_name) +
+                             ": dof 'l' (length change) is ignored");
+      }
+    }
+    if (expected > 0) {
+      last_value_ = fields.back();
+      last_value_line_ = reader_.line_number();
+    }
+    return Status::Ok();
+  }
+
+  const AsfModel& model_;
+  const LineReader& reader_;
+  std::vector<std::string>* warnings_;
+  std::size_t input_bytes_;
+  std::size_t num_nodes_;
+  std::int64_t segments_;
+  std::int64_t most_samples_;
+  std::vector<double> defaults_;  // one frame's row before its lines are read
+  AmcData amc_;
+  std::vector<AmcFrame> frames_;
+  // Per frame and node: listed in that frame (frames x nodes bytes, within
+  // the sample cap); also catches a bone given twice.
+  std::vector<unsigned char> listed_;
+  bool in_frames_ = false;
+  long long last_frame_number_ = 0;
+  bool warned_gap_ = false;
+  std::vector<bool> warned_length_;  // per node
+  // The last value of the last bone line, to see whether the file ends in it.
+  std::string_view last_value_;
+  int last_value_line_ = 0;
+};
 
 // `input_bytes`: the sizes of the ASF and the AMC together, which bound the
 // motion (kMinBytesPerSample).
@@ -955,150 +1210,16 @@ Result<AmcData> ParseAmc(const AsfModel& model, int num_segments, std::size_t in
                          std::string_view text, std::string_view name,
                          std::vector<std::string>* warnings) {
   LineReader reader(text, std::string(name));
-  AmcData amc;
-  amc.degrees = model.asf_degrees;
-  // One frame's row before its lines are read; CompleteAmcFrames replaces
-  // the values of bones a frame omits but other frames list, so what stays
-  // is the base pose of bones no frame lists.
-  std::vector<double> defaults(static_cast<std::size_t>(model.num_values), 0.0);
-  for (const Node& node : model.nodes) {
-    const std::vector<double> d = DefaultValues(model, node);
-    for (std::size_t i = 0; i < d.size(); ++i) {
-      defaults[static_cast<std::size_t>(node.value_offset) + i] = d[i];
-    }
-  }
-  const std::size_t num_nodes = model.nodes.size();
-  std::vector<AmcFrame> frames;
-  // Per frame and node: listed in that frame (frames x nodes bytes, within
-  // the sample cap); also catches a bone given twice.
-  std::vector<unsigned char> listed;
-  bool in_frames = false;
-  long long last_frame_number = 0;
-  bool warned_gap = false;
-  std::vector<bool> warned_length(num_nodes, false);
-  const std::int64_t segments = std::max(1, num_segments);
-  const std::int64_t most_samples = std::min(
-      kMaxSamples, kFreeSamples + static_cast<std::int64_t>(input_bytes) / kMinBytesPerSample);
-  // The last value of the last bone line, to see whether the file ends in it.
-  std::string_view last_value;
-  int last_value_line = 0;
-
+  AmcLineParser parser(model, num_segments, input_bytes, reader, warnings);
   std::string_view raw;
   while (reader.Next(&raw)) {
     const std::string_view line = Trim(StripComment(raw, '#'));
     if (line.empty()) continue;
     const Fields fields = SplitFields(line);
     if (fields.empty()) continue;
-    if (fields[0].front() == ':') {
-      if (in_frames) {
-        return reader.Error("keyword " + Quote(fields[0]) +
-                            " after frame data (expected keywords before "
-                            "the first frame)");
-      }
-      if (EqualsIgnoreCase(fields[0], ":DEGREES")) {
-        amc.degrees = true;
-      } else if (EqualsIgnoreCase(fields[0], ":RADIANS")) {
-        amc.degrees = false;
-      } else if (!EqualsIgnoreCase(fields[0], ":FULLY-SPECIFIED")) {
-        warnings->push_back(reader.file_name() + ":" + std::to_string(reader.line_number()) +
-                            ": unknown keyword " + Quote(fields[0]) + " ignored");
-      }
-      continue;
-    }
-    long long frame_number = 0;
-    if (fields.size() == 1 && ParseInt(fields[0], &frame_number)) {
-      if (in_frames) {
-        if (frame_number <= last_frame_number) {
-          return reader.Error("frame number " + std::to_string(frame_number) + " after frame " +
-                              std::to_string(last_frame_number) +
-                              " (expected increasing frame numbers)");
-        }
-        if (frame_number != last_frame_number + 1 && !warned_gap) {
-          warned_gap = true;
-          warnings->push_back(reader.file_name() + ":" + std::to_string(reader.line_number()) +
-                              ": frame numbers skip from " + std::to_string(last_frame_number) +
-                              " to " + std::to_string(frame_number) +
-                              "; frames are read in row order");
-        }
-      }
-      if ((static_cast<std::int64_t>(amc.num_frames) + 1) * segments > most_samples) {
-        std::size_t empty = 0;
-        for (const AmcFrame& frame : frames) empty += frame.bones_listed == 0 ? 1 : 0;
-        return reader.Error(
-            "too many frames for " + std::to_string(segments) + " segments: frame " +
-            std::to_string(amc.num_frames + 1) + " would make more motion than these " +
-            std::to_string(input_bytes) + " bytes of ASF and AMC can describe (at most " +
-            std::to_string(most_samples) + " frames x segments: one per " +
-            std::to_string(kMinBytesPerSample) + " bytes of input plus " +
-            std::to_string(kFreeSamples) + ", and never more than " + std::to_string(kMaxSamples) +
-            "); " + std::to_string(empty) + " of the frames so far have no bone lines");
-      }
-      in_frames = true;
-      last_frame_number = frame_number;
-      ++amc.num_frames;
-      frames.push_back({frame_number, reader.line_number(), 0});
-      amc.values.insert(amc.values.end(), defaults.begin(), defaults.end());
-      listed.resize(listed.size() + num_nodes, 0);
-      continue;
-    }
-    const std::string_view bone_name = fields[0];
-    if (!in_frames) {
-      return reader.Error("data " + Quote(bone_name) +
-                          " before the first frame number (expected a line "
-                          "with a frame number)");
-    }
-    const auto it = model.index_by_name.find(std::string(bone_name));
-    if (it == model.index_by_name.end()) {
-      return reader.Error("unknown bone " + Quote(bone_name) +
-                          " (expected a bone of the ASF skeleton)");
-    }
-    const Node& node = model.nodes[it->second];
-    const int frame = amc.num_frames - 1;
-    unsigned char& listed_here =
-        listed[static_cast<std::size_t>(frame) * num_nodes + static_cast<std::size_t>(it->second)];
-    if (listed_here != 0) {
-      return reader.Error("bone " + Quote(bone_name) + " listed twice in frame " +
-                          std::to_string(last_frame_number));
-    }
-    listed_here = 1;
-    if (!node.dofs.empty()) ++frames.back().bones_listed;
-    const std::size_t expected = node.dofs.size();
-    if (fields.size() - 1 != expected) {
-      return reader.Error("bone " + Quote(bone_name) + " expects " + std::to_string(expected) +
-                          " values, got " + std::to_string(fields.size() - 1));
-    }
-    double* row =
-        amc.values.data() + static_cast<std::size_t>(frame) * model.num_values + node.value_offset;
-    for (std::size_t i = 0; i < expected; ++i) {
-      if (!ParseDouble(fields[i + 1], &row[i])) {
-        return reader.Error("bad number " + Quote(fields[i + 1]) + " for bone " + Quote(bone_name) +
-                            " (expected a number)");
-      }
-      if (node.dofs[i] == Dof::kLength && !warned_length[it->second]) {
-        warned_length[it->second] = true;
-        warnings->push_back(reader.file_name() + ":" + std::to_string(reader.line_number()) +
-                            ": bone " + Quote(bone_name) + ": dof 'l' (length change) is ignored");
-      }
-    }
-    if (expected > 0) {
-      last_value = fields.back();
-      last_value_line = reader.line_number();
-    }
+    MOCAP_RETURN_IF_ERROR(parser.Line(fields));
   }
-  if (amc.num_frames == 0) {
-    warnings->push_back(std::string(name) + ": AMC has no frames");
-  }
-  // A cut inside the last number still parses as a shorter number. Files
-  // without a final newline are legitimate, hence a warning; a value followed
-  // by a blank or a comment was written whole.
-  if (!last_value.empty() && last_value.data() + last_value.size() == text.data() + text.size()) {
-    warnings->push_back(reader.file_name() + ":" + std::to_string(last_value_line) +
-                        ": the file ends without a newline inside the motion data; its last "
-                        "value may be cut (read as " +
-                        Quote(last_value) + ")");
-  }
-  MOCAP_RETURN_IF_ERROR(CompleteAmcFrames(model, reader, frames, listed, amc, warnings));
-  return amc;
+  return parser.Finish(text, name);
 }
 
 }  // namespace

@@ -570,43 +570,75 @@ class BvhParser {
     return high - low;
   }
 
+  // The length unit: the option's, else guessed from the base-pose height
+  // (with a warning saying so), else centimetres. Sets loaded.length_unit.
+  LengthUnit ChooseLengthUnit(LoadedMotion& loaded) const {
+    LengthUnit unit = LengthUnit::kCentimetre;
+    if (options_.length_unit) {
+      unit = *options_.length_unit;
+      loaded.length_unit = std::string(LengthUnitName(unit));
+      return unit;
+    }
+    const double height = BasePoseHeight();
+    char height_text[32];
+    std::snprintf(height_text, sizeof(height_text), "%.4g", height);
+    const std::optional<LengthUnit> guess = GuessLengthUnitFromHeight(height);
+    if (guess) {
+      unit = *guess;
+      loaded.length_unit = std::string(LengthUnitName(unit)) +
+                           " (guessed from height " + height_text + ")";
+      loaded.warnings.push_back(
+          "BVH files do not state their length unit; guessed '" +
+          std::string(LengthUnitName(unit)) + "' from the base-pose height " +
+          height_text +
+          " (file units, along Y); override with --bvh-unit (BvhReadOptions::length_unit)");
+    } else {
+      loaded.length_unit = std::string(LengthUnitName(unit)) +
+                           " (default; height " + height_text +
+                           " fits no known unit)";
+      loaded.warnings.push_back(
+          "BVH files do not state their length unit and the base-pose "
+          "height " +
+          std::string(height_text) +
+          " (file units, along Y) fits none of m, cm, mm or CMU units; "
+          "assumed 'cm'; override with --bvh-unit (BvhReadOptions::length_unit)");
+    }
+    return unit;
+  }
+
+  // parent_from_segment of a joint with channels in one frame `row`.
+  // Position channels add to OFFSET: translation = OFFSET + positions.
+  // Roots (CMU and most writers) have OFFSET 0 and absolute positions,
+  // where this agrees with reading positions as replacing OFFSET; for
+  // six-channel children it is the common "offset, then channel
+  // translation" reading. The translation does not depend on where
+  // position channels stand among the rotation channels; rotations
+  // compose in CHANNELS order, so "Zrotation Xrotation Yrotation" is
+  // Rz * Rx * Ry (applied to a vector, Y acts first).
+  static RigidTransform JointPose(const JointInfo& joint, const double* row,
+                                  double metres_per_unit) {
+    Eigen::Vector3d translation = joint.offset_in_file_units;
+    Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();
+    for (std::size_t c = 0; c < joint.channels.size(); ++c) {
+      const Channel& channel = joint.channels[c];
+      const double value = row[joint.first_value + c];
+      if (channel.rotation) {
+        rotation = rotation *
+                   Eigen::AngleAxisd(DegToRad(value),
+                                     Eigen::Vector3d::Unit(channel.axis));
+      } else {
+        translation[channel.axis] += value;
+      }
+    }
+    return RigidTransform(rotation, translation * metres_per_unit);
+  }
+
   Result<LoadedMotion> Build() {
     LoadedMotion loaded;
     loaded.format = MotionFormat::kBvh;
     loaded.angle_unit = "degrees";
     loaded.warnings = std::move(warnings_);
-
-    LengthUnit unit = LengthUnit::kCentimetre;
-    if (options_.length_unit) {
-      unit = *options_.length_unit;
-      loaded.length_unit = std::string(LengthUnitName(unit));
-    } else {
-      const double height = BasePoseHeight();
-      char height_text[32];
-      std::snprintf(height_text, sizeof(height_text), "%.4g", height);
-      const std::optional<LengthUnit> guess = GuessLengthUnitFromHeight(height);
-      if (guess) {
-        unit = *guess;
-        loaded.length_unit = std::string(LengthUnitName(unit)) +
-                             " (guessed from height " + height_text + ")";
-        loaded.warnings.push_back(
-            "BVH files do not state their length unit; guessed '" +
-            std::string(LengthUnitName(unit)) + "' from the base-pose height " +
-            height_text +
-            " (file units, along Y); override with --bvh-unit (BvhReadOptions::length_unit)");
-      } else {
-        loaded.length_unit = std::string(LengthUnitName(unit)) +
-                             " (default; height " + height_text +
-                             " fits no known unit)";
-        loaded.warnings.push_back(
-            "BVH files do not state their length unit and the base-pose "
-            "height " +
-            std::string(height_text) +
-            " (file units, along Y) fits none of m, cm, mm or CMU units; "
-            "assumed 'cm'; override with --bvh-unit (BvhReadOptions::length_unit)");
-      }
-    }
-    const double metres_per_unit = MetresPerUnit(unit);
+    const double metres_per_unit = MetresPerUnit(ChooseLengthUnit(loaded));
 
     for (int s = 0; s < skeleton_.size(); ++s) {
       skeleton_.mutable_segment(SegmentIndex(s)).parent_from_segment_base =
@@ -625,30 +657,8 @@ class BvhParser {
         // Joints without channels (and End Sites) keep the base pose the
         // Motion constructor filled in.
         if (joint.channels.empty()) continue;
-        // Position channels add to OFFSET: translation = OFFSET + positions.
-        // Roots (CMU and most writers) have OFFSET 0 and absolute positions,
-        // where this agrees with reading positions as replacing OFFSET; for
-        // six-channel children it is the common "offset, then channel
-        // translation" reading. The translation does not depend on where
-        // position channels stand among the rotation channels; rotations
-        // compose in CHANNELS order, so "Zrotation Xrotation Yrotation" is
-        // Rz * Rx * Ry (applied to a vector, Y acts first).
-        Eigen::Vector3d translation = joint.offset_in_file_units;
-        Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();
-        for (std::size_t c = 0; c < joint.channels.size(); ++c) {
-          const Channel& channel = joint.channels[c];
-          const double value = row[joint.first_value + c];
-          if (channel.rotation) {
-            rotation = rotation *
-                       Eigen::AngleAxisd(DegToRad(value),
-                                         Eigen::Vector3d::Unit(channel.axis));
-          } else {
-            translation[channel.axis] += value;
-          }
-        }
-        motion.set_parent_from_segment(
-            FrameIndex(static_cast<int>(f)), SegmentIndex(s),
-            RigidTransform(rotation, translation * metres_per_unit));
+        motion.set_parent_from_segment(FrameIndex(static_cast<int>(f)), SegmentIndex(s),
+                                       JointPose(joint, row, metres_per_unit));
       }
     }
     loaded.motion = std::move(motion);

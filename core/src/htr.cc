@@ -1,5 +1,6 @@
 #include "mocap/core/htr.h"
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -71,10 +72,26 @@ class HtrParser {
 
  private:
   Status HeaderLine(const std::vector<std::string_view>& f);
+  // Header keywords: those about the file and its size (nullopt for any
+  // other keyword), and those about conventions and units (and unknown ones).
+  std::optional<Status> FileHeaderLine(std::string_view key, std::string_view value);
+  Status ConventionHeaderLine(std::string_view key, std::string_view value);
+  Status HeaderNumber(std::string_view key, std::string_view value, double* out) const;
+  Status HeaderCount(std::string_view key, std::string_view value,
+                     std::optional<long long>* out) const;
   Status HierarchyLine(const std::vector<std::string_view>& f);
   Status RowLine(const std::vector<std::string_view>& f, bool base, HtrRow* row);
   Status EnterSection(std::string_view name);
+  Status ReadLines();
+  Status BaseLine(const std::vector<std::string_view>& f);
+  Status CheckSectionsAndWarn();
   Result<Skeleton> BuildSkeleton();
+  // Hierarchy entries (child, parent) in file order, checked against
+  // [BasePosition] and the header.
+  Result<std::vector<std::pair<std::string, std::string>>> SkeletonEntries();
+  Status AddBaseSegment(const std::pair<std::string, std::string>& entry, Skeleton& skeleton);
+  Result<int> CountFrameRows(const Skeleton& skeleton);
+  Motion BuildMotion(const Skeleton& skeleton, int num_frames);
   Status Error(std::string_view what) const { return reader_.Error(what); }
 
   LineReader reader_;
@@ -131,27 +148,36 @@ Status HtrParser::EnterSection(std::string_view name) {
   return Status::Ok();
 }
 
+Status HtrParser::HeaderNumber(std::string_view key, std::string_view value,
+                               double* out) const {
+  if (!ParseDouble(value, out)) {
+    return Error("expected a number after " + std::string(key) + ", got " + Quote(value));
+  }
+  return Status::Ok();
+}
+
+Status HtrParser::HeaderCount(std::string_view key, std::string_view value,
+                              std::optional<long long>* out) const {
+  long long v = 0;
+  if (!ParseInt(value, &v) || v < 0) {
+    return Error("expected a non-negative integer after " + std::string(key) +
+                 ", got " + Quote(value));
+  }
+  *out = v;
+  return Status::Ok();
+}
+
 Status HtrParser::HeaderLine(const std::vector<std::string_view>& f) {
   const std::string_view key = f[0];
   if (f.size() < 2) {
     return Error("header keyword " + Quote(key) + " has no value");
   }
   const std::string_view value = f[1];
-  auto number = [&](double* out) -> Status {
-    if (!ParseDouble(value, out)) {
-      return Error("expected a number after " + std::string(key) + ", got " + Quote(value));
-    }
-    return Status::Ok();
-  };
-  auto count = [&](std::optional<long long>* out) -> Status {
-    long long v = 0;
-    if (!ParseInt(value, &v) || v < 0) {
-      return Error("expected a non-negative integer after " + std::string(key) +
-                   ", got " + Quote(value));
-    }
-    *out = v;
-    return Status::Ok();
-  };
+  if (std::optional<Status> status = FileHeaderLine(key, value)) return *std::move(status);
+  return ConventionHeaderLine(key, value);
+}
+
+std::optional<Status> HtrParser::FileHeaderLine(std::string_view key, std::string_view value) {
   if (EqualsIgnoreCase(key, "FileType")) {
     if (EqualsIgnoreCase(value, "gtr")) {
       header_.is_gtr = true;
@@ -170,15 +196,22 @@ Status HtrParser::HeaderLine(const std::vector<std::string_view>& f) {
   } else if (EqualsIgnoreCase(key, "FileVersion")) {
     // Only version 1 exists in the wild.
   } else if (EqualsIgnoreCase(key, "NumSegments")) {
-    return count(&header_.num_segments);
+    return HeaderCount(key, value, &header_.num_segments);
   } else if (EqualsIgnoreCase(key, "NumFrames")) {
-    return count(&header_.num_frames);
+    return HeaderCount(key, value, &header_.num_frames);
   } else if (EqualsIgnoreCase(key, "DataFrameRate")) {
     double rate = 0.0;
-    MOCAP_RETURN_IF_ERROR(number(&rate));
+    MOCAP_RETURN_IF_ERROR(HeaderNumber(key, value, &rate));
     if (!(rate > 0.0)) return Error("DataFrameRate must be positive, got " + Quote(value));
     header_.frame_rate_hz = rate;
-  } else if (EqualsIgnoreCase(key, "EulerRotationOrder")) {
+  } else {
+    return std::nullopt;
+  }
+  return Status::Ok();
+}
+
+Status HtrParser::ConventionHeaderLine(std::string_view key, std::string_view value) {
+  if (EqualsIgnoreCase(key, "EulerRotationOrder")) {
     auto order = ParseEulerOrder(value);
     if (!order) {
       return Error("unknown EulerRotationOrder " + Quote(value) +
@@ -210,7 +243,7 @@ Status HtrParser::HeaderLine(const std::vector<std::string_view>& f) {
     if (!axis) return Error("BoneLengthAxis " + Quote(value) + " is not X, Y or Z");
     header_.bone_axis = *axis;
   } else if (EqualsIgnoreCase(key, "ScaleFactor")) {
-    MOCAP_RETURN_IF_ERROR(number(&header_.scale_factor));
+    MOCAP_RETURN_IF_ERROR(HeaderNumber(key, value, &header_.scale_factor));
     if (header_.scale_factor != 1.0) {
       warnings_.push_back("header ScaleFactor " + std::string(value) +
                           " is recorded but not applied to the data");
@@ -272,7 +305,7 @@ Status HtrParser::RowLine(const std::vector<std::string_view>& f, bool base,
   return Status::Ok();
 }
 
-Result<Skeleton> HtrParser::BuildSkeleton() {
+Result<std::vector<std::pair<std::string, std::string>>> HtrParser::SkeletonEntries() {
   // Names in file order: from the hierarchy, or (GTR) from [BasePosition].
   std::vector<std::pair<std::string, std::string>> entries = hierarchy_;
   if (!hierarchy_seen_) {
@@ -305,10 +338,37 @@ Result<Skeleton> HtrParser::BuildSkeleton() {
                         "segment '" + child + "' has no [BasePosition] entry");
     }
   }
+  return entries;
+}
 
+// Adds the segment of `entry` (its parent already added) with its base pose.
+Status HtrParser::AddBaseSegment(const std::pair<std::string, std::string>& entry,
+                                 Skeleton& skeleton) {
   const double m_per_unit = MetresPerUnit(header_.length_unit);
   const double rad_per_unit = header_.degrees ? kPi / 180.0 : 1.0;
   const auto axes = EulerAxes(header_.euler_order);
+  const auto& [child, parent] = entry;
+  Segment s;
+  s.name = child;
+  if (!EqualsIgnoreCase(parent, "GLOBAL")) s.parent = *skeleton.Find(parent);
+  const HtrRow& b = base_[child];
+  if (b.missing) {
+    return ParseError(reader_.file_name(), b.line,
+                      "base position of '" + child + "' is marked missing");
+  }
+  Eigen::Vector3d angles;
+  for (int k = 0; k < 3; ++k) angles[k] = b.values[3 + axes[k]] * rad_per_unit;
+  s.parent_from_segment_base = RigidTransform(
+      RotationFromEuler(header_.euler_order, angles),
+      Eigen::Vector3d(b.values[0], b.values[1], b.values[2]) * m_per_unit);
+  s.bone_length_m = b.values[6] * m_per_unit;
+  auto index = skeleton.AddSegment(std::move(s));
+  if (!index.ok()) return index.status();
+  return Status::Ok();
+}
+
+Result<Skeleton> HtrParser::BuildSkeleton() {
+  MOCAP_ASSIGN_OR_RETURN(const auto entries, SkeletonEntries());
   Skeleton skeleton;
   skeleton.set_bone_axis(header_.bone_axis);
   // Parents before children, otherwise in file order: before a segment is
@@ -318,27 +378,6 @@ Result<Skeleton> HtrParser::BuildSkeleton() {
   for (std::size_t i = 0; i < entries.size(); ++i) entry_of[entries[i].first] = i;
   enum class State : unsigned char { kNew, kOnStack, kAdded };
   std::vector<State> state(entries.size(), State::kNew);
-  auto add = [&](std::size_t i) -> Status {
-    const auto& [child, parent] = entries[i];
-    Segment s;
-    s.name = child;
-    if (!EqualsIgnoreCase(parent, "GLOBAL")) s.parent = *skeleton.Find(parent);
-    const HtrRow& b = base_[child];
-    if (b.missing) {
-      return ParseError(reader_.file_name(), b.line,
-                        "base position of '" + child + "' is marked missing");
-    }
-    Eigen::Vector3d angles;
-    for (int k = 0; k < 3; ++k) angles[k] = b.values[3 + axes[k]] * rad_per_unit;
-    s.parent_from_segment_base = RigidTransform(
-        RotationFromEuler(header_.euler_order, angles),
-        Eigen::Vector3d(b.values[0], b.values[1], b.values[2]) * m_per_unit);
-    s.bone_length_m = b.values[6] * m_per_unit;
-    auto index = skeleton.AddSegment(std::move(s));
-    if (!index.ok()) return index.status();
-    state[i] = State::kAdded;
-    return Status::Ok();
-  };
   for (std::size_t first = 0; first < entries.size(); ++first) {
     std::vector<std::size_t> stack;
     if (state[first] == State::kNew) stack.push_back(first);
@@ -348,7 +387,8 @@ Result<Skeleton> HtrParser::BuildSkeleton() {
       const bool ready = EqualsIgnoreCase(parent, "GLOBAL") ||
                          state[entry_of[parent]] == State::kAdded;
       if (ready) {
-        MOCAP_RETURN_IF_ERROR(add(j));
+        MOCAP_RETURN_IF_ERROR(AddBaseSegment(entries[j], skeleton));
+        state[j] = State::kAdded;
         stack.pop_back();
         continue;
       }
@@ -364,9 +404,22 @@ Result<Skeleton> HtrParser::BuildSkeleton() {
   return skeleton;
 }
 
-Result<LoadedMotion> HtrParser::Parse() {
-  std::string_view line;
+Status HtrParser::BaseLine(const std::vector<std::string_view>& f) {
   HtrRow row;
+  MOCAP_RETURN_IF_ERROR(RowLine(f, /*base=*/true, &row));
+  const std::string name(f[0]);
+  if (hierarchy_seen_ && hierarchy_line_.count(name) == 0) {
+    return Error("[BasePosition] names unknown segment '" + name + "'");
+  }
+  if (base_.count(name) != 0) {
+    return Error("second [BasePosition] entry for '" + name + "'");
+  }
+  base_[name] = row;
+  return Status::Ok();
+}
+
+Status HtrParser::ReadLines() {
+  std::string_view line;
   while (reader_.Next(&line)) {
     const std::string_view content = text::Trim(text::StripComment(line, '#'));
     if (content.empty()) continue;
@@ -390,21 +443,11 @@ Result<LoadedMotion> HtrParser::Parse() {
       case Section::kHierarchy:
         MOCAP_RETURN_IF_ERROR(HierarchyLine(fields));
         break;
-      case Section::kBase: {
-        row = HtrRow();
-        MOCAP_RETURN_IF_ERROR(RowLine(fields, /*base=*/true, &row));
-        const std::string name(fields[0]);
-        if (hierarchy_seen_ && hierarchy_line_.count(name) == 0) {
-          return Error("[BasePosition] names unknown segment '" + name + "'");
-        }
-        if (base_.count(name) != 0) {
-          return Error("second [BasePosition] entry for '" + name + "'");
-        }
-        base_[name] = row;
+      case Section::kBase:
+        MOCAP_RETURN_IF_ERROR(BaseLine(fields));
         break;
-      }
       case Section::kSegment: {
-        row = HtrRow();
+        HtrRow row;
         MOCAP_RETURN_IF_ERROR(RowLine(fields, /*base=*/false, &row));
         frames_[current_segment_].push_back(row);
         break;
@@ -413,7 +456,12 @@ Result<LoadedMotion> HtrParser::Parse() {
         break;
     }
   }
+  return Status::Ok();
+}
 
+// After the last line: the sections and header entries a file needs, and
+// warnings for the defaults assumed.
+Status HtrParser::CheckSectionsAndWarn() {
   if (!header_.frame_rate_hz) {
     return ParseError(reader_.file_name(), 0, "header has no DataFrameRate");
   }
@@ -425,9 +473,11 @@ Result<LoadedMotion> HtrParser::Parse() {
   if (!end_seen_) {
     warnings_.push_back("no [EndOfFile]: the file may be truncated");
   }
-  MOCAP_ASSIGN_OR_RETURN(Skeleton skeleton, BuildSkeleton());
+  return Status::Ok();
+}
 
-  // Every segment needs a complete block; row counts must agree.
+// Every segment needs a complete block; row counts must agree.
+Result<int> HtrParser::CountFrameRows(const Skeleton& skeleton) {
   std::optional<std::size_t> rows;
   if (header_.num_frames) rows = static_cast<std::size_t>(*header_.num_frames);
   for (const Segment& s : skeleton.segments()) {
@@ -444,12 +494,10 @@ Result<LoadedMotion> HtrParser::Parse() {
                             (header_.num_frames ? " (NumFrames)" : ""));
     }
   }
+  return static_cast<int>(rows.value_or(0));
+}
 
-  LoadedMotion loaded;
-  loaded.format = MotionFormat::kHtr;
-  loaded.length_unit = std::string(LengthUnitName(header_.length_unit));
-  loaded.angle_unit = header_.degrees ? "degrees" : "radians";
-  const int num_frames = static_cast<int>(rows.value_or(0));
+Motion HtrParser::BuildMotion(const Skeleton& skeleton, int num_frames) {
   const double m_per_unit = MetresPerUnit(header_.length_unit);
   const double rad_per_unit = header_.degrees ? kPi / 180.0 : 1.0;
   const auto axes = EulerAxes(header_.euler_order);
@@ -486,7 +534,19 @@ Result<LoadedMotion> HtrParser::Parse() {
     warnings_.push_back("bone scale factors other than 1 are recorded in the file "
                         "but not applied");
   }
-  loaded.motion = std::move(motion);
+  return motion;
+}
+
+Result<LoadedMotion> HtrParser::Parse() {
+  MOCAP_RETURN_IF_ERROR(ReadLines());
+  MOCAP_RETURN_IF_ERROR(CheckSectionsAndWarn());
+  MOCAP_ASSIGN_OR_RETURN(Skeleton skeleton, BuildSkeleton());
+  MOCAP_ASSIGN_OR_RETURN(const int num_frames, CountFrameRows(skeleton));
+  LoadedMotion loaded;
+  loaded.format = MotionFormat::kHtr;
+  loaded.length_unit = std::string(LengthUnitName(header_.length_unit));
+  loaded.angle_unit = header_.degrees ? "degrees" : "radians";
+  loaded.motion = BuildMotion(skeleton, num_frames);
   loaded.warnings = std::move(warnings_);
   return loaded;
 }
@@ -523,27 +583,28 @@ Result<LoadedMotion> ReadHtr(const std::filesystem::path& path,
   return ParseHtr(text, path.string(), options);
 }
 
-Result<std::string> FormatHtr(const Motion& motion, const HtrWriteOptions& options) {
-  const Skeleton& skeleton = motion.skeleton();
+namespace {
+
+Status CheckHtrWritable(const Motion& motion, const HtrWriteOptions& options) {
   if (!(motion.frame_rate_hz() > 0.0) || !std::isfinite(motion.frame_rate_hz())) {
     return InvalidArgumentError("cannot write HTR: frame rate must be positive");
   }
   if (options.decimals < 0 || options.decimals > 15) {
     return InvalidArgumentError("HTR decimals must be in 0..15");
   }
-  for (const Segment& s : skeleton.segments()) {
+  for (const Segment& s : motion.skeleton().segments()) {
     if (!WritableName(s.name)) {
       return InvalidArgumentError("cannot write HTR: segment name " + Quote(s.name) +
                                   " is empty, reserved or contains whitespace, '#', '[' or ']'");
     }
   }
-  const double units_per_m = 1.0 / MetresPerUnit(options.length_unit);
-  const double units_per_rad = options.degrees ? 180.0 / kPi : 1.0;
-  const auto axes = EulerAxes(options.euler_order);
-  const int decimals = options.decimals;
+  return Status::Ok();
+}
 
-  // Per segment: does its translation ever leave the base translation? Such
-  // segments get an identity base rotation so that both HTR readings agree.
+// Per segment: does its translation ever leave the base translation? Such
+// segments get an identity base rotation so that both HTR readings agree.
+std::vector<bool> TranslatingSegments(const Motion& motion) {
+  const Skeleton& skeleton = motion.skeleton();
   std::vector<bool> translating(skeleton.size(), false);
   for (int s = 0; s < skeleton.size(); ++s) {
     const Eigen::Vector3d& base_t =
@@ -555,78 +616,127 @@ Result<std::string> FormatHtr(const Motion& motion, const HtrWriteOptions& optio
       translating[s] = (t - base_t).norm() > 1e-12;
     }
   }
-  auto base_rotation = [&](int s) {
-    return translating[s] ? Eigen::Quaterniond::Identity()
-                          : skeleton.segments()[s].parent_from_segment_base.rotation();
-  };
-  auto append_pose = [&](std::string* out, const Eigen::Vector3d& t_m,
-                         const Eigen::Quaterniond& q) {
-    const Eigen::Vector3d angles = EulerFromRotation(options.euler_order, q);
+  return translating;
+}
+
+// Writes the six pose columns (Tx Ty Tz Rx Ry Rz) of a row in the file's units.
+class HtrPoseWriter {
+ public:
+  explicit HtrPoseWriter(const HtrWriteOptions& options)
+      : options_(options),
+        units_per_m_(1.0 / MetresPerUnit(options.length_unit)),
+        units_per_rad_(options.degrees ? 180.0 / kPi : 1.0),
+        axes_(EulerAxes(options.euler_order)) {}
+
+  void AppendPose(std::string* out, const Eigen::Vector3d& t_m, const Eigen::Quaterniond& q) const {
+    const Eigen::Vector3d angles = EulerFromRotation(options_.euler_order, q);
     double by_axis[3];
-    for (int k = 0; k < 3; ++k) by_axis[axes[k]] = angles[k];
+    for (int k = 0; k < 3; ++k) by_axis[axes_[k]] = angles[k];
     for (int k = 0; k < 3; ++k) {
       *out += '\t';
-      AppendNumber(out, t_m[k] * units_per_m, decimals);
+      AppendNumber(out, t_m[k] * units_per_m_, options_.decimals);
     }
     for (double a : by_axis) {
       *out += '\t';
-      AppendNumber(out, a * units_per_rad, decimals);
+      AppendNumber(out, a * units_per_rad_, options_.decimals);
     }
-  };
+  }
 
-  std::string out;
-  out += "# Written by mocap (motion-capture station)\n";
-  out += "# Reading: parent_from_segment = T(base_t + frame_t) * R(base) * R(frame)\n";
-  out += "[Header]\n";
-  out += "FileType htr\nDataType HTRS\nFileVersion 1\n";
-  out += "NumSegments " + std::to_string(skeleton.size()) + "\n";
-  out += "NumFrames " + std::to_string(motion.num_frames()) + "\n";
+  void AppendLength(std::string* out, double length_m) const {
+    AppendNumber(out, length_m * units_per_m_, options_.decimals);
+  }
+
+ private:
+  const HtrWriteOptions& options_;
+  double units_per_m_;
+  double units_per_rad_;
+  std::array<int, 3> axes_;
+};
+
+Eigen::Quaterniond HtrBaseRotation(const Skeleton& skeleton, const std::vector<bool>& translating,
+                                   int s) {
+  return translating[s] ? Eigen::Quaterniond::Identity()
+                        : skeleton.segments()[s].parent_from_segment_base.rotation();
+}
+
+void AppendHtrHeader(std::string* out, const Motion& motion, const HtrWriteOptions& options) {
+  const Skeleton& skeleton = motion.skeleton();
+  *out += "# Written by mocap (motion-capture station)\n";
+  *out += "# Reading: parent_from_segment = T(base_t + frame_t) * R(base) * R(frame)\n";
+  *out += "[Header]\n";
+  *out += "FileType htr\nDataType HTRS\nFileVersion 1\n";
+  *out += "NumSegments " + std::to_string(skeleton.size()) + "\n";
+  *out += "NumFrames " + std::to_string(motion.num_frames()) + "\n";
   char rate[64];
   std::snprintf(rate, sizeof(rate), "%.10g", motion.frame_rate_hz());
-  out += std::string("DataFrameRate ") + rate + "\n";
-  out += "EulerRotationOrder " + std::string(EulerOrderName(options.euler_order)) + "\n";
-  out += "CalibrationUnits " + std::string(LengthUnitName(options.length_unit)) + "\n";
-  out += std::string("RotationUnits ") + (options.degrees ? "Degrees" : "Radians") + "\n";
-  out += "GlobalAxisofGravity " + std::string(AxisName(motion.up_axis())) + "\n";
-  out += "BoneLengthAxis " + std::string(AxisName(skeleton.bone_axis())) + "\n";
-  out += "ScaleFactor 1.0\n";
-  out += "[SegmentNames&Hierarchy]\n";
+  *out += std::string("DataFrameRate ") + rate + "\n";
+  *out += "EulerRotationOrder " + std::string(EulerOrderName(options.euler_order)) + "\n";
+  *out += "CalibrationUnits " + std::string(LengthUnitName(options.length_unit)) + "\n";
+  *out += std::string("RotationUnits ") + (options.degrees ? "Degrees" : "Radians") + "\n";
+  *out += "GlobalAxisofGravity " + std::string(AxisName(motion.up_axis())) + "\n";
+  *out += "BoneLengthAxis " + std::string(AxisName(skeleton.bone_axis())) + "\n";
+  *out += "ScaleFactor 1.0\n";
+}
+
+// [SegmentNames&Hierarchy] and [BasePosition].
+void AppendHtrSkeleton(std::string* out, const Skeleton& skeleton,
+                       const std::vector<bool>& translating, const HtrPoseWriter& writer) {
+  *out += "[SegmentNames&Hierarchy]\n";
   for (const Segment& s : skeleton.segments()) {
-    out += s.name + "\t" +
-           (s.parent.valid() ? skeleton.segment(s.parent).name : std::string("GLOBAL")) + "\n";
+    *out += s.name + "\t" +
+            (s.parent.valid() ? skeleton.segment(s.parent).name : std::string("GLOBAL")) + "\n";
   }
-  out += "[BasePosition]\n";
+  *out += "[BasePosition]\n";
   for (int s = 0; s < skeleton.size(); ++s) {
     const Segment& seg = skeleton.segments()[s];
-    out += seg.name;
-    append_pose(&out, seg.parent_from_segment_base.translation_m(), base_rotation(s));
-    out += '\t';
-    AppendNumber(&out, seg.bone_length_m * units_per_m, decimals);
-    out += '\n';
+    *out += seg.name;
+    writer.AppendPose(out, seg.parent_from_segment_base.translation_m(),
+                      HtrBaseRotation(skeleton, translating, s));
+    *out += '\t';
+    writer.AppendLength(out, seg.bone_length_m);
+    *out += '\n';
   }
+}
+
+// One frame block per segment, relative to its base pose.
+void AppendHtrFrameBlocks(std::string* out, const Motion& motion,
+                          const std::vector<bool>& translating, const HtrPoseWriter& writer) {
+  const Skeleton& skeleton = motion.skeleton();
   for (int s = 0; s < skeleton.size(); ++s) {
     const Segment& seg = skeleton.segments()[s];
-    const Eigen::Quaterniond base_inverse = base_rotation(s).conjugate();
+    const Eigen::Quaterniond base_inverse = HtrBaseRotation(skeleton, translating, s).conjugate();
     const Eigen::Vector3d& base_t = seg.parent_from_segment_base.translation_m();
-    out += "[" + seg.name + "]\n";
+    *out += "[" + seg.name + "]\n";
     for (int f = 0; f < motion.num_frames(); ++f) {
-      out += std::to_string(f + 1);
+      *out += std::to_string(f + 1);
       if (!motion.present(FrameIndex(f), SegmentIndex(s))) {
         for (int k = 0; k < 6; ++k) {
-          out += '\t';
-          AppendNumber(&out, kMissingValue, 0);
+          *out += '\t';
+          AppendNumber(out, kMissingValue, 0);
         }
-        out += "\t1\n";
+        *out += "\t1\n";
         continue;
       }
       const RigidTransform& local = motion.parent_from_segment(FrameIndex(f), SegmentIndex(s));
       const Eigen::Vector3d frame_t =
           translating[s] ? Eigen::Vector3d(local.translation_m() - base_t)
                          : Eigen::Vector3d::Zero();
-      append_pose(&out, frame_t, base_inverse * local.rotation());
-      out += "\t1\n";
+      writer.AppendPose(out, frame_t, base_inverse * local.rotation());
+      *out += "\t1\n";
     }
   }
+}
+
+}  // namespace
+
+Result<std::string> FormatHtr(const Motion& motion, const HtrWriteOptions& options) {
+  MOCAP_RETURN_IF_ERROR(CheckHtrWritable(motion, options));
+  const std::vector<bool> translating = TranslatingSegments(motion);
+  const HtrPoseWriter writer(options);
+  std::string out;
+  AppendHtrHeader(&out, motion, options);
+  AppendHtrSkeleton(&out, motion.skeleton(), translating, writer);
+  AppendHtrFrameBlocks(&out, motion, translating, writer);
   out += "[EndOfFile]\n";
   return out;
 }

@@ -216,9 +216,11 @@ Result<Clustering> ClusterItems(PairwiseDistance& distance, const ClusteringOpti
   return Normalized(clusters.cluster_of, static_cast<int>(clusters.members.size()));
 }
 
-Result<Clustering> MergeClustersHierarchical(PairwiseDistance& distance, const Clustering& clusters,
-                                             Linkage linkage, double merge_threshold,
-                                             std::vector<MergeStep>* steps) {
+namespace {
+
+// Items per input cluster, or the error naming what is wrong with the input.
+Result<std::vector<int>> ValidatedClusterSizes(int n, const Clustering& clusters, Linkage linkage,
+                                               double merge_threshold) {
   if (!(merge_threshold >= 0.0)) {
     return InvalidArgumentError("merge threshold must be >= 0, got " +
                                 std::to_string(merge_threshold));
@@ -227,7 +229,6 @@ Result<Clustering> MergeClustersHierarchical(PairwiseDistance& distance, const C
       linkage != Linkage::kSingle) {
     return InvalidArgumentError("unknown linkage " + std::to_string(static_cast<int>(linkage)));
   }
-  const int n = distance.size();
   if (static_cast<int>(clusters.cluster_of.size()) != n) {
     return InvalidArgumentError("clustering has " + std::to_string(clusters.cluster_of.size()) +
                                 " items, distance has " + std::to_string(n));
@@ -246,17 +247,29 @@ Result<Clustering> MergeClustersHierarchical(PairwiseDistance& distance, const C
   for (int c = 0; c < k; ++c) {
     if (size[c] == 0) return InvalidArgumentError("cluster " + std::to_string(c) + " is empty");
   }
-  if (steps != nullptr) steps->clear();
+  return size;
+}
 
-  // Linkage matrix between input clusters, from all cross-cluster pairs.
-  // Every pair is needed (average linkage uses them all), so Distance() it is.
-  std::vector<double> link(static_cast<std::size_t>(k) * k, 0.0);
-  auto at = [&](int a, int b) -> double& { return link[static_cast<std::size_t>(a) * k + b]; };
+// Symmetric k x k linkage distances between cluster slots.
+struct LinkageMatrix {
+  int k = 0;
+  std::vector<double> values;  // row-major
+
+  double& At(int a, int b) { return values[static_cast<std::size_t>(a) * k + b]; }
+};
+
+// Linkage matrix between input clusters, from all cross-cluster pairs.
+// Every pair is needed (average linkage uses them all), so Distance() it is.
+LinkageMatrix InitialLinkage(PairwiseDistance& distance, const Clustering& clusters,
+                             Linkage linkage, const std::vector<int>& size) {
+  const int n = distance.size();
+  const int k = clusters.num_clusters;
+  LinkageMatrix link{k, std::vector<double>(static_cast<std::size_t>(k) * k, 0.0)};
   for (int a = 0; a < k; ++a) {
     for (int b = 0; b < k; ++b) {
       if (a == b) continue;
-      if (linkage == Linkage::kSingle) at(a, b) = kInf;
-      if (linkage == Linkage::kComplete) at(a, b) = -kInf;
+      if (linkage == Linkage::kSingle) link.At(a, b) = kInf;
+      if (linkage == Linkage::kComplete) link.At(a, b) = -kInf;
     }
   }
   for (int i = 0; i < n; ++i) {
@@ -266,7 +279,7 @@ Result<Clustering> MergeClustersHierarchical(PairwiseDistance& distance, const C
       if (a == b) continue;
       if (a > b) std::swap(a, b);
       const double d = distance.Distance(i, j);
-      double& l = at(a, b);
+      double& l = link.At(a, b);
       switch (linkage) {
         case Linkage::kAverage:
           l += d;
@@ -282,10 +295,77 @@ Result<Clustering> MergeClustersHierarchical(PairwiseDistance& distance, const C
   }
   for (int a = 0; a < k; ++a) {
     for (int b = a + 1; b < k; ++b) {
-      if (linkage == Linkage::kAverage) at(a, b) /= static_cast<double>(size[a]) * size[b];
-      at(b, a) = at(a, b);
+      if (linkage == Linkage::kAverage) link.At(a, b) /= static_cast<double>(size[a]) * size[b];
+      link.At(b, a) = link.At(a, b);
     }
   }
+  return link;
+}
+
+// The closest pair of active slots a < b; a < 0 when fewer than two are active.
+struct ClosestPair {
+  int a = -1;
+  int b = -1;
+  double linkage = kInf;
+};
+
+// O(K^2) per merge: fine for the few hundred clusters the paper's method
+// leaves. Strict '<' keeps the lowest (a, b) on ties.
+ClosestPair FindClosestPair(LinkageMatrix& link, const std::vector<char>& active) {
+  ClosestPair best;
+  for (int a = 0; a < link.k; ++a) {
+    if (!active[a]) continue;
+    for (int b = a + 1; b < link.k; ++b) {
+      if (active[b] && (best.a < 0 || link.At(a, b) < best.linkage)) {
+        best.linkage = link.At(a, b);
+        best.a = a;
+        best.b = b;
+      }
+    }
+  }
+  return best;
+}
+
+// Lance-Williams: the merged cluster's linkage to c from the two old ones,
+// exact for these three linkages, so no distance is asked again. The merged
+// cluster keeps slot `pair.a`.
+void UpdateLinkageForMerge(LinkageMatrix& link, Linkage linkage, const std::vector<char>& active,
+                           const std::vector<int>& size, const ClosestPair& pair) {
+  const double na = size[pair.a];
+  const double nb = size[pair.b];
+  for (int c = 0; c < link.k; ++c) {
+    if (!active[c] || c == pair.a || c == pair.b) continue;
+    const double la = link.At(pair.a, c);
+    const double lb = link.At(pair.b, c);
+    double merged = 0.0;
+    switch (linkage) {
+      case Linkage::kAverage:
+        // Equal linkages (both +inf included) must not produce inf - inf.
+        merged = la == lb ? la : (na * la + nb * lb) / (na + nb);
+        break;
+      case Linkage::kComplete:
+        merged = std::max(la, lb);
+        break;
+      case Linkage::kSingle:
+        merged = std::min(la, lb);
+        break;
+    }
+    link.At(pair.a, c) = merged;
+    link.At(c, pair.a) = merged;
+  }
+}
+
+}  // namespace
+
+Result<Clustering> MergeClustersHierarchical(PairwiseDistance& distance, const Clustering& clusters,
+                                             Linkage linkage, double merge_threshold,
+                                             std::vector<MergeStep>* steps) {
+  const int n = distance.size();
+  MOCAP_ASSIGN_OR_RETURN(std::vector<int> size,
+                         ValidatedClusterSizes(n, clusters, linkage, merge_threshold));
+  const int k = clusters.num_clusters;
+  if (steps != nullptr) steps->clear();
+  LinkageMatrix link = InitialLinkage(distance, clusters, linkage, size);
 
   // Slot a holds an active cluster while active[a]; merging b into a (a < b)
   // keeps slot a, so the lowest input id of a merged cluster names its slot.
@@ -295,56 +375,19 @@ Result<Clustering> MergeClustersHierarchical(PairwiseDistance& distance, const C
   std::vector<int> slot_of(k);  // input cluster -> slot holding it now
   for (int a = 0; a < k; ++a) slot_of[a] = a;
   for (int step = 0; step + 1 < k; ++step) {
-    int best_a = -1;
-    int best_b = -1;
-    double best = kInf;
-    // O(K^2) per merge: fine for the few hundred clusters the paper's method
-    // leaves. Strict '<' keeps the lowest (a, b) on ties.
-    for (int a = 0; a < k; ++a) {
-      if (!active[a]) continue;
-      for (int b = a + 1; b < k; ++b) {
-        if (active[b] && (best_a < 0 || at(a, b) < best)) {
-          best = at(a, b);
-          best_a = a;
-          best_b = b;
-        }
-      }
-    }
-    if (best_a < 0 || !(best <= merge_threshold)) break;
-    // Lance-Williams: the merged cluster's linkage to c from the two old ones,
-    // exact for these three linkages, so no distance is asked again.
-    const double na = size[best_a];
-    const double nb = size[best_b];
-    for (int c = 0; c < k; ++c) {
-      if (!active[c] || c == best_a || c == best_b) continue;
-      const double la = at(best_a, c);
-      const double lb = at(best_b, c);
-      double merged = 0.0;
-      switch (linkage) {
-        case Linkage::kAverage:
-          // Equal linkages (both +inf included) must not produce inf - inf.
-          merged = la == lb ? la : (na * la + nb * lb) / (na + nb);
-          break;
-        case Linkage::kComplete:
-          merged = std::max(la, lb);
-          break;
-        case Linkage::kSingle:
-          merged = std::min(la, lb);
-          break;
-      }
-      at(best_a, c) = merged;
-      at(c, best_a) = merged;
-    }
+    const ClosestPair best = FindClosestPair(link, active);
+    if (best.a < 0 || !(best.linkage <= merge_threshold)) break;
+    UpdateLinkageForMerge(link, linkage, active, size, best);
     if (steps != nullptr) {
-      steps->push_back({std::min(node_id[best_a], node_id[best_b]),
-                        std::max(node_id[best_a], node_id[best_b]), best,
-                        size[best_a] + size[best_b]});
+      steps->push_back({std::min(node_id[best.a], node_id[best.b]),
+                        std::max(node_id[best.a], node_id[best.b]), best.linkage,
+                        size[best.a] + size[best.b]});
     }
-    size[best_a] += size[best_b];
-    active[best_b] = 0;
-    node_id[best_a] = k + step;
+    size[best.a] += size[best.b];
+    active[best.b] = 0;
+    node_id[best.a] = k + step;
     for (int c = 0; c < k; ++c) {
-      if (slot_of[c] == best_b) slot_of[c] = best_a;
+      if (slot_of[c] == best.b) slot_of[c] = best.a;
     }
   }
 

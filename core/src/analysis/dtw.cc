@@ -340,6 +340,8 @@ struct DpResult {
 // exact or > limit.
 template <class Filler, int kDims, bool kWeighted, bool kPrune>
 DpResult DiagonalDp(const Prepared& p, Workspace& ws, const PruneBounds& bounds) {
+  // long-function: the DTW kernel's hot sweep (benchmarks/dtw_benchmark); its
+  // buffer rotation and pruning state stay in registers as one loop.
   const Index m = p.m;
   const Index n = p.n;
   const Index r = p.radius;

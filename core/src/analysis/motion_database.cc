@@ -329,6 +329,135 @@ Result<std::vector<MotionTrajectories>> LoadDatabaseMotions(const std::filesyste
   return ReadMotions(db);
 }
 
+namespace {
+
+// Motion id in the database -> index in ReadMotions' order.
+Result<std::map<long long, int>> ReadMotionIndex(Database& db) {
+  std::map<long long, int> index_of;
+  MOCAP_ASSIGN_OR_RETURN(Stmt m, db.Prepare("SELECT id FROM motions ORDER BY id"));
+  for (int i = 0; sqlite3_step(m.get()) == SQLITE_ROW; ++i) index_of[sqlite3_column_int64(m.get(), 0)] = i;
+  return index_of;
+}
+
+Result<std::map<std::string, std::string>> ReadMeta(Database& db) {
+  std::map<std::string, std::string> meta;
+  MOCAP_ASSIGN_OR_RETURN(Stmt s, db.Prepare("SELECT key, value FROM meta"));
+  while (sqlite3_step(s.get()) == SQLITE_ROW) meta[Text(s.get(), 0)] = Text(s.get(), 1);
+  return meta;
+}
+
+// The parts table, in position order; each part is also appended to
+// `options.parts`. Segments, primitives and transitions are filled later.
+Result<std::vector<PartModel>> ReadPartModels(Database& db, const std::string& path,
+                                              LibraryOptions& options) {
+  std::vector<PartModel> parts;
+  MOCAP_ASSIGN_OR_RETURN(Stmt s, db.Prepare("SELECT part, threshold, num_symbols FROM parts "
+                                            "ORDER BY position"));
+  while (sqlite3_step(s.get()) == SQLITE_ROW) {
+    const auto part = PartFromName(Text(s.get(), 0));
+    if (!part) return InvalidArgumentError(path + ": unknown part " + Text(s.get(), 0));
+    PartModel model;
+    model.part = *part;
+    model.threshold = sqlite3_column_double(s.get(), 1);
+    const long long symbols = sqlite3_column_int64(s.get(), 2);
+    if (!(model.threshold > 0.0 && std::isfinite(model.threshold)) || symbols < 0 ||
+        symbols > 100000000) {
+      return InvalidArgumentError(path + ": part " + Text(s.get(), 0) +
+                                  " has a bad threshold or symbol count");
+    }
+    model.num_symbols = static_cast<int>(symbols);
+    model.medoid_of_symbol.assign(model.num_symbols, -1);
+    options.parts.push_back(*part);
+    parts.push_back(std::move(model));
+  }
+  return parts;
+}
+
+// The model of the part named `name`, or nullptr.
+PartModel* FindPartModel(std::vector<PartModel>& parts, const std::string& name) {
+  const auto part = PartFromName(name);
+  for (PartModel& p : parts) {
+    if (part && p.part == *part) return &p;
+  }
+  return nullptr;
+}
+
+Status ReadSegments(Database& db, const std::string& path, const std::map<long long, int>& index_of,
+                    const std::vector<MotionTrajectories>& motions, std::vector<PartModel>& parts) {
+  MOCAP_ASSIGN_OR_RETURN(Stmt s, db.Prepare("SELECT part, motion_id, begin_frame, end_frame, "
+                                            "symbol FROM segments ORDER BY part, ordinal"));
+  while (sqlite3_step(s.get()) == SQLITE_ROW) {
+    PartModel* model = FindPartModel(parts, Text(s.get(), 0));
+    auto motion = index_of.find(sqlite3_column_int64(s.get(), 1));
+    const int begin = sqlite3_column_int(s.get(), 2);
+    const int end = sqlite3_column_int(s.get(), 3);
+    const int symbol = sqlite3_column_int(s.get(), 4);
+    if (model == nullptr || motion == index_of.end() || begin < 0 || end <= begin ||
+        end > motions[motion->second].num_frames || symbol < 0 || symbol >= model->num_symbols) {
+      return InvalidArgumentError(path + ": inconsistent segments table");
+    }
+    model->segments.push_back({motion->second, {begin, end}, symbol});
+  }
+  return Status::Ok();
+}
+
+// Reads the primitives table and checks that every symbol has its medoid.
+Status ReadPrimitives(Database& db, const std::string& path, std::vector<PartModel>& parts) {
+  MOCAP_ASSIGN_OR_RETURN(Stmt s, db.Prepare("SELECT part, symbol, medoid_ordinal FROM primitives"));
+  while (sqlite3_step(s.get()) == SQLITE_ROW) {
+    PartModel* model = FindPartModel(parts, Text(s.get(), 0));
+    const int symbol = sqlite3_column_int(s.get(), 1);
+    const int medoid = sqlite3_column_int(s.get(), 2);
+    if (model == nullptr || symbol < 0 || symbol >= model->num_symbols || medoid < 0 ||
+        medoid >= static_cast<int>(model->segments.size())) {
+      return InvalidArgumentError(path + ": inconsistent primitives table");
+    }
+    model->medoid_of_symbol[symbol] = medoid;
+  }
+  for (const PartModel& p : parts) {
+    if (p.num_symbols > static_cast<int>(p.segments.size()) ||
+        std::count(p.medoid_of_symbol.begin(), p.medoid_of_symbol.end(), -1) != 0) {
+      return InvalidArgumentError(path + ": part " + std::string(BodyPartName(p.part)) +
+                                  " has symbols without a primitive");
+    }
+  }
+  return Status::Ok();
+}
+
+Status ReadTransitions(Database& db, const std::string& path, std::vector<PartModel>& parts) {
+  MOCAP_ASSIGN_OR_RETURN(Stmt s, db.Prepare("SELECT part, from_symbol, to_symbol, count "
+                                            "FROM transitions"));
+  while (sqlite3_step(s.get()) == SQLITE_ROW) {
+    PartModel* model = FindPartModel(parts, Text(s.get(), 0));
+    const long long from = sqlite3_column_int64(s.get(), 1);
+    const long long to = sqlite3_column_int64(s.get(), 2);
+    const long long count = sqlite3_column_int64(s.get(), 3);
+    if (model == nullptr || from < 0 || from >= model->num_symbols || to < 0 ||
+        to >= model->num_symbols || count < 1 || count > std::numeric_limits<int>::max()) {
+      return InvalidArgumentError(path + ": inconsistent transitions table");
+    }
+    model->transitions[{static_cast<int>(from), static_cast<int>(to)}] = static_cast<int>(count);
+  }
+  return Status::Ok();
+}
+
+// Every motion must carry the trajectory of every modelled part.
+Status CheckMotionsHaveParts(const std::string& path, const std::vector<PartModel>& parts,
+                             const std::vector<MotionTrajectories>& motions) {
+  for (const PartModel& p : parts) {
+    for (std::size_t m = 0; m < motions.size(); ++m) {
+      if (motions[m].parts[static_cast<int>(p.part)].rows() != motions[m].num_frames) {
+        return InvalidArgumentError(path + ": motion '" + motions[m].name +
+                                    "' lacks the " + std::string(BodyPartName(p.part)) +
+                                    " trajectory");
+      }
+    }
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
 Result<MotionLibrary> LoadMotionLibrary(const std::filesystem::path& path) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) {
@@ -338,224 +467,168 @@ Result<MotionLibrary> LoadMotionLibrary(const std::filesystem::path& path) {
   MOCAP_RETURN_IF_ERROR(db.CheckVersion(false));
   MOCAP_ASSIGN_OR_RETURN(std::vector<MotionTrajectories> motions, ReadMotions(db));
   if (motions.empty()) return FailedPreconditionError(path.string() + ": database holds no motions");
-  std::map<long long, int> index_of;
-  {
-    MOCAP_ASSIGN_OR_RETURN(Stmt m, db.Prepare("SELECT id FROM motions ORDER BY id"));
-    for (int i = 0; sqlite3_step(m.get()) == SQLITE_ROW; ++i) index_of[sqlite3_column_int64(m.get(), 0)] = i;
-  }
-  std::map<std::string, std::string> meta;
-  {
-    MOCAP_ASSIGN_OR_RETURN(Stmt s, db.Prepare("SELECT key, value FROM meta"));
-    while (sqlite3_step(s.get()) == SQLITE_ROW) meta[Text(s.get(), 0)] = Text(s.get(), 1);
-  }
+  MOCAP_ASSIGN_OR_RETURN(const auto index_of, ReadMotionIndex(db));
+  MOCAP_ASSIGN_OR_RETURN(const auto meta, ReadMeta(db));
   MOCAP_ASSIGN_OR_RETURN(LibraryOptions options, OptionsFromMeta(meta, path.string()));
   options.parts.clear();
-  std::vector<PartModel> parts;
-  {
-    MOCAP_ASSIGN_OR_RETURN(Stmt s, db.Prepare("SELECT part, threshold, num_symbols FROM parts "
-                                              "ORDER BY position"));
-    while (sqlite3_step(s.get()) == SQLITE_ROW) {
-      const auto part = PartFromName(Text(s.get(), 0));
-      if (!part) return InvalidArgumentError(path.string() + ": unknown part " + Text(s.get(), 0));
-      PartModel model;
-      model.part = *part;
-      model.threshold = sqlite3_column_double(s.get(), 1);
-      const long long symbols = sqlite3_column_int64(s.get(), 2);
-      if (!(model.threshold > 0.0 && std::isfinite(model.threshold)) || symbols < 0 ||
-          symbols > 100000000) {
-        return InvalidArgumentError(path.string() + ": part " + Text(s.get(), 0) +
-                                    " has a bad threshold or symbol count");
-      }
-      model.num_symbols = static_cast<int>(symbols);
-      model.medoid_of_symbol.assign(model.num_symbols, -1);
-      options.parts.push_back(*part);
-      parts.push_back(std::move(model));
-    }
-  }
+  MOCAP_ASSIGN_OR_RETURN(std::vector<PartModel> parts, ReadPartModels(db, path.string(), options));
   if (parts.empty()) return FailedPreconditionError(path.string() + ": no primitives built yet");
-  auto model_of = [&](const std::string& name) -> PartModel* {
-    const auto part = PartFromName(name);
-    for (PartModel& p : parts) {
-      if (part && p.part == *part) return &p;
-    }
-    return nullptr;
-  };
-  {
-    MOCAP_ASSIGN_OR_RETURN(Stmt s, db.Prepare("SELECT part, motion_id, begin_frame, end_frame, "
-                                              "symbol FROM segments ORDER BY part, ordinal"));
-    while (sqlite3_step(s.get()) == SQLITE_ROW) {
-      PartModel* model = model_of(Text(s.get(), 0));
-      auto motion = index_of.find(sqlite3_column_int64(s.get(), 1));
-      const int begin = sqlite3_column_int(s.get(), 2);
-      const int end = sqlite3_column_int(s.get(), 3);
-      const int symbol = sqlite3_column_int(s.get(), 4);
-      if (model == nullptr || motion == index_of.end() || begin < 0 || end <= begin ||
-          end > motions[motion->second].num_frames || symbol < 0 || symbol >= model->num_symbols) {
-        return InvalidArgumentError(path.string() + ": inconsistent segments table");
-      }
-      model->segments.push_back({motion->second, {begin, end}, symbol});
-    }
-  }
-  {
-    MOCAP_ASSIGN_OR_RETURN(Stmt s, db.Prepare("SELECT part, symbol, medoid_ordinal FROM primitives"));
-    while (sqlite3_step(s.get()) == SQLITE_ROW) {
-      PartModel* model = model_of(Text(s.get(), 0));
-      const int symbol = sqlite3_column_int(s.get(), 1);
-      const int medoid = sqlite3_column_int(s.get(), 2);
-      if (model == nullptr || symbol < 0 || symbol >= model->num_symbols || medoid < 0 ||
-          medoid >= static_cast<int>(model->segments.size())) {
-        return InvalidArgumentError(path.string() + ": inconsistent primitives table");
-      }
-      model->medoid_of_symbol[symbol] = medoid;
-    }
-  }
-  for (const PartModel& p : parts) {
-    if (p.num_symbols > static_cast<int>(p.segments.size()) ||
-        std::count(p.medoid_of_symbol.begin(), p.medoid_of_symbol.end(), -1) != 0) {
-      return InvalidArgumentError(path.string() + ": part " + std::string(BodyPartName(p.part)) +
-                                  " has symbols without a primitive");
-    }
-  }
-  {
-    MOCAP_ASSIGN_OR_RETURN(Stmt s, db.Prepare("SELECT part, from_symbol, to_symbol, count "
-                                              "FROM transitions"));
-    while (sqlite3_step(s.get()) == SQLITE_ROW) {
-      PartModel* model = model_of(Text(s.get(), 0));
-      const long long from = sqlite3_column_int64(s.get(), 1);
-      const long long to = sqlite3_column_int64(s.get(), 2);
-      const long long count = sqlite3_column_int64(s.get(), 3);
-      if (model == nullptr || from < 0 || from >= model->num_symbols || to < 0 ||
-          to >= model->num_symbols || count < 1 || count > std::numeric_limits<int>::max()) {
-        return InvalidArgumentError(path.string() + ": inconsistent transitions table");
-      }
-      model->transitions[{static_cast<int>(from), static_cast<int>(to)}] = static_cast<int>(count);
-    }
-  }
-  for (const PartModel& p : parts) {
-    for (std::size_t m = 0; m < motions.size(); ++m) {
-      if (motions[m].parts[static_cast<int>(p.part)].rows() != motions[m].num_frames) {
-        return InvalidArgumentError(path.string() + ": motion '" + motions[m].name +
-                                    "' lacks the " + std::string(BodyPartName(p.part)) +
-                                    " trajectory");
-      }
-    }
-  }
+  MOCAP_RETURN_IF_ERROR(ReadSegments(db, path.string(), index_of, motions, parts));
+  MOCAP_RETURN_IF_ERROR(ReadPrimitives(db, path.string(), parts));
+  MOCAP_RETURN_IF_ERROR(ReadTransitions(db, path.string(), parts));
+  MOCAP_RETURN_IF_ERROR(CheckMotionsHaveParts(path.string(), parts, motions));
   return MotionLibrary::FromParts(std::move(motions), std::move(options), std::move(parts));
 }
+
+namespace {
+
+Status WriteMeta(Database& db, const MotionLibrary& library) {
+  MOCAP_ASSIGN_OR_RETURN(Stmt s, db.Prepare("INSERT INTO meta (key, value) VALUES (?, ?)"));
+  auto meta = OptionsToMeta(library.options());
+  meta["schema_version"] = std::to_string(kMotionDatabaseSchemaVersion);
+  for (const auto& [k, v] : meta) {
+    BindText(s.get(), 1, k);
+    BindText(s.get(), 2, v);
+    MOCAP_RETURN_IF_ERROR(db.Step(s.get()));
+  }
+  return Status::Ok();
+}
+
+// The motions, their trajectories and their labels; a motion's id is its index.
+Status WriteMotions(Database& db, const MotionLibrary& library) {
+  MOCAP_ASSIGN_OR_RETURN(Stmt motion, db.Prepare("INSERT INTO motions (id, name, source, "
+                                                 "frame_rate_hz, num_frames) VALUES (?,?,?,?,?)"));
+  MOCAP_ASSIGN_OR_RETURN(Stmt trajectory, db.Prepare("INSERT INTO trajectories (motion_id, part, "
+                                                     "positions_m) VALUES (?,?,?)"));
+  MOCAP_ASSIGN_OR_RETURN(Stmt label, db.Prepare("INSERT INTO labels (motion_id, begin_frame, "
+                                                "end_frame, name) VALUES (?,?,?,?)"));
+  for (std::size_t m = 0; m < library.motions().size(); ++m) {
+    const MotionTrajectories& t = library.motions()[m];
+    sqlite3_bind_int64(motion.get(), 1, static_cast<long long>(m));
+    BindText(motion.get(), 2, t.name);
+    BindText(motion.get(), 3, t.source);
+    sqlite3_bind_double(motion.get(), 4, t.frame_rate_hz);
+    sqlite3_bind_int(motion.get(), 5, t.num_frames);
+    MOCAP_RETURN_IF_ERROR(db.Step(motion.get()));
+    for (int p = 0; p < kNumBodyParts; ++p) {
+      const PointSequence& points = t.parts[p];
+      if (points.rows() == 0) continue;
+      sqlite3_bind_int64(trajectory.get(), 1, static_cast<long long>(m));
+      BindText(trajectory.get(), 2, std::string(BodyPartName(static_cast<BodyPart>(p))));
+      sqlite3_bind_blob(trajectory.get(), 3, points.data(),
+                        static_cast<int>(points.size() * sizeof(double)), SQLITE_TRANSIENT);
+      MOCAP_RETURN_IF_ERROR(db.Step(trajectory.get()));
+    }
+    for (const LabelInterval& l : t.labels) {
+      sqlite3_bind_int64(label.get(), 1, static_cast<long long>(m));
+      sqlite3_bind_int(label.get(), 2, l.frames.begin);
+      sqlite3_bind_int(label.get(), 3, l.frames.end);
+      BindText(label.get(), 4, l.name);
+      MOCAP_RETURN_IF_ERROR(db.Step(label.get()));
+    }
+  }
+  return Status::Ok();
+}
+
+// The insert statements of one part model's tables.
+struct PartStatements {
+  Stmt part;
+  Stmt segment;
+  Stmt primitive;
+  Stmt transition;
+  Stmt reference;
+};
+
+// One part model: its row, segments, primitives, transitions and the frames
+// of each symbol under each label (the reference motions).
+Status WritePartModel(Database& db, const MotionLibrary& library, std::size_t position,
+                      PartStatements& st) {
+  const PartModel& model = library.parts()[position];
+  const std::string name(BodyPartName(model.part));
+  BindText(st.part.get(), 1, name);
+  sqlite3_bind_int(st.part.get(), 2, static_cast<int>(position));
+  sqlite3_bind_double(st.part.get(), 3, model.threshold);
+  sqlite3_bind_int(st.part.get(), 4, model.num_symbols);
+  MOCAP_RETURN_IF_ERROR(db.Step(st.part.get()));
+  std::map<std::pair<std::string, int>, long long> reference_frames;
+  for (std::size_t k = 0; k < model.segments.size(); ++k) {
+    const LibrarySegment& s = model.segments[k];
+    BindText(st.segment.get(), 1, name);
+    sqlite3_bind_int(st.segment.get(), 2, static_cast<int>(k));
+    sqlite3_bind_int64(st.segment.get(), 3, s.motion);
+    sqlite3_bind_int(st.segment.get(), 4, s.frames.begin);
+    sqlite3_bind_int(st.segment.get(), 5, s.frames.end);
+    sqlite3_bind_int(st.segment.get(), 6, s.symbol);
+    MOCAP_RETURN_IF_ERROR(db.Step(st.segment.get()));
+    for (const LabelInterval& l : library.motions()[s.motion].labels) {
+      const int overlap = std::min(l.frames.end, s.frames.end) -
+                          std::max(l.frames.begin, s.frames.begin);
+      if (overlap > 0) reference_frames[{l.name, s.symbol}] += overlap;
+    }
+  }
+  for (int symbol = 0; symbol < model.num_symbols; ++symbol) {
+    BindText(st.primitive.get(), 1, name);
+    sqlite3_bind_int(st.primitive.get(), 2, symbol);
+    sqlite3_bind_int(st.primitive.get(), 3, model.medoid_of_symbol[symbol]);
+    MOCAP_RETURN_IF_ERROR(db.Step(st.primitive.get()));
+  }
+  for (const auto& [arc, count] : model.transitions) {
+    BindText(st.transition.get(), 1, name);
+    sqlite3_bind_int(st.transition.get(), 2, arc.first);
+    sqlite3_bind_int(st.transition.get(), 3, arc.second);
+    sqlite3_bind_int(st.transition.get(), 4, count);
+    MOCAP_RETURN_IF_ERROR(db.Step(st.transition.get()));
+  }
+  for (const auto& [key, frames] : reference_frames) {
+    BindText(st.reference.get(), 1, key.first);
+    BindText(st.reference.get(), 2, name);
+    sqlite3_bind_int(st.reference.get(), 3, key.second);
+    sqlite3_bind_int64(st.reference.get(), 4, frames);
+    MOCAP_RETURN_IF_ERROR(db.Step(st.reference.get()));
+  }
+  return Status::Ok();
+}
+
+Status WritePartModels(Database& db, const MotionLibrary& library) {
+  PartStatements st;
+  MOCAP_ASSIGN_OR_RETURN(st.part, db.Prepare("INSERT INTO parts (part, position, threshold, "
+                                             "num_symbols) VALUES (?,?,?,?)"));
+  MOCAP_ASSIGN_OR_RETURN(st.segment, db.Prepare("INSERT INTO segments (part, ordinal, "
+                                                "motion_id, begin_frame, end_frame, symbol) "
+                                                "VALUES (?,?,?,?,?,?)"));
+  MOCAP_ASSIGN_OR_RETURN(st.primitive, db.Prepare("INSERT INTO primitives (part, symbol, "
+                                                  "medoid_ordinal) VALUES (?,?,?)"));
+  MOCAP_ASSIGN_OR_RETURN(st.transition, db.Prepare("INSERT INTO transitions (part, "
+                                                   "from_symbol, to_symbol, count) "
+                                                   "VALUES (?,?,?,?)"));
+  MOCAP_ASSIGN_OR_RETURN(st.reference, db.Prepare("INSERT INTO reference_symbols (name, part, "
+                                                  "symbol, frames) VALUES (?,?,?,?)"));
+  for (std::size_t p = 0; p < library.parts().size(); ++p) {
+    MOCAP_RETURN_IF_ERROR(WritePartModel(db, library, p, st));
+  }
+  return Status::Ok();
+}
+
+// Replaces the whole content with `library` (inside the caller's transaction).
+Status WriteLibrary(Database& db, const MotionLibrary& library) {
+  MOCAP_RETURN_IF_ERROR(db.Exec(kSchema));
+  MOCAP_RETURN_IF_ERROR(db.Exec(
+      "DELETE FROM meta; DELETE FROM motions; DELETE FROM trajectories; DELETE FROM labels; "
+      "DELETE FROM parts; DELETE FROM segments; DELETE FROM primitives; "
+      "DELETE FROM transitions; DELETE FROM reference_symbols;"));
+  MOCAP_RETURN_IF_ERROR(WriteMeta(db, library));
+  MOCAP_RETURN_IF_ERROR(WriteMotions(db, library));
+  return WritePartModels(db, library);
+}
+
+}  // namespace
 
 Status SaveMotionLibrary(const std::filesystem::path& path, const MotionLibrary& library) {
   MOCAP_ASSIGN_OR_RETURN(Database db, Database::Open(path, /*create=*/true));
   MOCAP_RETURN_IF_ERROR(db.CheckVersion(/*allow_new=*/true));
   MOCAP_RETURN_IF_ERROR(db.Exec("BEGIN IMMEDIATE"));
-  // Everything below either commits whole or is rolled back.
-  auto write = [&]() -> Status {
-    MOCAP_RETURN_IF_ERROR(db.Exec(kSchema));
-    MOCAP_RETURN_IF_ERROR(db.Exec(
-        "DELETE FROM meta; DELETE FROM motions; DELETE FROM trajectories; DELETE FROM labels; "
-        "DELETE FROM parts; DELETE FROM segments; DELETE FROM primitives; "
-        "DELETE FROM transitions; DELETE FROM reference_symbols;"));
-    {
-      MOCAP_ASSIGN_OR_RETURN(Stmt s, db.Prepare("INSERT INTO meta (key, value) VALUES (?, ?)"));
-      auto meta = OptionsToMeta(library.options());
-      meta["schema_version"] = std::to_string(kMotionDatabaseSchemaVersion);
-      for (const auto& [k, v] : meta) {
-        BindText(s.get(), 1, k);
-        BindText(s.get(), 2, v);
-        MOCAP_RETURN_IF_ERROR(db.Step(s.get()));
-      }
-    }
-    MOCAP_ASSIGN_OR_RETURN(Stmt motion, db.Prepare("INSERT INTO motions (id, name, source, "
-                                                   "frame_rate_hz, num_frames) VALUES (?,?,?,?,?)"));
-    MOCAP_ASSIGN_OR_RETURN(Stmt trajectory, db.Prepare("INSERT INTO trajectories (motion_id, part, "
-                                                       "positions_m) VALUES (?,?,?)"));
-    MOCAP_ASSIGN_OR_RETURN(Stmt label, db.Prepare("INSERT INTO labels (motion_id, begin_frame, "
-                                                  "end_frame, name) VALUES (?,?,?,?)"));
-    for (std::size_t m = 0; m < library.motions().size(); ++m) {
-      const MotionTrajectories& t = library.motions()[m];
-      sqlite3_bind_int64(motion.get(), 1, static_cast<long long>(m));
-      BindText(motion.get(), 2, t.name);
-      BindText(motion.get(), 3, t.source);
-      sqlite3_bind_double(motion.get(), 4, t.frame_rate_hz);
-      sqlite3_bind_int(motion.get(), 5, t.num_frames);
-      MOCAP_RETURN_IF_ERROR(db.Step(motion.get()));
-      for (int p = 0; p < kNumBodyParts; ++p) {
-        const PointSequence& points = t.parts[p];
-        if (points.rows() == 0) continue;
-        sqlite3_bind_int64(trajectory.get(), 1, static_cast<long long>(m));
-        BindText(trajectory.get(), 2, std::string(BodyPartName(static_cast<BodyPart>(p))));
-        sqlite3_bind_blob(trajectory.get(), 3, points.data(),
-                          static_cast<int>(points.size() * sizeof(double)), SQLITE_TRANSIENT);
-        MOCAP_RETURN_IF_ERROR(db.Step(trajectory.get()));
-      }
-      for (const LabelInterval& l : t.labels) {
-        sqlite3_bind_int64(label.get(), 1, static_cast<long long>(m));
-        sqlite3_bind_int(label.get(), 2, l.frames.begin);
-        sqlite3_bind_int(label.get(), 3, l.frames.end);
-        BindText(label.get(), 4, l.name);
-        MOCAP_RETURN_IF_ERROR(db.Step(label.get()));
-      }
-    }
-    MOCAP_ASSIGN_OR_RETURN(Stmt part, db.Prepare("INSERT INTO parts (part, position, threshold, "
-                                                 "num_symbols) VALUES (?,?,?,?)"));
-    MOCAP_ASSIGN_OR_RETURN(Stmt segment, db.Prepare("INSERT INTO segments (part, ordinal, "
-                                                    "motion_id, begin_frame, end_frame, symbol) "
-                                                    "VALUES (?,?,?,?,?,?)"));
-    MOCAP_ASSIGN_OR_RETURN(Stmt primitive, db.Prepare("INSERT INTO primitives (part, symbol, "
-                                                      "medoid_ordinal) VALUES (?,?,?)"));
-    MOCAP_ASSIGN_OR_RETURN(Stmt transition, db.Prepare("INSERT INTO transitions (part, "
-                                                       "from_symbol, to_symbol, count) "
-                                                       "VALUES (?,?,?,?)"));
-    MOCAP_ASSIGN_OR_RETURN(Stmt reference, db.Prepare("INSERT INTO reference_symbols (name, part, "
-                                                      "symbol, frames) VALUES (?,?,?,?)"));
-    for (std::size_t p = 0; p < library.parts().size(); ++p) {
-      const PartModel& model = library.parts()[p];
-      const std::string name(BodyPartName(model.part));
-      BindText(part.get(), 1, name);
-      sqlite3_bind_int(part.get(), 2, static_cast<int>(p));
-      sqlite3_bind_double(part.get(), 3, model.threshold);
-      sqlite3_bind_int(part.get(), 4, model.num_symbols);
-      MOCAP_RETURN_IF_ERROR(db.Step(part.get()));
-      // Reference motions: frames of each symbol under each label.
-      std::map<std::pair<std::string, int>, long long> reference_frames;
-      for (std::size_t k = 0; k < model.segments.size(); ++k) {
-        const LibrarySegment& s = model.segments[k];
-        BindText(segment.get(), 1, name);
-        sqlite3_bind_int(segment.get(), 2, static_cast<int>(k));
-        sqlite3_bind_int64(segment.get(), 3, s.motion);
-        sqlite3_bind_int(segment.get(), 4, s.frames.begin);
-        sqlite3_bind_int(segment.get(), 5, s.frames.end);
-        sqlite3_bind_int(segment.get(), 6, s.symbol);
-        MOCAP_RETURN_IF_ERROR(db.Step(segment.get()));
-        for (const LabelInterval& l : library.motions()[s.motion].labels) {
-          const int overlap = std::min(l.frames.end, s.frames.end) -
-                              std::max(l.frames.begin, s.frames.begin);
-          if (overlap > 0) reference_frames[{l.name, s.symbol}] += overlap;
-        }
-      }
-      for (int symbol = 0; symbol < model.num_symbols; ++symbol) {
-        BindText(primitive.get(), 1, name);
-        sqlite3_bind_int(primitive.get(), 2, symbol);
-        sqlite3_bind_int(primitive.get(), 3, model.medoid_of_symbol[symbol]);
-        MOCAP_RETURN_IF_ERROR(db.Step(primitive.get()));
-      }
-      for (const auto& [arc, count] : model.transitions) {
-        BindText(transition.get(), 1, name);
-        sqlite3_bind_int(transition.get(), 2, arc.first);
-        sqlite3_bind_int(transition.get(), 3, arc.second);
-        sqlite3_bind_int(transition.get(), 4, count);
-        MOCAP_RETURN_IF_ERROR(db.Step(transition.get()));
-      }
-      for (const auto& [key, frames] : reference_frames) {
-        BindText(reference.get(), 1, key.first);
-        BindText(reference.get(), 2, name);
-        sqlite3_bind_int(reference.get(), 3, key.second);
-        sqlite3_bind_int64(reference.get(), 4, frames);
-        MOCAP_RETURN_IF_ERROR(db.Step(reference.get()));
-      }
-    }
-    return Status::Ok();
-  };
-  const Status written = write();
+  // Everything WriteLibrary does either commits whole or is rolled back.
+  const Status written = WriteLibrary(db, library);
   if (!written.ok()) {
     (void)db.Exec("ROLLBACK");
     return written;

@@ -108,19 +108,17 @@ std::vector<std::string> ReferenceNames(const MotionLibrary& library) {
   return library.reference_names();
 }
 
-Result<Recognition> Recognize(const MotionLibrary& library, SymbolTable table, int num_frames,
-                              double frame_rate_hz, const RecognitionOptions& options) {
-  if (num_frames < 1) return InvalidArgumentError("motion has no frames");
-  if (!(frame_rate_hz > 0.0)) return InvalidArgumentError("frame rate must be positive");
-  if (!(options.window_s > 0.0) || !(options.min_interval_s >= 0.0)) {
-    return InvalidArgumentError("window must be positive and minimum interval >= 0");
-  }
-  const std::vector<std::string> references = ReferenceNames(library);
-  if (references.empty()) {
-    return FailedPreconditionError("the library has no labelled motions to recognise against");
-  }
-  // Parts used, and for each its model and the input's sequence.
-  std::vector<std::pair<const PartModel*, SymbolSequence*>> used;
+namespace {
+
+// A body part used for recognition: the library's model and the input's sequence.
+using UsedPart = std::pair<const PartModel*, SymbolSequence*>;
+// Training frames of each symbol under each reference label: [part][label][symbol].
+using SymbolCounts = std::vector<std::vector<std::vector<double>>>;
+
+// The parts of `table` that `options` selects, each with its library model.
+Result<std::vector<UsedPart>> SelectParts(const MotionLibrary& library, SymbolTable& table,
+                                          const RecognitionOptions& options) {
+  std::vector<UsedPart> used;
   for (SymbolSequence& sequence : table.parts) {
     const bool wanted = options.parts.empty() ||
                         std::find(options.parts.begin(), options.parts.end(), sequence.part) !=
@@ -140,13 +138,13 @@ Result<Recognition> Recognize(const MotionLibrary& library, SymbolTable table, i
     }
   }
   if (used.empty()) return InvalidArgumentError("no body parts to recognise with");
-  if (options.repair) {
-    for (auto& [model, sequence] : used) RepairWithTransitions(*model, sequence);
-  }
+  return used;
+}
 
+SymbolCounts TrainingSymbolCounts(const MotionLibrary& library, const std::vector<UsedPart>& used,
+                                  const std::vector<std::string>& references) {
   const int num_labels = static_cast<int>(references.size());
-  // Training statistics: frames of each symbol under each label, per part.
-  std::vector<std::vector<std::vector<double>>> counts(used.size());  // [part][label][symbol]
+  SymbolCounts counts(used.size());
   for (std::size_t p = 0; p < used.size(); ++p) {
     const PartModel& model = *used[p].first;
     counts[p].assign(num_labels, std::vector<double>(model.num_symbols, 0.0));
@@ -163,123 +161,192 @@ Result<Recognition> Recognize(const MotionLibrary& library, SymbolTable table, i
       }
     }
   }
+  return counts;
+}
 
+// kLiteral: per frame, a vote per part for each reference that has seen its symbol.
+void LabelByVotes(const std::vector<UsedPart>& used, const SymbolCounts& counts,
+                  const std::vector<std::vector<int>>& input_symbols,
+                  const std::vector<std::string>& references, std::vector<std::string>& per_frame) {
+  const int num_labels = static_cast<int>(references.size());
+  const int num_frames = static_cast<int>(per_frame.size());
+  for (int f = 0; f < num_frames; ++f) {
+    std::vector<int> votes(num_labels, 0);
+    for (std::size_t p = 0; p < used.size(); ++p) {
+      const int s = input_symbols[p][f];
+      if (s < 0 || s >= used[p].first->num_symbols) continue;
+      for (int l = 0; l < num_labels; ++l) votes[l] += counts[p][l][s] > 0 ? 1 : 0;
+    }
+    const int best = static_cast<int>(std::max_element(votes.begin(), votes.end()) - votes.begin());
+    const int top = votes[best];
+    if (top > 0 && std::count(votes.begin(), votes.end(), top) == 1) per_frame[f] = references[best];
+  }
+}
+
+// kNearestReference: mean over parts of distance / threshold, per frame and reference.
+Result<std::vector<std::vector<double>>> ReferenceCostPerFrame(const std::vector<UsedPart>& used,
+                                                              int num_frames, int num_labels,
+                                                              const RecognitionOptions& options) {
+  std::vector<std::vector<double>> cost(num_frames, std::vector<double>(num_labels, 0.0));
+  for (std::size_t p = 0; p < used.size(); ++p) {
+    const SymbolSequence& sequence = *used[p].second;
+    if (sequence.reference_distances.size() != sequence.segments.size()) {
+      return InvalidArgumentError("symbol table lacks reference distances (index it with "
+                                  "this library)");
+    }
+    const double threshold = used[p].first->threshold;
+    for (std::size_t k = 0; k < sequence.segments.size(); ++k) {
+      const auto& d = sequence.reference_distances[k];
+      // Neighbouring segments share their boundary frame; the later one
+      // owns it (as SymbolAt), so no frame counts twice.
+      const int first = k > 0 ? std::max(sequence.segments[k].begin, sequence.segments[k - 1].end)
+                              : sequence.segments[k].begin;
+      for (int f = first; f < std::min(num_frames, sequence.segments[k].end); ++f) {
+        for (int l = 0; l < num_labels; ++l) {
+          // A reference without segments of this part costs as much as an
+          // unknown.
+          cost[f][l] += std::min(std::isfinite(d[l]) ? d[l] / threshold : options.unknown_distance * 2,
+                                 options.unknown_distance * 2) / used.size();
+        }
+      }
+    }
+  }
+  return cost;
+}
+
+// kNearestReference: per frame, the reference of least mean cost over the
+// centred window, if that cost is within options.unknown_distance.
+Status LabelByNearestReference(const std::vector<UsedPart>& used, double frame_rate_hz,
+                               const RecognitionOptions& options,
+                               const std::vector<std::string>& references,
+                               std::vector<std::string>& per_frame) {
+  const int num_labels = static_cast<int>(references.size());
+  const int num_frames = static_cast<int>(per_frame.size());
+  MOCAP_ASSIGN_OR_RETURN(const std::vector<std::vector<double>> cost,
+                         ReferenceCostPerFrame(used, num_frames, num_labels, options));
+  const int half = std::max(0, static_cast<int>(std::lround(options.window_s * frame_rate_hz / 2)));
+  std::vector<std::vector<double>> prefix(num_frames + 1, std::vector<double>(num_labels, 0.0));
+  for (int f = 0; f < num_frames; ++f) {
+    for (int l = 0; l < num_labels; ++l) prefix[f + 1][l] = prefix[f][l] + cost[f][l];
+  }
+  for (int f = 0; f < num_frames; ++f) {
+    const int a = std::max(0, f - half);
+    const int b = std::min(num_frames, f + half + 1);
+    int best = 0;
+    for (int l = 1; l < num_labels; ++l) {
+      if (prefix[b][l] - prefix[a][l] < prefix[b][best] - prefix[a][best]) best = l;
+    }
+    const double mean = (prefix[b][best] - prefix[a][best]) / (b - a);
+    if (mean <= options.unknown_distance) per_frame[f] = references[best];
+  }
+  return Status::Ok();
+}
+
+// The likelihood method: log P(symbol | label), Laplace-smoothed, summed over
+// parts per frame and over a centred window; frames whose window has no
+// known symbol stay unknown.
+void LabelByLikelihood(const std::vector<UsedPart>& used, const SymbolCounts& counts,
+                       const std::vector<std::vector<int>>& input_symbols, double frame_rate_hz,
+                       const RecognitionOptions& options,
+                       const std::vector<std::string>& references,
+                       std::vector<std::string>& per_frame) {
+  const int num_labels = static_cast<int>(references.size());
+  const int num_frames = static_cast<int>(per_frame.size());
+  std::vector<std::vector<double>> frame_score(num_frames, std::vector<double>(num_labels, 0.0));
+  std::vector<int> known(num_frames, 0);
+  for (std::size_t p = 0; p < used.size(); ++p) {
+    const int num_symbols = used[p].first->num_symbols;
+    std::vector<std::vector<double>> log_p(num_labels, std::vector<double>(num_symbols, 0.0));
+    for (int l = 0; l < num_labels; ++l) {
+      double total = 0.0;
+      for (double c : counts[p][l]) total += c;
+      for (int s = 0; s < num_symbols; ++s) {
+        log_p[l][s] = std::log((counts[p][l][s] + 1.0) / (total + num_symbols));
+      }
+    }
+    for (int f = 0; f < num_frames; ++f) {
+      const int s = input_symbols[p][f];
+      if (s < 0 || s >= num_symbols) continue;
+      ++known[f];
+      for (int l = 0; l < num_labels; ++l) frame_score[f][l] += log_p[l][s];
+    }
+  }
+  // Centred window sums via prefix sums.
+  const int half = std::max(0, static_cast<int>(std::lround(options.window_s * frame_rate_hz / 2)));
+  std::vector<std::vector<double>> prefix(num_frames + 1, std::vector<double>(num_labels, 0.0));
+  std::vector<int> known_prefix(num_frames + 1, 0);
+  for (int f = 0; f < num_frames; ++f) {
+    for (int l = 0; l < num_labels; ++l) prefix[f + 1][l] = prefix[f][l] + frame_score[f][l];
+    known_prefix[f + 1] = known_prefix[f] + known[f];
+  }
+  for (int f = 0; f < num_frames; ++f) {
+    const int a = std::max(0, f - half);
+    const int b = std::min(num_frames, f + half + 1);
+    if (known_prefix[b] - known_prefix[a] == 0) continue;
+    int best = 0;
+    for (int l = 1; l < num_labels; ++l) {
+      if (prefix[b][l] - prefix[a][l] > prefix[b][best] - prefix[a][best]) best = l;
+    }
+    per_frame[f] = references[best];
+  }
+}
+
+// Boundaries: frames where >= 2 parts (all, if fewer) still have unknown symbols.
+std::vector<FrameRange> UnknownSymbolBoundaries(const std::vector<std::vector<int>>& input_symbols,
+                                                int num_frames) {
+  std::vector<FrameRange> boundaries;
+  std::vector<int> unknown_parts(num_frames, 0);
+  for (const auto& symbols : input_symbols) {
+    for (int f = 0; f < num_frames; ++f) unknown_parts[f] += symbols[f] == kUnknownSymbol ? 1 : 0;
+  }
+  const int needed = std::min<int>(2, static_cast<int>(input_symbols.size()));
+  for (int f = 0; f < num_frames; ++f) {
+    if (unknown_parts[f] < needed) continue;
+    if (!boundaries.empty() && boundaries.back().end == f) {
+      boundaries.back().end = f + 1;
+    } else {
+      boundaries.push_back({f, f + 1});
+    }
+  }
+  return boundaries;
+}
+
+}  // namespace
+
+Result<Recognition> Recognize(const MotionLibrary& library, SymbolTable table, int num_frames,
+                              double frame_rate_hz, const RecognitionOptions& options) {
+  if (num_frames < 1) return InvalidArgumentError("motion has no frames");
+  if (!(frame_rate_hz > 0.0)) return InvalidArgumentError("frame rate must be positive");
+  if (!(options.window_s > 0.0) || !(options.min_interval_s >= 0.0)) {
+    return InvalidArgumentError("window must be positive and minimum interval >= 0");
+  }
+  const std::vector<std::string> references = ReferenceNames(library);
+  if (references.empty()) {
+    return FailedPreconditionError("the library has no labelled motions to recognise against");
+  }
+  MOCAP_ASSIGN_OR_RETURN(const std::vector<UsedPart> used, SelectParts(library, table, options));
+  if (options.repair) {
+    for (auto& [model, sequence] : used) RepairWithTransitions(*model, sequence);
+  }
+  const SymbolCounts counts = TrainingSymbolCounts(library, used, references);
   std::vector<std::vector<int>> input_symbols;
   for (auto& [model, sequence] : used) input_symbols.push_back(SymbolsPerFrame(*sequence, num_frames));
 
   std::vector<std::string> per_frame(num_frames, kUnknown);
   if (options.method == RecognitionMethod::kLiteral) {
-    for (int f = 0; f < num_frames; ++f) {
-      std::vector<int> votes(num_labels, 0);
-      for (std::size_t p = 0; p < used.size(); ++p) {
-        const int s = input_symbols[p][f];
-        if (s < 0 || s >= used[p].first->num_symbols) continue;
-        for (int l = 0; l < num_labels; ++l) votes[l] += counts[p][l][s] > 0 ? 1 : 0;
-      }
-      const int best = static_cast<int>(std::max_element(votes.begin(), votes.end()) - votes.begin());
-      const int top = votes[best];
-      if (top > 0 && std::count(votes.begin(), votes.end(), top) == 1) per_frame[f] = references[best];
-    }
+    LabelByVotes(used, counts, input_symbols, references, per_frame);
   } else if (options.method == RecognitionMethod::kNearestReference) {
-    // Mean over parts of distance / threshold, per frame and reference.
-    std::vector<std::vector<double>> cost(num_frames, std::vector<double>(num_labels, 0.0));
-    for (std::size_t p = 0; p < used.size(); ++p) {
-      const SymbolSequence& sequence = *used[p].second;
-      if (sequence.reference_distances.size() != sequence.segments.size()) {
-        return InvalidArgumentError("symbol table lacks reference distances (index it with "
-                                    "this library)");
-      }
-      const double threshold = used[p].first->threshold;
-      for (std::size_t k = 0; k < sequence.segments.size(); ++k) {
-        const auto& d = sequence.reference_distances[k];
-        // Neighbouring segments share their boundary frame; the later one
-        // owns it (as SymbolAt), so no frame counts twice.
-        const int first = k > 0 ? std::max(sequence.segments[k].begin, sequence.segments[k - 1].end)
-                                : sequence.segments[k].begin;
-        for (int f = first; f < std::min(num_frames, sequence.segments[k].end); ++f) {
-          for (int l = 0; l < num_labels; ++l) {
-            // A reference without segments of this part costs as much as an
-            // unknown.
-            cost[f][l] += std::min(std::isfinite(d[l]) ? d[l] / threshold : options.unknown_distance * 2,
-                                   options.unknown_distance * 2) / used.size();
-          }
-        }
-      }
-    }
-    const int half = std::max(0, static_cast<int>(std::lround(options.window_s * frame_rate_hz / 2)));
-    std::vector<std::vector<double>> prefix(num_frames + 1, std::vector<double>(num_labels, 0.0));
-    for (int f = 0; f < num_frames; ++f) {
-      for (int l = 0; l < num_labels; ++l) prefix[f + 1][l] = prefix[f][l] + cost[f][l];
-    }
-    for (int f = 0; f < num_frames; ++f) {
-      const int a = std::max(0, f - half);
-      const int b = std::min(num_frames, f + half + 1);
-      int best = 0;
-      for (int l = 1; l < num_labels; ++l) {
-        if (prefix[b][l] - prefix[a][l] < prefix[b][best] - prefix[a][best]) best = l;
-      }
-      const double mean = (prefix[b][best] - prefix[a][best]) / (b - a);
-      if (mean <= options.unknown_distance) per_frame[f] = references[best];
-    }
+    MOCAP_RETURN_IF_ERROR(
+        LabelByNearestReference(used, frame_rate_hz, options, references, per_frame));
   } else {
-    // log P(symbol | label), Laplace-smoothed; per frame summed over parts.
-    std::vector<std::vector<double>> frame_score(num_frames, std::vector<double>(num_labels, 0.0));
-    std::vector<int> known(num_frames, 0);
-    for (std::size_t p = 0; p < used.size(); ++p) {
-      const int num_symbols = used[p].first->num_symbols;
-      std::vector<std::vector<double>> log_p(num_labels, std::vector<double>(num_symbols, 0.0));
-      for (int l = 0; l < num_labels; ++l) {
-        double total = 0.0;
-        for (double c : counts[p][l]) total += c;
-        for (int s = 0; s < num_symbols; ++s) {
-          log_p[l][s] = std::log((counts[p][l][s] + 1.0) / (total + num_symbols));
-        }
-      }
-      for (int f = 0; f < num_frames; ++f) {
-        const int s = input_symbols[p][f];
-        if (s < 0 || s >= num_symbols) continue;
-        ++known[f];
-        for (int l = 0; l < num_labels; ++l) frame_score[f][l] += log_p[l][s];
-      }
-    }
-    // Centred window sums via prefix sums.
-    const int half = std::max(0, static_cast<int>(std::lround(options.window_s * frame_rate_hz / 2)));
-    std::vector<std::vector<double>> prefix(num_frames + 1, std::vector<double>(num_labels, 0.0));
-    std::vector<int> known_prefix(num_frames + 1, 0);
-    for (int f = 0; f < num_frames; ++f) {
-      for (int l = 0; l < num_labels; ++l) prefix[f + 1][l] = prefix[f][l] + frame_score[f][l];
-      known_prefix[f + 1] = known_prefix[f] + known[f];
-    }
-    for (int f = 0; f < num_frames; ++f) {
-      const int a = std::max(0, f - half);
-      const int b = std::min(num_frames, f + half + 1);
-      if (known_prefix[b] - known_prefix[a] == 0) continue;
-      int best = 0;
-      for (int l = 1; l < num_labels; ++l) {
-        if (prefix[b][l] - prefix[a][l] > prefix[b][best] - prefix[a][best]) best = l;
-      }
-      per_frame[f] = references[best];
-    }
+    LabelByLikelihood(used, counts, input_symbols, frame_rate_hz, options, references, per_frame);
   }
 
   Recognition out;
   out.intervals = ToIntervals(per_frame);
   MergeShortIntervals(&out.intervals,
                       static_cast<int>(std::lround(options.min_interval_s * frame_rate_hz)));
-  // Boundaries: frames where >= 2 parts still have unknown symbols.
-  std::vector<int> unknown_parts(num_frames, 0);
-  for (const auto& symbols : input_symbols) {
-    for (int f = 0; f < num_frames; ++f) unknown_parts[f] += symbols[f] == kUnknownSymbol ? 1 : 0;
-  }
-  const int needed = std::min<int>(2, static_cast<int>(used.size()));
-  for (int f = 0; f < num_frames; ++f) {
-    if (unknown_parts[f] < needed) continue;
-    if (!out.boundaries.empty() && out.boundaries.back().end == f) {
-      out.boundaries.back().end = f + 1;
-    } else {
-      out.boundaries.push_back({f, f + 1});
-    }
-  }
+  out.boundaries = UnknownSymbolBoundaries(input_symbols, num_frames);
   return out;
 }
 
