@@ -7,6 +7,8 @@ mocap_add_library(capture
     src/marker_detector.cc
     src/synchronizer.cc
     src/recording.cc
+    src/session_text.cc
+    src/detections_csv.cc
     src/pipeline.cc
     src/replay_source.cc
     src/frame_recorder.cc

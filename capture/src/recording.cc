@@ -8,25 +8,21 @@
 #include <array>
 #include <bit>
 #include <cerrno>
-#include <charconv>
-#include <cmath>
 #include <cstring>
-#include <limits>
-#include <map>
 #include <set>
 #include <system_error>
-#include <unordered_map>
 #include <utility>
 
-#include "mocap/core/csv.h"
 #include "mocap/core/file_io.h"
 #include "mocap/core/text.h"
+#include "recording_internal.h"
 
 namespace mocap::capture {
 namespace {
 
 namespace fs = std::filesystem;
 using std::chrono::nanoseconds;
+using namespace recording_internal;
 
 constexpr std::string_view kFileMagic = "MOCAPDET";
 constexpr std::uint32_t kFileVersion = 1;
@@ -36,7 +32,6 @@ constexpr std::size_t kChunkHeaderBytes = 28;
 constexpr std::size_t kChunkHeaderCrcBytes = 24;  // header bytes the header CRC covers
 // Caps a chunk so that neither side ever holds more than this in memory.
 constexpr std::size_t kMaxChunkPayloadBytes = std::size_t{64} << 20;
-constexpr int kMaxCameras = 256;
 constexpr std::size_t kSetFixedBytes = 16;     // index, time
 constexpr std::size_t kSlotPresentBytes = 36;  // sequence, exposure, arrival, skew, count
 constexpr std::size_t kBlobBytes = 32;
@@ -44,11 +39,7 @@ constexpr std::size_t kBlobBytes = 32;
 constexpr std::string_view kSessionFile = "session.txt";
 constexpr std::string_view kRigFile = "rig.yaml";
 constexpr std::string_view kDetectionsFile = "detections.bin";
-constexpr std::string_view kSessionFormat = "mocap-capture-session";
-constexpr int kSessionVersion = 1;
 constexpr std::int64_t kMaxSessionTextBytes = 1 << 20;
-// rig.yaml and masks, which capture stores without reading.
-constexpr std::int64_t kMaxOpaqueFileBytes = std::int64_t{256} << 20;
 
 // --- CRC-32 (IEEE 802.3, reflected, as zlib) ---------------------------------
 
@@ -141,147 +132,12 @@ class ByteReader {
   std::size_t pos_ = 0;
 };
 
-// --- Times -------------------------------------------------------------------
-
-std::int64_t HostNs(HostTime t) {
-  return std::chrono::duration_cast<nanoseconds>(t.time_since_epoch()).count();
-}
-HostTime HostFromNs(std::int64_t ns) {
-  return HostTime(std::chrono::duration_cast<HostClock::duration>(nanoseconds(ns)));
-}
-// origin + offset, false on overflow (file values are untrusted).
-bool AddNs(std::int64_t origin_ns, std::int64_t offset_ns, std::int64_t* sum_ns) {
-  return !__builtin_add_overflow(origin_ns, offset_ns, sum_ns);
-}
-
-// --- Text --------------------------------------------------------------------
-
 // Thread-safe, unlike strerror.
 std::string ErrnoText(int err) { return std::error_code(err, std::generic_category()).message(); }
 
 using text::Quote;
-using text::Trim;
-
-bool ParseI64(std::string_view field, std::int64_t* value) {
-  long long parsed = 0;
-  if (!text::ParseInt(field, &parsed)) return false;
-  *value = parsed;
-  return true;
-}
-
-template <typename T>
-bool ParseFinite(std::string_view field, T* value) {
-  if (!field.empty() && field.front() == '+') field.remove_prefix(1);
-  if (field.empty()) return false;
-  const char* end = field.data() + field.size();
-  auto [ptr, ec] = std::from_chars(field.data(), end, *value, std::chars_format::general);
-  return ec == std::errc() && ptr == end && std::isfinite(*value);
-}
-
-// Shortest text that reads back to the same value.
-template <typename T>
-void AppendShortest(std::string& out, T value) {
-  char buffer[64];
-  auto [ptr, ec] = std::to_chars(buffer, buffer + sizeof(buffer), value);
-  out.append(buffer, ec == std::errc() ? ptr : buffer);
-}
-
-void AppendI64(std::string& out, std::int64_t value) {
-  char buffer[24];
-  auto [ptr, ec] = std::to_chars(buffer, buffer + sizeof(buffer), value);
-  out.append(buffer, ec == std::errc() ? ptr : buffer);
-}
-
-// Nanoseconds as exact decimal seconds ("-12.000000500").
-void AppendNsAsSeconds(std::string& out, std::int64_t ns) {
-  const std::uint64_t magnitude =
-      ns < 0 ? static_cast<std::uint64_t>(-(ns + 1)) + 1 : static_cast<std::uint64_t>(ns);
-  char buffer[32];
-  std::snprintf(buffer, sizeof(buffer), "%s%llu.%09llu", ns < 0 ? "-" : "",
-                static_cast<unsigned long long>(magnitude / 1000000000u),
-                static_cast<unsigned long long>(magnitude % 1000000000u));
-  out += buffer;
-}
-
-// Decimal seconds to nanoseconds: exactly for plain decimals with up to nine
-// fraction digits (what we write), rounded for anything else a number can be.
-bool ParseSecondsAsNs(std::string_view field, std::int64_t* ns) {
-  std::string_view s = field;
-  bool negative = false;
-  if (!s.empty() && (s.front() == '-' || s.front() == '+')) {
-    negative = s.front() == '-';
-    s.remove_prefix(1);
-  }
-  const std::size_t dot = s.find('.');
-  const std::string_view whole = s.substr(0, dot);
-  const std::string_view fraction = dot == std::string_view::npos ? "" : s.substr(dot + 1);
-  const auto all_digits = [](std::string_view t) {
-    return std::all_of(t.begin(), t.end(), [](char c) { return c >= '0' && c <= '9'; });
-  };
-  if (!whole.empty() && whole.size() <= 10 && fraction.size() <= 9 && all_digits(whole) &&
-      all_digits(fraction)) {
-    std::int64_t w = 0;
-    for (char c : whole) w = w * 10 + (c - '0');
-    std::int64_t f = 0;
-    for (std::size_t i = 0; i < 9; ++i) f = f * 10 + (i < fraction.size() ? fraction[i] - '0' : 0);
-    std::int64_t magnitude = 0;
-    if (__builtin_mul_overflow(w, std::int64_t{1000000000}, &magnitude) ||
-        __builtin_add_overflow(magnitude, f, &magnitude)) {
-      return false;
-    }
-    *ns = negative ? -magnitude : magnitude;
-    return true;
-  }
-  double seconds = 0.0;
-  if (!ParseFinite(field, &seconds)) return false;
-  const double value_ns = std::round(seconds * 1e9);
-  if (!(std::fabs(value_ns) < 9.2e18)) return false;
-  *ns = static_cast<std::int64_t>(value_ns);
-  return true;
-}
-
-// What a camera id may be: it is a CSV field and a session.txt value.
-bool CameraIdUsable(const std::string& id) {
-  if (id.empty() || id.front() == ' ' || id.back() == ' ') return false;
-  return std::all_of(id.begin(), id.end(),
-                     [](char c) { return c >= 0x20 && c < 0x7F && c != ',' && c != '"'; });
-}
-
-// Sums of many int64 without overflow.
-__extension__ using Int128 = __int128;
 
 // --- Files -------------------------------------------------------------------
-
-// The file's bytes, but no more than max_bytes + 1 of them: a caller that
-// gets more than max_bytes knows the file is too large without reading it all.
-Result<std::string> ReadFileLimited(const fs::path& path, std::int64_t max_bytes) {
-  // A FIFO or device would block or stream forever: regular files only.
-  if (Status regular = CheckInputFile(path); !regular.ok() && regular.code() != ErrorCode::kNotFound) {
-    return regular;
-  }
-  std::FILE* file = std::fopen(path.c_str(), "rb");
-  if (file == nullptr) {
-    const int err = errno;
-    if (err == ENOENT) return NotFoundError(path.string() + ": not found");
-    return IoError(path.string() + ": cannot open: " + ErrnoText(err));
-  }
-  std::string bytes;
-  char buffer[1 << 16];
-  bool failed = false;
-  while (static_cast<std::int64_t>(bytes.size()) <= max_bytes) {
-    const std::size_t got = std::fread(buffer, 1, sizeof(buffer), file);
-    const std::size_t keep = static_cast<std::size_t>(std::min<std::int64_t>(
-        static_cast<std::int64_t>(got), max_bytes + 1 - static_cast<std::int64_t>(bytes.size())));
-    bytes.append(buffer, keep);
-    if (got < sizeof(buffer)) {
-      failed = std::ferror(file) != 0;
-      break;
-    }
-  }
-  std::fclose(file);
-  if (failed) return IoError(path.string() + ": read failed");
-  return bytes;
-}
 
 // pwrite all of `bytes` at `offset`; errno on failure.
 int WriteAllAt(int fd, std::string_view bytes, std::int64_t offset) {
@@ -431,129 +287,40 @@ std::string SetRange(const ChunkHeader& h) {
   return std::to_string(h.set_count) + " frame sets from index " + std::to_string(h.first_index);
 }
 
-// --- session.txt -------------------------------------------------------------
-
-struct KeyValue {
-  std::string value;
-  int line = 0;
-  bool used = false;
-};
-
-class SessionKeys {
- public:
-  SessionKeys(std::map<std::string, KeyValue> keys, std::string_view file)
-      : keys_(std::move(keys)), file_(file) {}
-
-  Result<const KeyValue*> Get(const std::string& key) {
-    auto it = keys_.find(key);
-    if (it == keys_.end()) return ParseError(file_, 0, "missing key '" + key + "'");
-    it->second.used = true;
-    return &it->second;
-  }
-  bool Has(const std::string& key) const { return keys_.count(key) > 0; }
-  Status Error(const KeyValue& kv, const std::string& key, std::string_view what) const {
-    return ParseError(file_, kv.line, key + ": " + std::string(what));
-  }
-  Result<std::int64_t> Int(const std::string& key, std::int64_t min, std::int64_t max) {
-    MOCAP_ASSIGN_OR_RETURN(const KeyValue* kv, Get(key));
-    std::int64_t v = 0;
-    if (!ParseI64(kv->value, &v) || v < min || v > max) {
-      return Error(*kv, key,
-                   "expected an integer in [" + std::to_string(min) + ", " + std::to_string(max) +
-                       "], got " + Quote(kv->value));
-    }
-    return v;
-  }
-  Status CheckAllUsed() const {
-    for (const auto& [key, kv] : keys_) {
-      if (!kv.used) return ParseError(file_, kv.line, "unknown key " + Quote(key));
-    }
-    return Status::Ok();
-  }
-
- private:
-  std::map<std::string, KeyValue> keys_;
-  std::string file_;
-};
-
-void AppendLine(std::string& out, std::string_view key, std::string_view value) {
-  out.append(key).append(" = ").append(value).append("\n");
-}
-void AppendIntLine(std::string& out, std::string_view key, std::int64_t value) {
-  out.append(key).append(" = ");
-  AppendI64(out, value);
-  out += "\n";
-}
-
-// session.txt but its last lines, which Close rewrites.
-std::string SessionTextBody(const SessionInfo& session) {
-  std::string out = "# mocap capture session (see mocap/capture/recording.h)\n";
-  AppendLine(out, "format", kSessionFormat);
-  AppendIntLine(out, "version", kSessionVersion);
-  out += "nominal_rate_hz = ";
-  AppendShortest(out, session.nominal_rate_hz);
-  out += "\n";
-  AppendLine(out, "sync", SyncModeName(session.sync));
-  AppendIntLine(out, "start_host_ns", HostNs(session.start));
-  AppendIntLine(out, "rig_bytes", static_cast<std::int64_t>(session.rig_snapshot.size()));
-  AppendIntLine(out, "cameras", static_cast<std::int64_t>(session.cameras.size()));
-  for (std::size_t i = 0; i < session.cameras.size(); ++i) {
-    const RecordedCamera& camera = session.cameras[i];
-    const std::string prefix = "camera." + std::to_string(i) + ".";
-    AppendLine(out, prefix + "id", camera.id.str());
-    AppendIntLine(out, prefix + "width_px", camera.format.width_px);
-    AppendIntLine(out, prefix + "height_px", camera.format.height_px);
-    AppendLine(out, prefix + "pixel_format", PixelFormatName(camera.format.pixel_format));
-    AppendIntLine(out, prefix + "stride_bytes", camera.format.stride_bytes);
-    if (camera.static_mask) {
-      AppendIntLine(out, prefix + "mask_bytes",
-                    static_cast<std::int64_t>(camera.static_mask->size()));
-    }
-  }
-  return out;
-}
-
-std::string SessionTextCompletion(bool complete, std::optional<std::int64_t> frame_sets) {
-  std::string out;
-  AppendLine(out, "complete", complete ? "true" : "false");
-  if (frame_sets) AppendIntLine(out, "frame_sets", *frame_sets);
-  return out;
-}
-
-// --- CSV ---------------------------------------------------------------------
-
-enum CsvColumn {
-  kColFrame,
-  kColCamera,
-  kColX,
-  kColY,
-  kColArea,
-  kColRoundness,
-  kColPeak,
-  kColSum,
-  kColSequence,
-  kColExposure,
-  kColArrival,
-  kColSkew,
-  kColSetTime,
-  kColumnCount
-};
-constexpr std::array<std::string_view, kColumnCount> kColumnNames = {
-    "frame",          "camera", "x_px",      "y_px",     "area_px",
-    "roundness",      "peak",   "sum",       "sequence", "exposure_sensor_s",
-    "arrival_host_s", "skew_s", "set_host_s"};
-constexpr int kRequiredColumns = kColSkew;  // all before skew_s are required
-
-// Per frame being assembled from CSV rows: where each slot and the set time
-// came from, for the messages on disagreement.
-struct PendingSet {
-  FrameSet set;
-  std::vector<int> slot_line;  // 0: no row yet
-  int time_line = 0;
-  std::int64_t time_ns = 0;  // relative to the origin
-};
-
 }  // namespace
+
+namespace recording_internal {
+
+Result<std::string> ReadFileLimited(const std::filesystem::path& path, std::int64_t max_bytes) {
+  // A FIFO or device would block or stream forever: regular files only.
+  if (Status regular = CheckInputFile(path); !regular.ok() && regular.code() != ErrorCode::kNotFound) {
+    return regular;
+  }
+  std::FILE* file = std::fopen(path.c_str(), "rb");
+  if (file == nullptr) {
+    const int err = errno;
+    if (err == ENOENT) return NotFoundError(path.string() + ": not found");
+    return IoError(path.string() + ": cannot open: " + ErrnoText(err));
+  }
+  std::string bytes;
+  char buffer[1 << 16];
+  bool failed = false;
+  while (static_cast<std::int64_t>(bytes.size()) <= max_bytes) {
+    const std::size_t got = std::fread(buffer, 1, sizeof(buffer), file);
+    const std::size_t keep = static_cast<std::size_t>(std::min<std::int64_t>(
+        static_cast<std::int64_t>(got), max_bytes + 1 - static_cast<std::int64_t>(bytes.size())));
+    bytes.append(buffer, keep);
+    if (got < sizeof(buffer)) {
+      failed = std::ferror(file) != 0;
+      break;
+    }
+  }
+  std::fclose(file);
+  if (failed) return IoError(path.string() + ": read failed");
+  return bytes;
+}
+
+}  // namespace recording_internal
 
 std::uint32_t Crc32(std::string_view bytes) {
   std::uint32_t c = 0xFFFFFFFFu;
@@ -1006,389 +773,6 @@ Result<std::vector<FrameSet>> RecordingReader::ReadAll() {
     sets.push_back(std::move(set));
   }
   return sets;
-}
-
-// --- session.txt -------------------------------------------------------------
-
-std::string FormatSessionText(const SessionInfo& session, bool complete,
-                              std::optional<std::int64_t> frame_sets) {
-  return SessionTextBody(session) + SessionTextCompletion(complete, frame_sets);
-}
-
-Result<SessionText> ParseSessionText(std::string_view text, std::string_view file_name) {
-  std::map<std::string, KeyValue> keys;
-  int line_number = 0;
-  for (std::size_t pos = 0; pos < text.size();) {
-    std::size_t end = text.find('\n', pos);
-    if (end == std::string_view::npos) end = text.size();
-    const std::string_view line = Trim(text.substr(pos, end - pos));
-    pos = end + 1;
-    ++line_number;
-    if (line.empty() || line.front() == '#') continue;
-    const std::size_t eq = line.find('=');
-    if (eq == std::string_view::npos) {
-      return ParseError(file_name, line_number, "expected 'key = value', got " + Quote(line));
-    }
-    const std::string key(Trim(line.substr(0, eq)));
-    auto [it, inserted] =
-        keys.emplace(key, KeyValue{std::string(Trim(line.substr(eq + 1))), line_number, false});
-    if (!inserted) {
-      return ParseError(file_name, line_number,
-                        "key " + Quote(key) + " repeats line " + std::to_string(it->second.line));
-    }
-  }
-  SessionKeys k(std::move(keys), file_name);
-  SessionText out;
-  SessionInfo& s = out.session;
-
-  MOCAP_ASSIGN_OR_RETURN(const KeyValue* format, k.Get("format"));
-  if (format->value != kSessionFormat) {
-    return k.Error(*format, "format",
-                   "expected " + std::string(kSessionFormat) + ", got " + Quote(format->value));
-  }
-  MOCAP_ASSIGN_OR_RETURN(const KeyValue* version, k.Get("version"));
-  if (version->value != std::to_string(kSessionVersion)) {
-    return UnsupportedError(std::string(file_name) + ":" + std::to_string(version->line) +
-                            ": session format version " + Quote(version->value) +
-                            " (this build reads " + std::to_string(kSessionVersion) + ")");
-  }
-  MOCAP_ASSIGN_OR_RETURN(const KeyValue* rate, k.Get("nominal_rate_hz"));
-  if (!ParseFinite(rate->value, &s.nominal_rate_hz) || s.nominal_rate_hz <= 0.0) {
-    return k.Error(*rate, "nominal_rate_hz", "expected a positive rate, got " + Quote(rate->value));
-  }
-  MOCAP_ASSIGN_OR_RETURN(const KeyValue* sync, k.Get("sync"));
-  if (sync->value == "hardware") {
-    s.sync = SyncMode::kHardwareTrigger;
-  } else if (sync->value == "free") {
-    s.sync = SyncMode::kFreeRunning;
-  } else {
-    return k.Error(*sync, "sync", "expected hardware or free, got " + Quote(sync->value));
-  }
-  constexpr std::int64_t kI64Max = std::numeric_limits<std::int64_t>::max();
-  constexpr std::int64_t kI64Min = std::numeric_limits<std::int64_t>::min();
-  MOCAP_ASSIGN_OR_RETURN(const std::int64_t start_ns, k.Int("start_host_ns", kI64Min, kI64Max));
-  s.start = HostFromNs(start_ns);
-  MOCAP_ASSIGN_OR_RETURN(out.rig_bytes, k.Int("rig_bytes", 0, kMaxOpaqueFileBytes));
-  MOCAP_ASSIGN_OR_RETURN(const std::int64_t cameras, k.Int("cameras", 1, kMaxCameras));
-  s.cameras.resize(static_cast<std::size_t>(cameras));
-  out.mask_bytes.resize(static_cast<std::size_t>(cameras));
-  std::set<std::string> ids;
-  for (std::size_t i = 0; i < s.cameras.size(); ++i) {
-    RecordedCamera& camera = s.cameras[i];
-    const std::string prefix = "camera." + std::to_string(i) + ".";
-    MOCAP_ASSIGN_OR_RETURN(const KeyValue* id, k.Get(prefix + "id"));
-    if (!CameraIdUsable(id->value) || !ids.insert(id->value).second) {
-      return k.Error(*id, prefix + "id", "unusable or repeated camera id " + Quote(id->value));
-    }
-    camera.id = CameraId(id->value);
-    MOCAP_ASSIGN_OR_RETURN(const std::int64_t width, k.Int(prefix + "width_px", 1, 65536));
-    MOCAP_ASSIGN_OR_RETURN(const std::int64_t height, k.Int(prefix + "height_px", 1, 65536));
-    MOCAP_ASSIGN_OR_RETURN(const std::int64_t stride, k.Int(prefix + "stride_bytes", 1, 1 << 20));
-    camera.format.width_px = static_cast<int>(width);
-    camera.format.height_px = static_cast<int>(height);
-    camera.format.stride_bytes = static_cast<int>(stride);
-    MOCAP_ASSIGN_OR_RETURN(const KeyValue* pixel, k.Get(prefix + "pixel_format"));
-    Result<PixelFormat> pixel_format = ParsePixelFormat(pixel->value);
-    if (!pixel_format.ok()) {
-      return k.Error(*pixel, prefix + "pixel_format", pixel_format.status().message());
-    }
-    camera.format.pixel_format = *pixel_format;
-    const Status valid = ValidateFrameFormat(camera.format);
-    if (!valid.ok()) return k.Error(*pixel, prefix + "pixel_format", valid.message());
-    if (k.Has(prefix + "mask_bytes")) {
-      MOCAP_ASSIGN_OR_RETURN(out.mask_bytes[i],
-                             k.Int(prefix + "mask_bytes", 0, kMaxOpaqueFileBytes));
-    }
-  }
-  MOCAP_ASSIGN_OR_RETURN(const KeyValue* complete, k.Get("complete"));
-  if (complete->value != "true" && complete->value != "false") {
-    return k.Error(*complete, "complete", "expected true or false, got " + Quote(complete->value));
-  }
-  out.complete = complete->value == "true";
-  if (k.Has("frame_sets")) {
-    MOCAP_ASSIGN_OR_RETURN(out.frame_sets, k.Int("frame_sets", 0, kI64Max));
-  }
-  MOCAP_RETURN_IF_ERROR(k.CheckAllUsed());
-  return out;
-}
-
-// --- CSV ---------------------------------------------------------------------
-
-std::string FormatDetectionsCsv(std::span<const FrameSet> sets, std::span<const CameraId> cameras,
-                                HostTime origin) {
-  std::string out;
-  for (int c = 0; c < kColumnCount; ++c) {
-    if (c > 0) out += ',';
-    out += kColumnNames[static_cast<std::size_t>(c)];
-  }
-  out += '\n';
-  const std::int64_t origin_ns = HostNs(origin);
-  std::string timing;  // the columns after the blob's, the same for all its rows
-  for (const FrameSet& set : sets) {
-    for (std::size_t c = 0; c < set.cameras.size(); ++c) {
-      const CameraSlot& slot = set.cameras[c];
-      if (!slot.present) continue;
-      MOCAP_CHECK(c < cameras.size(), "FormatDetectionsCsv: frame set " + std::to_string(set.index) +
-                                          " has more slots than cameras");
-      const FrameDetections& d = slot.detections;
-      timing.clear();
-      AppendI64(timing, d.sequence);
-      timing += ',';
-      AppendNsAsSeconds(timing, d.exposure_start.time_since_epoch().count());
-      timing += ',';
-      AppendNsAsSeconds(timing, HostNs(d.arrival) - origin_ns);
-      timing += ',';
-      AppendShortest(timing, slot.skew_s);
-      timing += ',';
-      AppendNsAsSeconds(timing, HostNs(set.time) - origin_ns);
-      timing += '\n';
-      const auto row_start = [&] {
-        AppendI64(out, set.index);
-        out += ',';
-        out += cameras[c].str();
-        out += ',';
-      };
-      if (d.blobs.empty()) {
-        row_start();
-        out += ",,,,,,";
-        out += timing;
-      }
-      for (const Blob& b : d.blobs) {
-        row_start();
-        AppendShortest(out, b.centroid_px.x());
-        out += ',';
-        AppendShortest(out, b.centroid_px.y());
-        out += ',';
-        AppendShortest(out, b.area_px);
-        out += ',';
-        AppendShortest(out, b.roundness);
-        out += ',';
-        AppendShortest(out, b.peak);
-        out += ',';
-        AppendShortest(out, b.sum);
-        out += ',';
-        out += timing;
-      }
-    }
-  }
-  return out;
-}
-
-Result<std::vector<FrameSet>> ParseDetectionsCsv(std::string_view text, std::string_view file_name,
-                                                 std::span<const CameraId> cameras,
-                                                 HostTime origin) {
-  std::unordered_map<std::string_view, int> camera_index;
-  for (std::size_t c = 0; c < cameras.size(); ++c) {
-    camera_index.emplace(cameras[c].str(), static_cast<int>(c));
-  }
-  if (text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);  // UTF-8 byte-order mark
-
-  std::array<int, kColumnCount> field_of{};  // column -> field position, -1 when absent
-  field_of.fill(-1);
-  std::size_t field_count = 0;
-  std::map<std::int64_t, PendingSet> pending;
-  const std::int64_t origin_ns = HostNs(origin);
-  int line_number = 0;
-  bool have_header = false;
-
-  for (std::size_t pos = 0; pos < text.size();) {
-    std::size_t end = text.find('\n', pos);
-    if (end == std::string_view::npos) end = text.size();
-    const std::string_view line = text.substr(pos, end - pos);
-    pos = end + 1;
-    ++line_number;
-    if (Trim(line).empty()) continue;
-    const std::vector<std::string_view> fields = text::SplitTrimmed(line);
-    const auto error = [&](std::string_view what) {
-      return ParseError(file_name, line_number, what);
-    };
-
-    if (!have_header) {
-      for (std::size_t f = 0; f < fields.size(); ++f) {
-        const auto* it = std::find(kColumnNames.begin(), kColumnNames.end(), fields[f]);
-        if (it == kColumnNames.end()) {
-          return error("unknown column " + Quote(fields[f]) + " in the header");
-        }
-        const auto column = static_cast<std::size_t>(it - kColumnNames.begin());
-        if (field_of[column] >= 0) return error("column " + Quote(fields[f]) + " appears twice");
-        field_of[column] = static_cast<int>(f);
-      }
-      for (int c = 0; c < kRequiredColumns; ++c) {
-        if (field_of[static_cast<std::size_t>(c)] < 0) {
-          return error("header lacks column '" +
-                       std::string(kColumnNames[static_cast<std::size_t>(c)]) + "'");
-        }
-      }
-      field_count = fields.size();
-      have_header = true;
-      continue;
-    }
-
-    if (fields.size() != field_count) {
-      return error(std::to_string(fields.size()) + " fields, the header has " +
-                   std::to_string(field_count));
-    }
-    const auto field = [&](CsvColumn column) {
-      return fields[static_cast<std::size_t>(field_of[static_cast<std::size_t>(column)])];
-    };
-    const auto column_error = [&](CsvColumn column, std::string_view what) {
-      return error("column " + std::string(kColumnNames[static_cast<std::size_t>(column)]) + ": " +
-                   std::string(what) + ", got " + Quote(field(column)));
-    };
-
-    std::int64_t frame = 0;
-    if (!ParseI64(field(kColFrame), &frame) || frame < 0) {
-      return column_error(kColFrame, "expected a frame index >= 0");
-    }
-    const auto camera_it = camera_index.find(field(kColCamera));
-    if (camera_it == camera_index.end()) {
-      return column_error(kColCamera, "not a camera of the session");
-    }
-    const auto camera = static_cast<std::size_t>(camera_it->second);
-
-    // Blob columns: all empty (a frame without blobs) or all numbers.
-    bool has_blob = false;
-    bool blob_empty = false;
-    for (CsvColumn c : {kColX, kColY, kColArea, kColRoundness, kColPeak, kColSum}) {
-      (field(c).empty() ? blob_empty : has_blob) = true;
-    }
-    Blob blob;
-    if (has_blob) {
-      double x = 0.0;
-      double y = 0.0;
-      if (!ParseFinite(field(kColX), &x)) return column_error(kColX, "expected a number");
-      if (!ParseFinite(field(kColY), &y)) return column_error(kColY, "expected a number");
-      blob.centroid_px = Eigen::Vector2d(x, y);
-      const std::pair<CsvColumn, float*> floats[] = {{kColArea, &blob.area_px},
-                                                     {kColRoundness, &blob.roundness},
-                                                     {kColPeak, &blob.peak},
-                                                     {kColSum, &blob.sum}};
-      for (const auto& [column, value] : floats) {
-        if (!ParseFinite(field(column), value)) {
-          return column_error(column, "expected a number within float range");
-        }
-      }
-      if (blob_empty) {
-        return error("the blob columns x_px..sum must be all numbers or all empty");
-      }
-    }
-
-    std::int64_t sequence = 0;
-    std::int64_t exposure_ns = 0;
-    std::int64_t arrival_ns = 0;
-    std::int64_t arrival_host_ns = 0;
-    double skew_s = 0.0;
-    std::int64_t set_ns = 0;
-    if (!ParseI64(field(kColSequence), &sequence)) {
-      return column_error(kColSequence, "expected an integer");
-    }
-    if (!ParseSecondsAsNs(field(kColExposure), &exposure_ns)) {
-      return column_error(kColExposure, "expected seconds");
-    }
-    if (!ParseSecondsAsNs(field(kColArrival), &arrival_ns) ||
-        !AddNs(origin_ns, arrival_ns, &arrival_host_ns)) {
-      return column_error(kColArrival, "expected seconds");
-    }
-    if (field_of[kColSkew] >= 0 && !ParseFinite(field(kColSkew), &skew_s)) {
-      return column_error(kColSkew, "expected a number");
-    }
-    const bool has_set_time = field_of[kColSetTime] >= 0;
-    std::int64_t set_host_ns = 0;
-    if (has_set_time && (!ParseSecondsAsNs(field(kColSetTime), &set_ns) ||
-                         !AddNs(origin_ns, set_ns, &set_host_ns))) {
-      return column_error(kColSetTime, "expected seconds");
-    }
-
-    auto [it, inserted] = pending.try_emplace(frame);
-    PendingSet& p = it->second;
-    if (inserted) {
-      p.set.index = frame;
-      p.set.cameras.resize(cameras.size());
-      for (std::size_t c = 0; c < cameras.size(); ++c) {
-        p.set.cameras[c].detections.camera = static_cast<int>(c);
-      }
-      p.slot_line.assign(cameras.size(), 0);
-    }
-    if (has_set_time) {
-      if (p.time_line == 0) {
-        p.time_line = line_number;
-        p.time_ns = set_ns;
-      } else if (p.time_ns != set_ns) {
-        return column_error(
-            kColSetTime, "differs from line " + std::to_string(p.time_line) + " of the same frame");
-      }
-    }
-    CameraSlot& slot = p.set.cameras[camera];
-    FrameDetections& d = slot.detections;
-    if (!slot.present) {
-      slot.present = true;
-      slot.skew_s = skew_s;
-      d.sequence = sequence;
-      d.exposure_start = SensorTime(nanoseconds(exposure_ns));
-      d.arrival = HostFromNs(arrival_host_ns);
-      p.slot_line[camera] = line_number;
-    } else {
-      const std::string other =
-          "differs from line " + std::to_string(p.slot_line[camera]) + " (same frame and camera)";
-      if (d.sequence != sequence) return column_error(kColSequence, other);
-      if (d.exposure_start != SensorTime(nanoseconds(exposure_ns))) {
-        return column_error(kColExposure, other);
-      }
-      if (d.arrival != HostFromNs(arrival_host_ns)) return column_error(kColArrival, other);
-      if (slot.skew_s != skew_s) return column_error(kColSkew, other);
-    }
-    if (has_blob) d.blobs.push_back(blob);
-  }
-  if (!have_header) return ParseError(file_name, 0, "empty: the header line is required");
-
-  std::vector<FrameSet> sets;
-  sets.reserve(pending.size());
-  for (auto& [frame, p] : pending) {
-    std::int64_t time_ns = p.time_ns;
-    if (p.time_line == 0) {
-      // No set times given: the mean arrival of the set's cameras.
-      Int128 sum = 0;
-      int n = 0;
-      for (const CameraSlot& slot : p.set.cameras) {
-        if (!slot.present) continue;
-        sum += HostNs(slot.detections.arrival) - origin_ns;
-        ++n;
-      }
-      time_ns = static_cast<std::int64_t>(sum / std::max(n, 1));
-    }
-    std::int64_t host_ns = 0;
-    if (!AddNs(origin_ns, time_ns, &host_ns)) {
-      return ParseError(file_name, p.time_line, "set time out of range");
-    }
-    p.set.time = HostFromNs(host_ns);
-    sets.push_back(std::move(p.set));
-  }
-  return sets;
-}
-
-Status WriteDetectionsCsv(const fs::path& path, std::span<const FrameSet> sets,
-                          std::span<const CameraId> cameras, HostTime origin) {
-  return WriteFileAtomically(path, FormatDetectionsCsv(sets, cameras, origin));
-}
-
-Result<std::vector<FrameSet>> ReadDetectionsCsv(const fs::path& path,
-                                                std::span<const CameraId> cameras,
-                                                HostTime origin) {
-  MOCAP_ASSIGN_OR_RETURN(const std::string text,
-                         ReadFileLimited(path, std::numeric_limits<std::int64_t>::max() - 1));
-  return ParseDetectionsCsv(text, path.string(), cameras, origin);
-}
-
-Result<std::vector<CameraId>> ReadDetectionsCsvCameras(const fs::path& path) {
-  MOCAP_ASSIGN_OR_RETURN(CsvReader csv, CsvReader::Open(path));
-  MOCAP_ASSIGN_OR_RETURN(const int column, csv.Column(kColumnNames[kColCamera]));
-  std::vector<CameraId> ids;
-  std::set<std::string_view> seen;
-  while (csv.Next()) {
-    const auto field = csv.Field(column);
-    if (field.ok() && !field->empty() && seen.insert(*field).second) ids.emplace_back(std::string(*field));
-  }
-  return ids;
 }
 
 }  // namespace mocap::capture
