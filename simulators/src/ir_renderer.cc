@@ -236,23 +236,27 @@ inline void StorePixel(std::uint8_t* p, int value) {
   }
 }
 
-// Adds the mean of the samples' blobs (with shot noise) to the image, over
-// their common bounding box only. Signals add where blobs overlap, as light
-// does; the sum saturates at the format's maximum.
-template <int kBytes, bool kOnePoint>
-void DrawBlobTyped(std::span<const BlobSample> samples, const Raster& raster, Rng& rng,
-                   IrImage& image) {
-  struct Prepared {
-    float cx, cy;        // relative to the box origin
-    float radius_units;  // R in erf-table units
-    float scale;         // amplitude / 2 / samples / points per pixel
-    float cull2;         // squared radius beyond which the blob is ~0
-  };
-  std::array<Prepared, kMaxExposureSamples> prepared;
+// One exposure sample's blob, ready for the pixel loop.
+struct PreparedBlob {
+  float cx, cy;        // relative to the box origin
+  float radius_units;  // R in erf-table units
+  float scale;         // amplitude / 2 / samples / points per pixel
+  float cull2;         // squared radius beyond which the blob is ~0
+};
+
+// The samples' blobs worth drawing and the pixel box they cover.
+struct PreparedBlobs {
+  std::array<PreparedBlob, kMaxExposureSamples> blobs;
+  int count = 0;
+  int x0 = 0, x1 = -1, y0 = 0, y1 = -1;  // inclusive pixel box; empty when x0 > x1
+};
+
+PreparedBlobs PrepareBlobs(std::span<const BlobSample> samples, const Raster& raster,
+                           const IrImage& image) {
+  PreparedBlobs out;
   const double to_units = kErfSteps / (kSqrt2 * raster.sigma_px);
   const int points = raster.subsamples * raster.subsamples;
   double min_x = 1e300, max_x = -1e300, min_y = 1e300, max_y = -1e300;
-  int count = 0;
   for (const BlobSample& s : samples) {
     if (!(s.amplitude_dn > 0.0) || !(s.radius_px > 0.0)) continue;
     const double amplitude = s.amplitude_dn * FluxScale(s.radius_px, raster.sigma_px);
@@ -266,25 +270,40 @@ void DrawBlobTyped(std::span<const BlobSample> samples, const Raster& raster, Rn
     max_x = std::max(max_x, s.centre_px.x() + cull);
     min_y = std::min(min_y, s.centre_px.y() - cull);
     max_y = std::max(max_y, s.centre_px.y() + cull);
-    Prepared& p = prepared[static_cast<std::size_t>(count++)];
+    PreparedBlob& p = out.blobs[static_cast<std::size_t>(out.count++)];
     p.cx = static_cast<float>(s.centre_px.x());
     p.cy = static_cast<float>(s.centre_px.y());
     p.radius_units = static_cast<float>(s.radius_px * to_units);
     p.scale = static_cast<float>(0.5 * amplitude / (samples.size() * points));
     p.cull2 = static_cast<float>(cull * cull);
   }
-  if (count == 0) return;
+  if (out.count == 0) return out;
   // Sample points lie up to half a pixel from the pixel centre.
-  const int x0 = std::max(0, static_cast<int>(std::ceil(min_x - 0.5)));
-  const int x1 = std::min(image.width_px - 1, static_cast<int>(std::floor(max_x + 0.5)));
-  const int y0 = std::max(0, static_cast<int>(std::ceil(min_y - 0.5)));
-  const int y1 = std::min(image.height_px - 1, static_cast<int>(std::floor(max_y + 0.5)));
-  if (x0 > x1 || y0 > y1) return;
+  out.x0 = std::max(0, static_cast<int>(std::ceil(min_x - 0.5)));
+  out.x1 = std::min(image.width_px - 1, static_cast<int>(std::floor(max_x + 0.5)));
+  out.y0 = std::max(0, static_cast<int>(std::ceil(min_y - 0.5)));
+  out.y1 = std::min(image.height_px - 1, static_cast<int>(std::floor(max_y + 0.5)));
+  if (out.x0 > out.x1 || out.y0 > out.y1) return out;
   // Centres relative to the box origin keep float coordinates exact enough.
-  for (int k = 0; k < count; ++k) {
-    prepared[static_cast<std::size_t>(k)].cx -= static_cast<float>(x0);
-    prepared[static_cast<std::size_t>(k)].cy -= static_cast<float>(y0);
+  for (int k = 0; k < out.count; ++k) {
+    out.blobs[static_cast<std::size_t>(k)].cx -= static_cast<float>(out.x0);
+    out.blobs[static_cast<std::size_t>(k)].cy -= static_cast<float>(out.y0);
   }
+  return out;
+}
+
+// Adds the mean of the samples' blobs (with shot noise) to the image, over
+// their common bounding box only. Signals add where blobs overlap, as light
+// does; the sum saturates at the format's maximum.
+template <int kBytes, bool kOnePoint>
+void DrawBlobTyped(std::span<const BlobSample> samples, const Raster& raster, Rng& rng,
+                   IrImage& image) {
+  const PreparedBlobs blobs = PrepareBlobs(samples, raster, image);
+  if (blobs.count == 0 || blobs.x0 > blobs.x1 || blobs.y0 > blobs.y1) return;
+  const auto& prepared = blobs.blobs;
+  const int count = blobs.count;
+  const int x0 = blobs.x0, x1 = blobs.x1, y0 = blobs.y0, y1 = blobs.y1;
+  const double to_units = kErfSteps / (kSqrt2 * raster.sigma_px);
   const float* erf_table = ErfTable().data();
   const auto& gaussian = GaussianTable();
   const float offset_units = static_cast<float>(kErfRange * kErfSteps);
@@ -298,7 +317,7 @@ void DrawBlobTyped(std::span<const BlobSample> samples, const Raster& raster, Rn
     for (int x = x0; x <= x1; ++x) {
       float signal = 0.0f;
       for (int k = 0; k < count; ++k) {
-        const Prepared& p = prepared[static_cast<std::size_t>(k)];
+        const PreparedBlob& p = prepared[static_cast<std::size_t>(k)];
         const float dx0 = static_cast<float>(x - x0) - p.cx + first;
         const float dy0 = static_cast<float>(y - y0) - p.cy + first;
         const auto profile = [&](float dx, float dy) {
@@ -390,6 +409,125 @@ Status CheckPositive(const std::string& field, double value, double high) {
   return RangeError(field, value, "in (0, " + Number(high) + "]");
 }
 
+// Noise-free: all pixels at the black level.
+std::shared_ptr<const std::vector<std::uint8_t>> MakeNoiseField(std::int64_t field_px,
+                                                                const RenderOptions& options,
+                                                                const Raster& raster,
+                                                                std::uint64_t camera_key) {
+  const int bytes = BytesPerPixel(options.format);
+  const auto& gaussian = GaussianTable();
+  auto field = std::make_shared<std::vector<std::uint8_t>>(static_cast<std::size_t>(field_px * bytes));
+  Rng field_rng(Mix(camera_key ^ 0x6669656c64ULL));  // "field"
+  const double black_dn = options.noise.black_level_dn * raster.gain;
+  const double read_dn = options.noise.read_noise_dn * raster.gain;
+  for (std::int64_t i = 0; i < field_px; ++i) {
+    const double value =
+        raster.noise ? black_dn + read_dn * Gaussian(gaussian, field_rng) : black_dn;
+    const int dn = std::clamp(static_cast<int>(std::lrint(value)), 0, raster.max_dn);
+    std::uint8_t* p = field->data() + i * bytes;
+    if (bytes == 1) {
+      StorePixel<1>(p, dn);
+    } else {
+      StorePixel<2>(p, dn);
+    }
+  }
+  return field;
+}
+
+// The camera's static reflections, at seeded places and sizes.
+std::vector<Spot> MakeReflections(const RenderOptions& options, int width, int height,
+                                  std::uint64_t camera_key) {
+  std::vector<Spot> reflections;
+  Rng spot_rng(Mix(camera_key ^ 0x73706f74ULL));  // "spot"
+  for (int k = 0; k < options.static_reflections_per_camera; ++k) {
+    Spot spot;
+    spot.centre_px = {spot_rng.Uniform() * (width - 1), spot_rng.Uniform() * (height - 1)};
+    spot.radius_px = options.reflection_radius_min_px +
+                     spot_rng.Uniform() *
+                         (options.reflection_radius_max_px - options.reflection_radius_min_px);
+    reflections.push_back(spot);
+  }
+  return reflections;
+}
+
+// The other cameras' strobe rings that camera c sees.
+std::vector<StrobeSource> FindStrobes(const calib::Rig& rig, int c,
+                                      const Eigen::Vector3d& centre_in_world_m,
+                                      const RenderOptions& options) {
+  const calib::RigCamera& camera = rig.cameras[static_cast<std::size_t>(c)];
+  std::vector<StrobeSource> strobes;
+  for (int other = 0; other < static_cast<int>(rig.cameras.size()); ++other) {
+    if (other == c) continue;
+    const calib::RigCamera& source = rig.cameras[static_cast<std::size_t>(other)];
+    const Eigen::Vector3d source_in_world = source.cam_from_world.Inverse().translation_m();
+    // The LEDs face forward: only cameras in front of the source see them.
+    if (!((source.cam_from_world * centre_in_world_m).z() > 0.0)) continue;
+    const Eigen::Vector3d source_in_cam = camera.cam_from_world * source_in_world;
+    Eigen::Matrix<double, 2, 3> jacobian;
+    const auto pixel = camera.model.Project(source_in_cam, &jacobian);
+    if (!pixel || !camera.model.InImage(*pixel)) continue;
+    if (!(source_in_cam.norm() > options.strobe_ring_radius_m)) continue;
+    StrobeSource strobe;
+    strobe.centre_in_world_m = source_in_world;
+    strobe.spot.centre_px = *pixel;
+    strobe.spot.radius_px = ApparentRadiusPx(source_in_cam, jacobian, options.strobe_ring_radius_m);
+    strobes.push_back(strobe);
+  }
+  return strobes;
+}
+
+
+// Background: the frame's rows are consecutive stretches of the noise
+// field from a base picked by the frame seed, each shifted by up to a row
+// (also by the seed), so neighbouring rows and successive frames differ
+// while the reads stream through memory like one memcpy.
+void FillBackground(const CameraData& cam, std::uint64_t frame_key, int bytes, IrImage& image) {
+  const std::size_t row_bytes = static_cast<std::size_t>(image.stride_bytes());
+  const std::uint64_t width = static_cast<std::uint64_t>(image.width_px);
+  const std::uint64_t frame_px = width * static_cast<std::uint64_t>(image.height_px);
+  const std::uint64_t bases = static_cast<std::uint64_t>(cam.noise_field_px) - frame_px - width + 1;
+  const std::uint8_t* field =
+      cam.noise_field->data() + Mix(frame_key) % bases * static_cast<std::uint64_t>(bytes);
+  for (int y = 0; y < image.height_px; ++y) {
+    const std::uint64_t row = static_cast<std::uint64_t>(y);
+    const std::uint64_t shift_px = Mix(frame_key + row + 1) % (width + 1);
+    std::memcpy(image.data.data() + row * row_bytes,
+                field + (row * width + shift_px) * static_cast<std::uint64_t>(bytes), row_bytes);
+  }
+}
+
+// The marker's blob in each exposure sample, into blob[0..count); returns
+// the count (the number of samples).
+std::size_t MarkerSamples(const CameraData& cam, const RenderOptions& options,
+                          const Raster& raster, int marker,
+                          std::span<const SceneSnapshot> exposure_samples,
+                          std::array<BlobSample, kMaxExposureSamples>& blob) {
+  const std::vector<double>& diameters = options.marker_diameters_m;
+  const double brightness_dn_m2 = options.brightness_at_1m_dn * raster.gain;
+  const auto m = static_cast<std::size_t>(marker);
+  const double radius_m = 0.5 * (diameters.empty() ? options.marker_diameter_m : diameters[m]);
+  std::size_t count = 0;
+  for (const SceneSnapshot& sample : exposure_samples) {
+    // A sample where the marker is missing or unprojectable adds nothing:
+    // the marker was lit for less of the exposure.
+    BlobSample& b = blob[count];
+    b = {};
+    ++count;
+    const Eigen::Vector3d& marker_in_world = sample.marker_in_world_m[m];
+    if (!marker_in_world.allFinite()) continue;
+    const Eigen::Vector3d marker_in_cam = cam.cam_from_world * marker_in_world;
+    const double distance2_m2 = marker_in_cam.squaredNorm();
+    if (!(distance2_m2 > radius_m * radius_m)) continue;
+    Eigen::Matrix<double, 2, 3> jacobian;
+    const auto pixel = cam.model.Project(marker_in_cam, &jacobian);
+    if (!pixel) continue;
+    b.centre_px = *pixel;
+    b.radius_px = ApparentRadiusPx(marker_in_cam, jacobian, radius_m);
+    b.amplitude_dn = brightness_dn_m2 / distance2_m2;
+  }
+  return count;
+}
+
 }  // namespace
 
 struct IrRenderer::CameraState : CameraData {};
@@ -446,8 +584,6 @@ Result<IrRenderer> IrRenderer::Create(const calib::Rig& rig, const RenderOptions
   MOCAP_RETURN_IF_ERROR(calib::ValidateRig(rig));
   if (rig.cameras.empty()) return InvalidArgumentError("IR renderer: the rig has no cameras");
   const Raster raster = MakeRaster(options);
-  const int bytes = BytesPerPixel(options.format);
-  const auto& gaussian = GaussianTable();
   IrRenderer renderer;
   renderer.options_ = options;
   const int num_cameras = static_cast<int>(rig.cameras.size());
@@ -463,8 +599,7 @@ Result<IrRenderer> IrRenderer::Create(const calib::Rig& rig, const RenderOptions
     const int height = camera.model.height_px();
 
     // The noise field: a little more than one frame (a frame starts at any of
-    // W*H/4 bases), so the copy source stays cache-sized. Noise-free: all
-    // pixels at the black level.
+    // W*H/4 bases), so the copy source stays cache-sized.
     const std::int64_t frame_px = static_cast<std::int64_t>(width) * height;
     state->noise_field_px = frame_px + (raster.noise ? frame_px / 4 : 0) + width;
     for (const auto& earlier : renderer.cameras_) {
@@ -474,54 +609,11 @@ Result<IrRenderer> IrRenderer::Create(const calib::Rig& rig, const RenderOptions
       }
     }
     if (state->noise_field == nullptr) {
-      auto field = std::make_shared<std::vector<std::uint8_t>>(
-          static_cast<std::size_t>(state->noise_field_px * bytes));
-      Rng field_rng(Mix(camera_key ^ 0x6669656c64ULL));  // "field"
-      const double black_dn = options.noise.black_level_dn * raster.gain;
-      const double read_dn = options.noise.read_noise_dn * raster.gain;
-      for (std::int64_t i = 0; i < state->noise_field_px; ++i) {
-        const double value =
-            raster.noise ? black_dn + read_dn * Gaussian(gaussian, field_rng) : black_dn;
-        const int dn = std::clamp(static_cast<int>(std::lrint(value)), 0, raster.max_dn);
-        std::uint8_t* p = field->data() + i * bytes;
-        if (bytes == 1) {
-          StorePixel<1>(p, dn);
-        } else {
-          StorePixel<2>(p, dn);
-        }
-      }
-      state->noise_field = std::move(field);
+      state->noise_field = MakeNoiseField(state->noise_field_px, options, raster, camera_key);
     }
-
-    Rng spot_rng(Mix(camera_key ^ 0x73706f74ULL));  // "spot"
-    for (int k = 0; k < options.static_reflections_per_camera; ++k) {
-      Spot spot;
-      spot.centre_px = {spot_rng.Uniform() * (width - 1), spot_rng.Uniform() * (height - 1)};
-      spot.radius_px = options.reflection_radius_min_px +
-                       spot_rng.Uniform() *
-                           (options.reflection_radius_max_px - options.reflection_radius_min_px);
-      state->reflections.push_back(spot);
-    }
-
+    state->reflections = MakeReflections(options, width, height, camera_key);
     if (options.strobe_ring_radius_m > 0.0) {
-      for (int other = 0; other < num_cameras; ++other) {
-        if (other == c) continue;
-        const calib::RigCamera& source = rig.cameras[static_cast<std::size_t>(other)];
-        const Eigen::Vector3d source_in_world = source.cam_from_world.Inverse().translation_m();
-        // The LEDs face forward: only cameras in front of the source see them.
-        if (!((source.cam_from_world * state->centre_in_world_m).z() > 0.0)) continue;
-        const Eigen::Vector3d source_in_cam = camera.cam_from_world * source_in_world;
-        Eigen::Matrix<double, 2, 3> jacobian;
-        const auto pixel = camera.model.Project(source_in_cam, &jacobian);
-        if (!pixel || !camera.model.InImage(*pixel)) continue;
-        if (!(source_in_cam.norm() > options.strobe_ring_radius_m)) continue;
-        StrobeSource strobe;
-        strobe.centre_in_world_m = source_in_world;
-        strobe.spot.centre_px = *pixel;
-        strobe.spot.radius_px =
-            ApparentRadiusPx(source_in_cam, jacobian, options.strobe_ring_radius_m);
-        state->strobes.push_back(strobe);
-      }
+      state->strobes = FindStrobes(rig, c, state->centre_in_world_m, options);
     }
     renderer.cameras_.push_back(std::move(state));
   }
@@ -601,22 +693,8 @@ void IrRenderer::Render(int camera, const SceneSnapshot& mid_exposure,
   const std::size_t row_bytes = static_cast<std::size_t>(image.stride_bytes());
   image.data.resize(row_bytes * static_cast<std::size_t>(image.height_px));
 
-  // Background: the frame's rows are consecutive stretches of the noise
-  // field from a base picked by the frame seed, each shifted by up to a row
-  // (also by the seed), so neighbouring rows and successive frames differ
-  // while the reads stream through memory like one memcpy.
   const std::uint64_t frame_key = Mix(frame_seed ^ cam.noise_key);
-  const std::uint64_t width = static_cast<std::uint64_t>(image.width_px);
-  const std::uint64_t frame_px = width * static_cast<std::uint64_t>(image.height_px);
-  const std::uint64_t bases = static_cast<std::uint64_t>(cam.noise_field_px) - frame_px - width + 1;
-  const std::uint8_t* field =
-      cam.noise_field->data() + Mix(frame_key) % bases * static_cast<std::uint64_t>(bytes);
-  for (int y = 0; y < image.height_px; ++y) {
-    const std::uint64_t row = static_cast<std::uint64_t>(y);
-    const std::uint64_t shift_px = Mix(frame_key + row + 1) % (width + 1);
-    std::memcpy(image.data.data() + row * row_bytes,
-                field + (row * width + shift_px) * static_cast<std::uint64_t>(bytes), row_bytes);
-  }
+  FillBackground(cam, frame_key, bytes, image);
 
   Rng rng(Mix(frame_key ^ 0x73686f74ULL));  // "shot"
   std::array<BlobSample, kMaxExposureSamples> blob;
@@ -638,30 +716,9 @@ void IrRenderer::Render(int camera, const SceneSnapshot& mid_exposure,
     }
   }
 
-  const std::vector<double>& diameters = options_.marker_diameters_m;
-  const double brightness_dn_m2 = options_.brightness_at_1m_dn * raster.gain;
   for (const MarkerTruth2d& observation : truth.markers) {
-    const auto m = static_cast<std::size_t>(observation.marker);
-    const double radius_m = 0.5 * (diameters.empty() ? options_.marker_diameter_m : diameters[m]);
-    std::size_t count = 0;
-    for (const SceneSnapshot& sample : exposure_samples) {
-      // A sample where the marker is missing or unprojectable adds nothing:
-      // the marker was lit for less of the exposure.
-      BlobSample& b = blob[count];
-      b = {};
-      ++count;
-      const Eigen::Vector3d& marker_in_world = sample.marker_in_world_m[m];
-      if (!marker_in_world.allFinite()) continue;
-      const Eigen::Vector3d marker_in_cam = cam.cam_from_world * marker_in_world;
-      const double distance2_m2 = marker_in_cam.squaredNorm();
-      if (!(distance2_m2 > radius_m * radius_m)) continue;
-      Eigen::Matrix<double, 2, 3> jacobian;
-      const auto pixel = cam.model.Project(marker_in_cam, &jacobian);
-      if (!pixel) continue;
-      b.centre_px = *pixel;
-      b.radius_px = ApparentRadiusPx(marker_in_cam, jacobian, radius_m);
-      b.amplitude_dn = brightness_dn_m2 / distance2_m2;
-    }
+    const std::size_t count =
+        MarkerSamples(cam, options_, raster, observation.marker, exposure_samples, blob);
     DrawBlob(std::span<const BlobSample>(blob.data(), count), raster, rng, image);
   }
 }

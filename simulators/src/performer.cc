@@ -238,58 +238,81 @@ SegmentIndex RootOf(const Skeleton& skeleton, SegmentIndex segment) {
   return segment;
 }
 
-}  // namespace
+// The body's frame, size and trunk landmarks in the base pose, from which
+// capsules and markers are placed.
+struct Body {
+  SegmentIndex pelvis;
+  SegmentIndex chest;
+  SegmentIndex lower_chest;  // carries T10: the segment below the chest where there is one
+  SegmentIndex head;
+  Eigen::Vector3d up = Eigen::Vector3d::Zero();
+  Eigen::Vector3d left = Eigen::Vector3d::Zero();
+  Eigen::Vector3d forward = Eigen::Vector3d::Zero();
+  double size = 1.0;   // stature / reference stature
+  double girth = 1.0;  // size * girth_scale
+  Eigen::Vector3d head_origin = Eigen::Vector3d::Zero();
+  Eigen::Vector3d head_centre = Eigen::Vector3d::Zero();
+  Eigen::Vector3d neck_base = Eigen::Vector3d::Zero();  // between the shoulders
+  Eigen::Vector3d hip_mid = Eigen::Vector3d::Zero();    // between the hips
+  Eigen::Vector3d trunk_up = Eigen::Vector3d::Zero();   // hip_mid towards neck_base
+  double trunk_length = 0.0;                            // m
+  Eigen::Vector3d pelvis_centre = Eigen::Vector3d::Zero();
+  std::array<Eigen::Vector3d, 2> hand_dir = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
 
-Result<Performer> MakePerformer(const Skeleton& skeleton, Axis up_axis,
-                                const MarkerSetOptions& options) {
+  // The point `fraction` of the way up the trunk axis.
+  Eigen::Vector3d Trunk(double fraction) const {
+    return hip_mid + fraction * trunk_length * trunk_up;
+  }
+};
+
+Status CheckMarkerSetOptions(const MarkerSetOptions& options) {
   if (!(options.marker_diameter_m > 0.0) || !std::isfinite(options.marker_diameter_m)) {
     return InvalidArgumentError("MarkerSetOptions.marker_diameter_m must be positive");
   }
   if (!(options.girth_scale > 0.0) || !std::isfinite(options.girth_scale)) {
     return InvalidArgumentError("MarkerSetOptions.girth_scale must be positive");
   }
-  const std::optional<BodyPartMap> map = DetectBodyPartMap(skeleton);
-  if (!map) {
-    return NotFoundError(
-        "skeleton body parts not recognised (expected CMU ASF or CMU BVH segment names)");
-  }
-  MOCAP_ASSIGN_OR_RETURN(const Limbs limbs, FindLimbs(skeleton, *map));
-  const SegmentIndex pelvis = map->Segment(BodyPart::kPelvis).valid()
-                                  ? map->Segment(BodyPart::kPelvis)
-                                  : RootOf(skeleton, limbs[0].hip);
-  const SegmentIndex chest = map->Segment(BodyPart::kChest).valid()
-                                 ? map->Segment(BodyPart::kChest)
-                                 : skeleton.segment(limbs[0].collar).parent;
-  const SegmentIndex head = map->Segment(BodyPart::kHead);
-  if (!chest.valid() || !head.valid()) {
+  return Status::Ok();
+}
+
+// Pelvis, chest, lower chest and head segments.
+Status FindTrunkSegments(const Skeleton& skeleton, const BodyPartMap& map, const Limbs& limbs,
+                         Body& b) {
+  b.pelvis = map.Segment(BodyPart::kPelvis).valid() ? map.Segment(BodyPart::kPelvis)
+                                                     : RootOf(skeleton, limbs[0].hip);
+  b.chest = map.Segment(BodyPart::kChest).valid() ? map.Segment(BodyPart::kChest)
+                                                   : skeleton.segment(limbs[0].collar).parent;
+  b.head = map.Segment(BodyPart::kHead);
+  if (!b.chest.valid() || !b.head.valid()) {
     return NotFoundError("skeleton has no chest or head segment");
   }
   // T10 rides on the segment below the chest (the lower back) where there is one.
-  const SegmentIndex chest_parent = skeleton.segment(chest).parent;
-  const SegmentIndex lower_chest =
-      chest_parent.valid() && chest_parent != pelvis ? chest_parent : chest;
+  const SegmentIndex chest_parent = skeleton.segment(b.chest).parent;
+  b.lower_chest = chest_parent.valid() && chest_parent != b.pelvis ? chest_parent : b.chest;
+  return Status::Ok();
+}
 
-  const Motion base(skeleton, 1, 1.0);
-  std::vector<std::optional<RigidTransform>> world = ComputeWorldFromSegment(base, FrameIndex(0));
-  Dresser dresser(world, options.marker_diameter_m);
+// Body frame, size and landmarks at rest.
+Status MeasureBody(const Skeleton& skeleton, Axis up_axis,
+                   const std::vector<std::optional<RigidTransform>>& world, const Dresser& dresser,
+                   const Limbs& limbs, const MarkerSetOptions& options, Body& b) {
   const auto at = [&](SegmentIndex s) { return dresser.Origin(s); };
-
-  // Body frame at rest.
-  const Eigen::Vector3d up = Eigen::Vector3d::Unit(static_cast<int>(up_axis));
+  b.up = Eigen::Vector3d::Unit(static_cast<int>(up_axis));
+  const Eigen::Vector3d up = b.up;
   const Eigen::Vector3d hips_across = at(limbs[0].hip) - at(limbs[1].hip);
   const Eigen::Vector3d left_raw = hips_across - hips_across.dot(up) * up;
   if (left_raw.norm() < 1e-6) {
     return InvalidArgumentError("the hip joints coincide across the up axis; cannot tell left");
   }
-  const Eigen::Vector3d left = left_raw.normalized();
-  const Eigen::Vector3d forward = left.cross(up);
+  b.left = left_raw.normalized();
+  b.forward = b.left.cross(up);
 
   // Size: head top above the lowest point (a toe or heel joint).
-  const Eigen::Vector3d head_origin = at(head);
+  b.head_origin = at(b.head);
   const Eigen::Vector3d shoulder_mid = 0.5 * (at(limbs[0].shoulder) + at(limbs[1].shoulder));
   const Eigen::Vector3d head_top =
-      FurthestDescendant(skeleton, world, head, 0.02)
-          .value_or(head_origin + up * std::max(0.05, (head_origin - shoulder_mid).dot(up)));
+      FurthestDescendant(skeleton, world, b.head, 0.02)
+          .value_or(b.head_origin + up * std::max(0.05, (b.head_origin - shoulder_mid).dot(up)));
   double lowest = std::numeric_limits<double>::infinity();
   for (const auto& w : world) lowest = std::min(lowest, w->translation_m().dot(up));
   const double stature_m = head_top.dot(up) - lowest;
@@ -298,89 +321,97 @@ Result<Performer> MakePerformer(const Skeleton& skeleton, Axis up_axis,
                                 std::string(AxisName(up_axis)) + " (head top " +
                                 std::to_string(stature_m) + " m above the feet)");
   }
-  const double size = stature_m / kReferenceStatureM;
-  const double girth = size * options.girth_scale;
+  b.size = stature_m / kReferenceStatureM;
+  b.girth = b.size * options.girth_scale;
 
   // Trunk landmarks: pelvis centre between the hips, neck base between the
   // shoulders, the trunk axis between them.
-  const Eigen::Vector3d hip_mid = 0.5 * (at(limbs[0].hip) + at(limbs[1].hip));
-  const Eigen::Vector3d neck_base = shoulder_mid;
-  const double trunk_length = (neck_base - hip_mid).norm();
-  const Eigen::Vector3d trunk_up = (neck_base - hip_mid).normalized();
-  const auto trunk = [&](double fraction) { return hip_mid + fraction * trunk_length * trunk_up; };
-  const Eigen::Vector3d pelvis_centre = trunk(0.1);
-  const Eigen::Vector3d head_centre = head_top - up * (kHeadRadiusM * girth);
-
-  // Capsules first: markers are placed on their surface.
-  dresser.AddCapsule("pelvis", pelvis, pelvis_centre + left * (kPelvisHalfWidthM * size), pelvis,
-                     pelvis_centre - left * (kPelvisHalfWidthM * size), kPelvisRadiusM * girth);
-  dresser.AddCapsule("lower_trunk", pelvis, trunk(0.30), lower_chest, trunk(0.50),
-                     kLowerTrunkRadiusM * girth);
-  const Eigen::Vector3d chest_top = neck_base - trunk_up * (0.09 * size);
-  dresser.AddCapsule("upper_trunk", chest, trunk(0.62), chest, chest_top,
-                     kUpperTrunkRadiusM * girth);
-  dresser.AddCapsule("neck", chest, neck_base, head, head_origin, kNeckRadiusM * girth);
-  dresser.AddCapsule("head", head, head_centre, head, head_centre, kHeadRadiusM * girth);
+  b.hip_mid = 0.5 * (at(limbs[0].hip) + at(limbs[1].hip));
+  b.neck_base = shoulder_mid;
+  b.trunk_length = (b.neck_base - b.hip_mid).norm();
+  b.trunk_up = (b.neck_base - b.hip_mid).normalized();
+  b.pelvis_centre = b.Trunk(0.1);
+  b.head_centre = head_top - up * (kHeadRadiusM * b.girth);
   // Hands point to the finger-tip end site, or on along the forearm.
-  std::array<Eigen::Vector3d, 2> hand_dir;
   for (int side = 0; side < 2; ++side) {
     const LimbSegments& l = limbs[side];
     const Eigen::Vector3d hand_tip =
         FurthestDescendant(skeleton, world, l.wrist, 0.01).value_or(2 * at(l.wrist) - at(l.elbow));
-    hand_dir[side] = (hand_tip - at(l.wrist)).normalized();
+    b.hand_dir[side] = (hand_tip - at(l.wrist)).normalized();
   }
+  return Status::Ok();
+}
+
+// Capsules first: markers are placed on their surface.
+void AddCapsules(const Body& b, const Limbs& limbs, Dresser& dresser) {
+  const auto at = [&](SegmentIndex s) { return dresser.Origin(s); };
+  dresser.AddCapsule("pelvis", b.pelvis, b.pelvis_centre + b.left * (kPelvisHalfWidthM * b.size), b.pelvis,
+                     b.pelvis_centre - b.left * (kPelvisHalfWidthM * b.size), kPelvisRadiusM * b.girth);
+  dresser.AddCapsule("lower_trunk", b.pelvis, b.Trunk(0.30), b.lower_chest, b.Trunk(0.50),
+                     kLowerTrunkRadiusM * b.girth);
+  const Eigen::Vector3d chest_top = b.neck_base - b.trunk_up * (0.09 * b.size);
+  dresser.AddCapsule("upper_trunk", b.chest, b.Trunk(0.62), b.chest, chest_top,
+                     kUpperTrunkRadiusM * b.girth);
+  dresser.AddCapsule("neck", b.chest, b.neck_base, b.head, b.head_origin, kNeckRadiusM * b.girth);
+  dresser.AddCapsule("head", b.head, b.head_centre, b.head, b.head_centre, kHeadRadiusM * b.girth);
   for (int side = 0; side < 2; ++side) {
     const LimbSegments& l = limbs[side];
     const std::string name = kSides[side].name;
     dresser.AddCapsule(name + "_upper_arm", l.shoulder, at(l.shoulder), l.shoulder, at(l.elbow),
-                       kUpperArmRadiusM * girth);
+                       kUpperArmRadiusM * b.girth);
     dresser.AddCapsule(name + "_forearm", l.elbow, at(l.elbow), l.elbow, at(l.wrist),
-                       kForearmRadiusM * girth);
-    dresser.AddCapsule(name + "_hand", l.wrist, at(l.wrist) + hand_dir[side] * (0.03 * size),
-                       l.wrist, at(l.wrist) + hand_dir[side] * (0.09 * size), kHandRadiusM * girth);
-    dresser.AddCapsule(name + "_thigh", l.hip, at(l.hip), l.hip, at(l.knee), kThighRadiusM * girth);
+                       kForearmRadiusM * b.girth);
+    dresser.AddCapsule(name + "_hand", l.wrist, at(l.wrist) + b.hand_dir[side] * (0.03 * b.size),
+                       l.wrist, at(l.wrist) + b.hand_dir[side] * (0.09 * b.size), kHandRadiusM * b.girth);
+    dresser.AddCapsule(name + "_thigh", l.hip, at(l.hip), l.hip, at(l.knee), kThighRadiusM * b.girth);
     dresser.AddCapsule(name + "_shank", l.knee, at(l.knee), l.knee, at(l.ankle),
-                       kShankRadiusM * girth);
+                       kShankRadiusM * b.girth);
     dresser.AddCapsule(name + "_foot", l.ankle, at(l.ankle), l.ankle, at(l.foot),
-                       kFootRadiusM * girth);
+                       kFootRadiusM * b.girth);
   }
+}
 
+void AddHeadAndTrunkMarkers(const Body& b, Dresser& dresser) {
   // Head: four markers around the head, front ones wider apart.
-  dresser.AddMarker("LFHD", head, head_centre, 0.8 * forward + 0.55 * left + 0.1 * up);
-  dresser.AddMarker("RFHD", head, head_centre, 0.8 * forward - 0.55 * left + 0.1 * up);
-  dresser.AddMarker("LBHD", head, head_centre, -0.8 * forward + 0.5 * left + 0.1 * up);
-  dresser.AddMarker("RBHD", head, head_centre, -0.8 * forward - 0.5 * left + 0.1 * up);
+  dresser.AddMarker("LFHD", b.head, b.head_centre, 0.8 * b.forward + 0.55 * b.left + 0.1 * b.up);
+  dresser.AddMarker("RFHD", b.head, b.head_centre, 0.8 * b.forward - 0.55 * b.left + 0.1 * b.up);
+  dresser.AddMarker("LBHD", b.head, b.head_centre, -0.8 * b.forward + 0.5 * b.left + 0.1 * b.up);
+  dresser.AddMarker("RBHD", b.head, b.head_centre, -0.8 * b.forward - 0.5 * b.left + 0.1 * b.up);
   // Trunk: C7 and clavicle notch at the neck base, sternum and T10 at the
   // xiphoid level, and the right-scapula marker that breaks the symmetry.
-  dresser.AddMarker("C7", chest, neck_base, -forward + 0.3 * up);
-  dresser.AddMarker("T10", lower_chest, trunk(0.55), -forward);
-  dresser.AddMarker("CLAV", chest, neck_base - trunk_up * (0.03 * size), forward + 0.1 * up);
-  dresser.AddMarker("STRN", chest, trunk(0.62), forward);
-  dresser.AddMarker("RBAK", chest, trunk(0.80), -forward - 0.45 * left);
+  dresser.AddMarker("C7", b.chest, b.neck_base, -b.forward + 0.3 * b.up);
+  dresser.AddMarker("T10", b.lower_chest, b.Trunk(0.55), -b.forward);
+  dresser.AddMarker("CLAV", b.chest, b.neck_base - b.trunk_up * (0.03 * b.size), b.forward + 0.1 * b.up);
+  dresser.AddMarker("STRN", b.chest, b.Trunk(0.62), b.forward);
+  dresser.AddMarker("RBAK", b.chest, b.Trunk(0.80), -b.forward - 0.45 * b.left);
   // Pelvis: iliac spines, front ones wider apart than back ones.
   for (const Side& s : kSides) {
-    dresser.AddMarker(std::string(s.prefix) + "ASI", pelvis,
-                      pelvis_centre + left * (s.sign * 0.06 * size),
-                      forward + 0.25 * s.sign * left + 0.1 * up);
+    dresser.AddMarker(std::string(s.prefix) + "ASI", b.pelvis,
+                      b.pelvis_centre + b.left * (s.sign * 0.06 * b.size),
+                      b.forward + 0.25 * s.sign * b.left + 0.1 * b.up);
   }
   for (const Side& s : kSides) {
-    dresser.AddMarker(std::string(s.prefix) + "PSI", pelvis,
-                      pelvis_centre + left * (s.sign * 0.035 * size) + trunk_up * (0.02 * size),
-                      -forward + 0.1 * up);
+    dresser.AddMarker(std::string(s.prefix) + "PSI", b.pelvis,
+                      b.pelvis_centre + b.left * (s.sign * 0.035 * b.size) + b.trunk_up * (0.02 * b.size),
+                      -b.forward + 0.1 * b.up);
   }
+}
+
+void AddArmMarkers(const Body& b, const Limbs& limbs, Dresser& dresser) {
+  const auto at = [&](SegmentIndex s) { return dresser.Origin(s); };
   // Arms. Upper-arm markers at different heights left and right, as sets
   // are worn so that labelling can tell the sides apart.
   for (int side = 0; side < 2; ++side) {
     const LimbSegments& l = limbs[side];
     const Side& s = kSides[side];
     const std::string p = s.prefix;
-    const Eigen::Vector3d lateral = s.sign * left;
+    const Eigen::Vector3d lateral = s.sign * b.left;
     const Eigen::Vector3d shoulder = at(l.shoulder), elbow = at(l.elbow), wrist = at(l.wrist);
-    const BoneFrame upper_arm = MakeBoneFrame(elbow - shoulder, up, forward, lateral);
-    const BoneFrame forearm = MakeBoneFrame(wrist - elbow, up, forward, lateral);
-    const BoneFrame hand = MakeBoneFrame(hand_dir[side], up, forward, lateral);
+    const BoneFrame upper_arm = MakeBoneFrame(elbow - shoulder, b.up, b.forward, lateral);
+    const BoneFrame forearm = MakeBoneFrame(wrist - elbow, b.up, b.forward, lateral);
+    const BoneFrame hand = MakeBoneFrame(b.hand_dir[side], b.up, b.forward, lateral);
     const double upa_fraction = side == 0 ? 0.45 : 0.62;
-    dresser.AddMarker(p + "SHO", l.collar, shoulder, up + 0.15 * lateral);
+    dresser.AddMarker(p + "SHO", l.collar, shoulder, b.up + 0.15 * lateral);
     dresser.AddMarker(p + "UPA", l.shoulder, shoulder + upa_fraction * (elbow - shoulder),
                       upper_arm.lateral - 0.35 * upper_arm.forward);
     dresser.AddMarker(p + "ELB", l.shoulder, elbow, upper_arm.lateral);
@@ -390,21 +421,25 @@ Result<Performer> MakePerformer(const Skeleton& skeleton, Axis up_axis,
     // the hanging arm with the palm towards the thigh.
     dresser.AddMarker(p + "WRA", l.elbow, wrist, forearm.forward);
     dresser.AddMarker(p + "WRB", l.elbow, wrist, -forearm.forward);
-    dresser.AddMarker(p + "FIN", l.wrist, wrist + hand.along * (0.075 * size), hand.lateral);
+    dresser.AddMarker(p + "FIN", l.wrist, wrist + hand.along * (0.075 * b.size), hand.lateral);
   }
+}
+
+void AddLegMarkers(const Body& b, const Limbs& limbs, Dresser& dresser) {
+  const auto at = [&](SegmentIndex s) { return dresser.Origin(s); };
   // Legs. Thigh and shank markers at different heights left and right.
   for (int side = 0; side < 2; ++side) {
     const LimbSegments& l = limbs[side];
     const Side& s = kSides[side];
     const std::string p = s.prefix;
-    const Eigen::Vector3d lateral = s.sign * left;
+    const Eigen::Vector3d lateral = s.sign * b.left;
     const Eigen::Vector3d hip = at(l.hip), knee = at(l.knee), ankle = at(l.ankle),
                           ball = at(l.foot);
-    const BoneFrame thigh = MakeBoneFrame(knee - hip, up, forward, lateral);
-    const BoneFrame shank = MakeBoneFrame(ankle - knee, up, forward, lateral);
+    const BoneFrame thigh = MakeBoneFrame(knee - hip, b.up, b.forward, lateral);
+    const BoneFrame shank = MakeBoneFrame(ankle - knee, b.up, b.forward, lateral);
     Eigen::Vector3d foot_forward = ball - ankle;
-    foot_forward -= foot_forward.dot(up) * up;
-    foot_forward = foot_forward.norm() > 1e-6 ? foot_forward.normalized() : forward;
+    foot_forward -= foot_forward.dot(b.up) * b.up;
+    foot_forward = foot_forward.norm() > 1e-6 ? foot_forward.normalized() : b.forward;
     const double thi_fraction = side == 0 ? 0.5 : 0.65;
     const double tib_fraction = side == 0 ? 0.55 : 0.4;
     dresser.AddMarker(p + "THI", l.hip, hip + thi_fraction * (knee - hip),
@@ -414,10 +449,34 @@ Result<Performer> MakePerformer(const Skeleton& skeleton, Axis up_axis,
                       shank.lateral + 0.3 * shank.forward);
     dresser.AddMarker(p + "ANK", l.knee, ankle, shank.lateral);
     // Heel a little below the ankle centre, towards the sole.
-    const double ankle_above_ball = (ankle - ball).dot(up);
-    dresser.AddMarker(p + "HEE", l.ankle, ankle - up * (0.4 * ankle_above_ball), -foot_forward);
-    dresser.AddMarker(p + "TOE", l.ankle, ball, up + 0.2 * foot_forward);
+    const double ankle_above_ball = (ankle - ball).dot(b.up);
+    dresser.AddMarker(p + "HEE", l.ankle, ankle - b.up * (0.4 * ankle_above_ball), -foot_forward);
+    dresser.AddMarker(p + "TOE", l.ankle, ball, b.up + 0.2 * foot_forward);
   }
+}
+
+}  // namespace
+
+Result<Performer> MakePerformer(const Skeleton& skeleton, Axis up_axis,
+                                const MarkerSetOptions& options) {
+  MOCAP_RETURN_IF_ERROR(CheckMarkerSetOptions(options));
+  const std::optional<BodyPartMap> map = DetectBodyPartMap(skeleton);
+  if (!map) {
+    return NotFoundError(
+        "skeleton body parts not recognised (expected CMU ASF or CMU BVH segment names)");
+  }
+  MOCAP_ASSIGN_OR_RETURN(const Limbs limbs, FindLimbs(skeleton, *map));
+  Body body;
+  MOCAP_RETURN_IF_ERROR(FindTrunkSegments(skeleton, *map, limbs, body));
+
+  const Motion base(skeleton, 1, 1.0);
+  std::vector<std::optional<RigidTransform>> world = ComputeWorldFromSegment(base, FrameIndex(0));
+  Dresser dresser(world, options.marker_diameter_m);
+  MOCAP_RETURN_IF_ERROR(MeasureBody(skeleton, up_axis, world, dresser, limbs, options, body));
+  AddCapsules(body, limbs, dresser);
+  AddHeadAndTrunkMarkers(body, dresser);
+  AddArmMarkers(body, limbs, dresser);
+  AddLegMarkers(body, limbs, dresser);
 
   MOCAP_RETURN_IF_ERROR(dresser.status());
   Performer performer;

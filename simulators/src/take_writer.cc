@@ -202,10 +202,7 @@ std::vector<capture::FrameSet> AssembleFrameSets(std::vector<DetectedFrame>& fra
   return sets;
 }
 
-}  // namespace
-
-Result<TakeSummary> WriteSimulatedTake(const fs::path& dir, const SimulatedFrameSource& source,
-                                       const SceneTruth& truth, const TakeWriteOptions& options) {
+Status CheckTakeOptions(const SimulatedFrameSource& source, const TakeWriteOptions& options) {
   if (options.png_compression < 0 || options.png_compression > 9) {
     return InvalidArgumentError("take: png_compression must be 0-9");
   }
@@ -221,39 +218,50 @@ Result<TakeSummary> WriteSimulatedTake(const fs::path& dir, const SimulatedFrame
       return InvalidArgumentError("take: detection outlier fraction must be 0-1");
     }
   }
-  // The prop files are checked before anything is written.
-  const SceneTrack& scene = source.scene();
+  return Status::Ok();
+}
+
+// The calibration props the take carries (wand.yaml, lframe.yaml), if any.
+struct TakeProps {
+  std::optional<calib::WandGeometry> wand;
+  std::optional<calib::LFrameGeometry> lframe;
+};
+
+// Built and checked before anything is written.
+Result<TakeProps> MakeTakeProps(const SceneTrack& scene, const SceneTruth& truth) {
   auto prop_diameter_m = [&](const char* kind) {
     return scene.kind == kind && !scene.marker_diameter_m.empty() ? scene.marker_diameter_m.front()
                                                                   : 0.014;
   };
-  std::optional<calib::WandGeometry> wand;
+  TakeProps props;
   if (!truth.wand_marker_positions_m.empty()) {
-    wand.emplace();
-    wand->name = "simulated wand";
-    wand->marker_positions_m = truth.wand_marker_positions_m;
-    wand->marker_diameter_m = prop_diameter_m("wand");
-    MOCAP_RETURN_IF_ERROR(calib::ValidateWandGeometry(*wand).WithContext("take: wand.yaml"));
+    calib::WandGeometry& wand = props.wand.emplace();
+    wand.name = "simulated wand";
+    wand.marker_positions_m = truth.wand_marker_positions_m;
+    wand.marker_diameter_m = prop_diameter_m("wand");
+    MOCAP_RETURN_IF_ERROR(calib::ValidateWandGeometry(wand).WithContext("take: wand.yaml"));
   }
-  std::optional<calib::LFrameGeometry> lframe;
   if (!truth.lframe_markers_in_lframe_m.empty()) {
-    lframe.emplace();
-    lframe->name = "simulated L-frame";
+    calib::LFrameGeometry& lframe = props.lframe.emplace();
+    lframe.name = "simulated L-frame";
     for (const Eigen::Vector3d& p : truth.lframe_markers_in_lframe_m) {
-      lframe->markers_m.push_back(p + Eigen::Vector3d(0.0, 0.0, truth.lframe_marker_lift_m));
+      lframe.markers_m.push_back(p + Eigen::Vector3d(0.0, 0.0, truth.lframe_marker_lift_m));
     }
-    lframe->marker_diameter_m = prop_diameter_m("lframe");
-    MOCAP_RETURN_IF_ERROR(calib::ValidateLFrameGeometry(*lframe).WithContext("take: lframe.yaml"));
+    lframe.marker_diameter_m = prop_diameter_m("lframe");
+    MOCAP_RETURN_IF_ERROR(calib::ValidateLFrameGeometry(lframe).WithContext("take: lframe.yaml"));
   }
+  return props;
+}
+
+// The take folder (new or empty) and, when frames are written, frames/<camera>.
+Status CreateTakeFolders(const fs::path& dir, const TakeWriteOptions& options,
+                         const std::vector<std::string>& camera_folders) {
   std::error_code ec;
   if (fs::exists(dir, ec) && !(fs::is_directory(dir, ec) && fs::is_empty(dir, ec))) {
     return FailedPreconditionError("take folder " + dir.string() +
                                    " already exists and is not empty; nothing was written "
                                    "(choose another --out, or remove it)");
   }
-  const calib::Rig& rig = source.rig();
-  std::vector<std::string> camera_folders;
-  for (const auto& camera : rig.cameras) camera_folders.push_back(capture::FrameFolderName(camera.id));
   fs::create_directories(dir, ec);
   if (ec) return IoError("cannot create take folder " + dir.string() + ": " + ec.message());
   if (options.write_frames) {
@@ -262,10 +270,17 @@ Result<TakeSummary> WriteSimulatedTake(const fs::path& dir, const SimulatedFrame
       if (ec) return IoError("cannot create " + (dir / "frames" / folder).string() + ": " + ec.message());
     }
   }
+  return Status::Ok();
+}
 
+// rig.yaml, the prop files and the scene's extra files.
+Status WriteSetupFiles(const fs::path& dir, const calib::Rig& rig, const TakeProps& props,
+                       const SceneTruth& truth) {
   MOCAP_RETURN_IF_ERROR(calib::WriteRig(rig, dir / "rig.yaml"));
-  if (wand) MOCAP_RETURN_IF_ERROR(calib::WriteWandGeometry(*wand, dir / "wand.yaml"));
-  if (lframe) MOCAP_RETURN_IF_ERROR(calib::WriteLFrameGeometry(*lframe, dir / "lframe.yaml"));
+  if (props.wand) MOCAP_RETURN_IF_ERROR(calib::WriteWandGeometry(*props.wand, dir / "wand.yaml"));
+  if (props.lframe) {
+    MOCAP_RETURN_IF_ERROR(calib::WriteLFrameGeometry(*props.lframe, dir / "lframe.yaml"));
+  }
   for (const auto& [name, content] : truth.extra_files) {
     const fs::path file(name);
     if (name.empty() || file.has_parent_path() || name == "take.json" || name == "." ||
@@ -275,27 +290,35 @@ Result<TakeSummary> WriteSimulatedTake(const fs::path& dir, const SimulatedFrame
     }
     MOCAP_RETURN_IF_ERROR(WriteFileAtomically(dir / file, content));
   }
+  return Status::Ok();
+}
 
-  // 3-D truth at the hardware trigger instants' mid-exposure, one row per
-  // present marker.
+// markers.csv: 3-D truth at the hardware trigger instants' mid-exposure, one
+// row per present marker.
+Status WriteMarkersCsv(const fs::path& dir, const SimulatedFrameSource& source) {
+  const SceneTrack& scene = source.scene();
   const double fps = source.options().timing.frame_rate_hz;
   const double exposure_s = source.options().timing.exposure_us * 1e-6;
-  {
-    std::string text = "frame,time_s,marker,x_m,y_m,z_m\n";
-    SceneSnapshot snapshot;
-    const auto frames = static_cast<std::int64_t>(std::ceil(source.duration_s() * fps - 1e-9));
-    for (std::int64_t k = 0; k < frames; ++k) {
-      const double time_s = static_cast<double>(k) / fps + 0.5 * exposure_s;
-      scene.SnapshotAt(time_s, snapshot);
-      for (int m = 0; m < scene.num_markers(); ++m) {
-        const Eigen::Vector3d& p = snapshot.marker_in_world_m[static_cast<std::size_t>(m)];
-        if (!p.allFinite()) continue;
-        text += fmt::format("{},{:.6f},{},{:.6f},{:.6f},{:.6f}\n", k, time_s,
-                            scene.marker_names[static_cast<std::size_t>(m)], p.x(), p.y(), p.z());
-      }
+  std::string text = "frame,time_s,marker,x_m,y_m,z_m\n";
+  SceneSnapshot snapshot;
+  const auto frames = static_cast<std::int64_t>(std::ceil(source.duration_s() * fps - 1e-9));
+  for (std::int64_t k = 0; k < frames; ++k) {
+    const double time_s = static_cast<double>(k) / fps + 0.5 * exposure_s;
+    scene.SnapshotAt(time_s, snapshot);
+    for (int m = 0; m < scene.num_markers(); ++m) {
+      const Eigen::Vector3d& p = snapshot.marker_in_world_m[static_cast<std::size_t>(m)];
+      if (!p.allFinite()) continue;
+      text += fmt::format("{},{:.6f},{},{:.6f},{:.6f},{:.6f}\n", k, time_s,
+                          scene.marker_names[static_cast<std::size_t>(m)], p.x(), p.y(), p.z());
     }
-    MOCAP_RETURN_IF_ERROR(WriteFileAtomically(dir / "markers.csv", text));
   }
+  return WriteFileAtomically(dir / "markers.csv", text);
+}
+
+// markers.csv, motion.htr, labels.csv and repetitions.csv.
+Status WriteTruthFiles(const fs::path& dir, const SimulatedFrameSource& source,
+                       const SceneTruth& truth) {
+  MOCAP_RETURN_IF_ERROR(WriteMarkersCsv(dir, source));
   if (truth.motion) MOCAP_RETURN_IF_ERROR(WriteHtr(*truth.motion, dir / "motion.htr"));
   if (!truth.labels.empty()) {
     MOCAP_RETURN_IF_ERROR(WriteFileAtomically(dir / "labels.csv", FormatLabels(truth.labels)));
@@ -304,80 +327,101 @@ Result<TakeSummary> WriteSimulatedTake(const fs::path& dir, const SimulatedFrame
     MOCAP_RETURN_IF_ERROR(
         WriteFileAtomically(dir / "repetitions.csv", FormatLabels(truth.repetitions)));
   }
+  return Status::Ok();
+}
 
+// What rendering one planned frame needs; shared by the worker threads.
+struct FrameRenderContext {
+  const fs::path& dir;
+  const SimulatedFrameSource& source;
+  const TakeWriteOptions& options;
+  const std::vector<std::string>& camera_folders;
+  std::vector<DetectedFrame>& detected;  // per planned frame, when detections are written
+};
+
+// The frame's simulated detections, into ctx.detected[i].
+void DetectFrame(const FrameRenderContext& ctx, std::int64_t i, const SimulatedFrame& frame) {
+  const TakeWriteOptions::DetectionNoise& detection = ctx.options.detections;
+  const double fps = ctx.source.options().timing.frame_rate_hz;
+  DetectedFrame& d = ctx.detected[static_cast<std::size_t>(i)];
+  const double slot = frame.mid_exposure_host_s * fps;
+  d.camera = frame.timing.camera;
+  d.slot = std::llround(slot);
+  d.slot_offset_s = std::abs(slot - static_cast<double>(d.slot)) / fps;
+  d.exposure_start_host_s = frame.timing.exposure_start_host_s;
+  d.detections.camera = frame.timing.camera;
+  d.detections.sequence = frame.timing.sequence;
+  d.detections.exposure_start = frame.timing.exposure_start_sensor;
+  d.detections.arrival = HostAt(frame.timing.arrival_host_s);
+  // Per camera and sequence, so the numbers do not depend on threads.
+  const std::uint64_t frame_seed =
+      Mix(Mix(Mix(detection.seed) ^ static_cast<std::uint64_t>(frame.timing.camera)) ^
+          static_cast<std::uint64_t>(frame.timing.sequence));
+  SimulateDetections(frame,
+                     ctx.source.rig().cameras[static_cast<std::size_t>(frame.timing.camera)].model,
+                     ctx.source.options().render, detection, frame_seed, d);
+}
+
+// Renders planned frame i: its PNG, truth_2d and frames.csv rows, detections.
+void RenderFrameRecord(const FrameRenderContext& ctx, std::int64_t i, SimulatedFrame& frame,
+                       FrameRecord& record) {
+  record = FrameRecord{};
+  ctx.source.RenderPlanned(i, frame);
+  const auto camera = static_cast<std::size_t>(frame.timing.camera);
+  const std::string& camera_id = ctx.source.rig().cameras[camera].id.str();
+  std::string image_name;
+  if (ctx.options.write_frames) {
+    image_name =
+        fmt::format("frames/{}/{:08d}.png", ctx.camera_folders[camera], frame.timing.sequence);
+    const capture::FrameFormat format{frame.image.width_px, frame.image.height_px,
+                                      frame.image.format, frame.image.stride_bytes()};
+    auto png = capture::EncodeFramePng(frame.image.data, format, ctx.options.png_compression);
+    if (!png.ok()) {
+      record.status = png.status();
+      return;
+    }
+    record.image_bytes = png.value().size();
+    record.status = WriteBytes(ctx.dir / image_name, png.value());
+  }
+  const SceneTrack& scene = ctx.source.scene();
+  for (const MarkerTruth2d& m : frame.truth.markers) {
+    record.truth_rows += fmt::format(
+        "{},{},{:.9f},{},{:.6f},{:.6f},{:.4f},{:.6f}\n", camera_id, frame.timing.sequence,
+        frame.mid_exposure_host_s, scene.marker_names[static_cast<std::size_t>(m.marker)],
+        m.centre_px.x(), m.centre_px.y(), m.radius_px, m.depth_m);
+  }
+  if (ctx.options.detections.write) DetectFrame(ctx, i, frame);
+  const double sensor_s =
+      std::chrono::duration<double>(frame.timing.exposure_start_sensor.time_since_epoch()).count();
+  record.frame_row = fmt::format("{},{},{:.9f},{:.9f},{:.9f},{},{}\n", camera_id,
+                                 frame.timing.sequence, frame.timing.exposure_start_host_s,
+                                 sensor_s, frame.timing.arrival_host_s, frame.truth.markers.size(),
+                                 image_name);
+}
+
+// Renders every planned frame, in chunks over the worker threads, writing
+// truth_2d.csv, frames.csv and the PNGs in plan order.
+Status RenderFrames(const FrameRenderContext& ctx, TakeSummary& summary) {
+  const fs::path& dir = ctx.dir;
   std::ofstream truth_csv(dir / "truth_2d.csv");
   std::ofstream frames_csv(dir / "frames.csv");
   truth_csv << "camera,sequence,mid_exposure_host_s,marker,x_px,y_px,radius_px,depth_m\n";
   frames_csv << "camera,sequence,exposure_start_host_s,sensor_timestamp_s,arrival_host_s,"
                 "markers,image\n";
 
-  const int threads = std::max(
-      1, options.threads > 0 ? options.threads : static_cast<int>(std::thread::hardware_concurrency()));
-  const std::int64_t total = source.frames_total();
+  const int threads = std::max(1, ctx.options.threads > 0
+                                      ? ctx.options.threads
+                                      : static_cast<int>(std::thread::hardware_concurrency()));
+  const std::int64_t total = ctx.source.frames_total();
   const std::int64_t chunk = 32 * threads;
-  TakeSummary summary;
-  summary.frames = total;
-  summary.dropped = source.plan().dropped;
-  summary.seconds = source.duration_s();
   std::vector<FrameRecord> records(static_cast<std::size_t>(std::min<std::int64_t>(chunk, total)));
-  std::vector<DetectedFrame> detected(detection.write ? static_cast<std::size_t>(total) : 0);
   for (std::int64_t begin = 0; begin < total; begin += chunk) {
     const std::int64_t end = std::min(total, begin + chunk);
     std::atomic<std::int64_t> next{begin};
     auto work = [&] {
       SimulatedFrame frame;
       for (std::int64_t i = next++; i < end; i = next++) {
-        FrameRecord& record = records[static_cast<std::size_t>(i - begin)];
-        record = FrameRecord{};
-        source.RenderPlanned(i, frame);
-        const std::string& camera_id = rig.cameras[static_cast<std::size_t>(frame.timing.camera)].id.str();
-        std::string image_name;
-        if (options.write_frames) {
-          image_name = fmt::format("frames/{}/{:08d}.png",
-                                   camera_folders[static_cast<std::size_t>(frame.timing.camera)],
-                                   frame.timing.sequence);
-          const capture::FrameFormat format{frame.image.width_px, frame.image.height_px,
-                                            frame.image.format, frame.image.stride_bytes()};
-          auto png = capture::EncodeFramePng(frame.image.data, format, options.png_compression);
-          if (!png.ok()) {
-            record.status = png.status();
-            continue;
-          }
-          record.image_bytes = png.value().size();
-          record.status = WriteBytes(dir / image_name, png.value());
-        }
-        for (const MarkerTruth2d& m : frame.truth.markers) {
-          record.truth_rows += fmt::format(
-              "{},{},{:.9f},{},{:.6f},{:.6f},{:.4f},{:.6f}\n", camera_id, frame.timing.sequence,
-              frame.mid_exposure_host_s, scene.marker_names[static_cast<std::size_t>(m.marker)],
-              m.centre_px.x(), m.centre_px.y(), m.radius_px, m.depth_m);
-        }
-        if (detection.write) {
-          DetectedFrame& d = detected[static_cast<std::size_t>(i)];
-          const double slot = frame.mid_exposure_host_s * fps;
-          d.camera = frame.timing.camera;
-          d.slot = std::llround(slot);
-          d.slot_offset_s = std::abs(slot - static_cast<double>(d.slot)) / fps;
-          d.exposure_start_host_s = frame.timing.exposure_start_host_s;
-          d.detections.camera = frame.timing.camera;
-          d.detections.sequence = frame.timing.sequence;
-          d.detections.exposure_start = frame.timing.exposure_start_sensor;
-          d.detections.arrival = HostAt(frame.timing.arrival_host_s);
-          // Per camera and sequence, so the numbers do not depend on threads.
-          const std::uint64_t frame_seed =
-              Mix(Mix(Mix(detection.seed) ^ static_cast<std::uint64_t>(frame.timing.camera)) ^
-                  static_cast<std::uint64_t>(frame.timing.sequence));
-          SimulateDetections(frame,
-                             rig.cameras[static_cast<std::size_t>(frame.timing.camera)].model,
-                             source.options().render, detection, frame_seed, d);
-        }
-        const double sensor_s =
-            std::chrono::duration<double>(frame.timing.exposure_start_sensor.time_since_epoch())
-                .count();
-        record.frame_row = fmt::format("{},{},{:.9f},{:.9f},{:.9f},{},{}\n", camera_id,
-                                       frame.timing.sequence, frame.timing.exposure_start_host_s,
-                                       sensor_s, frame.timing.arrival_host_s,
-                                       frame.truth.markers.size(), image_name);
+        RenderFrameRecord(ctx, i, frame, records[static_cast<std::size_t>(i - begin)]);
       }
     };
     std::vector<std::thread> pool;
@@ -390,7 +434,7 @@ Result<TakeSummary> WriteSimulatedTake(const fs::path& dir, const SimulatedFrame
       truth_csv << record.truth_rows;
       frames_csv << record.frame_row;
       summary.observations += std::count(record.truth_rows.begin(), record.truth_rows.end(), '\n');
-      if (options.write_frames) {
+      if (ctx.options.write_frames) {
         ++summary.images_written;
         summary.image_bytes += record.image_bytes;
       }
@@ -400,29 +444,22 @@ Result<TakeSummary> WriteSimulatedTake(const fs::path& dir, const SimulatedFrame
   frames_csv.close();
   if (!truth_csv) return IoError("cannot write " + (dir / "truth_2d.csv").string());
   if (!frames_csv) return IoError("cannot write " + (dir / "frames.csv").string());
-  if (detection.write) {
-    const std::vector<capture::FrameSet> sets =
-        AssembleFrameSets(detected, static_cast<int>(rig.cameras.size()), summary);
-    std::vector<CameraId> ids;
-    for (const auto& camera : rig.cameras) ids.push_back(camera.id);
-    MOCAP_RETURN_IF_ERROR(
-        capture::WriteDetectionsCsv(dir / "detections.csv", sets, ids, HostTime{}));
-  }
+  return Status::Ok();
+}
 
-  nlohmann::json take;
-  take["format"] = "mocap-sim-take";
-  take["version"] = kTakeFormatVersion;
-  take["scene"] = {{"kind", scene.kind}, {"description", truth.description}};
-  take["seed"] = truth.seed;
-  if (!truth.command_line.empty()) take["command_line"] = truth.command_line;
-  take["duration_s"] = source.duration_s();
-  const SimulationOptions& sim = source.options();
-  take["timing"] = {{"sync", capture::SyncModeName(sim.timing.sync)},
-                    {"frame_rate_hz", sim.timing.frame_rate_hz},
-                    {"exposure_us", sim.timing.exposure_us},
-                    {"drop_probability", sim.timing.drop_probability},
-                    {"delivery_latency_s", sim.timing.delivery_latency_s},
-                    {"delivery_jitter_s", sim.timing.delivery_jitter_s}};
+Status WriteDetections(const fs::path& dir, const calib::Rig& rig,
+                       std::vector<DetectedFrame>& detected, TakeSummary& summary) {
+  const std::vector<capture::FrameSet> sets =
+      AssembleFrameSets(detected, static_cast<int>(rig.cameras.size()), summary);
+  std::vector<CameraId> ids;
+  for (const auto& camera : rig.cameras) ids.push_back(camera.id);
+  return capture::WriteDetectionsCsv(dir / "detections.csv", sets, ids, HostTime{});
+}
+
+// take.json "cameras": each camera's clock and frames folder.
+nlohmann::json CamerasJson(const SimulatedFrameSource& source, const TakeWriteOptions& options,
+                           const std::vector<std::string>& camera_folders) {
+  const calib::Rig& rig = source.rig();
   nlohmann::json clocks = nlohmann::json::array();
   for (std::size_t c = 0; c < rig.cameras.size(); ++c) {
     const CameraClock& clock = source.plan().clocks[c];
@@ -433,17 +470,39 @@ Result<TakeSummary> WriteSimulatedTake(const fs::path& dir, const SimulatedFrame
                       {"first_exposure_host_s", clock.phase_s},
                       {"frames_folder", options.write_frames ? "frames/" + camera_folders[c] : ""}});
   }
-  take["cameras"] = clocks;
-  const RenderOptions& render = sim.render;
-  take["images"] = {{"written", options.write_frames},
-                    {"pixel_format", capture::PixelFormatName(render.format)},
-                    {"bits", BitsPerPixel(render.format)},
-                    {"black_level_dn", render.noise.enabled ? render.noise.black_level_dn : 0.0},
-                    {"read_noise_dn", render.noise.enabled ? render.noise.read_noise_dn : 0.0},
-                    {"psf_sigma_px", render.psf_sigma_px},
-                    {"motion_blur_samples", render.motion_blur_samples},
-                    {"strobe_ring_radius_m", render.strobe_ring_radius_m},
-                    {"static_reflections_per_camera", render.static_reflections_per_camera}};
+  return clocks;
+}
+
+// take.json "images": how the frames were rendered.
+nlohmann::json ImagesJson(const TakeWriteOptions& options, const RenderOptions& render) {
+  return {{"written", options.write_frames},
+          {"pixel_format", capture::PixelFormatName(render.format)},
+          {"bits", BitsPerPixel(render.format)},
+          {"black_level_dn", render.noise.enabled ? render.noise.black_level_dn : 0.0},
+          {"read_noise_dn", render.noise.enabled ? render.noise.read_noise_dn : 0.0},
+          {"psf_sigma_px", render.psf_sigma_px},
+          {"motion_blur_samples", render.motion_blur_samples},
+          {"strobe_ring_radius_m", render.strobe_ring_radius_m},
+          {"static_reflections_per_camera", render.static_reflections_per_camera}};
+}
+
+// take.json "files": the take's files by role.
+nlohmann::json FilesJson(const SceneTruth& truth, const TakeProps& props, bool detections) {
+  nlohmann::json files = {{"rig", "rig.yaml"}, {"markers_3d", "markers.csv"},
+                          {"truth_2d", "truth_2d.csv"}, {"frames", "frames.csv"}};
+  if (truth.motion) files["motion"] = "motion.htr";
+  if (!truth.labels.empty()) files["labels"] = "labels.csv";
+  if (!truth.repetitions.empty()) files["repetitions"] = "repetitions.csv";
+  if (props.wand) files["wand"] = "wand.yaml";
+  if (props.lframe) files["lframe"] = "lframe.yaml";
+  if (detections) files["detections"] = "detections.csv";
+  for (const auto& extra : truth.extra_files) files[fs::path(extra.first).stem().string()] = extra.first;
+  return files;
+}
+
+// take.json "markers", "lframe" and "wand": the scene's markers and props.
+void AddMarkersAndProps(const SceneTrack& scene, const SceneTruth& truth, const TakeProps& props,
+                        nlohmann::json& take) {
   nlohmann::json markers = nlohmann::json::array();
   for (int m = 0; m < scene.num_markers(); ++m) {
     markers.push_back({{"name", scene.marker_names[static_cast<std::size_t>(m)]},
@@ -461,8 +520,32 @@ Result<TakeSummary> WriteSimulatedTake(const fs::path& dir, const SimulatedFrame
   }
   if (!truth.wand_marker_positions_m.empty()) {
     take["wand"] = {{"marker_positions_m", truth.wand_marker_positions_m},
-                    {"marker_diameter_m", wand->marker_diameter_m}};
+                    {"marker_diameter_m", props.wand->marker_diameter_m}};
   }
+}
+
+nlohmann::json TakeJson(const SimulatedFrameSource& source, const SceneTruth& truth,
+                        const TakeWriteOptions& options, const TakeProps& props,
+                        const std::vector<std::string>& camera_folders,
+                        const TakeSummary& summary) {
+  const TakeWriteOptions::DetectionNoise& detection = options.detections;
+  nlohmann::json take;
+  take["format"] = "mocap-sim-take";
+  take["version"] = kTakeFormatVersion;
+  take["scene"] = {{"kind", source.scene().kind}, {"description", truth.description}};
+  take["seed"] = truth.seed;
+  if (!truth.command_line.empty()) take["command_line"] = truth.command_line;
+  take["duration_s"] = source.duration_s();
+  const SimulationOptions& sim = source.options();
+  take["timing"] = {{"sync", capture::SyncModeName(sim.timing.sync)},
+                    {"frame_rate_hz", sim.timing.frame_rate_hz},
+                    {"exposure_us", sim.timing.exposure_us},
+                    {"drop_probability", sim.timing.drop_probability},
+                    {"delivery_latency_s", sim.timing.delivery_latency_s},
+                    {"delivery_jitter_s", sim.timing.delivery_jitter_s}};
+  take["cameras"] = CamerasJson(source, options, camera_folders);
+  take["images"] = ImagesJson(options, sim.render);
+  AddMarkersAndProps(source.scene(), truth, props, take);
   if (detection.write) {
     take["detections"] = {
         {"noise_px", detection.noise_px}, {"outlier_fraction", detection.outlier_fraction},
@@ -473,16 +556,33 @@ Result<TakeSummary> WriteSimulatedTake(const fs::path& dir, const SimulatedFrame
                     {"dropped", summary.dropped},
                     {"observations_2d", summary.observations},
                     {"images", summary.images_written}};
-  nlohmann::json files = {{"rig", "rig.yaml"}, {"markers_3d", "markers.csv"},
-                          {"truth_2d", "truth_2d.csv"}, {"frames", "frames.csv"}};
-  if (truth.motion) files["motion"] = "motion.htr";
-  if (!truth.labels.empty()) files["labels"] = "labels.csv";
-  if (!truth.repetitions.empty()) files["repetitions"] = "repetitions.csv";
-  if (wand) files["wand"] = "wand.yaml";
-  if (lframe) files["lframe"] = "lframe.yaml";
-  if (detection.write) files["detections"] = "detections.csv";
-  for (const auto& extra : truth.extra_files) files[fs::path(extra.first).stem().string()] = extra.first;
-  take["files"] = files;
+  take["files"] = FilesJson(truth, props, detection.write);
+  return take;
+}
+
+}  // namespace
+
+Result<TakeSummary> WriteSimulatedTake(const fs::path& dir, const SimulatedFrameSource& source,
+                                       const SceneTruth& truth, const TakeWriteOptions& options) {
+  MOCAP_RETURN_IF_ERROR(CheckTakeOptions(source, options));
+  MOCAP_ASSIGN_OR_RETURN(const TakeProps props, MakeTakeProps(source.scene(), truth));
+  const calib::Rig& rig = source.rig();
+  std::vector<std::string> camera_folders;
+  for (const auto& camera : rig.cameras) camera_folders.push_back(capture::FrameFolderName(camera.id));
+  MOCAP_RETURN_IF_ERROR(CreateTakeFolders(dir, options, camera_folders));
+  MOCAP_RETURN_IF_ERROR(WriteSetupFiles(dir, rig, props, truth));
+  MOCAP_RETURN_IF_ERROR(WriteTruthFiles(dir, source, truth));
+
+  TakeSummary summary;
+  summary.frames = source.frames_total();
+  summary.dropped = source.plan().dropped;
+  summary.seconds = source.duration_s();
+  std::vector<DetectedFrame> detected(
+      options.detections.write ? static_cast<std::size_t>(summary.frames) : 0);
+  const FrameRenderContext ctx{dir, source, options, camera_folders, detected};
+  MOCAP_RETURN_IF_ERROR(RenderFrames(ctx, summary));
+  if (options.detections.write) MOCAP_RETURN_IF_ERROR(WriteDetections(dir, rig, detected, summary));
+  const nlohmann::json take = TakeJson(source, truth, options, props, camera_folders, summary);
   MOCAP_RETURN_IF_ERROR(WriteFileAtomically(dir / "take.json", DumpJson(take).text));
   return summary;
 }
