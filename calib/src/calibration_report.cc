@@ -218,6 +218,103 @@ std::string CalibrationReportMarkdown(const RigCalibrationResult& result,
   return md;
 }
 
+namespace {
+
+// How an observation is drawn: outliers as flagged; inliers those the solve
+// judged (finite residual) and kept.
+enum class DotKind { kInlierDot, kOutlierDot, kUnusedDot };
+
+struct CoverageDots {
+  std::vector<std::pair<Eigen::Vector2d, DotKind>> dots;
+  std::set<int> occupied;  // grid cells (cy * kCoverageGrid + cx) holding an inlier
+};
+
+CoverageDots ClassifyDots(const RigCalibrationResult& result, int camera,
+                          std::span<const MarkerObservation> observations,
+                          const CameraModel& model) {
+  const bool have_residuals = result.residual_px.size() == observations.size();
+  CoverageDots out;
+  for (std::size_t i = 0; i < observations.size(); ++i) {
+    const MarkerObservation& o = observations[i];
+    if (o.camera != camera || !o.pixel_px.allFinite()) continue;
+    DotKind kind = DotKind::kInlierDot;
+    if (result.outlier[i]) {
+      kind = DotKind::kOutlierDot;
+    } else if (have_residuals && !result.residual_px[i].allFinite()) {
+      kind = DotKind::kUnusedDot;
+    }
+    out.dots.emplace_back(o.pixel_px, kind);
+    if (kind == DotKind::kInlierDot) {
+      // Clamped while a double: casting one beyond int's range is undefined.
+      const int cx = static_cast<int>(std::clamp(
+          std::floor((o.pixel_px.x() + 0.5) * kCoverageGrid / model.width_px()), 0.0,
+          kCoverageGrid - 1.0));
+      const int cy = static_cast<int>(std::clamp(
+          std::floor((o.pixel_px.y() + 0.5) * kCoverageGrid / model.height_px()), 0.0,
+          kCoverageGrid - 1.0));
+      out.occupied.insert(cy * kCoverageGrid + cx);
+    }
+  }
+  return out;
+}
+
+// Empty cells shaded, grid lines and the frame.
+void DrawCoverageGrid(cv::Mat& image, const std::set<int>& occupied) {
+  const int width = image.cols;
+  const int height = image.rows;
+  const auto cell_edge = [](int k, int size) {
+    return static_cast<int>(std::lround(static_cast<double>(k) * size / kCoverageGrid));
+  };
+  for (int cy = 0; cy < kCoverageGrid; ++cy) {
+    for (int cx = 0; cx < kCoverageGrid; ++cx) {
+      if (occupied.count(cy * kCoverageGrid + cx)) continue;
+      const cv::Point top_left(cell_edge(cx, width), cell_edge(cy, height));
+      const cv::Point bottom_right(cell_edge(cx + 1, width) - 1, cell_edge(cy + 1, height) - 1);
+      cv::rectangle(image, top_left, bottom_right, kEmptyCell, cv::FILLED);
+    }
+  }
+  for (int k = 1; k < kCoverageGrid; ++k) {
+    cv::line(image, {cell_edge(k, width), 0}, {cell_edge(k, width), height - 1}, kGridLine);
+    cv::line(image, {0, cell_edge(k, height)}, {width - 1, cell_edge(k, height)}, kGridLine);
+  }
+  cv::rectangle(image, cv::Point(0, 0), cv::Point(width - 1, height - 1), kGridLine);
+}
+
+// Pixel centres map to pixel centres: u = (x + 0.5) s - 0.5. Outliers last,
+// so they stay visible among many inliers.
+void DrawDots(cv::Mat& image, const CoverageDots& dots, double scale) {
+  const int width = image.cols;
+  const int height = image.rows;
+  for (const DotKind pass : {DotKind::kUnusedDot, DotKind::kInlierDot, DotKind::kOutlierDot}) {
+    for (const auto& [pixel, kind] : dots.dots) {
+      if (kind != pass) continue;
+      const double u = (pixel.x() + 0.5) * scale - 0.5;
+      const double v = (pixel.y() + 0.5) * scale - 0.5;
+      if (!(u > -3.0 && u < width + 3.0 && v > -3.0 && v < height + 3.0)) continue;  // not in the picture
+      const cv::Point at(static_cast<int>(std::lround(u)), static_cast<int>(std::lround(v)));
+      const cv::Scalar colour = kind == DotKind::kInlierDot    ? kInlier
+                                : kind == DotKind::kOutlierDot ? kOutlier
+                                                            : kUnused;
+      cv::circle(image, at, kind == DotKind::kOutlierDot ? 2 : 1, colour, cv::FILLED, cv::LINE_8);
+    }
+  }
+}
+
+// Caption on a darkened band along the top.
+void DrawCaption(cv::Mat& image, const CameraCalibrationQuality& quality) {
+  const int band = std::min(image.rows, kCaptionHeightPx);
+  cv::Mat top = image(cv::Rect(0, 0, image.cols, band));
+  top.convertTo(top, -1, 0.35);
+  const std::string caption =
+      fmt::sprintf("%s: %lld inliers, RMS %s px, coverage %.0f%%", quality.id.str().c_str(),
+             static_cast<long long>(quality.inliers),
+             Fixed(quality.rms_reprojection_px, 2).c_str(), 100.0 * quality.coverage_fraction);
+  cv::putText(image, caption, cv::Point(4, band - 5), cv::FONT_HERSHEY_SIMPLEX, 0.42, kCaption, 1,
+              cv::LINE_AA);
+}
+
+}  // namespace
+
 Result<CoverageImage> RenderCoverageImage(const RigCalibrationResult& result, int camera,
                                           std::span<const MarkerObservation> observations,
                                           int max_width_px) {
@@ -235,78 +332,13 @@ Result<CoverageImage> RenderCoverageImage(const RigCalibrationResult& result, in
   const double scale = std::min(1.0, static_cast<double>(max_width_px) / model.width_px());
   const int width = std::max(1, static_cast<int>(std::lround(model.width_px() * scale)));
   const int height = std::max(1, static_cast<int>(std::lround(model.height_px() * scale)));
-  const bool have_residuals = result.residual_px.size() == observations.size();
-
-  // Which observations are drawn how: outliers as flagged; inliers those
-  // the solve judged (finite residual) and kept.
-  enum class Kind { kInlier, kOutlier, kUnused };
-  std::vector<std::pair<Eigen::Vector2d, Kind>> dots;
-  std::set<int> occupied;
-  for (std::size_t i = 0; i < observations.size(); ++i) {
-    const MarkerObservation& o = observations[i];
-    if (o.camera != camera || !o.pixel_px.allFinite()) continue;
-    Kind kind = Kind::kInlier;
-    if (result.outlier[i]) {
-      kind = Kind::kOutlier;
-    } else if (have_residuals && !result.residual_px[i].allFinite()) {
-      kind = Kind::kUnused;
-    }
-    dots.emplace_back(o.pixel_px, kind);
-    if (kind == Kind::kInlier) {
-      // Clamped while a double: casting one beyond int's range is undefined.
-      const int cx = static_cast<int>(std::clamp(
-          std::floor((o.pixel_px.x() + 0.5) * kCoverageGrid / model.width_px()), 0.0,
-          kCoverageGrid - 1.0));
-      const int cy = static_cast<int>(std::clamp(
-          std::floor((o.pixel_px.y() + 0.5) * kCoverageGrid / model.height_px()), 0.0,
-          kCoverageGrid - 1.0));
-      occupied.insert(cy * kCoverageGrid + cx);
-    }
-  }
+  const CoverageDots dots = ClassifyDots(result, camera, observations, model);
 
   try {
     cv::Mat image(height, width, CV_8UC3, kBackground);
-    const auto cell_edge = [](int k, int size) {
-      return static_cast<int>(std::lround(static_cast<double>(k) * size / kCoverageGrid));
-    };
-    for (int cy = 0; cy < kCoverageGrid; ++cy) {
-      for (int cx = 0; cx < kCoverageGrid; ++cx) {
-        if (occupied.count(cy * kCoverageGrid + cx)) continue;
-        const cv::Point top_left(cell_edge(cx, width), cell_edge(cy, height));
-        const cv::Point bottom_right(cell_edge(cx + 1, width) - 1, cell_edge(cy + 1, height) - 1);
-        cv::rectangle(image, top_left, bottom_right, kEmptyCell, cv::FILLED);
-      }
-    }
-    for (int k = 1; k < kCoverageGrid; ++k) {
-      cv::line(image, {cell_edge(k, width), 0}, {cell_edge(k, width), height - 1}, kGridLine);
-      cv::line(image, {0, cell_edge(k, height)}, {width - 1, cell_edge(k, height)}, kGridLine);
-    }
-    cv::rectangle(image, cv::Point(0, 0), cv::Point(width - 1, height - 1), kGridLine);
-    // Pixel centres map to pixel centres: u = (x + 0.5) s - 0.5. Outliers
-    // last, so they stay visible among many inliers.
-    for (const Kind pass : {Kind::kUnused, Kind::kInlier, Kind::kOutlier}) {
-      for (const auto& [pixel, kind] : dots) {
-        if (kind != pass) continue;
-        const double u = (pixel.x() + 0.5) * scale - 0.5;
-        const double v = (pixel.y() + 0.5) * scale - 0.5;
-        if (!(u > -3.0 && u < width + 3.0 && v > -3.0 && v < height + 3.0)) continue;  // not in the picture
-        const cv::Point at(static_cast<int>(std::lround(u)), static_cast<int>(std::lround(v)));
-        const cv::Scalar colour = kind == Kind::kInlier    ? kInlier
-                                  : kind == Kind::kOutlier ? kOutlier
-                                                           : kUnused;
-        cv::circle(image, at, kind == Kind::kOutlier ? 2 : 1, colour, cv::FILLED, cv::LINE_8);
-      }
-    }
-    // Caption on a darkened band along the top.
-    const int band = std::min(height, kCaptionHeightPx);
-    cv::Mat top = image(cv::Rect(0, 0, width, band));
-    top.convertTo(top, -1, 0.35);
-    const std::string caption =
-        fmt::sprintf("%s: %lld inliers, RMS %s px, coverage %.0f%%", quality.id.str().c_str(),
-               static_cast<long long>(quality.inliers),
-               Fixed(quality.rms_reprojection_px, 2).c_str(), 100.0 * quality.coverage_fraction);
-    cv::putText(image, caption, cv::Point(4, band - 5), cv::FONT_HERSHEY_SIMPLEX, 0.42, kCaption, 1,
-                cv::LINE_AA);
+    DrawCoverageGrid(image, dots.occupied);
+    DrawDots(image, dots, scale);
+    DrawCaption(image, quality);
 
     CoverageImage out;
     out.width_px = width;

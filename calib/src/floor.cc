@@ -100,6 +100,68 @@ double RmsDistance(const std::vector<FrameRay>& rays, const std::vector<int>& me
 // time, the nearest ray of a further camera passing within `tolerance` of it.
 // Candidates with more rays (then lower residual) win; a ray belongs to one
 // point at most, which suppresses duplicates and most ghosts.
+// Grows a seed point: one camera at a time, the nearest ray of a further
+// camera passing within `tolerance` joins and the point is re-triangulated.
+void GrowCandidate(const std::vector<FrameRay>& rays,
+                   const std::map<int, std::vector<int>>& rays_of_camera, double tolerance,
+                   std::vector<int>& members, Eigen::Vector3d& point) {
+  std::set<int> cameras;
+  for (int m : members) cameras.insert(rays[static_cast<std::size_t>(m)].camera);
+  while (true) {
+    int best = -1;
+    double best_distance = tolerance;
+    for (const auto& [camera, list] : rays_of_camera) {
+      if (cameras.count(camera)) continue;
+      for (int r : list) {
+        const WorldRay& ray = rays[static_cast<std::size_t>(r)].ray;
+        const double d = RayDistance(ray, point);
+        if (d <= best_distance && InFront(ray, point)) {
+          best = r;
+          best_distance = d;
+        }
+      }
+    }
+    if (best < 0) break;
+    members.push_back(best);
+    cameras.insert(rays[static_cast<std::size_t>(best)].camera);
+    const auto p = Triangulate(rays, members);
+    if (!p) {
+      members.pop_back();
+      break;
+    }
+    point = *p;
+  }
+}
+
+// Whether every member ray still passes within `tolerance` of the point.
+bool AllRaysNear(const std::vector<FrameRay>& rays, const std::vector<int>& members,
+                 const Eigen::Vector3d& point, double tolerance) {
+  bool consistent = true;
+  for (int m : members) {
+    if (RayDistance(rays[static_cast<std::size_t>(m)].ray, point) > tolerance) consistent = false;
+  }
+  return consistent;
+}
+
+// Best candidates first (more rays, then lower residual); a ray goes to one
+// point at most.
+std::vector<FramePoint> SelectDisjoint(std::vector<FramePoint> candidates, std::size_t ray_count) {
+  std::sort(candidates.begin(), candidates.end(), [](const FramePoint& a, const FramePoint& b) {
+    if (a.rays.size() != b.rays.size()) return a.rays.size() > b.rays.size();
+    return a.rms < b.rms;
+  });
+  std::vector<bool> used(ray_count, false);
+  std::vector<FramePoint> points;
+  for (FramePoint& c : candidates) {
+    bool free = true;
+    for (int r : c.rays) free = free && !used[static_cast<std::size_t>(r)];
+    if (!free) continue;
+    for (int r : c.rays) used[static_cast<std::size_t>(r)] = true;
+    points.push_back(std::move(c));
+  }
+  return points;
+}
+
 std::vector<FramePoint> TriangulateFrame(const std::vector<FrameRay>& rays, double tolerance,
                                          int min_cameras) {
   std::map<int, std::vector<int>> rays_of_camera;
@@ -119,41 +181,10 @@ std::vector<FramePoint> TriangulateFrame(const std::vector<FrameRay>& rays, doub
       const auto approach = ClosestApproach(rays[i].ray, rays[j].ray);
       if (!approach || approach->first > tolerance) continue;
       std::vector<int> members = {static_cast<int>(i), static_cast<int>(j)};
-      std::set<int> cameras = {rays[i].camera, rays[j].camera};
       Eigen::Vector3d point = approach->second;
-      while (true) {
-        int best = -1;
-        double best_distance = tolerance;
-        for (const auto& [camera, list] : rays_of_camera) {
-          if (cameras.count(camera)) continue;
-          for (int r : list) {
-            const WorldRay& ray = rays[static_cast<std::size_t>(r)].ray;
-            const double d = RayDistance(ray, point);
-            if (d <= best_distance && InFront(ray, point)) {
-              best = r;
-              best_distance = d;
-            }
-          }
-        }
-        if (best < 0) break;
-        members.push_back(best);
-        cameras.insert(rays[static_cast<std::size_t>(best)].camera);
-        const auto p = Triangulate(rays, members);
-        if (!p) {
-          members.pop_back();
-          break;
-        }
-        point = *p;
-      }
+      GrowCandidate(rays, rays_of_camera, tolerance, members, point);
       if (static_cast<int>(members.size()) < min_cameras) continue;
-      // Every ray must still pass near the final point.
-      bool consistent = true;
-      for (int m : members) {
-        if (RayDistance(rays[static_cast<std::size_t>(m)].ray, point) > tolerance) {
-          consistent = false;
-        }
-      }
-      if (!consistent) continue;
+      if (!AllRaysNear(rays, members, point, tolerance)) continue;
       std::sort(members.begin(), members.end());
       for (std::size_t a = 0; a < members.size(); ++a) {
         for (std::size_t b = a + 1; b < members.size(); ++b) {
@@ -169,20 +200,7 @@ std::vector<FramePoint> TriangulateFrame(const std::vector<FrameRay>& rays, doub
       candidates.push_back(std::move(fp));
     }
   }
-  std::sort(candidates.begin(), candidates.end(), [](const FramePoint& a, const FramePoint& b) {
-    if (a.rays.size() != b.rays.size()) return a.rays.size() > b.rays.size();
-    return a.rms < b.rms;
-  });
-  std::vector<bool> used(rays.size(), false);
-  std::vector<FramePoint> points;
-  for (FramePoint& c : candidates) {
-    bool free = true;
-    for (int r : c.rays) free = free && !used[static_cast<std::size_t>(r)];
-    if (!free) continue;
-    for (int r : c.rays) used[static_cast<std::size_t>(r)] = true;
-    points.push_back(std::move(c));
-  }
-  return points;
+  return SelectDisjoint(std::move(candidates), rays.size());
 }
 
 // One marker over the take: its per-frame points and their rays.
@@ -328,10 +346,8 @@ bool EndsWith(const std::string& s, std::string_view suffix) {
          s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
-}  // namespace
-
-Result<FloorResult> CalibrateFloor(const Rig& rig, std::span<const BlobFrame> frames,
-                                   const LFrameGeometry& lframe, const FloorOptions& options) {
+Status CheckFloorInputs(const Rig& rig, std::span<const BlobFrame> frames,
+                        const LFrameGeometry& lframe, const FloorOptions& options) {
   if (!(options.max_ray_distance_m > 0.0) || !std::isfinite(options.max_ray_distance_m)) {
     return InvalidArgumentError(
         fmt::sprintf("floor: max_ray_distance_m must be positive, got %g", options.max_ray_distance_m));
@@ -363,9 +379,24 @@ Result<FloorResult> CalibrateFloor(const Rig& rig, std::span<const BlobFrame> fr
     }
   }
 
-  // Camera centres and world-from-camera rotations in the old world frame.
-  std::vector<Eigen::Vector3d> centres(camera_count);
-  std::vector<Eigen::Quaterniond> old_from_cam(camera_count);
+  return Status::Ok();
+}
+
+// Camera centres and world-from-camera rotations in the old world frame, and
+// the ray tolerance in the rig's units.
+struct RigRays {
+  std::vector<Eigen::Vector3d> centres;
+  std::vector<Eigen::Quaterniond> old_from_cam;
+  double tolerance = 0.0;
+};
+
+Result<RigRays> MakeRigRays(const Rig& rig, const FloorOptions& options) {
+  const std::size_t camera_count = rig.cameras.size();
+  RigRays out;
+  std::vector<Eigen::Vector3d>& centres = out.centres;
+  std::vector<Eigen::Quaterniond>& old_from_cam = out.old_from_cam;
+  centres.resize(camera_count);
+  old_from_cam.resize(camera_count);
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   for (std::size_t c = 0; c < camera_count; ++c) {
     const RigidTransform old_from_cam_t = rig.cameras[c].cam_from_world.Inverse();
@@ -383,60 +414,65 @@ Result<FloorResult> CalibrateFloor(const Rig& rig, std::span<const BlobFrame> fr
   // Ray tolerance in the rig's units: metric rigs use the option as is; a rig
   // without metric scale gets it relative to its size (max_ray_distance_m for
   // a rig whose cameras are on average kReferenceRigSize_m from their centroid).
-  const double tolerance = options.solve_scale
-                               ? options.max_ray_distance_m * rig_size / kReferenceRigSize_m
-                               : options.max_ray_distance_m;
+  out.tolerance = options.solve_scale ? options.max_ray_distance_m * rig_size / kReferenceRigSize_m
+                                      : options.max_ray_distance_m;
+  return out;
+}
 
-  // Triangulate every frame and pool the points into clusters (the L-frame
-  // lies still, so each marker is one cluster).
-  std::vector<Cluster> clusters;
-  std::int64_t frames_with_points = 0;
-  const double cluster_radius = kClusterRadiusTolerances * tolerance;
-  for (const BlobFrame& frame : frames) {
-    std::vector<FrameRay> rays;
-    for (const CameraBlobs& view : frame.views) {
-      const auto c = static_cast<std::size_t>(view.camera);
-      for (const Eigen::Vector2d& blob : view.blobs_px) {
-        if (!blob.allFinite()) continue;
-        const auto ray_in_cam = rig.cameras[c].model.RayInCam(blob);
-        if (!ray_in_cam) continue;
-        FrameRay r;
-        r.camera = view.camera;
-        r.ray.origin_m = centres[c];
-        r.ray.direction = (old_from_cam[c] * *ray_in_cam).normalized();
-        rays.push_back(r);
-      }
-    }
-    const std::vector<FramePoint> points =
-        TriangulateFrame(rays, tolerance, options.min_cameras_per_marker);
-    if (!points.empty()) ++frames_with_points;
-    for (const FramePoint& p : points) {
-      Cluster* nearest = nullptr;
-      double nearest_d = cluster_radius;
-      for (Cluster& cluster : clusters) {
-        const double d = (cluster.mean() - p.point).norm();
-        if (d <= nearest_d) {
-          nearest = &cluster;
-          nearest_d = d;
-        }
-      }
-      // A second point of the same frame near a cluster starts its own.
-      if (nearest == nullptr ||
-          (!nearest->frames.empty() && nearest->frames.back() == frame.frame)) {
-        clusters.emplace_back();
-        nearest = &clusters.back();
-      }
-      nearest->sum += p.point;
-      nearest->frames.push_back(frame.frame);
-      nearest->points.push_back(p.point);
-      std::vector<WorldRay> member_rays;
-      for (int r : p.rays) member_rays.push_back(rays[static_cast<std::size_t>(r)].ray);
-      nearest->ray_count += p.rays.size();
-      nearest->rays.push_back(std::move(member_rays));
+// The frame's blobs as rays in the old world frame.
+std::vector<FrameRay> FrameRays(const Rig& rig, const BlobFrame& frame, const RigRays& rig_rays) {
+  std::vector<FrameRay> rays;
+  for (const CameraBlobs& view : frame.views) {
+    const auto c = static_cast<std::size_t>(view.camera);
+    for (const Eigen::Vector2d& blob : view.blobs_px) {
+      if (!blob.allFinite()) continue;
+      const auto ray_in_cam = rig.cameras[c].model.RayInCam(blob);
+      if (!ray_in_cam) continue;
+      FrameRay r;
+      r.camera = view.camera;
+      r.ray.origin_m = rig_rays.centres[c];
+      r.ray.direction = (rig_rays.old_from_cam[c] * *ray_in_cam).normalized();
+      rays.push_back(r);
     }
   }
+  return rays;
+}
 
-  const std::size_t marker_count = lframe.markers_m.size();
+// Adds the frame's points each to the nearest cluster within cluster_radius.
+void AddToClusters(const std::vector<FramePoint>& points, const std::vector<FrameRay>& rays,
+                   std::int64_t frame, double cluster_radius, std::vector<Cluster>& clusters) {
+  for (const FramePoint& p : points) {
+    Cluster* nearest = nullptr;
+    double nearest_d = cluster_radius;
+    for (Cluster& cluster : clusters) {
+      const double d = (cluster.mean() - p.point).norm();
+      if (d <= nearest_d) {
+        nearest = &cluster;
+        nearest_d = d;
+      }
+    }
+    // A second point of the same frame near a cluster starts its own.
+    if (nearest == nullptr || (!nearest->frames.empty() && nearest->frames.back() == frame)) {
+      clusters.emplace_back();
+      nearest = &clusters.back();
+    }
+    nearest->sum += p.point;
+    nearest->frames.push_back(frame);
+    nearest->points.push_back(p.point);
+    std::vector<WorldRay> member_rays;
+    for (int r : p.rays) member_rays.push_back(rays[static_cast<std::size_t>(r)].ray);
+    nearest->ray_count += p.rays.size();
+    nearest->rays.push_back(std::move(member_rays));
+  }
+}
+
+// The clusters seen in enough frames, best supported first (most frames, then
+// most rays), at most marker_count + kExtraCandidates of them.
+Result<std::vector<const Cluster*>> KeepClusters(const std::vector<Cluster>& clusters,
+                                                 std::int64_t frames_with_points, const Rig& rig,
+                                                 std::span<const BlobFrame> frames,
+                                                 std::size_t marker_count,
+                                                 const FloorOptions& options) {
   std::vector<const Cluster*> kept;
   for (const Cluster& cluster : clusters) {
     if (static_cast<double>(cluster.frames.size()) >=
@@ -458,9 +494,14 @@ Result<FloorResult> CalibrateFloor(const Rig& rig, std::span<const BlobFrame> fr
     return a->ray_count > b->ray_count;
   });
   if (kept.size() > marker_count + kExtraCandidates) kept.resize(marker_count + kExtraCandidates);
-  std::vector<Eigen::Vector3d> candidates;
-  for (const Cluster* cluster : kept) candidates.push_back(PooledPoint(*cluster, tolerance));
+  return kept;
+}
 
+// The L-frame's markers matched to candidate points, within options' RMS.
+Result<Assignment> FitLFrame(const LFrameGeometry& lframe,
+                             const std::vector<Eigen::Vector3d>& candidates,
+                             const FloorOptions& options) {
+  const std::size_t marker_count = lframe.markers_m.size();
   AssignmentSearch search(lframe.markers_m, candidates, options.solve_scale,
                           2.0 * options.max_ray_distance_m);
   const std::optional<Assignment> best = search.Run();
@@ -484,28 +525,20 @@ Result<FloorResult> CalibrateFloor(const Rig& rig, std::span<const BlobFrame> fr
                1000.0 * best->rms_m, 1000.0 * options.max_fit_rms_m, lframe.name.c_str()));
   }
 
-  const Similarity& new_from_old = best->lframe_from_old;
-  const RigidTransform old_from_new = new_from_old.rigid.Inverse();
-  FloorResult result;
-  result.rig = rig;
-  result.new_world_from_old_world = new_from_old.rigid;
-  result.scale = new_from_old.scale;
-  result.fit_rms_m = best->rms_m;
-  std::set<std::int64_t> used_frames;
-  for (std::size_t m = 0; m < marker_count; ++m) {
-    const auto c = static_cast<std::size_t>(best->candidate_of_marker[m]);
-    const Eigen::Vector3d p = new_from_old.Apply(candidates[c]);
-    result.markers_in_world_m.push_back(p);
-    result.marker_error_m.push_back((p - lframe.markers_m[m]).norm());
-    used_frames.insert(kept[c]->frames.begin(), kept[c]->frames.end());
-  }
-  result.frames_used = static_cast<std::int64_t>(used_frames.size());
+  return *best;
+}
 
+// Moves the rig's cameras into the L-frame's world (metric when scaled);
+// fails when most cameras end up below the floor.
+Status MoveCamerasToFloor(const Similarity& new_from_old, const LFrameGeometry& lframe,
+                          Rig& rig) {
+  const std::size_t camera_count = rig.cameras.size();
+  const RigidTransform old_from_new = new_from_old.rigid.Inverse();
   // x_new = R (s x_old) + t. A camera's frame takes metric units too:
   // x_cam = s (R_c x_old + t_c) = R_c (s x_old) + s t_c, and s x_old =
   // old_from_new(rigid) * x_new, so cam_from_new = (R_c, s t_c) * old_from_new.
   std::size_t above_floor = 0;
-  for (RigCamera& camera : result.rig.cameras) {
+  for (RigCamera& camera : rig.cameras) {
     const RigidTransform cam_from_old_scaled(
         camera.cam_from_world.rotation(),
         new_from_old.scale * camera.cam_from_world.translation_m());
@@ -522,6 +555,12 @@ Result<FloorResult> CalibrateFloor(const Rig& rig, std::span<const BlobFrame> fr
                camera_count - above_floor, camera_count, lframe.name.c_str()));
   }
 
+  return Status::Ok();
+}
+
+// Marks the rig as floored (and scaled), its length figures in metres.
+void RecordFloorInRig(const Similarity& new_from_old, const LFrameGeometry& lframe,
+                      const FloorOptions& options, FloorResult& result) {
   result.rig.up_axis = Axis::kZ;
   if (options.solve_scale) {
     // Lengths measured in the old arbitrary units become metric.
@@ -537,6 +576,54 @@ Result<FloorResult> CalibrateFloor(const Rig& rig, std::span<const BlobFrame> fr
   result.rig.provenance["floor"] =
       "L-frame " + lframe.name + ", " + std::to_string(result.frames_used) + " frames";
   result.rig.quality["floor_fit_rms_mm"] = 1000.0 * result.fit_rms_m;
+}
+
+}  // namespace
+
+Result<FloorResult> CalibrateFloor(const Rig& rig, std::span<const BlobFrame> frames,
+                                   const LFrameGeometry& lframe, const FloorOptions& options) {
+  MOCAP_RETURN_IF_ERROR(CheckFloorInputs(rig, frames, lframe, options));
+  MOCAP_ASSIGN_OR_RETURN(const RigRays rig_rays, MakeRigRays(rig, options));
+  const double tolerance = rig_rays.tolerance;
+
+  // Triangulate every frame and pool the points into clusters (the L-frame
+  // lies still, so each marker is one cluster).
+  std::vector<Cluster> clusters;
+  std::int64_t frames_with_points = 0;
+  const double cluster_radius = kClusterRadiusTolerances * tolerance;
+  for (const BlobFrame& frame : frames) {
+    const std::vector<FrameRay> rays = FrameRays(rig, frame, rig_rays);
+    const std::vector<FramePoint> points =
+        TriangulateFrame(rays, tolerance, options.min_cameras_per_marker);
+    if (!points.empty()) ++frames_with_points;
+    AddToClusters(points, rays, frame.frame, cluster_radius, clusters);
+  }
+
+  const std::size_t marker_count = lframe.markers_m.size();
+  MOCAP_ASSIGN_OR_RETURN(
+      const std::vector<const Cluster*> kept,
+      KeepClusters(clusters, frames_with_points, rig, frames, marker_count, options));
+  std::vector<Eigen::Vector3d> candidates;
+  for (const Cluster* cluster : kept) candidates.push_back(PooledPoint(*cluster, tolerance));
+  MOCAP_ASSIGN_OR_RETURN(const Assignment best, FitLFrame(lframe, candidates, options));
+
+  const Similarity& new_from_old = best.lframe_from_old;
+  FloorResult result;
+  result.rig = rig;
+  result.new_world_from_old_world = new_from_old.rigid;
+  result.scale = new_from_old.scale;
+  result.fit_rms_m = best.rms_m;
+  std::set<std::int64_t> used_frames;
+  for (std::size_t m = 0; m < marker_count; ++m) {
+    const auto c = static_cast<std::size_t>(best.candidate_of_marker[m]);
+    const Eigen::Vector3d p = new_from_old.Apply(candidates[c]);
+    result.markers_in_world_m.push_back(p);
+    result.marker_error_m.push_back((p - lframe.markers_m[m]).norm());
+    used_frames.insert(kept[c]->frames.begin(), kept[c]->frames.end());
+  }
+  result.frames_used = static_cast<std::int64_t>(used_frames.size());
+  MOCAP_RETURN_IF_ERROR(MoveCamerasToFloor(new_from_old, lframe, result.rig));
+  RecordFloorInRig(new_from_old, lframe, options, result);
   return result;
 }
 

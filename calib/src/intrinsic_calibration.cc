@@ -454,15 +454,39 @@ double Median(std::vector<double> values) {
   return n % 2 == 1 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
 }
 
-Result<IntrinsicResult> Calibrate(std::span<const fs::path> images,
-                                  const CalibrationPattern& pattern,
-                                  const IntrinsicOptions& options) {
+// Finds the pattern in one image; the report says what was found.
+Status FindPattern(const cv::Mat& grey, const fs::path& path, const CalibrationPattern& pattern,
+                   const IntrinsicOptions& options, const CharucoDetector& charuco,
+                   ViewReport& report, DetectedView& detected) {
   const bool chessboard = pattern.kind == CalibrationPattern::Kind::kChessboard;
-  CharucoDetector charuco;
-  if (!chessboard) charuco = MakeCharucoDetector(pattern);
+  try {
+    if (chessboard) {
+      report.pattern_found = DetectChessboard(grey, pattern, options, &detected);
+      report.corners = report.pattern_found ? pattern.columns * pattern.rows : 0;
+      if (!report.pattern_found) report.reason = "no pattern";
+    } else {
+      const int corners = DetectCharuco(grey, charuco, options, &detected);
+      report.pattern_found = !detected.image_points.empty();
+      report.corners = corners;
+      if (corners == 0) {
+        report.reason = "no pattern";
+      } else if (!report.pattern_found) {
+        report.reason = Cat("only ", corners, " corners, or all on one line");
+      }
+    }
+  } catch (const cv::Exception& e) {
+    return InternalError(
+        Cat(path.string(), ": OpenCV failed while finding the pattern: ", e.what()));
+  }
+  return Status::Ok();
+}
 
-  IntrinsicResult result;
-  std::vector<DetectedView> detected(images.size());
+// Reads every image (all of one size) and finds the pattern in each; returns
+// the image size.
+Result<cv::Size> DetectViews(std::span<const fs::path> images, const CalibrationPattern& pattern,
+                             const IntrinsicOptions& options, const CharucoDetector& charuco,
+                             std::vector<ViewReport>& reports,
+                             std::vector<DetectedView>& detected) {
   cv::Size image_size;
   fs::path first_image;
   for (std::size_t v = 0; v < images.size(); ++v) {
@@ -486,27 +510,70 @@ Result<IntrinsicResult> Calibrate(std::span<const fs::path> images,
               first_image.string(), " is ", image_size.width, "x", image_size.height,
               " px; all views must come from one camera at one resolution"));
     }
-    try {
-      if (chessboard) {
-        report.pattern_found = DetectChessboard(grey, pattern, options, &detected[v]);
-        report.corners = report.pattern_found ? pattern.columns * pattern.rows : 0;
-        if (!report.pattern_found) report.reason = "no pattern";
-      } else {
-        const int corners = DetectCharuco(grey, charuco, options, &detected[v]);
-        report.pattern_found = !detected[v].image_points.empty();
-        report.corners = corners;
-        if (corners == 0) {
-          report.reason = "no pattern";
-        } else if (!report.pattern_found) {
-          report.reason = Cat("only ", corners, " corners, or all on one line");
-        }
-      }
-    } catch (const cv::Exception& e) {
-      return InternalError(
-          Cat(path.string(), ": OpenCV failed while finding the pattern: ", e.what()));
-    }
-    result.views.push_back(std::move(report));
+    MOCAP_RETURN_IF_ERROR(FindPattern(grey, path, pattern, options, charuco, report, detected[v]));
+    reports.push_back(std::move(report));
   }
+  return image_size;
+}
+
+// Solves with the `used` views, then again without those far worse than the
+// rest (marked rejected in `reports`); `used` ends as the views of the solve.
+Result<Solve> SolveRejectingOutlierViews(const std::vector<DetectedView>& detected,
+                                         cv::Size image_size, const CalibrationPattern& pattern,
+                                         const IntrinsicOptions& options,
+                                         std::vector<ViewReport>& reports,
+                                         std::vector<std::size_t>& used) {
+  const auto solve_with = [&](const std::vector<std::size_t>& indices) {
+    std::vector<const DetectedView*> views;
+    for (std::size_t v : indices) views.push_back(&detected[v]);
+    return RunCalibrateCamera(views, image_size, options);
+  };
+  Solve solve;
+  try {
+    solve = solve_with(used);
+    const double limit_px =
+        std::max(options.max_view_rms_px, options.view_rms_sigmas * Median(solve.view_rms_px));
+    std::vector<std::size_t> kept;
+    for (std::size_t k = 0; k < used.size(); ++k) {
+      if (solve.view_rms_px[k] <= limit_px) {
+        kept.push_back(used[k]);
+        continue;
+      }
+      ViewReport& report = reports[used[k]];
+      report.rejected = true;
+      report.reason = Cat("rms ", Fixed(solve.view_rms_px[k], 2), " px");
+    }
+    if (kept.size() != used.size()) {
+      if (static_cast<int>(kept.size()) < options.min_views) {
+        return InvalidArgumentError(
+            Cat(used.size(), " of ", detected.size(), " images show the ", PatternName(pattern),
+                " pattern, but ", used.size() - kept.size(), " have a reprojection error above ",
+                Fixed(limit_px, 2), " px, leaving ", kept.size(), "; need at least ",
+                options.min_views));
+      }
+      used = std::move(kept);
+      solve = solve_with(used);
+    }
+  } catch (const cv::Exception& e) {
+    return NotConvergedError(Cat("OpenCV calibrateCamera failed: ", e.what()));
+  }
+  if (!std::isfinite(solve.rms_px)) {
+    return NotConvergedError("OpenCV calibrateCamera returned a non-finite error");
+  }
+  return solve;
+}
+
+Result<IntrinsicResult> Calibrate(std::span<const fs::path> images,
+                                  const CalibrationPattern& pattern,
+                                  const IntrinsicOptions& options) {
+  const bool chessboard = pattern.kind == CalibrationPattern::Kind::kChessboard;
+  CharucoDetector charuco;
+  if (!chessboard) charuco = MakeCharucoDetector(pattern);
+
+  IntrinsicResult result;
+  std::vector<DetectedView> detected(images.size());
+  MOCAP_ASSIGN_OR_RETURN(const cv::Size image_size,
+                         DetectViews(images, pattern, options, charuco, result.views, detected));
 
   std::vector<std::size_t> used;  // indices into images
   for (std::size_t v = 0; v < images.size(); ++v) {
@@ -528,44 +595,9 @@ Result<IntrinsicResult> Calibrate(std::span<const fs::path> images,
     }
   }
 
-  const auto solve_with = [&](const std::vector<std::size_t>& indices) {
-    std::vector<const DetectedView*> views;
-    for (std::size_t v : indices) views.push_back(&detected[v]);
-    return RunCalibrateCamera(views, image_size, options);
-  };
-  Solve solve;
-  try {
-    solve = solve_with(used);
-    // Reject views far worse than the rest, then solve again without them.
-    const double limit_px =
-        std::max(options.max_view_rms_px, options.view_rms_sigmas * Median(solve.view_rms_px));
-    std::vector<std::size_t> kept;
-    for (std::size_t k = 0; k < used.size(); ++k) {
-      if (solve.view_rms_px[k] <= limit_px) {
-        kept.push_back(used[k]);
-        continue;
-      }
-      ViewReport& report = result.views[used[k]];
-      report.rejected = true;
-      report.reason = Cat("rms ", Fixed(solve.view_rms_px[k], 2), " px");
-    }
-    if (kept.size() != used.size()) {
-      if (static_cast<int>(kept.size()) < options.min_views) {
-        return InvalidArgumentError(
-            Cat(used.size(), " of ", images.size(), " images show the ", PatternName(pattern),
-                " pattern, but ", used.size() - kept.size(), " have a reprojection error above ",
-                Fixed(limit_px, 2), " px, leaving ", kept.size(), "; need at least ",
-                options.min_views));
-      }
-      used = std::move(kept);
-      solve = solve_with(used);
-    }
-  } catch (const cv::Exception& e) {
-    return NotConvergedError(Cat("OpenCV calibrateCamera failed: ", e.what()));
-  }
-  if (!std::isfinite(solve.rms_px)) {
-    return NotConvergedError("OpenCV calibrateCamera returned a non-finite error");
-  }
+  MOCAP_ASSIGN_OR_RETURN(
+      const Solve solve,
+      SolveRejectingOutlierViews(detected, image_size, pattern, options, result.views, used));
   MOCAP_ASSIGN_OR_RETURN(result.model, ToCameraModel(solve, image_size));
   result.rms_px = solve.rms_px;
   result.views_used = static_cast<int>(used.size());
