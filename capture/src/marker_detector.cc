@@ -335,6 +335,18 @@ std::uint32_t Fnv1a(std::string_view bytes) {
 
 constexpr std::string_view kMaskMagic = "MSKv1";
 
+// The lit threshold: fixed, or above the estimated background by the larger
+// of the noise margin and the minimum contrast; within [0, max_dn].
+int ThresholdDn(const DetectorOptions& options, const DetectionStats& stats, double gain,
+                int max_dn) {
+  const double threshold =
+      options.threshold_mode == ThresholdMode::kFixed
+          ? options.threshold_dn * gain
+          : stats.background_dn +
+                std::max(options.noise_sigmas * stats.noise_dn, options.min_contrast_dn * gain);
+  return static_cast<int>(std::clamp(std::floor(threshold), 0.0, double(max_dn)));
+}
+
 }  // namespace
 
 std::string_view ThresholdModeName(ThresholdMode mode) {
@@ -684,16 +696,13 @@ void MarkerDetector::Union(std::int32_t a, std::int32_t b) {
 }
 
 bool MarkerDetector::FindRuns(std::span<const std::uint8_t> pixels) {
+  // long-function: the per-row bit scan and run labelling are one hot loop,
+  // add_run a lambda so it inlines there (benchmarks/marker_detection_benchmark).
   runs_.clear();
   labels_.clear();
   EstimateBackground(pixels);
   const int max_dn = MaxPixelValue(format_.pixel_format);
-  const double threshold =
-      options_.threshold_mode == ThresholdMode::kFixed
-          ? options_.threshold_dn * gain_
-          : stats_.background_dn +
-                std::max(options_.noise_sigmas * stats_.noise_dn, options_.min_contrast_dn * gain_);
-  stats_.threshold_dn = static_cast<int>(std::clamp(std::floor(threshold), 0.0, double(max_dn)));
+  stats_.threshold_dn = ThresholdDn(options_, stats_, gain_, max_dn);
   if (stats_.threshold_dn >= max_dn) return true;  // nothing can be lit
 
   const auto max_runs = static_cast<std::size_t>(options_.max_runs);
@@ -817,6 +826,8 @@ Status MarkerDetector::Detect(std::span<const std::uint8_t> pixels, std::vector<
 
 template <typename Pixel>
 Status MarkerDetector::MeasureBlobs(std::span<const std::uint8_t> pixels, std::vector<Blob>& out) {
+  // long-function: the per-pixel moment loops stay lambdas of one body so that
+  // they inline into the blob loop (benchmarks/marker_detection_benchmark).
   const int width = format_.width_px;
   const int height = format_.height_px;
   const std::size_t stride = static_cast<std::size_t>(format_.stride_bytes);

@@ -67,6 +67,43 @@ int ExposureUnits(double exposure_us, const ps3eye::Mode& mode) {
   return static_cast<int>(std::lround(exposure_us / (2.0 * row_us)));
 }
 
+// Transfers: 2-32 in flight, whole payloads of up to 4 MiB each.
+bool TransferOptionsValid(const Ps3EyeOptions& options) {
+  return options.transfers_in_flight >= 2 && options.transfers_in_flight <= 32 &&
+         options.transfer_bytes >= static_cast<int>(ps3eye::kPayloadBytes) &&
+         options.transfer_bytes % static_cast<int>(ps3eye::kPayloadBytes) == 0 &&
+         options.transfer_bytes <= (1 << 22) && options.max_consecutive_transfer_errors >= 1;
+}
+
+// "BUS:ADDRESS" (e.g. 001:005) within USB's ranges.
+bool ParseUsbAddress(const std::string& text, int* bus, int* address) {
+  char tail = 0;
+  return std::sscanf(text.c_str(), "%d:%d%c", bus, address, &tail) == 2 && *bus >= 1 &&
+         *bus <= 255 && *address >= 1 && *address <= 127;
+}
+
+// The bulk IN endpoint of the video interface, into *endpoint when there is one.
+void FindBulkInEndpoint(libusb_device* device, std::uint8_t* endpoint) {
+  libusb_config_descriptor* config = nullptr;
+  if (libusb_get_active_config_descriptor(device, &config) != 0 || config == nullptr) return;
+  for (int i = 0; i < config->bNumInterfaces; ++i) {
+    const libusb_interface& interface = config->interface[i];
+    if (interface.num_altsetting < 1 ||
+        interface.altsetting[0].bInterfaceNumber != ps3eye::kVideoInterface) {
+      continue;
+    }
+    const libusb_interface_descriptor& alt = interface.altsetting[0];
+    for (int e = 0; e < alt.bNumEndpoints; ++e) {
+      const libusb_endpoint_descriptor& candidate = alt.endpoint[e];
+      if ((candidate.bmAttributes & 0x03) == LIBUSB_TRANSFER_TYPE_BULK &&
+          (candidate.bEndpointAddress & LIBUSB_ENDPOINT_IN) != 0) {
+        *endpoint = candidate.bEndpointAddress;
+      }
+    }
+  }
+  libusb_free_config_descriptor(config);
+}
+
 }  // namespace
 
 Ps3EyeSource::Ps3EyeSource(std::string usb_device, CameraId camera_id, int camera_index,
@@ -114,16 +151,11 @@ double Ps3EyeSource::drift_ppm() const { return pts_clock_ ? pts_clock_->drift_p
 Status Ps3EyeSource::DoOpen() {
   int bus = 0;
   int address = 0;
-  char tail = 0;
-  if (std::sscanf(usb_device_.c_str(), "%d:%d%c", &bus, &address, &tail) != 2 || bus < 1 ||
-      bus > 255 || address < 1 || address > 127) {
+  if (!ParseUsbAddress(usb_device_, &bus, &address)) {
     return InvalidArgumentError("camera " + id().str() + ": USB device '" + usb_device_ +
                                 "' is not BUS:ADDRESS (e.g. 001:005)");
   }
-  if (options_.transfers_in_flight < 2 || options_.transfers_in_flight > 32 ||
-      options_.transfer_bytes < static_cast<int>(ps3eye::kPayloadBytes) ||
-      options_.transfer_bytes % static_cast<int>(ps3eye::kPayloadBytes) != 0 ||
-      options_.transfer_bytes > (1 << 22) || options_.max_consecutive_transfer_errors < 1) {
+  if (!TransferOptionsValid(options_)) {
     return InvalidArgumentError(Where() +
                                 ": transfers_in_flight must be 2-32 and transfer_bytes a multiple "
                                 "of 2048 up to 4 MiB");
@@ -161,26 +193,7 @@ Status Ps3EyeSource::DoOpen() {
       handle_ = nullptr;
       status = UsbError("opening", r);
     } else {
-      // The bulk IN endpoint of the video interface.
-      libusb_config_descriptor* config = nullptr;
-      if (libusb_get_active_config_descriptor(found, &config) == 0 && config != nullptr) {
-        for (int i = 0; i < config->bNumInterfaces; ++i) {
-          const libusb_interface& interface = config->interface[i];
-          if (interface.num_altsetting < 1 ||
-              interface.altsetting[0].bInterfaceNumber != ps3eye::kVideoInterface) {
-            continue;
-          }
-          const libusb_interface_descriptor& alt = interface.altsetting[0];
-          for (int e = 0; e < alt.bNumEndpoints; ++e) {
-            const libusb_endpoint_descriptor& endpoint = alt.endpoint[e];
-            if ((endpoint.bmAttributes & 0x03) == LIBUSB_TRANSFER_TYPE_BULK &&
-                (endpoint.bEndpointAddress & LIBUSB_ENDPOINT_IN) != 0) {
-              bulk_endpoint_ = endpoint.bEndpointAddress;
-            }
-          }
-        }
-        libusb_free_config_descriptor(config);
-      }
+      FindBulkInEndpoint(found, &bulk_endpoint_);
     }
   }
   libusb_free_device_list(list, 1);

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <optional>
 #include <string>
 #include <utility>
 
@@ -441,23 +442,9 @@ struct FrameSetSynchronizer::Impl {
     UpdateGridPeriod();
   }
 
-  // Takes the blobs from `movable_blobs` when given, else copies them.
-  PushOutcome Push(const FrameDetections& frame, std::vector<Blob>* movable_blobs) {
-    if (frame.camera < 0 || frame.camera >= options.num_cameras) {
-      ++counters.invalid_camera_frames;
-      return PushOutcome::kInvalidCamera;
-    }
-    const auto c = static_cast<std::size_t>(frame.camera);
-    CameraState& cam = cameras[c];
-    ++cam.stats.frames_received;
-    if (!have_epoch) {
-      epoch = frame.arrival;
-      have_epoch = true;
-    }
-    const double arrival_s = HostS(frame.arrival);
-    const std::int64_t sensor_ns = frame.exposure_start.time_since_epoch().count();
-    const double gate_s = options.clock_jump_gate_s;
-
+  // Repeated and out-of-order frames (nullopt: go on); a run of backward
+  // sequence numbers is a restarted camera.
+  std::optional<PushOutcome> CheckSequence(CameraState& cam, const FrameDetections& frame) {
     if (cam.has_last && frame.sequence <= cam.last_sequence) {
       if (frame.sequence == cam.last_sequence) {
         ++cam.stats.repeated;
@@ -474,12 +461,19 @@ struct FrameSetSynchronizer::Impl {
       RestartCamera(cam);
     }
     cam.backward_run = 0;
+    return std::nullopt;
+  }
 
+  // Adds the frame to the camera's sensor-to-host fit, first resetting the
+  // fit when the sensor clock jumped.
+  void TrackSensorClock(CameraState& cam, std::int64_t sequence, std::int64_t sensor_ns,
+                        double arrival_s) {
+    const double gate_s = options.clock_jump_gate_s;
     // A step in the sensor clock shows against the camera's own counter and
     // period far more precisely than against the noisy arrival times.
     bool jumped = false;
     if (cam.has_last) {
-      const std::int64_t steps = frame.sequence - cam.last_sequence;
+      const std::int64_t steps = sequence - cam.last_sequence;
       const double dsensor_s = 1e-9 * static_cast<double>(sensor_ns - cam.last_sensor_ns);
       const double expected_s = static_cast<double>(steps) * cam.period_sensor_s;
       const double tolerance =
@@ -510,11 +504,15 @@ struct FrameSetSynchronizer::Impl {
       cam.early_run = 0;
     }
     cam.has_last = true;
-    cam.last_sequence = frame.sequence;
+    cam.last_sequence = sequence;
     cam.last_sensor_ns = sensor_ns;
     cam.fit.Add(sensor_ns, arrival_s);
-    const double mapped_s = cam.fit.Map(sensor_ns);
+  }
 
+  // The set the frame belongs to, by its mapped exposure time; nullopt with
+  // the outcome in *refused when it is held out or late.
+  std::optional<std::int64_t> KeyOfFrame(CameraState& cam, const FrameDetections& frame,
+                                         double mapped_s, PushOutcome* refused) {
     if (!grid.started) {
       grid.started = true;
       grid.anchor_key = 0;
@@ -535,7 +533,8 @@ struct FrameSetSynchronizer::Impl {
       if (std::abs(mapped_s - grid.TimeOf(key)) > 0.5 * grid.period_s) {
         if (++cam.misaligned_run < kRealignConfirmFrames) {
           ++cam.stats.held_out;
-          return PushOutcome::kHeldOut;
+          *refused = PushOutcome::kHeldOut;
+          return std::nullopt;
         }
         key = grid.KeyOf(mapped_s);
         cam.seq_offset = frame.sequence - key;
@@ -547,8 +546,16 @@ struct FrameSetSynchronizer::Impl {
     }
     if (key < base_key) {
       ++cam.stats.late;
-      return PushOutcome::kLate;
+      *refused = PushOutcome::kLate;
+      return std::nullopt;
     }
+    return key;
+  }
+
+  // Puts the frame into slot c of set `key`.
+  PushOutcome StoreFrame(std::size_t c, std::int64_t key, const FrameDetections& frame,
+                         double mapped_s, std::vector<Blob>* movable_blobs) {
+    CameraState& cam = cameras[c];
     EnsureSet(key);
     cam.last_key = std::max(cam.last_key, key);
     cam.missed_run = 0;
@@ -578,6 +585,30 @@ struct FrameSetSynchronizer::Impl {
       stored.blobs.assign(frame.blobs.begin(), frame.blobs.end());
     }
     return PushOutcome::kAccepted;
+  }
+
+  // Takes the blobs from `movable_blobs` when given, else copies them.
+  PushOutcome Push(const FrameDetections& frame, std::vector<Blob>* movable_blobs) {
+    if (frame.camera < 0 || frame.camera >= options.num_cameras) {
+      ++counters.invalid_camera_frames;
+      return PushOutcome::kInvalidCamera;
+    }
+    const auto c = static_cast<std::size_t>(frame.camera);
+    CameraState& cam = cameras[c];
+    ++cam.stats.frames_received;
+    if (!have_epoch) {
+      epoch = frame.arrival;
+      have_epoch = true;
+    }
+    const double arrival_s = HostS(frame.arrival);
+    const std::int64_t sensor_ns = frame.exposure_start.time_since_epoch().count();
+    if (const std::optional<PushOutcome> refused = CheckSequence(cam, frame)) return *refused;
+    TrackSensorClock(cam, frame.sequence, sensor_ns, arrival_s);
+    const double mapped_s = cam.fit.Map(sensor_ns);
+    PushOutcome refused = PushOutcome::kAccepted;
+    const std::optional<std::int64_t> key = KeyOfFrame(cam, frame, mapped_s, &refused);
+    if (!key) return refused;
+    return StoreFrame(c, *key, frame, mapped_s, movable_blobs);
   }
 
   bool PopReady(HostTime now, FrameSet& out) {

@@ -63,6 +63,47 @@ const CameraFormat* FindCameraFormat(std::uint32_t fourcc) {
 
 constexpr v4l2_buf_type kCapture = V4L2_BUF_TYPE_VIDEO_CAPTURE;
 
+// The format asked for if offered; else, for the camera's own format or for
+// 8-bit grey from a camera without GREY, the best the camera offers (Y16 or
+// Y10 as they are, else Bayer or YUYV converted to 8-bit grey). `where`
+// names the camera in messages.
+Result<const CameraFormat*> ChooseCameraFormat(const std::vector<std::uint32_t>& offered,
+                                               PixelFormat requested, bool camera_default,
+                                               const std::string& where) {
+  auto offers = [&offered](std::uint32_t f) {
+    return std::find(offered.begin(), offered.end(), f) != offered.end();
+  };
+  std::string names;
+  for (std::uint32_t f : offered) names += (names.empty() ? "" : ", ") + FourccName(f);
+  const CameraFormat* best = nullptr;
+  for (const CameraFormat& f : kCameraFormats) {
+    if (!offers(f.fourcc)) continue;
+    if (best == nullptr) best = &f;
+  }
+  if (best == nullptr) {
+    return UnsupportedError(where + ": no usable format: the device offers " +
+                            (names.empty() ? std::string("no formats") : names) +
+                            "; usable are GREY, Y16, Y10 (as they are), 8-bit Bayer (GRBG, "
+                            "BA81, GBRG, RGGB) and YUYV (converted to grey)");
+  }
+  if (offers(FourccOf(requested))) return FindCameraFormat(FourccOf(requested));
+  if (camera_default || requested == PixelFormat::kGrey8) return best;
+  return InvalidArgumentError(where + " has no " + std::string(PixelFormatName(requested)) +
+                              " format; it offers " + names);
+}
+
+// Exposure start on the sensor clock: the driver's monotonic timestamp, or
+// the arrival time when it has none.
+SensorTime ExposureStart(const v4l2_buffer& buf, HostTime arrival) {
+  const std::uint32_t clock = buf.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK;
+  if (clock == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC) {
+    return SensorTime(std::chrono::seconds(buf.timestamp.tv_sec) +
+                      std::chrono::microseconds(buf.timestamp.tv_usec));
+  }
+  return SensorTime(
+      std::chrono::duration_cast<SensorClock::duration>(arrival.time_since_epoch()));
+}
+
 }  // namespace
 
 V4l2Source::V4l2Source(std::string device_path, CameraId camera_id, int camera_index,
@@ -146,16 +187,7 @@ Status V4l2Source::SetControl(std::uint32_t id_value, std::int32_t value, const 
   return Status::Ok();
 }
 
-Status V4l2Source::DoConfigure(StreamConfig& config) {
-  warnings_.clear();
-  for (const double g : {options_.bayer_gains.red, options_.bayer_gains.green,
-                         options_.bayer_gains.blue}) {
-    if (!(g >= 0.0 && g <= 4.0)) {
-      return InvalidArgumentError("camera " + id().str() + " (" + device_path_ +
-                                  "): Bayer gains must be 0 to 4, got " + std::to_string(g));
-    }
-  }
-  // Formats the device offers, and which of them we can take as they are.
+Result<std::vector<std::uint32_t>> V4l2Source::OfferedFourccs() const {
   std::vector<std::uint32_t> offered;
   for (std::uint32_t index = 0;; ++index) {
     v4l2_fmtdesc desc{};
@@ -166,42 +198,30 @@ Status V4l2Source::DoConfigure(StreamConfig& config) {
     if (e != 0) return Errno(ErrorCode::kIoError, "VIDIOC_ENUM_FMT", e);
     offered.push_back(desc.pixelformat);
   }
+  return offered;
+}
+
+Status V4l2Source::DoConfigure(StreamConfig& config) {
+  warnings_.clear();
+  for (const double g : {options_.bayer_gains.red, options_.bayer_gains.green,
+                         options_.bayer_gains.blue}) {
+    if (!(g >= 0.0 && g <= 4.0)) {
+      return InvalidArgumentError("camera " + id().str() + " (" + device_path_ +
+                                  "): Bayer gains must be 0 to 4, got " + std::to_string(g));
+    }
+  }
+  // Formats the device offers, and which of them we can take as they are.
+  MOCAP_ASSIGN_OR_RETURN(const std::vector<std::uint32_t> offered, OfferedFourccs());
   v4l2_format current{};
   current.type = kCapture;
   if (const int e = Ioctl(VIDIOC_G_FMT, &current); e != 0) {
     return Errno(ErrorCode::kIoError, "VIDIOC_G_FMT", e);
   }
   const bool camera_default = config.format.width_px == 0 && config.format.height_px == 0;
-  auto offers = [&offered](std::uint32_t f) {
-    return std::find(offered.begin(), offered.end(), f) != offered.end();
-  };
-  std::string names;
-  for (std::uint32_t f : offered) names += (names.empty() ? "" : ", ") + FourccName(f);
-  const CameraFormat* best = nullptr;
-  for (const CameraFormat& f : kCameraFormats) {
-    if (!offers(f.fourcc)) continue;
-    if (best == nullptr) best = &f;
-  }
-  if (best == nullptr) {
-    return UnsupportedError("camera " + id().str() + " (" + device_path_ +
-                            "): no usable format: the device offers " +
-                            (names.empty() ? std::string("no formats") : names) +
-                            "; usable are GREY, Y16, Y10 (as they are), 8-bit Bayer (GRBG, "
-                            "BA81, GBRG, RGGB) and YUYV (converted to grey)");
-  }
-  // The format asked for if offered; else, for the camera's own format or for
-  // 8-bit grey from a camera without GREY, the best the camera offers (Y16 or
-  // Y10 as they are, else Bayer or YUYV converted to 8-bit grey).
-  const CameraFormat* chosen = nullptr;
-  if (offers(FourccOf(config.format.pixel_format))) {
-    chosen = FindCameraFormat(FourccOf(config.format.pixel_format));
-  } else if (camera_default || config.format.pixel_format == PixelFormat::kGrey8) {
-    chosen = best;
-  } else {
-    return InvalidArgumentError("camera " + id().str() + " (" + device_path_ + ") has no " +
-                                std::string(PixelFormatName(config.format.pixel_format)) +
-                                " format; it offers " + names);
-  }
+  MOCAP_ASSIGN_OR_RETURN(
+      const CameraFormat* chosen,
+      ChooseCameraFormat(offered, config.format.pixel_format, camera_default,
+                         "camera " + id().str() + " (" + device_path_ + ")"));
   const std::uint32_t fourcc = chosen->fourcc;
   v4l2_format format{};
   format.type = kCapture;
@@ -243,6 +263,11 @@ Status V4l2Source::DoConfigure(StreamConfig& config) {
   convert_ = chosen->convert;
   bayer_pattern_ = chosen->bayer;
 
+  MOCAP_RETURN_IF_ERROR(SetFrameInterval(config));
+  return SetExposureAndGain(config);
+}
+
+Status V4l2Source::SetFrameInterval(StreamConfig& config) {
   // Frame interval.
   v4l2_streamparm parm{};
   parm.type = kCapture;
@@ -266,6 +291,10 @@ Status V4l2Source::DoConfigure(StreamConfig& config) {
     config.frame_rate_hz = static_cast<double>(interval.denominator) / interval.numerator;
   }
 
+  return Status::Ok();
+}
+
+Status V4l2Source::SetExposureAndGain(StreamConfig& config) {
   // IR use: a fixed exposure (manual), V4L2_CID_EXPOSURE_ABSOLUTE in 100 us.
   if (config.exposure_us > 0.0) {
     MOCAP_RETURN_IF_ERROR(
@@ -360,6 +389,45 @@ const std::uint8_t* V4l2Source::CameraBytes(const Buffer& b) const {
   return b.mapped != nullptr ? static_cast<const std::uint8_t*>(b.mapped) : b.memory.data();
 }
 
+// Widens the driver's 32-bit counter so gaps stay gaps across a wrap.
+std::int64_t V4l2Source::WidenSequence(std::uint32_t sequence) {
+  if (have_sequence_ && sequence < last_sequence_) sequence_base_ += std::int64_t{1} << 32;
+  last_sequence_ = sequence;
+  have_sequence_ = true;
+  return sequence_base_ + sequence;
+}
+
+void V4l2Source::WarnAboutTimestamps(std::uint32_t buffer_flags) {
+  const std::uint32_t clock = buffer_flags & V4L2_BUF_FLAG_TIMESTAMP_MASK;
+  const std::uint32_t source = buffer_flags & V4L2_BUF_FLAG_TSTAMP_SRC_MASK;
+  if (!warned_timestamps_ &&
+      (clock != V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC || source != V4L2_BUF_FLAG_TSTAMP_SRC_SOE)) {
+    warned_timestamps_ = true;  // once per source: no logging per frame
+    warnings_.push_back("camera " + id().str() + " (" + device_path_ +
+                        (clock != V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC
+                             ? "): no monotonic buffer timestamps; using arrival times"
+                             : "): timestamps mark the end of the frame, not the start of exposure"));
+  }
+}
+
+// Into this slot's grey buffer, which is lent out with the driver's buffer
+// (both come back at Release).
+Status V4l2Source::ConvertToGrey(Buffer& b) const {
+  const FrameFormat& format = config().format;
+  const ConstPlane camera{std::span<const std::uint8_t>(CameraBytes(b), camera_frame_bytes_),
+                          format.width_px, format.height_px, camera_stride_bytes_};
+  const MutablePlane grey{std::span<std::uint8_t>(b.grey), format.width_px, format.height_px,
+                          format.stride_bytes};
+  const Status converted = fourcc_ == V4L2_PIX_FMT_YUYV
+                               ? YuyvToGrey(camera, grey)
+                               : BayerToGrey(camera, bayer_pattern_, grey, options_.bayer_gains);
+  if (!converted.ok()) {
+    return converted.WithContext("camera " + id().str() + " (" + device_path_ + "): converting " +
+                                 FourccName(fourcc_) + " to grey");
+  }
+  return Status::Ok();
+}
+
 Result<Frame> V4l2Source::DoNext(std::chrono::nanoseconds timeout) {
   const HostTime deadline = HostClock::now() + timeout;
   for (;;) {
@@ -380,46 +448,17 @@ Result<Frame> V4l2Source::DoNext(std::chrono::nanoseconds timeout) {
         DoRelease(static_cast<int>(buf.index));  // a corrupt or short frame: the driver drops it
         continue;
       }
-      // Widen the driver's 32-bit counter so gaps stay gaps across a wrap.
-      if (have_sequence_ && buf.sequence < last_sequence_) sequence_base_ += std::int64_t{1} << 32;
-      last_sequence_ = buf.sequence;
-      have_sequence_ = true;
       Frame frame;
       frame.camera = camera_index_;
-      frame.sequence = sequence_base_ + buf.sequence;
+      frame.sequence = WidenSequence(buf.sequence);
       frame.arrival = arrival;
-      const std::uint32_t clock = buf.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK;
-      const std::uint32_t source = buf.flags & V4L2_BUF_FLAG_TSTAMP_SRC_MASK;
-      if (clock == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC) {
-        frame.exposure_start = SensorTime(std::chrono::seconds(buf.timestamp.tv_sec) +
-                                          std::chrono::microseconds(buf.timestamp.tv_usec));
-      } else {
-        frame.exposure_start = SensorTime(std::chrono::duration_cast<SensorClock::duration>(
-            arrival.time_since_epoch()));
-      }
-      if (!warned_timestamps_ &&
-          (clock != V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC || source != V4L2_BUF_FLAG_TSTAMP_SRC_SOE)) {
-        warned_timestamps_ = true;  // once per source: no logging per frame
-        warnings_.push_back("camera " + id().str() + " (" + device_path_ +
-                            (clock != V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC
-                                 ? "): no monotonic buffer timestamps; using arrival times"
-                                 : "): timestamps mark the end of the frame, not the start of exposure"));
-      }
+      frame.exposure_start = ExposureStart(buf, arrival);
+      WarnAboutTimestamps(buf.flags);
       frame.format = format;
       if (convert_) {
-        // Into this slot's grey buffer, which is lent out with the driver's
-        // buffer (both come back at Release).
-        const ConstPlane camera{std::span<const std::uint8_t>(CameraBytes(b), camera_frame_bytes_),
-                                format.width_px, format.height_px, camera_stride_bytes_};
-        const MutablePlane grey{std::span<std::uint8_t>(b.grey), format.width_px,
-                                format.height_px, format.stride_bytes};
-        const Status converted = fourcc_ == V4L2_PIX_FMT_YUYV
-                                     ? YuyvToGrey(camera, grey)
-                                     : BayerToGrey(camera, bayer_pattern_, grey, options_.bayer_gains);
-        if (!converted.ok()) {
+        if (const Status converted = ConvertToGrey(b); !converted.ok()) {
           DoRelease(static_cast<int>(buf.index));
-          return converted.WithContext("camera " + id().str() + " (" + device_path_ +
-                                       "): converting " + FourccName(fourcc_) + " to grey");
+          return converted;
         }
         frame.pixels = std::span<const std::uint8_t>(b.grey.data(), format.size_bytes());
       } else {

@@ -80,6 +80,12 @@ class V4l2Source : public FrameSource {
   Status Gone(int error) const;  // kUnavailable: the camera went away
   int Ioctl(unsigned long request, void* arg) const;  // retries EINTR; returns errno or 0
   Status SetControl(std::uint32_t id, std::int32_t value, const char* name, bool required);
+  Result<std::vector<std::uint32_t>> OfferedFourccs() const;  // VIDIOC_ENUM_FMT
+  Status SetFrameInterval(StreamConfig& config);    // config.frame_rate_hz, as the driver set it
+  Status SetExposureAndGain(StreamConfig& config);  // config.exposure_us, as the driver set it
+  std::int64_t WidenSequence(std::uint32_t sequence);  // the driver's counter, 64-bit
+  void WarnAboutTimestamps(std::uint32_t buffer_flags);  // once: not start-of-exposure times
+  Status ConvertToGrey(Buffer& b) const;                  // Bayer or YUYV into b.grey
   Status FreeBuffers();
   void UnmapBuffers();
   // The camera's frame in `b` (as it arrived, size camera_frame_bytes_).
