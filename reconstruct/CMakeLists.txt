@@ -10,7 +10,9 @@ mocap_add_library(reconstruct
     src/gap_filling.cc
     src/skeleton_solver.cc
     src/trc.cc
-    src/c3d.cc
+    src/c3d_format.cc
+    src/c3d_reader.cc
+    src/c3d_writer.cc
     src/marker_files.cc
     src/reconstruction.cc
     src/evaluation.cc

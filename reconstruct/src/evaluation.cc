@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <string>
+#include <vector>
 
 #include <fmt/format.h>
 
@@ -91,12 +93,8 @@ double Rms(const std::vector<double>& v) {
   return std::sqrt(sum / static_cast<double>(v.size()));
 }
 
-}  // namespace
-
-Result<ReconstructionEvaluation> EvaluateReconstruction(const MarkerTruth& truth,
-                                                        const MarkerTrajectories& result,
-                                                        const Motion* solved, const Motion* true_motion,
-                                                        const EvaluationOptions& options) {
+// The truth's frame rate, once the truth is whole and at the result's rate.
+Result<double> TruthRate(const MarkerTruth& truth, const MarkerTrajectories& result) {
   if (truth.views.size() != truth.positions_m.size() ||
       truth.positions_m.size() != truth.frame_times_s.size() * truth.names.size()) {
     return InvalidArgumentError("the truth's positions and views do not match its frames and markers");
@@ -108,7 +106,12 @@ Result<ReconstructionEvaluation> EvaluateReconstruction(const MarkerTruth& truth
     return InvalidArgumentError(fmt::format(
         "the result is at {:g} Hz, the take's truth at {:g} Hz", result.frame_rate_hz, truth_rate));
   }
-  // Result markers by truth marker.
+  return truth_rate;
+}
+
+// The truth marker of each result marker by name (-1: none).
+Result<std::vector<int>> TruthOfResultMarkers(const MarkerTruth& truth,
+                                              const MarkerTrajectories& result) {
   std::vector<int> truth_of(static_cast<std::size_t>(result.num_markers()), -1);
   int matched_names = 0;
   for (int m = 0; m < result.num_markers(); ++m) {
@@ -122,9 +125,14 @@ Result<ReconstructionEvaluation> EvaluateReconstruction(const MarkerTruth& truth
   if (matched_names == 0) {
     return InvalidArgumentError("no marker of the result is named as in the take's truth");
   }
+  return truth_of;
+}
 
-  // Time alignment: the whole-frame offset with the smallest median error
-  // over a sample of rows (capture takes count time from their own start).
+// Time alignment: the whole-frame offset with the smallest median error
+// over a sample of rows (capture takes count time from their own start).
+Result<int> BestFrameOffset(const MarkerTruth& truth, const MarkerTrajectories& result,
+                            const std::vector<int>& truth_of, double truth_rate,
+                            int max_offset_frames) {
   const int rows = result.num_frames;
   std::vector<int> sample_rows;
   for (int r = 0; r < rows; r += std::max(1, rows / 60)) sample_rows.push_back(r);
@@ -133,7 +141,7 @@ Result<ReconstructionEvaluation> EvaluateReconstruction(const MarkerTruth& truth
   std::vector<double> distances;
   const int guess = static_cast<int>(std::lround(
       (result.TimeS(0) - truth.frame_times_s.front()) * truth_rate));
-  for (int delta = -options.max_offset_frames; delta <= options.max_offset_frames; ++delta) {
+  for (int delta = -max_offset_frames; delta <= max_offset_frames; ++delta) {
     const int offset = guess + delta;
     distances.clear();
     for (int r : sample_rows) {
@@ -157,33 +165,64 @@ Result<ReconstructionEvaluation> EvaluateReconstruction(const MarkerTruth& truth
   if (!std::isfinite(best_median)) {
     return InvalidArgumentError("the result and the take's truth do not overlap in time");
   }
-  // Sub-frame part (free-running sets sit between the truth's trigger
-  // instants): the result's times against the truth's at the offset.
+  return best_offset;
+}
+
+// Sub-frame part (free-running sets sit between the truth's trigger
+// instants): the result's times against the truth's at the offset.
+double SubFrameShift(const MarkerTruth& truth, const MarkerTrajectories& result,
+                     const std::vector<int>& truth_of, double truth_rate, int best_offset) {
   // When the result counts time as the truth does (takes made by `mocap
   // simulate`), its rows may sit between the truth's frames.
   // Set times are exposure starts; the detections (blob centroids over the
   // exposure) show the markers at mid-exposure, where the truth is.
   const double fraction =
       (result.TimeS(0) + 0.5 * truth.exposure_s - truth.frame_times_s.front()) * truth_rate;
-  double sub_frame = 0.0;
   if (truth.free_running) {
     // Free-running sets sit at a phase of their own (the synchroniser takes
     // it from the first frame) which a result's times cannot be trusted to
     // carry (a capture take counts from its own session start, C3D keeps
     // whole frame numbers): measure that one constant, as the whole-frame
     // offset is measured. Triggered sets are at the truth's instants.
+    const int rows = result.num_frames;
     std::vector<int> fit_rows;
     for (int r = 0; r < rows; r += std::max(1, rows / 1000)) fit_rows.push_back(r);
-    sub_frame = FitSubFrame(truth, result, truth_of, fit_rows, best_offset);
-  } else if (std::lround(fraction) == best_offset) {
-    sub_frame = fraction - best_offset;
+    return FitSubFrame(truth, result, truth_of, fit_rows, best_offset);
   }
+  if (std::lround(fraction) == best_offset) return fraction - best_offset;
+  return 0.0;
+}
 
-  ReconstructionEvaluation eval;
-  eval.frame_offset = best_offset;
-  std::vector<std::uint8_t> reconstructed(truth.positions_m.size(), 0);
-  std::vector<double> errors, single_errors, filled_errors;
-  for (int r = 0; r < rows; ++r) {
+// The truth marker nearest `p` at fractional frame x (-1: none), and its
+// distance in metres.
+int NearestTruth(const MarkerTruth& truth, const Eigen::Vector3d& p, double x, double* nearest_m) {
+  int nearest = -1;
+  *nearest_m = std::numeric_limits<double>::infinity();
+  for (int t = 0; t < static_cast<int>(truth.names.size()); ++t) {
+    const Eigen::Vector3d q = TruthAt(truth, t, x);
+    if (!q.allFinite()) continue;
+    const double d = (p - q).norm();
+    if (d < *nearest_m) {
+      *nearest_m = d;
+      nearest = t;
+    }
+  }
+  return nearest;
+}
+
+// The errors (metres) of the result's samples against the truth, by source.
+struct SampleErrors {
+  std::vector<double> measured, single_ray, filled;
+  std::vector<std::uint8_t> reconstructed;  // per truth sample: 1 when found
+};
+
+// Each present sample against its nearest truth marker: counts into `eval`.
+SampleErrors CompareSamples(const MarkerTruth& truth, const MarkerTrajectories& result,
+                            const std::vector<int>& truth_of, int best_offset, double sub_frame,
+                            double ghost_distance_m, ReconstructionEvaluation* eval) {
+  SampleErrors errors;
+  errors.reconstructed.assign(truth.positions_m.size(), 0);
+  for (int r = 0; r < result.num_frames; ++r) {
     const int f = r + best_offset;
     if (f < 0 || f >= truth.num_frames()) continue;
     const double x = f + sub_frame;
@@ -192,58 +231,79 @@ Result<ReconstructionEvaluation> EvaluateReconstruction(const MarkerTruth& truth
     if (x < 0.0 || x > truth.num_frames() - 1) continue;
     for (int m = 0; m < result.num_markers(); ++m) {
       if (!result.Present(r, m)) continue;
-      const Eigen::Vector3d& p = result.At(r, m);
-      int nearest = -1;
-      double nearest_m = std::numeric_limits<double>::infinity();
-      for (int t = 0; t < static_cast<int>(truth.names.size()); ++t) {
-        const Eigen::Vector3d q = TruthAt(truth, t, x);
-        if (!q.allFinite()) continue;
-        const double d = (p - q).norm();
-        if (d < nearest_m) {
-          nearest_m = d;
-          nearest = t;
-        }
-      }
+      double nearest_m = 0.0;
+      const int nearest = NearestTruth(truth, result.At(r, m), x, &nearest_m);
       const SampleSource source = SourceOf(result, r, m);
-      if (nearest < 0 || nearest_m > options.ghost_distance_m) {
-        if (source != SampleSource::kFilled) ++eval.ghosts;
+      if (nearest < 0 || nearest_m > ghost_distance_m) {
+        if (source != SampleSource::kFilled) ++eval->ghosts;
         continue;
       }
       if (source == SampleSource::kFilled) {
-        ++eval.filled;
-        filled_errors.push_back(nearest_m);
+        ++eval->filled;
+        errors.filled.push_back(nearest_m);
         continue;
       }
-      ++eval.measured;
-      if (nearest == truth_of[static_cast<std::size_t>(m)]) ++eval.correctly_labelled;
-      reconstructed[static_cast<std::size_t>(f) * truth.names.size() +
-                    static_cast<std::size_t>(nearest)] = 1;
+      ++eval->measured;
+      if (nearest == truth_of[static_cast<std::size_t>(m)]) ++eval->correctly_labelled;
+      errors.reconstructed[static_cast<std::size_t>(f) * truth.names.size() +
+                           static_cast<std::size_t>(nearest)] = 1;
       if (source == SampleSource::kSingleRay) {
-        ++eval.single_ray;
-        single_errors.push_back(nearest_m);
+        ++eval->single_ray;
+        errors.single_ray.push_back(nearest_m);
       } else {
-        errors.push_back(nearest_m);
+        errors.measured.push_back(nearest_m);
       }
     }
   }
+  return errors;
+}
+
+// Truth samples seen by two cameras or more over the result's frames, and
+// how many of them were reconstructed.
+void CountCoverage(const MarkerTruth& truth, int rows, int best_offset,
+                   const std::vector<std::uint8_t>& reconstructed, ReconstructionEvaluation* eval) {
   const int first_f = std::max(0, best_offset);
   const int last_f = std::min(truth.num_frames(), rows + best_offset);
   for (int f = first_f; f < last_f; ++f) {
     for (std::size_t t = 0; t < truth.names.size(); ++t) {
       const std::size_t k = static_cast<std::size_t>(f) * truth.names.size() + t;
       if (truth.views[k] < 2) continue;
-      ++eval.visible_samples;
-      eval.reconstructed_samples += reconstructed[k];
+      ++eval->visible_samples;
+      eval->reconstructed_samples += reconstructed[k];
     }
   }
-  eval.rms_error_mm = 1e3 * Rms(errors);
-  if (!errors.empty()) {
-    std::sort(errors.begin(), errors.end());
-    eval.p95_error_mm = 1e3 * errors[static_cast<std::size_t>(0.95 * (errors.size() - 1))];
-    eval.max_error_mm = 1e3 * errors.back();
+}
+
+void SummariseErrors(SampleErrors& errors, ReconstructionEvaluation* eval) {
+  std::vector<double>& measured = errors.measured;
+  eval->rms_error_mm = 1e3 * Rms(measured);
+  if (!measured.empty()) {
+    std::sort(measured.begin(), measured.end());
+    eval->p95_error_mm = 1e3 * measured[static_cast<std::size_t>(0.95 * (measured.size() - 1))];
+    eval->max_error_mm = 1e3 * measured.back();
   }
-  eval.single_ray_rms_mm = 1e3 * Rms(single_errors);
-  eval.filled_rms_mm = 1e3 * Rms(filled_errors);
+  eval->single_ray_rms_mm = 1e3 * Rms(errors.single_ray);
+  eval->filled_rms_mm = 1e3 * Rms(errors.filled);
+}
+
+}  // namespace
+
+Result<ReconstructionEvaluation> EvaluateReconstruction(const MarkerTruth& truth,
+                                                        const MarkerTrajectories& result,
+                                                        const Motion* solved, const Motion* true_motion,
+                                                        const EvaluationOptions& options) {
+  MOCAP_ASSIGN_OR_RETURN(const double truth_rate, TruthRate(truth, result));
+  MOCAP_ASSIGN_OR_RETURN(const std::vector<int> truth_of, TruthOfResultMarkers(truth, result));
+  MOCAP_ASSIGN_OR_RETURN(const int best_offset, BestFrameOffset(truth, result, truth_of, truth_rate,
+                                                                options.max_offset_frames));
+  const double sub_frame = SubFrameShift(truth, result, truth_of, truth_rate, best_offset);
+
+  ReconstructionEvaluation eval;
+  eval.frame_offset = best_offset;
+  SampleErrors errors = CompareSamples(truth, result, truth_of, best_offset, sub_frame,
+                                       options.ghost_distance_m, &eval);
+  CountCoverage(truth, result.num_frames, best_offset, errors.reconstructed, &eval);
+  SummariseErrors(errors, &eval);
 
   if (solved != nullptr && true_motion != nullptr) {
     // The true motion's frame 0 is at time 0 of the take (the routine's start).

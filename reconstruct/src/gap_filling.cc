@@ -126,6 +126,122 @@ std::optional<RigidTransform> FitSegment(const MarkerTrajectories& t, const Rigi
   return fit->rigid;
 }
 
+// Buffers reused from gap to gap.
+struct FillScratch {
+  std::vector<Eigen::Vector3d> model_points, world_points;
+  std::vector<double> knot_x;
+  std::vector<Eigen::Vector3d> knot_y;
+  NaturalSpline spline;
+};
+
+// Samples without a source get one from whether they are present.
+void SetMissingSources(MarkerTrajectories& t) {
+  const std::size_t samples = t.positions_m.size();
+  if (!t.source.empty()) return;
+  t.source.resize(samples);
+  for (std::size_t k = 0; k < samples; ++k) {
+    t.source[k] = t.positions_m[k].allFinite() ? SampleSource::kMeasured : SampleSource::kMissing;
+  }
+}
+
+void MarkFilled(MarkerTrajectories& t, std::size_t k, const Eigen::Vector3d& p) {
+  t.positions_m[k] = p;
+  t.source[k] = SampleSource::kFilled;
+  if (!t.residual_m.empty()) t.residual_m[k] = -1.0f;
+  if (!t.camera_mask.empty()) t.camera_mask[k] = 0;
+}
+
+// The marker's offset in its segment as the data has it on each side of the
+// gap [first, last] (the model's offset may be off by skin and placement),
+// averaged over the support frames there; the fill blends the two sides
+// across the gap.
+std::array<std::optional<Eigen::Vector3d>, 2> EdgeOffsets(const MarkerTrajectories& t,
+                                                          const RigidModel& model, int m, int first,
+                                                          int last, int support_frames,
+                                                          FillScratch& scratch) {
+  std::array<std::optional<Eigen::Vector3d>, 2> edge_offset;
+  for (int e = 0; e < 2; ++e) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    int count = 0;
+    for (int i = 0; i < support_frames; ++i) {
+      const int f = e == 0 ? first - 1 - i : last + 1 + i;
+      if (f < 0 || f >= t.num_frames || !IsOriginal(t, t.Offset(f, m))) break;
+      const std::optional<RigidTransform> world_from_segment =
+          FitSegment(t, model, m, f, scratch.model_points, scratch.world_points);
+      if (!world_from_segment) continue;
+      sum += world_from_segment->Inverse() * t.At(f, m);
+      ++count;
+    }
+    if (count > 0) edge_offset[static_cast<std::size_t>(e)] = sum / count;
+  }
+  if (!edge_offset[0] && edge_offset[1]) edge_offset[0] = edge_offset[1];
+  if (!edge_offset[1] && edge_offset[0]) edge_offset[1] = edge_offset[0];
+  return edge_offset;
+}
+
+// Spline support: up to `support_frames` measured samples on each side of
+// the gap [first, last], contiguous with it. False when a side has none.
+bool FitSpline(const MarkerTrajectories& t, int m, int first, int last, int support_frames,
+               FillScratch& scratch) {
+  std::vector<double>& knot_x = scratch.knot_x;
+  std::vector<Eigen::Vector3d>& knot_y = scratch.knot_y;
+  knot_x.clear();
+  knot_y.clear();
+  for (int f = first - 1, n = 0; f >= 0 && n < support_frames; --f, ++n) {
+    if (!IsOriginal(t, t.Offset(f, m))) break;
+    knot_x.push_back(f);
+    knot_y.push_back(t.At(f, m));
+  }
+  std::reverse(knot_x.begin(), knot_x.end());
+  std::reverse(knot_y.begin(), knot_y.end());
+  const std::size_t before = knot_x.size();
+  for (int f = last + 1, n = 0; f < t.num_frames && n < support_frames; ++f, ++n) {
+    if (!IsOriginal(t, t.Offset(f, m))) break;
+    knot_x.push_back(f);
+    knot_y.push_back(t.At(f, m));
+  }
+  const bool spline_ok = before >= 1 && knot_x.size() > before;
+  if (spline_ok) scratch.spline.Fit(knot_x, knot_y);
+  return spline_ok;
+}
+
+// Fills the gap [first, last] of marker m: from its segment where the
+// neighbours place it (`rigid`), else from the spline. False when some frame
+// stays empty.
+bool FillGap(MarkerTrajectories& t, const RigidModel& model, int m, int first, int last,
+             bool rigid, const GapFillOptions& options, FillScratch& scratch, GapFillStats& stats) {
+  const int length = last - first + 1;
+  std::array<std::optional<Eigen::Vector3d>, 2> edge_offset;
+  if (rigid) {
+    edge_offset = EdgeOffsets(t, model, m, first, last, options.spline_support_frames, scratch);
+  }
+  const bool spline_ok = FitSpline(t, m, first, last, options.spline_support_frames, scratch);
+  bool all_filled = true;
+  for (int f = first; f <= last; ++f) {
+    const std::size_t k = t.Offset(f, m);
+    if (rigid) {
+      const std::optional<RigidTransform> world_from_segment =
+          FitSegment(t, model, m, f, scratch.model_points, scratch.world_points);
+      if (world_from_segment) {
+        const double w = static_cast<double>(f - first + 1) / (length + 1);
+        const Eigen::Vector3d offset =
+            edge_offset[0] ? Eigen::Vector3d((1.0 - w) * *edge_offset[0] + w * *edge_offset[1])
+                           : *model.offset_m[static_cast<std::size_t>(m)];
+        MarkFilled(t, k, *world_from_segment * offset);
+        ++stats.filled_rigid;
+        continue;
+      }
+    }
+    if (spline_ok) {
+      MarkFilled(t, k, scratch.spline(f));
+      ++stats.filled_spline;
+    } else {
+      all_filled = false;
+    }
+  }
+  return all_filled;
+}
+
 }  // namespace
 
 Status ValidateGapFillOptions(const GapFillOptions& options) {
@@ -143,27 +259,11 @@ Result<GapFillStats> FillGaps(MarkerTrajectories& t, const MarkerSet* set,
   MOCAP_RETURN_IF_ERROR(ValidateGapFillOptions(options));
   MOCAP_RETURN_IF_ERROR(ValidateTrajectories(t));
   if (set != nullptr) MOCAP_RETURN_IF_ERROR(ValidateMarkerSet(*set));
-  const std::size_t samples = t.positions_m.size();
-  if (t.source.empty()) {
-    t.source.resize(samples);
-    for (std::size_t k = 0; k < samples; ++k) {
-      t.source[k] = t.positions_m[k].allFinite() ? SampleSource::kMeasured : SampleSource::kMissing;
-    }
-  }
+  SetMissingSources(t);
   const RigidModel model = MakeRigidModel(t, options.rigid_neighbours ? set : nullptr);
 
   GapFillStats stats;
-  std::vector<Eigen::Vector3d> model_points, world_points;
-  std::vector<double> knot_x;
-  std::vector<Eigen::Vector3d> knot_y;
-  NaturalSpline spline;
-  const auto mark_filled = [&](std::size_t k, const Eigen::Vector3d& p) {
-    t.positions_m[k] = p;
-    t.source[k] = SampleSource::kFilled;
-    if (!t.residual_m.empty()) t.residual_m[k] = -1.0f;
-    if (!t.camera_mask.empty()) t.camera_mask[k] = 0;
-  };
-
+  FillScratch scratch;
   for (int m = 0; m < t.num_markers(); ++m) {
     const bool rigid = options.rigid_neighbours &&
                        model.offset_m[static_cast<std::size_t>(m)].has_value() &&
@@ -182,75 +282,7 @@ Result<GapFillStats> FillGaps(MarkerTrajectories& t, const MarkerSet* set,
         ++stats.gaps_left;
         continue;
       }
-      // The marker's offset in its segment as the data has it on each side of
-      // the gap (the model's offset may be off by skin and placement),
-      // averaged over the support frames there; the fill blends the two
-      // sides across the gap.
-      std::optional<Eigen::Vector3d> edge_offset[2];
-      if (rigid) {
-        for (int e = 0; e < 2; ++e) {
-          Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-          int count = 0;
-          for (int i = 0; i < options.spline_support_frames; ++i) {
-            const int f = e == 0 ? first - 1 - i : last + 1 + i;
-            if (f < 0 || f >= t.num_frames || !IsOriginal(t, t.Offset(f, m))) break;
-            const std::optional<RigidTransform> world_from_segment =
-                FitSegment(t, model, m, f, model_points, world_points);
-            if (!world_from_segment) continue;
-            sum += world_from_segment->Inverse() * t.At(f, m);
-            ++count;
-          }
-          if (count > 0) edge_offset[e] = sum / count;
-        }
-        if (!edge_offset[0] && edge_offset[1]) edge_offset[0] = edge_offset[1];
-        if (!edge_offset[1] && edge_offset[0]) edge_offset[1] = edge_offset[0];
-      }
-
-      // Spline support: up to spline_support_frames measured samples on each
-      // side, contiguous with the gap.
-      knot_x.clear();
-      knot_y.clear();
-      for (int f = first - 1, n = 0; f >= 0 && n < options.spline_support_frames; --f, ++n) {
-        if (!IsOriginal(t, t.Offset(f, m))) break;
-        knot_x.push_back(f);
-        knot_y.push_back(t.At(f, m));
-      }
-      std::reverse(knot_x.begin(), knot_x.end());
-      std::reverse(knot_y.begin(), knot_y.end());
-      const std::size_t before = knot_x.size();
-      for (int f = last + 1, n = 0; f < t.num_frames && n < options.spline_support_frames;
-           ++f, ++n) {
-        if (!IsOriginal(t, t.Offset(f, m))) break;
-        knot_x.push_back(f);
-        knot_y.push_back(t.At(f, m));
-      }
-      const bool spline_ok = before >= 1 && knot_x.size() > before;
-      if (spline_ok) spline.Fit(knot_x, knot_y);
-
-      bool all_filled = true;
-      for (int f = first; f <= last; ++f) {
-        const std::size_t k = t.Offset(f, m);
-        if (rigid) {
-          const std::optional<RigidTransform> world_from_segment =
-              FitSegment(t, model, m, f, model_points, world_points);
-          if (world_from_segment) {
-            const double w = static_cast<double>(f - first + 1) / (length + 1);
-            const Eigen::Vector3d offset =
-                edge_offset[0] ? Eigen::Vector3d((1.0 - w) * *edge_offset[0] + w * *edge_offset[1])
-                               : *model.offset_m[static_cast<std::size_t>(m)];
-            mark_filled(k, *world_from_segment * offset);
-            ++stats.filled_rigid;
-            continue;
-          }
-        }
-        if (spline_ok) {
-          mark_filled(k, spline(f));
-          ++stats.filled_spline;
-        } else {
-          all_filled = false;
-        }
-      }
-      if (!all_filled) ++stats.gaps_left;
+      if (!FillGap(t, model, m, first, last, rigid, options, scratch, stats)) ++stats.gaps_left;
     }
   }
   return stats;

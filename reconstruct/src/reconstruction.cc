@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <string>
 #include <unordered_map>
+#include <vector>
 
 #include <fmt/format.h>
 
@@ -90,12 +92,10 @@ std::string ReconstructionSummary::Report() const {
   return text;
 }
 
-Result<ReconstructionResult> ReconstructTake(const calib::Rig& rig, const MarkerSet& set,
-                                             std::span<const calib::BlobFrame> frames,
-                                             std::span<const double> times_s,
-                                             double frame_rate_hz,
-                                             const ReconstructionOptions& options) {
-  const auto started = std::chrono::steady_clock::now();
+namespace {
+
+Status CheckTake(const calib::Rig& rig, std::span<const calib::BlobFrame> frames,
+                 std::span<const double> times_s, double frame_rate_hz) {
   if (frames.size() != times_s.size()) {
     return InvalidArgumentError(fmt::format("reconstruction: {} frame sets but {} times",
                                             frames.size(), times_s.size()));
@@ -120,23 +120,21 @@ Result<ReconstructionResult> ReconstructTake(const calib::Rig& rig, const Marker
       }
     }
   }
-  auto created = RealtimeReconstructor::Create(rig, set, options);
-  if (!created.ok()) return created.status();
-  RealtimeReconstructor& reconstructor = created.value();
+  return Status::Ok();
+}
 
-  const std::int64_t first = frames.front().frame;
-  const std::int64_t rows64 = frames.back().frame - first + 1;
-  if (rows64 > 100'000'000) return InvalidArgumentError("reconstruction: frame range too long");
-  const int rows = static_cast<int>(rows64);
+// A point of the take, with its row, for the offline passes.
+struct StoredPoint {
+  int row;
+  int label;
+  TrackedPoint point;
+};
 
-  // Every point of the take, with its row, for the offline passes.
-  struct StoredPoint {
-    int row;
-    int label;
-    TrackedPoint point;
-  };
+// Every point of the take through the real-time tracker and labeller.
+std::vector<StoredPoint> TrackTake(RealtimeReconstructor& reconstructor,
+                                   std::span<const calib::BlobFrame> frames,
+                                   std::span<const double> times_s, std::int64_t first) {
   std::vector<StoredPoint> stored;
-  ReconstructionSummary summary;
   LabelledFrame labelled;
   for (std::size_t i = 0; i < frames.size(); ++i) {
     reconstructor.Process(frames[i], times_s[i], labelled);
@@ -145,13 +143,14 @@ Result<ReconstructionResult> ReconstructTake(const calib::Rig& rig, const Marker
       stored.push_back({row, labelled.labels[p], labelled.points[p]});
     }
   }
-  summary.frames = rows;
-  summary.points = static_cast<std::int64_t>(stored.size());
+  return stored;
+}
 
-  // Labels found later go back to the start of their track, where free.
-  const Labeller& labeller = reconstructor.labeller();
+// Labels found later go back to the start of their track, where free.
+void RelabelFromTracks(const Labeller& labeller, int rows, std::size_t num_labels,
+                       std::vector<StoredPoint>& stored, ReconstructionSummary& summary) {
   std::vector<std::vector<char>> taken(static_cast<std::size_t>(rows),
-                                       std::vector<char>(set.markers.size(), 0));
+                                       std::vector<char>(num_labels, 0));
   std::unordered_map<std::int64_t, int> tracks;
   for (const StoredPoint& s : stored) {
     tracks.emplace(s.point.track_id, 0);
@@ -168,13 +167,17 @@ Result<ReconstructionResult> ReconstructTake(const calib::Rig& rig, const Marker
     s.label = label;
     ++summary.relabelled_points;
   }
+}
 
+// The labelled points as trajectories of the set's markers, one row a frame.
+MarkerTrajectories ToTrajectories(const calib::Rig& rig, const MarkerSet& set,
+                                  const std::vector<StoredPoint>& stored, int rows,
+                                  double frame_rate_hz, double first_time_s,
+                                  ReconstructionSummary& summary) {
   std::vector<std::string> names;
   for (const MarkerModel& m : set.markers) names.push_back(m.name);
-  ReconstructionResult result;
-  MarkerTrajectories& out = result.trajectories;
-  out = MakeEmptyTrajectories(std::move(names), frame_rate_hz, rows);
-  out.first_time_s = times_s.front();
+  MarkerTrajectories out = MakeEmptyTrajectories(std::move(names), frame_rate_hz, rows);
+  out.first_time_s = first_time_s;
   out.first_frame_number = 1;
   out.up_axis = rig.up_axis;
   const std::size_t samples = out.positions_m.size();
@@ -194,15 +197,19 @@ Result<ReconstructionResult> ReconstructTake(const calib::Rig& rig, const Marker
     out.camera_mask[k] = static_cast<std::uint8_t>(s.point.camera_mask & 0x7f);
     out.source[k] = s.point.source;
   }
-  summary.tracker = reconstructor.tracker().stats();
-  summary.labelling = labeller.stats();
+  return out;
+}
 
+// Gap filling, low-pass filtering and skeleton solving, as the options say.
+Status RunOfflinePasses(const MarkerSet& set, const ReconstructionOptions& options,
+                        ReconstructionResult& result, ReconstructionSummary& summary) {
+  MarkerTrajectories& out = result.trajectories;
   if (options.fill_gaps) {
     auto filled = FillGaps(out, &set, options.gap_fill);
     if (!filled.ok()) return filled.status();
     summary.gap_fill = filled.value();
     // C3D's mark of a computed (not measured) point: residual 0, no camera.
-    for (std::size_t k = 0; k < samples; ++k) {
+    for (std::size_t k = 0; k < out.positions_m.size(); ++k) {
       if (out.source[k] == SampleSource::kFilled) {
         out.residual_m[k] = 0.0f;
         out.camera_mask[k] = 0;
@@ -219,6 +226,40 @@ Result<ReconstructionResult> ReconstructTake(const calib::Rig& rig, const Marker
     result.motion = std::move(motion).value();
     summary.skeleton = skeleton;
   }
+  return Status::Ok();
+}
+
+}  // namespace
+
+Result<ReconstructionResult> ReconstructTake(const calib::Rig& rig, const MarkerSet& set,
+                                             std::span<const calib::BlobFrame> frames,
+                                             std::span<const double> times_s,
+                                             double frame_rate_hz,
+                                             const ReconstructionOptions& options) {
+  const auto started = std::chrono::steady_clock::now();
+  MOCAP_RETURN_IF_ERROR(CheckTake(rig, frames, times_s, frame_rate_hz));
+  auto created = RealtimeReconstructor::Create(rig, set, options);
+  if (!created.ok()) return created.status();
+  RealtimeReconstructor& reconstructor = created.value();
+
+  const std::int64_t first = frames.front().frame;
+  const std::int64_t rows64 = frames.back().frame - first + 1;
+  if (rows64 > 100'000'000) return InvalidArgumentError("reconstruction: frame range too long");
+  const int rows = static_cast<int>(rows64);
+
+  ReconstructionSummary summary;
+  std::vector<StoredPoint> stored = TrackTake(reconstructor, frames, times_s, first);
+  summary.frames = rows;
+  summary.points = static_cast<std::int64_t>(stored.size());
+  const Labeller& labeller = reconstructor.labeller();
+  RelabelFromTracks(labeller, rows, set.markers.size(), stored, summary);
+
+  ReconstructionResult result;
+  result.trajectories =
+      ToTrajectories(rig, set, stored, rows, frame_rate_hz, times_s.front(), summary);
+  summary.tracker = reconstructor.tracker().stats();
+  summary.labelling = labeller.stats();
+  MOCAP_RETURN_IF_ERROR(RunOfflinePasses(set, options, result, summary));
   summary.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   result.summary = summary;

@@ -173,6 +173,11 @@ struct MarkerTracker::Impl {
 
   void Predict(double time_s);
   void AssignRays();
+  // The steps of AssignRays.
+  void SortRaysByCamera();
+  std::array<bool, kMaxCameras> CamerasOfOneOrigin() const;
+  void GatherPairs(const std::array<bool, kMaxCameras>& uniform);
+  void TakeNearestPairs();
   void TriangulateTracks();
   void MergeDuplicates();
   void ContinueFromCorrespondence(double time_s);
@@ -278,6 +283,12 @@ void MarkerTracker::Impl::Predict(double time_s) {
 // pairs are taken nearest first, so a ray two tracks want goes to the nearer
 // and the other track may still take its next-nearest ray of that camera.
 void MarkerTracker::Impl::AssignRays() {
+  SortRaysByCamera();
+  GatherPairs(CamerasOfOneOrigin());
+  TakeNearestPairs();
+}
+
+void MarkerTracker::Impl::SortRaysByCamera() {
   // Rays by camera (counting sort), their directions in flat arrays: per
   // camera and track the point as the camera sees it is worked out once,
   // and the inner loop is three multiply-adds and a compare per ray.
@@ -322,6 +333,10 @@ void MarkerTracker::Impl::AssignRays() {
     direction_xyz[3 * k + 2] = d.z();
     image_x[k] = ray_image_x[r];
   }
+}
+
+std::array<bool, kMaxCameras> MarkerTracker::Impl::CamerasOfOneOrigin() const {
+  const int num_cameras = rig_rays.num_cameras();
   // A camera's rays share its origin and time offset (one view per camera);
   // should they not, each ray is taken on its own.
   std::array<bool, kMaxCameras> uniform{};
@@ -336,6 +351,12 @@ void MarkerTracker::Impl::AssignRays() {
     }
     uniform[static_cast<std::size_t>(c)] = same;
   }
+  return uniform;
+}
+
+// Every (ray, track) pair within the gate, the ray in front of the camera.
+void MarkerTracker::Impl::GatherPairs(const std::array<bool, kMaxCameras>& uniform) {
+  const int num_cameras = rig_rays.num_cameras();
   const double gate2 = options.prediction_gate_m * options.prediction_gate_m;
   pairs.clear();
   for (int t = 0; t < static_cast<int>(tracks.size()); ++t) {
@@ -379,6 +400,10 @@ void MarkerTracker::Impl::AssignRays() {
       }
     }
   }
+}
+
+// Nearest pairs first: a ray goes to one track, a track takes one ray a camera.
+void MarkerTracker::Impl::TakeNearestPairs() {
   std::sort(pairs.begin(), pairs.end(), [](const RayTrackPair& a, const RayTrackPair& b) {
     return a.distance2_m2 < b.distance2_m2;
   });

@@ -175,6 +175,14 @@ class TrcParser {
   // then reserves the samples once. `first_row` is line 5 when it holds data.
   Status ReserveRows(std::string_view first_row);
 
+  // The steps of Parse, in order.
+  Status ParseHeaderLines(Header* header);
+  Status ApplyRateAndUnits(const Header& header);
+  // Returns line 5 when it holds data (else empty).
+  Result<std::string_view> ParseMarkerNames(const Header& header);
+  Status ParseRows(std::string_view first_row);
+  void CheckFrameNumbersAndTimes(const Header& header);
+
   Lines lines_;
   std::string file_;
   std::size_t file_bytes_;
@@ -341,11 +349,9 @@ Status TrcParser::ReserveRows(std::string_view first_row) {
   return Status::Ok();
 }
 
-Result<LoadedMarkers> TrcParser::Parse() {
-  loaded_.format = MarkerFileFormat::kTrc;
-  MarkerTrajectories& t = loaded_.trajectories;
-  t.up_axis = Axis::kY;  // TRC does not say; OpenSim's convention
-  std::string_view line1, keys, values, names_line;
+// Lines 1 to 3: PathFileType, the header keys and their values.
+Status TrcParser::ParseHeaderLines(Header* header) {
+  std::string_view line1, keys, values;
   if (!lines_.Next(&line1)) return ParseError(file_, 0, "empty file");
   {
     const std::vector<std::string_view> w = text::SplitFields(line1);
@@ -356,8 +362,11 @@ Result<LoadedMarkers> TrcParser::Parse() {
   }
   if (!lines_.Next(&keys)) return Error("file ends before the DataRate ... keys (line 2)");
   if (!lines_.Next(&values)) return Error("file ends before the header values (line 3)");
-  Header header;
-  MOCAP_RETURN_IF_ERROR(ParseHeader(keys, values, &header));
+  return ParseHeader(keys, values, header);
+}
+
+Status TrcParser::ApplyRateAndUnits(const Header& header) {
+  MarkerTrajectories& t = loaded_.trajectories;
   if (header.data_rate) {
     t.frame_rate_hz = *header.data_rate;
   } else if (header.camera_rate) {
@@ -382,7 +391,14 @@ Result<LoadedMarkers> TrcParser::Parse() {
   exact_shift_ = shift.has_value();
   shift_ = shift.value_or(0);
   metres_per_unit_ = MetresPerUnit(unit);
+  return Status::Ok();
+}
 
+// Line 4, then line 5: X1 Y1 Z1 ...; a file without it starts its rows
+// there.
+Result<std::string_view> TrcParser::ParseMarkerNames(const Header& header) {
+  MarkerTrajectories& t = loaded_.trajectories;
+  std::string_view names_line;
   if (!lines_.Next(&names_line)) return Error("file ends before the marker names (line 4)");
   // Names are the non-empty cells after Frame# and Time: real files put
   // one name every three cells, some (OpenSim's own) every two. Counted
@@ -398,7 +414,6 @@ Result<LoadedMarkers> TrcParser::Parse() {
   }
   num_markers_ = static_cast<int>(name_cells.size());
 
-  // Line 5 holds X1 Y1 Z1 ...; a file without it starts its rows here.
   std::string_view line;
   std::string_view first_row;
   if (lines_.Next(&line) && !Trim(line).empty()) {
@@ -417,6 +432,12 @@ Result<LoadedMarkers> TrcParser::Parse() {
                 std::to_string(num_markers_) + " markers; the names are used");
   }
   if (!first_row.empty()) Warn(5, "no X1 Y1 Z1 line; data starts on line 5");
+  return first_row;
+}
+
+// The data rows; `first_row` is line 5 when it holds data.
+Status TrcParser::ParseRows(std::string_view first_row) {
+  const MarkerTrajectories& t = loaded_.trajectories;
   int last_row_line = 0;
   bool last_row_terminated = true;
   if (!first_row.empty()) {
@@ -424,6 +445,7 @@ Result<LoadedMarkers> TrcParser::Parse() {
     last_row_line = lines_.number();
     last_row_terminated = lines_.terminated();
   }
+  std::string_view line;
   while (lines_.Next(&line)) {
     if (Trim(line).empty()) continue;  // blank line before the data, trailing lines
     MOCAP_RETURN_IF_ERROR(ParseRow(line));
@@ -447,15 +469,12 @@ Result<LoadedMarkers> TrcParser::Parse() {
                               "; a file cut short? Its missing markers are left missing");
     }
   }
-  if (t.num_frames == 0) {
-    const long long start = header.orig_start_frame.value_or(1);
-    t.first_frame_number =
-        start >= std::numeric_limits<int>::min() && start <= std::numeric_limits<int>::max()
-            ? static_cast<int>(start)
-            : 1;
-  }
+  return Status::Ok();
+}
 
-  // The rows are the truth; say where the header or the columns disagree.
+// The rows are the truth; say where the header or the columns disagree.
+void TrcParser::CheckFrameNumbersAndTimes(const Header& header) {
+  MarkerTrajectories& t = loaded_.trajectories;
   if (header.num_frames && *header.num_frames != t.num_frames) {
     Warn(3, "NumFrames is " + std::to_string(*header.num_frames) + " but the file has " +
                 std::to_string(t.num_frames) + " rows; the rows are used");
@@ -483,6 +502,25 @@ Result<LoadedMarkers> TrcParser::Parse() {
       break;
     }
   }
+}
+
+Result<LoadedMarkers> TrcParser::Parse() {
+  loaded_.format = MarkerFileFormat::kTrc;
+  MarkerTrajectories& t = loaded_.trajectories;
+  t.up_axis = Axis::kY;  // TRC does not say; OpenSim's convention
+  Header header;
+  MOCAP_RETURN_IF_ERROR(ParseHeaderLines(&header));
+  MOCAP_RETURN_IF_ERROR(ApplyRateAndUnits(header));
+  MOCAP_ASSIGN_OR_RETURN(const std::string_view first_row, ParseMarkerNames(header));
+  MOCAP_RETURN_IF_ERROR(ParseRows(first_row));
+  if (t.num_frames == 0) {
+    const long long start = header.orig_start_frame.value_or(1);
+    t.first_frame_number =
+        start >= std::numeric_limits<int>::min() && start <= std::numeric_limits<int>::max()
+            ? static_cast<int>(start)
+            : 1;
+  }
+  CheckFrameNumbersAndTimes(header);
   return std::move(loaded_);
 }
 
