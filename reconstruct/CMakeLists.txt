@@ -6,6 +6,8 @@ mocap_add_library(reconstruct
     src/marker_set.cc
     src/triangulation.cc
     src/tracker.cc
+    src/labelling_model.cc
+    src/labelling_search.cc
     src/labelling.cc
     src/gap_filling.cc
     src/skeleton_solver.cc
