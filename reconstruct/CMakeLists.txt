@@ -6,11 +6,15 @@ mocap_add_library(reconstruct
     src/marker_set.cc
     src/triangulation.cc
     src/tracker.cc
+    src/labelling_model.cc
+    src/labelling_search.cc
     src/labelling.cc
     src/gap_filling.cc
     src/skeleton_solver.cc
     src/trc.cc
-    src/c3d.cc
+    src/c3d_format.cc
+    src/c3d_reader.cc
+    src/c3d_writer.cc
     src/marker_files.cc
     src/reconstruction.cc
     src/evaluation.cc
