@@ -15,12 +15,14 @@
 
 #include "mocap/core/euler.h"
 #include "mocap/core/kinematics.h"
+#include "mocap/testing/matchers.h"
 #include "mocap/testing/shared_data.h"
 
 namespace mocap {
 namespace {
 
 using ::testing::HasSubstr;
+using testing::RotationNear;
 using ::testing::StartsWith;
 
 constexpr double kTol = 1e-9;
@@ -62,13 +64,6 @@ void ExpectNear(const Eigen::Vector3d& actual, const Eigen::Vector3d& expected,
   EXPECT_LT((actual - expected).norm(), tol)
       << "actual " << actual.transpose() << ", expected "
       << expected.transpose();
-}
-
-void ExpectRotationNear(const Eigen::Quaterniond& actual,
-                        const Eigen::Quaterniond& expected, double tol = 1e-9) {
-  EXPECT_LT(actual.angularDistance(expected), tol)
-      << "actual " << actual.coeffs().transpose() << ", expected "
-      << expected.coeffs().transpose();
 }
 
 // A root with six channels, a chain of two joints and an End Site, in cm.
@@ -133,8 +128,7 @@ TEST(BvhTest, BasePoseIsOffsetsInMetres) {
   const Segment& spine = skeleton.segment(Find(loaded.motion, "Spine"));
   EXPECT_EQ(spine.parent, Find(loaded.motion, "Hips"));
   ExpectNear(spine.parent_from_segment_base.translation_m(), {0.0, 0.1, 0.0});
-  ExpectRotationNear(spine.parent_from_segment_base.rotation(),
-                     Eigen::Quaterniond::Identity());
+  EXPECT_THAT(spine.parent_from_segment_base.rotation(), RotationNear(Eigen::Quaterniond::Identity(), 1e-9));
   EXPECT_FALSE(skeleton.segment(Find(loaded.motion, "Hips")).parent.valid());
 }
 
@@ -170,20 +164,11 @@ TEST(BvhTest, EveryJointUsesItsOwnChannelOrder) {
   const Eigen::Quaterniond c = Rot(kY, 30) * Rot(kZ, 40) * Rot(kX, 50);
   // The orders really disagree for these angles.
   ASSERT_GT(a.angularDistance(b), 0.1);
-  ExpectRotationNear(
-      motion.parent_from_segment(FrameIndex(0), Find(motion, "A")).rotation(),
-      a);
-  ExpectRotationNear(
-      motion.parent_from_segment(FrameIndex(0), Find(motion, "B")).rotation(),
-      b);
-  ExpectRotationNear(
-      motion.parent_from_segment(FrameIndex(0), Find(motion, "C")).rotation(),
-      c);
+  EXPECT_THAT(motion.parent_from_segment(FrameIndex(0), Find(motion, "A")).rotation(), RotationNear(a, 1e-9));
+  EXPECT_THAT(motion.parent_from_segment(FrameIndex(0), Find(motion, "B")).rotation(), RotationNear(b, 1e-9));
+  EXPECT_THAT(motion.parent_from_segment(FrameIndex(0), Find(motion, "C")).rotation(), RotationNear(c, 1e-9));
   // Same through the library's Euler helper: ZXY means Rz * Rx * Ry.
-  ExpectRotationNear(
-      motion.parent_from_segment(FrameIndex(0), Find(motion, "A")).rotation(),
-      RotationFromEuler(EulerOrder::kZXY,
-                        {DegToRad(30), DegToRad(40), DegToRad(50)}));
+  EXPECT_THAT(motion.parent_from_segment(FrameIndex(0), Find(motion, "A")).rotation(), RotationNear(RotationFromEuler(EulerOrder::kZXY, {DegToRad(30), DegToRad(40), DegToRad(50)}), 1e-9));
 }
 
 TEST(BvhTest, SixChannelChildAddsPositionsToOffsetInAnyOrder) {
@@ -209,11 +194,11 @@ TEST(BvhTest, SixChannelChildAddsPositionsToOffsetInAnyOrder) {
   const RigidTransform& root =
       motion.parent_from_segment(FrameIndex(0), Find(motion, "Root"));
   ExpectNear(root.translation_m(), {1.01, 2.02, 3.03});
-  ExpectRotationNear(root.rotation(), Eigen::Quaterniond::Identity());
+  EXPECT_THAT(root.rotation(), RotationNear(Eigen::Quaterniond::Identity(), 1e-9));
   const RigidTransform& child =
       motion.parent_from_segment(FrameIndex(0), Find(motion, "Child"));
   ExpectNear(child.translation_m(), {0.11, 0.22, 0.33});
-  ExpectRotationNear(child.rotation(), Rot(kZ, 15) * Rot(kY, 25) * Rot(kX, 35));
+  EXPECT_THAT(child.rotation(), RotationNear(Rot(kZ, 15) * Rot(kY, 25) * Rot(kX, 35), 1e-9));
 }
 
 TEST(BvhTest, JointsWithFewOrNoChannels) {
@@ -240,18 +225,12 @@ TEST(BvhTest, JointsWithFewOrNoChannels) {
       "90 20 30\n";
   const LoadedMotion loaded = ParseOk(text);
   const Motion& motion = loaded.motion;
-  ExpectRotationNear(
-      motion.parent_from_segment(FrameIndex(0), Find(motion, "Root"))
-          .rotation(),
-      Rot(kY, 90));
+  EXPECT_THAT(motion.parent_from_segment(FrameIndex(0), Find(motion, "Root")).rotation(), RotationNear(Rot(kY, 90), 1e-9));
   const RigidTransform& fixed =
       motion.parent_from_segment(FrameIndex(0), Find(motion, "Fixed"));
   ExpectNear(fixed.translation_m(), {0.0, 0.1, 0.0});
-  ExpectRotationNear(fixed.rotation(), Eigen::Quaterniond::Identity());
-  ExpectRotationNear(
-      motion.parent_from_segment(FrameIndex(0), Find(motion, "Bare"))
-          .rotation(),
-      Rot(kX, 20) * Rot(kZ, 30));
+  EXPECT_THAT(fixed.rotation(), RotationNear(Eigen::Quaterniond::Identity(), 1e-9));
+  EXPECT_THAT(motion.parent_from_segment(FrameIndex(0), Find(motion, "Bare")).rotation(), RotationNear(Rot(kX, 20) * Rot(kZ, 30), 1e-9));
 }
 
 TEST(BvhTest, EndSitesAreNamedAfterTheirParent) {
@@ -318,7 +297,7 @@ void ExpectSameMotion(const Motion& a, const Motion& b) {
       const RigidTransform& tb =
           b.parent_from_segment(FrameIndex(f), SegmentIndex(s));
       ExpectNear(ta.translation_m(), tb.translation_m());
-      ExpectRotationNear(ta.rotation(), tb.rotation());
+      EXPECT_THAT(ta.rotation(), RotationNear(tb.rotation(), 1e-9));
     }
   }
 }
@@ -527,8 +506,7 @@ TEST(BvhTest, ReadsCmuSample) {
   // joint three, in skeleton order; LeftShoulder and its arm are ZXY.
   const std::vector<double> row = NumbersOnLine(path, 188);
   ASSERT_EQ(row.size(), 6u + 3u * 30u);
-  ExpectRotationNear(motion.parent_from_segment(FrameIndex(0), hips).rotation(),
-                     Rot(kZ, row[3]) * Rot(kY, row[4]) * Rot(kX, row[5]), 1e-9);
+  EXPECT_THAT(motion.parent_from_segment(FrameIndex(0), hips).rotation(), RotationNear(Rot(kZ, row[3]) * Rot(kY, row[4]) * Rot(kX, row[5]), 1e-9));
   auto column = [&](const std::string& name) {
     int ordinal = 0;  // among joints with channels, skeleton order
     for (const Segment& segment : motion.skeleton().segments()) {
@@ -546,17 +524,14 @@ TEST(BvhTest, ReadsCmuSample) {
     const Eigen::Quaterniond actual =
         motion.parent_from_segment(FrameIndex(0), Find(motion, name))
             .rotation();
-    ExpectRotationNear(actual, zxy, 1e-9);
+    EXPECT_THAT(actual, RotationNear(zxy, 1e-9));
     if (zxy.angularDistance(zyx) > 1e-6) {
       EXPECT_GT(actual.angularDistance(zyx), 1e-6) << name;
     }
   }
   for (const std::string name : {"LeftHip", "LeftKnee", "Chest"}) {
     const int c = column(name);
-    ExpectRotationNear(
-        motion.parent_from_segment(FrameIndex(0), Find(motion, name))
-            .rotation(),
-        Rot(kZ, row[c]) * Rot(kY, row[c + 1]) * Rot(kX, row[c + 2]), 1e-9);
+    EXPECT_THAT(motion.parent_from_segment(FrameIndex(0), Find(motion, name)).rotation(), RotationNear(Rot(kZ, row[c]) * Rot(kY, row[c + 1]) * Rot(kX, row[c + 2]), 1e-9));
   }
   // In CMU units the subject stands plausibly at frame 0: toes at the floor,
   // the head's End Site (mid-head, not the crown) at about 1.45 m.

@@ -8,6 +8,8 @@
 
 #include <gtest/gtest.h>
 
+#include "mocap/testing/matchers.h"
+
 namespace mocap {
 namespace {
 
@@ -27,12 +29,6 @@ Eigen::Matrix3d ElementaryRotation(int axis, double angle) {
     default: r << c, -s, 0, s, c, 0, 0, 0, 1; break;
   }
   return r;
-}
-
-// Angle (rad) of the rotation taking a to b; atan2 form, accurate near 0.
-double AngleBetween(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) {
-  const Eigen::Quaterniond d = a.normalized().conjugate() * b.normalized();
-  return 2.0 * std::atan2(d.vec().norm(), std::abs(d.w()));
 }
 
 // Difference of two angles, wrapped to [-pi, pi].
@@ -112,7 +108,7 @@ TEST(RotationFromEulerTest, MatchesProductInDocumentedOrder) {
           Eigen::AngleAxisd(a[0], Eigen::Vector3d::Unit(axes[0])) *
           Eigen::AngleAxisd(a[1], Eigen::Vector3d::Unit(axes[1])) *
           Eigen::AngleAxisd(a[2], Eigen::Vector3d::Unit(axes[2]));
-      ASSERT_LT(AngleBetween(RotationFromEuler(order, a), aa), 1e-12);
+      ASSERT_THAT(RotationFromEuler(order, a), testing::RotationNear(aa, 1e-12));
     }
   }
 }
@@ -138,7 +134,7 @@ TEST(EulerFromRotationTest, ReproducesRotationForRandomAngles) {
       const Eigen::Vector3d a(angle(rng), angle(rng), angle(rng));
       const Eigen::Quaterniond q = RotationFromEuler(order, a);
       const Eigen::Vector3d b = EulerFromRotation(order, q);
-      worst = std::max(worst, AngleBetween(RotationFromEuler(order, b), q));
+      worst = std::max(worst, testing::RotationAngleRad(RotationFromEuler(order, b), q));
       ASSERT_GE(b[1], -kPi / 2) << Name(order);
       ASSERT_LE(b[1], kPi / 2) << Name(order);
       for (int i : {0, 2}) {
@@ -160,7 +156,7 @@ TEST(EulerFromRotationTest, ReproducesRotationInGimbalLock) {
         const Eigen::Vector3d a(angle(rng), middle, angle(rng));
         const Eigen::Quaterniond q = RotationFromEuler(order, a);
         const Eigen::Vector3d b = EulerFromRotation(order, q);
-        ASSERT_LT(AngleBetween(RotationFromEuler(order, b), q), 1e-9)
+        ASSERT_THAT(RotationFromEuler(order, b), testing::RotationNear(q, 1e-9))
             << Name(order) << " angles " << a.transpose() << " -> "
             << b.transpose();
         ASSERT_LE(std::abs(b[1]), kPi / 2) << Name(order);
@@ -181,7 +177,7 @@ TEST(EulerFromRotationTest, ReproducesRotationNearGimbalLock) {
           const Eigen::Vector3d a(angle(rng), sign * (kPi / 2 - offset), angle(rng));
           const Eigen::Quaterniond q = RotationFromEuler(order, a);
           const Eigen::Vector3d b = EulerFromRotation(order, q);
-          ASSERT_LT(AngleBetween(RotationFromEuler(order, b), q), 1e-9)
+          ASSERT_THAT(RotationFromEuler(order, b), testing::RotationNear(q, 1e-9))
               << Name(order) << " offset " << offset << " angles " << a.transpose()
               << " -> " << b.transpose();
         }

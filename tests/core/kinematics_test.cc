@@ -12,6 +12,7 @@
 
 #include "mocap/core/motion.h"
 #include "mocap/core/skeleton.h"
+#include "mocap/testing/matchers.h"
 #include "mocap/testing/random_motion.h"
 
 namespace mocap {
@@ -35,10 +36,6 @@ Segment MakeSegment(std::string name, SegmentIndex parent = SegmentIndex(),
 Eigen::Quaterniond AboutAxis(Axis axis, double angle_rad) {
   return Eigen::Quaterniond(
       Eigen::AngleAxisd(angle_rad, Eigen::Vector3d::Unit(static_cast<int>(axis))));
-}
-
-double MaxMatrixDiff(const RigidTransform& a, const RigidTransform& b) {
-  return (a.ToMatrix() - b.ToMatrix()).cwiseAbs().maxCoeff();
 }
 
 // Largest |a - b| over entries; +inf if NaN patterns differ.
@@ -262,7 +259,7 @@ TEST(ComputeWorldFromSegmentTest, AgreesWithRecursiveProductOfLocals) {
         if (self && ancestor) ++missing_by_ancestor;
         if (expected) {
           ++present;
-          EXPECT_LT(MaxMatrixDiff(*world[s], *expected), 1e-12);
+          EXPECT_THAT(*world[s], testing::RigidTransformNear(*expected, 1e-12, 1e-12));
         }
       }
     }

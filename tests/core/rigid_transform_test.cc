@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include "mocap/testing/matchers.h"
 #include "mocap/testing/random_motion.h"
 
 namespace mocap {
@@ -24,11 +25,6 @@ Eigen::Vector3d RandomVector(std::mt19937& rng, double scale = 2.0) {
 
 RigidTransform RandomTransform(std::mt19937& rng) {
   return {RandomRotation(rng), RandomVector(rng)};
-}
-
-// Compares as 4x4 matrices, so q and -q are the same rotation.
-double MatrixDistance(const RigidTransform& a, const RigidTransform& b) {
-  return (a.ToMatrix() - b.ToMatrix()).cwiseAbs().maxCoeff();
 }
 
 TEST(RigidTransformTest, DefaultIsIdentity) {
@@ -65,9 +61,7 @@ TEST(RigidTransformTest, MatrixConstructorAgreesWithQuaternion) {
   for (int i = 0; i < 100; ++i) {
     const Eigen::Quaterniond q = RandomRotation(rng);
     const Eigen::Vector3d t = RandomVector(rng);
-    EXPECT_LT(MatrixDistance(RigidTransform(q.toRotationMatrix(), t),
-                             RigidTransform(q, t)),
-              kTol);
+    EXPECT_THAT(RigidTransform(q.toRotationMatrix(), t), testing::RigidTransformNear(RigidTransform(q, t), kTol, kTol));
   }
 }
 
@@ -75,13 +69,13 @@ TEST(RigidTransformTest, InverseTimesSelfIsIdentity) {
   std::mt19937 rng(3);
   for (int i = 0; i < kTrials; ++i) {
     const RigidTransform b_from_a = RandomTransform(rng);
-    EXPECT_LT(MatrixDistance(b_from_a.Inverse() * b_from_a, RigidTransform()), kTol);
-    EXPECT_LT(MatrixDistance(b_from_a * b_from_a.Inverse(), RigidTransform()), kTol);
+    EXPECT_THAT(b_from_a.Inverse() * b_from_a, testing::RigidTransformNear(RigidTransform(), kTol, kTol));
+    EXPECT_THAT(b_from_a * b_from_a.Inverse(), testing::RigidTransformNear(RigidTransform(), kTol, kTol));
     // Inverse undoes application.
     const Eigen::Vector3d p_in_a = RandomVector(rng);
     EXPECT_LT((b_from_a.Inverse() * (b_from_a * p_in_a) - p_in_a).norm(), kTol);
     // Inverse of inverse is the original.
-    EXPECT_LT(MatrixDistance(b_from_a.Inverse().Inverse(), b_from_a), kTol);
+    EXPECT_THAT(b_from_a.Inverse().Inverse(), testing::RigidTransformNear(b_from_a, kTol, kTol));
   }
 }
 
@@ -100,9 +94,7 @@ TEST(RigidTransformTest, CompositionIsAssociative) {
     const RigidTransform d_from_c = RandomTransform(rng);
     const RigidTransform c_from_b = RandomTransform(rng);
     const RigidTransform b_from_a = RandomTransform(rng);
-    EXPECT_LT(MatrixDistance((d_from_c * c_from_b) * b_from_a,
-                             d_from_c * (c_from_b * b_from_a)),
-              kTol);
+    EXPECT_THAT((d_from_c * c_from_b) * b_from_a, testing::RigidTransformNear(d_from_c * (c_from_b * b_from_a), kTol, kTol));
   }
 }
 
