@@ -14,6 +14,7 @@
 #include "mocap/core/analysis/labels.h"
 #include "mocap/core/analysis/motion_database.h"
 #include "mocap/core/analysis/recognition.h"
+#include "mocap/testing/validation.h"
 
 namespace mocap::analysis {
 namespace {
@@ -349,6 +350,16 @@ TEST(EvaluationTest, ScoresSeparateKnownAndOpenSetFrames) {
   EXPECT_DOUBLE_EQ(s.known_exercises, 15.0 / 20);
   EXPECT_DOUBLE_EQ(s.open_set, 25.0 / 30);        // jog frames right as unknown
   EXPECT_DOUBLE_EQ(FrameAccuracy(r, truth, 30), s.all_frames);
+}
+
+// The messages say the option in words ("DTW threshold", "merge factor").
+TEST(MotionLibraryTest, ValidateLibraryOptionsNamesTheInvalidField) {
+  using Spoil = testing::SpoiledField<LibraryOptions>;
+  testing::ExpectErrorsNameFields(LibraryOptions{}, ValidateLibraryOptions, {
+      Spoil{"DTW threshold", [](LibraryOptions& o) { o.threshold = -1.0; }},
+      Spoil{"threshold quantile", [](LibraryOptions& o) { o.threshold_quantile = 1.5; }},
+      Spoil{"merge factor", [](LibraryOptions& o) { o.merge_factor = -0.5; }},
+  });
 }
 
 }  // namespace
