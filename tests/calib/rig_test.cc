@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "mocap/testing/random_motion.h"
+#include "mocap/testing/validation.h"
 
 namespace mocap::calib {
 namespace {
@@ -130,6 +131,19 @@ TEST(RigTest, BadFilesGiveClearErrors) {
   // A missing key is reported at its camera's line.
   auto missing = ParseRig(Replace(good, "fx_px:", "fx:"), "rig.yaml");
   EXPECT_THAT(missing.status().message(), ::testing::ContainsRegex("rig.yaml:[0-9]+: camera 'usb-1.2.0'"));
+}
+
+TEST(RigTest, ValidateRigNamesTheInvalidCamera) {
+  using Spoil = testing::SpoiledField<Rig>;
+  testing::ExpectErrorsNameFields(SampleRig(3), ValidateRig, {
+      Spoil{"empty id", [](Rig& r) { r.cameras[2].id = CameraId(""); }},
+      Spoil{"control characters", [](Rig& r) { r.cameras[2].id = CameraId("usb\n1"); }},
+      Spoil{"camera id 'usb-1.2.0' appears twice", [](Rig& r) { r.cameras[4].id = r.cameras[0].id; }},
+      Spoil{"camera 'usb-1.2.5': camera model: fx_px", [](Rig& r) {
+              const CameraModel& m = r.cameras[5].model;
+              r.cameras[5].model = CameraModel(m.width_px(), m.height_px(), {0.0, 900.0, 640.0, 512.0}, m.distortion());
+            }},
+  });
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include "mocap/simulators/props.h"
 #include "mocap/simulators/simulated_camera.h"
 #include "mocap/simulators/virtual_rig.h"
+#include "mocap/testing/validation.h"
 
 namespace mocap::capture {
 namespace {
@@ -258,6 +259,17 @@ TEST(CapturePipelineTest, RejectsBadOptions) {
   EXPECT_THAT(CapturePipeline::Create(Cameras(WandTake(1, 0.1)), options, nullptr).status().message(),
               HasSubstr("buffers_per_camera"));
   EXPECT_FALSE(CapturePipeline::Create({}, Options(), nullptr).ok());
+}
+
+TEST(CapturePipelineTest, ValidatePipelineOptionsNamesTheInvalidField) {
+  using Spoil = testing::SpoiledField<PipelineOptions>;
+  testing::ExpectErrorsNameFields(PipelineOptions{}, ValidatePipelineOptions, {
+      Spoil{"detection_threads", [](PipelineOptions& o) { o.detection_threads = 65; }},
+      Spoil{"frame_queue_capacity", [](PipelineOptions& o) { o.frame_queue_capacity = 0; }},
+      Spoil{"buffers_per_camera", [](PipelineOptions& o) { o.buffers_per_camera = o.frame_queue_capacity + 1; }},
+      Spoil{"buffers_per_camera", [](PipelineOptions& o) { o.buffers_per_camera = 65; }},
+      Spoil{"frame_timeout", [](PipelineOptions& o) { o.frame_timeout = std::chrono::milliseconds(0); }},
+  });
 }
 
 }  // namespace

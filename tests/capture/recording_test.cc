@@ -11,10 +11,13 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <random>
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include "mocap/testing/validation.h"
 
 namespace mocap::capture {
 namespace {
@@ -681,6 +684,20 @@ TEST(SessionTextTest, RejectsRepeatedKeysAndBadValuesWithLines) {
   std::string sync = text;
   sync.replace(sync.find("sync = free"), 11, "sync = maybe");
   EXPECT_THAT(ParseSessionText(sync, "s.txt").status().message(), HasSubstr("sync"));
+}
+
+// Messages name the camera, its id or the rate in words.
+TEST(SessionInfoTest, ValidateNamesTheInvalidField) {
+  using Spoil = testing::SpoiledField<SessionInfo>;
+  testing::ExpectErrorsNameFields(MakeSession(2), ValidateSessionInfo, {
+      Spoil{"cameras, got 0", [](SessionInfo& s) { s.cameras.clear(); }},
+      Spoil{"camera 1 id", [](SessionInfo& s) { s.cameras[1].id = CameraId("a,b"); }},
+      Spoil{"appears twice", [](SessionInfo& s) { s.cameras[1].id = s.cameras[0].id; }},
+      Spoil{"frame size", [](SessionInfo& s) { s.cameras[0].format.width_px = 0; }},
+      Spoil{"frame stride", [](SessionInfo& s) { s.cameras[1].format.stride_bytes = 1; }},
+      Spoil{"nominal rate", [](SessionInfo& s) { s.nominal_rate_hz = 0.0; }},
+      Spoil{"nominal rate", [](SessionInfo& s) { s.nominal_rate_hz = std::numeric_limits<double>::quiet_NaN(); }},
+  });
 }
 
 }  // namespace
