@@ -6,6 +6,12 @@ target_include_directories(mocap_testing PUBLIC testing/include)
 target_link_libraries(mocap_testing PUBLIC mocap::core GTest::gtest)
 target_compile_options(mocap_testing PRIVATE ${MOCAP_WARNING_FLAGS})
 
+# Allocation counting: replaces the global operator new, so only the tests
+# that count allocations link it (once per executable).
+add_library(mocap_testing_allocations STATIC testing/allocation_counter.cc)
+target_include_directories(mocap_testing_allocations PUBLIC testing/include)
+target_compile_options(mocap_testing_allocations PRIVATE ${MOCAP_WARNING_FLAGS})
+
 # Emulated devices for driver tests (umockdev; Debian umockdev, libumockdev-dev).
 find_package(PkgConfig)
 if(PkgConfig_FOUND)
@@ -34,6 +40,9 @@ if(UMOCKDEV_FOUND)
 else()
   message(STATUS "umockdev-1.0 not found: the emulated-device (umockdev) tests are skipped")
 endif()
+
+# The shared support's own checks.
+mocap_add_test(testing matchers SOURCES testing/matchers_test.cc DEPS mocap_testing_allocations)
 
 add_subdirectory(core)
 add_subdirectory(calib)

@@ -1,5 +1,6 @@
 mocap_add_test(capture frame_source SOURCES frame_source_test.cc DEPS mocap::capture)
-mocap_add_test(capture marker_detector SOURCES marker_detector_test.cc DEPS mocap::capture mocap::simulators)
+mocap_add_test(capture marker_detector SOURCES marker_detector_test.cc DEPS mocap::capture mocap::simulators
+  mocap_testing_allocations)
 mocap_add_test(capture synchronizer SOURCES synchronizer_test.cc DEPS mocap::capture mocap::simulators)
 mocap_add_test(capture recording SOURCES recording_test.cc DEPS mocap::capture)
 mocap_add_test(capture spsc_queue SOURCES spsc_queue_test.cc DEPS mocap::capture)

@@ -4,41 +4,14 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstdint>
-#include <cstdlib>
-#include <new>
 #include <random>
 #include <string>
 #include <vector>
 
 #include "mocap/simulators/ir_renderer.h"
-
-// Counts heap allocations, so the steady-state test can check Detect makes none.
-namespace {
-std::atomic<std::int64_t> g_allocations{0};
-}  // namespace
-
-// GCC 12 flags free() in a replaced operator delete as mismatched with the
-// replaced operator new, though both use malloc/free.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-#endif
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) { return operator new(size); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic pop
-#endif
+#include "mocap/testing/allocation_counter.h"
 
 namespace mocap::capture {
 namespace {
@@ -666,6 +639,7 @@ TEST(MarkerDetectorTest, TooManyBlobsIsAnError) {
 }
 
 TEST(MarkerDetectorTest, NoAllocationInSteadyState) {
+  if (!testing::AllocationCountingAvailable()) GTEST_SKIP() << "allocations are not counted under sanitizers";
   const calib::Rig rig = OneCameraRig(320, 240);
   std::mt19937 rng(21);
   RenderOptions options = ExactOptions();
@@ -688,14 +662,14 @@ TEST(MarkerDetectorTest, NoAllocationInSteadyState) {
   std::vector<Blob> blobs;
   ASSERT_TRUE(detector.Detect(frames[0].pixels(), blobs).ok());  // warm-up
   const std::size_t capacity = blobs.capacity();
-  const std::int64_t before = g_allocations.load();
+  const testing::ScopedAllocationCounter allocations;
   std::size_t found = 0;
   for (int i = 0; i < 30; ++i) {
     const Status status = detector.Detect(frames[i % 3].pixels(), blobs);
     found += blobs.size();
     if (!status.ok()) ADD_FAILURE() << status;
   }
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_EQ(allocations.count(), 0);
   EXPECT_EQ(blobs.capacity(), capacity);
   EXPECT_GT(found, 30u * 10u);
 }

@@ -3,56 +3,17 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <map>
 #include <memory>
-#include <new>
 #include <random>
 #include <set>
 #include <tuple>
 
+#include "mocap/testing/allocation_counter.h"
 #include "mocap/testing/performer_scene.h"
-
-// Counts heap allocations while `g_count_allocations` is set, to check that
-// Update does not allocate in steady state. Not under AddressSanitizer,
-// which has its own operator new.
-#if defined(__SANITIZE_ADDRESS__)
-#define MOCAP_COUNTS_ALLOCATIONS 0
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define MOCAP_COUNTS_ALLOCATIONS 0
-#endif
-#endif
-#ifndef MOCAP_COUNTS_ALLOCATIONS
-#define MOCAP_COUNTS_ALLOCATIONS 1
-#endif
-
-namespace {
-std::atomic<bool> g_count_allocations{false};
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-#if MOCAP_COUNTS_ALLOCATIONS
-// GCC cannot tell these replace the global operators and warns that free
-// meets memory from operator new.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-#endif
-void* operator new(std::size_t size) {
-  if (g_count_allocations.load(std::memory_order_relaxed)) ++g_allocations;
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic pop
-#endif
-#endif  // MOCAP_COUNTS_ALLOCATIONS
 
 namespace mocap::reconstruct {
 namespace {
@@ -553,19 +514,17 @@ TEST(Labelling, UpdateDoesNotAllocateInSteadyState) {
     labeller->Update(static_cast<std::int64_t>(f), stream.frames[f], labels);
   }
   ASSERT_LT(f, stream.frames.size());
-  g_allocations = 0;
   double total_ms = 0.0;
   const std::size_t first = f;
+  const mocap::testing::ScopedAllocationCounter allocations;
   for (; f < stream.frames.size(); ++f) {
-    g_count_allocations = true;
     const auto t0 = std::chrono::steady_clock::now();
     labeller->Update(static_cast<std::int64_t>(f), stream.frames[f], labels);
     total_ms +=
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    g_count_allocations = false;
   }
-  if (MOCAP_COUNTS_ALLOCATIONS) {
-    EXPECT_EQ(g_allocations.load(), 0);
+  if (mocap::testing::AllocationCountingAvailable()) {
+    EXPECT_EQ(allocations.count(), 0);
   }
   std::printf("[ figures  ] Update after the first labelling: %.4f ms a frame (%zu frames)\n",
               total_ms / static_cast<double>(f - first), f - first);

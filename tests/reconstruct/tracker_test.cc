@@ -3,54 +3,17 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <limits>
 #include <map>
-#include <new>
 #include <random>
 #include <set>
 #include <vector>
 
+#include "mocap/testing/allocation_counter.h"
 #include "mocap/testing/performer_scene.h"
-
-// Allocation counting for the steady-state test: the global operator new is
-// replaced in this binary. Sanitizer builds keep their own allocator.
-#if defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(memory_sanitizer)
-#define MOCAP_TRACKER_TEST_SANITIZED 1
-#endif
-#endif
-#if defined(__SANITIZE_ADDRESS__)
-#define MOCAP_TRACKER_TEST_SANITIZED 1
-#endif
-
-#ifndef MOCAP_TRACKER_TEST_SANITIZED
-namespace {
-std::atomic<long> g_allocations{0};
-std::atomic<bool> g_counting{false};
-}  // namespace
-
-// GCC sees free() meet operator new once both are inlined; the pair is
-// consistent here (new is malloc).
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-#endif
-void* operator new(std::size_t size) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic pop
-#endif
-#endif
 
 namespace mocap::reconstruct {
 namespace {
@@ -443,23 +406,20 @@ TEST(TrackerTest, DISABLED_WholeRoutine) {
   }
 }
 
-#ifndef MOCAP_TRACKER_TEST_SANITIZED
 TEST(TrackerTest, NoAllocationInSteadyState) {
+  if (!testing::AllocationCountingAvailable()) GTEST_SKIP() << "allocations are not counted under sanitizers";
   const testing::PerformerScene scene = MakeScene(0.0, 1.0);
   MarkerTracker tracker = MakeTracker(scene.rig);
   std::vector<TrackedPoint> points;
   // Warm up: buffers grow to the scene's size.
   for (std::size_t f = 0; f < 60; ++f) tracker.Process(scene.frames[f], scene.times_s[f], points);
-  g_allocations = 0;
-  g_counting = true;
+  const testing::ScopedAllocationCounter allocations;
   for (std::size_t f = 60; f < scene.frames.size(); ++f) {
     tracker.Process(scene.frames[f], scene.times_s[f], points);
   }
-  g_counting = false;
   // Allowed: a buffer growing past its warm-up size once or twice.
-  EXPECT_LE(g_allocations.load(), 4);
+  EXPECT_LE(allocations.count(), 4);
 }
-#endif
 
 }  // namespace
 }  // namespace mocap::reconstruct
