@@ -3,11 +3,13 @@
 #include "mocap/reconstruct/reconstruction.h"
 
 #include <cmath>
+#include <limits>
 #include <set>
 
 #include <gtest/gtest.h>
 
 #include "mocap/testing/performer_scene.h"
+#include "mocap/testing/validation.h"
 
 namespace mocap::reconstruct {
 namespace {
@@ -193,6 +195,16 @@ TEST(ReconstructTake, AMarkerSetThatDoesNotFitLabelsNothingWrongly) {
   const Figures figures = Measure(scene, result.value().trajectories);
   EXPECT_LT(result.value().summary.labelled_points, result.value().summary.points / 2);
   EXPECT_LE(figures.wrong_fraction, 0.05);
+}
+
+TEST(ReconstructionTest, ValidateReconstructionOptionsNamesTheInvalidField) {
+  using Spoil = testing::SpoiledField<ReconstructionOptions>;
+  testing::ExpectErrorsNameFields(ReconstructionOptions{}, ValidateReconstructionOptions, {
+      Spoil{"lowpass_cutoff_hz", [](ReconstructionOptions& o) { o.lowpass_cutoff_hz = -1.0; }},
+      Spoil{"lowpass_cutoff_hz", [](ReconstructionOptions& o) { o.lowpass_cutoff_hz = std::numeric_limits<double>::quiet_NaN(); }},
+      Spoil{"gate_fraction_of_spacing", [](ReconstructionOptions& o) { o.gate_fraction_of_spacing = 0.0; }},
+      Spoil{"gate_fraction_of_spacing", [](ReconstructionOptions& o) { o.gate_fraction_of_spacing = 0.6; }},
+  });
 }
 
 }  // namespace

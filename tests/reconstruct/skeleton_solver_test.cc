@@ -9,6 +9,7 @@
 #include <iomanip>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <random>
 #include <set>
 #include <string>
@@ -17,6 +18,7 @@
 
 #include "mocap/core/euler.h"
 #include "mocap/core/htr.h"
+#include "mocap/core/kinematics.h"
 #include "mocap/simulators/calisthenics.h"
 #include "mocap/simulators/performer.h"
 #include "mocap/testing/performer_scene.h"
@@ -483,6 +485,104 @@ TEST(SkeletonSolver, RejectsBadInput) {
 }
 
 // CompareJointAngles on motions with known differences.
+// The solver's documented cost of `motion`'s frame 0 against the measured
+// markers with the smoothness term off: per marker the Cauchy loss
+// s^2 log(1 + e^2 / s^2) of its squared error, s = outlier_distance_m / 2.
+double MarkerCostM2(const MarkerSet& set, const Motion& motion, const MarkerTrajectories& measured,
+                    double outlier_distance_m) {
+  const double scale_sq_m2 = std::pow(0.5 * outlier_distance_m, 2);
+  const std::vector<std::optional<RigidTransform>> world = ComputeWorldFromSegment(motion, FrameIndex(0));
+  double cost_m2 = 0.0;
+  for (int m = 0; m < measured.num_markers(); ++m) {
+    const int k = set.FindMarker(measured.marker_names[static_cast<std::size_t>(m)]);
+    if (k < 0 || !measured.Present(0, m)) continue;
+    const MarkerModel& model = set.markers[static_cast<std::size_t>(k)];
+    const std::optional<RigidTransform>& world_from_segment =
+        world[static_cast<std::size_t>(model.segment.value())];
+    if (!world_from_segment) continue;
+    const Eigen::Vector3d error_m = *world_from_segment * model.offset_in_segment_m - measured.At(0, m);
+    cost_m2 += scale_sq_m2 * std::log1p(error_m.squaredNorm() / scale_sq_m2);
+  }
+  return cost_m2;
+}
+
+// Central differences of that cost in the solver's parameters: each
+// segment's rotation increment on the right of its parent_from_segment
+// (m^2 per rad), and the root's translation (m^2 per m).
+Eigen::VectorXd NumericalGradient(const MarkerSet& set, const Motion& motion,
+                                  const MarkerTrajectories& measured, double outlier_distance_m) {
+  constexpr double kStep = 1e-6;
+  const int segments = motion.num_segments();
+  Eigen::VectorXd gradient = Eigen::VectorXd::Zero(3 * segments + 3);
+  Motion moved = motion;
+  for (int s = 0; s < segments; ++s) {
+    const SegmentIndex segment(s);
+    const RigidTransform local = motion.parent_from_segment(FrameIndex(0), segment);
+    for (int axis = 0; axis < 6; ++axis) {
+      if (axis >= 3 && motion.skeleton().segment(segment).parent.valid()) break;  // not a root
+      double cost_m2[2];
+      for (int side = 0; side < 2; ++side) {
+        const double h = side == 0 ? kStep : -kStep;
+        const RigidTransform changed =
+            axis < 3 ? RigidTransform(local.rotation() *
+                                          Eigen::Quaterniond(Eigen::AngleAxisd(h, Eigen::Vector3d::Unit(axis))),
+                                      local.translation_m())
+                     : RigidTransform(local.rotation(),
+                                      local.translation_m() + h * Eigen::Vector3d::Unit(axis - 3));
+        moved.set_parent_from_segment(FrameIndex(0), segment, changed);
+        cost_m2[side] = MarkerCostM2(set, moved, measured, outlier_distance_m);
+      }
+      moved.set_parent_from_segment(FrameIndex(0), segment, local);
+      gradient[axis < 3 ? 3 * s + axis : 3 * segments + axis - 3] = (cost_m2[0] - cost_m2[1]) / (2.0 * kStep);
+    }
+  }
+  return gradient;
+}
+
+// The analytic Jacobian lives inside the solver; what the public API shows
+// of it is where Levenberg-Marquardt stops. With a wrong derivative it stops
+// where no step it computes lowers the cost, which is not a minimum: the
+// numerical gradient of the documented cost is not zero there. Random frames
+// (fixed seed) of a fast movement with 3 mm noise, so the minimum has real
+// residuals.
+TEST(SkeletonSolver, SolutionIsAStationaryPointOfTheCostByCentralDifferences) {
+  const Take& take = JumpingJacks();
+  SkeletonSolveOptions options;
+  options.smoothness_m_per_rad = 0.0;  // the cost above has no smoothness term
+  options.outlier_distance_m = 0.2;    // no marker rejected; the loss still Cauchy
+  options.max_iterations = 200;
+  std::mt19937 rng(29);
+  std::uniform_int_distribution<int> pick(0, take.truth.num_frames - 1);
+  std::normal_distribution<double> noise_m(0.0, 0.003);
+  std::normal_distribution<double> turn_rad(0.0, 0.01);
+  for (int trial = 0; trial < 4; ++trial) {
+    const int frame = pick(rng);
+    MarkerTrajectories measured = MakeEmptyTrajectories(take.truth.marker_names, take.truth.frame_rate_hz, 1);
+    measured.up_axis = take.truth.up_axis;
+    for (int m = 0; m < measured.num_markers(); ++m) {
+      measured.At(0, m) = take.truth.At(frame, m) + Eigen::Vector3d(noise_m(rng), noise_m(rng), noise_m(rng));
+    }
+    auto solved = SolveSkeleton(take.marker_set, measured, options);
+    ASSERT_TRUE(solved.ok()) << solved.status();
+    const Eigen::VectorXd at_solution =
+        NumericalGradient(take.marker_set, *solved, measured, options.outlier_distance_m);
+    // The same pose, every joint turned by ~0.01 rad: far from stationary.
+    Motion turned = *solved;
+    for (int s = 0; s < turned.num_segments(); ++s) {
+      const RigidTransform local = turned.parent_from_segment(FrameIndex(0), SegmentIndex(s));
+      const Eigen::Vector3d turn(turn_rad(rng), turn_rad(rng), turn_rad(rng));
+      turned.set_parent_from_segment(
+          FrameIndex(0), SegmentIndex(s),
+          RigidTransform(local.rotation() * Eigen::Quaterniond(Eigen::AngleAxisd(turn.norm(), turn.normalized())),
+                         local.translation_m()));
+    }
+    const Eigen::VectorXd away = NumericalGradient(take.marker_set, turned, measured, options.outlier_distance_m);
+    ASSERT_GT(away.norm(), 1e-3) << "frame " << frame;
+    EXPECT_LT(at_solution.norm(), 1e-3 * away.norm())
+        << "frame " << frame << ": gradient at the solution " << at_solution.transpose();
+  }
+}
+
 TEST(CompareJointAngles, ZeroAgainstItselfWithPooledEntryLast) {
   const Motion& truth = ArmSwing().truth_motion;
   auto errors = CompareJointAngles(truth, 0.0, truth, 0.0);
