@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <iostream>
+#include <limits>
 #include <random>
 #include <string>
 
@@ -13,6 +14,8 @@
 #include "mocap/calib/geometry.h"
 #include "mocap/simulators/props.h"
 #include "mocap/simulators/virtual_rig.h"
+#include "mocap/testing/matchers.h"
+#include "mocap/testing/validation.h"
 
 namespace mocap::calib {
 namespace {
@@ -87,10 +90,6 @@ std::vector<RigCamera> Unposed(const Rig& truth) {
   return cameras;
 }
 
-double RotationAngleDeg(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) {
-  return Eigen::AngleAxisd(a.conjugate() * b).angle() * 180.0 / kPi;
-}
-
 struct RigError {
   double worst_centre_m = 0.0;
   double worst_angle_deg = 0.0;
@@ -116,7 +115,7 @@ RigError CompareRigs(const Rig& solved, const Rig& truth, bool with_scale) {
     const Eigen::Quaterniond solved_rotation =
         solved.cameras[c].cam_from_world.rotation() * align->rigid.rotation().conjugate();
     error.worst_angle_deg = std::max(
-        error.worst_angle_deg, RotationAngleDeg(solved_rotation, truth.cameras[c].cam_from_world.rotation()));
+        error.worst_angle_deg, testing::RotationAngleRad(solved_rotation, truth.cameras[c].cam_from_world.rotation()) * 180.0 / kPi);
   }
   return error;
 }
@@ -454,6 +453,30 @@ TEST(RigCalibration, SingleMarkerObservationsKeepLoneBlobsOnly) {
   EXPECT_EQ(observations[1].frame, 11);
   EXPECT_EQ(observations[1].camera, 1);
   EXPECT_EQ(observations[1].pixel_px, Eigen::Vector2d(7, 8));
+}
+
+// Several messages say the option in words ("outlier thresholds", "scale
+// cameras") rather than by its field name; the test holds them to that.
+TEST(RigCalibration, ValidateRigSolveOptionsNamesTheInvalidField) {
+  using Spoil = testing::SpoiledField<RigSolveOptions>;
+  static constexpr int kCameras = 3;
+  const auto validate = [](const RigSolveOptions& o) { return ValidateRigSolveOptions(o, kCameras); };
+  RigSolveOptions scaled;
+  scaled.scale_cameras = std::make_pair(0, 2);
+  scaled.scale_distance_m = 1.5;
+  testing::ExpectErrorsNameFields(scaled, validate, {
+      Spoil{"lens_groups", [](RigSolveOptions& o) { o.lens_groups = {0, 1}; }},
+      Spoil{"outlier thresholds", [](RigSolveOptions& o) { o.round_thresholds_px = {4.0, 0.0}; }},
+      Spoil{"outlier thresholds", [](RigSolveOptions& o) { o.round_thresholds_px = {std::numeric_limits<double>::quiet_NaN()}; }},
+      Spoil{"outlier_sigmas", [](RigSolveOptions& o) { o.outlier_sigmas = 0.0; }},
+      Spoil{"robust_loss_px", [](RigSolveOptions& o) { o.robust_loss_px = -1.0; }},
+      Spoil{"max_inlier_rms_px", [](RigSolveOptions& o) { o.max_inlier_rms_px = 0.0; }},
+      Spoil{"max_iterations", [](RigSolveOptions& o) { o.max_iterations = 0; }},
+      Spoil{"min_frames_per_camera", [](RigSolveOptions& o) { o.min_frames_per_camera = 0; }},
+      Spoil{"scale cameras", [](RigSolveOptions& o) { o.scale_cameras = std::make_pair(1, 1); }},
+      Spoil{"scale cameras", [](RigSolveOptions& o) { o.scale_cameras = std::make_pair(0, kCameras); }},
+      Spoil{"scale distance", [](RigSolveOptions& o) { o.scale_distance_m = 0.0; }},
+  });
 }
 
 }  // namespace
