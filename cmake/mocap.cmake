@@ -1,5 +1,6 @@
 # Build helpers: one function to declare a module library, one for a test,
-# one for a benchmark, one for a fuzz target; compiler flags for all targets.
+# one for a CLI test, one for a benchmark, one for a fuzz target; compiler
+# flags for all targets.
 
 set(MOCAP_WARNING_FLAGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor
     -Wimplicit-fallthrough)
@@ -59,6 +60,16 @@ function(mocap_add_test module name)
   set_tests_properties(${module}.${name} PROPERTIES
     ENVIRONMENT "MOCAP_SHARED_DIR=${MOCAP_SHARED_DIR}"
     LABELS "${module};${ARG_LABELS}")
+endfunction()
+
+# mocap_add_cli_test(<name> SOURCES ... DEPS ... [LABELS ...])
+# A test of the `mocap` command line, apps_<name>_test (ctest apps.<name>): it
+# runs the built binary through mocap_testing_cli, so it is built after it.
+function(mocap_add_cli_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;LABELS" ${ARGN})
+  mocap_add_test(apps ${name} SOURCES ${ARG_SOURCES} DEPS ${ARG_DEPS} mocap_testing_cli
+                 LABELS ${ARG_LABELS})
+  add_dependencies(apps_${name}_test mocap)
 endfunction()
 
 # mocap_add_benchmark(<name> SOURCES ... DEPS ...)

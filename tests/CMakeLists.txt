@@ -41,6 +41,13 @@ else()
   message(STATUS "umockdev-1.0 not found: the emulated-device (umockdev) tests are skipped")
 endif()
 
+# CLI tests (mocap_add_cli_test): the path of the built `mocap` binary.
+add_library(mocap_testing_cli STATIC testing/cli.cc)
+target_include_directories(mocap_testing_cli PUBLIC testing/include)
+target_link_libraries(mocap_testing_cli PUBLIC mocap_testing)
+target_compile_definitions(mocap_testing_cli PRIVATE MOCAP_BINARY="$<TARGET_FILE:mocap>")
+target_compile_options(mocap_testing_cli PRIVATE ${MOCAP_WARNING_FLAGS})
+
 # The shared support's own checks.
 mocap_add_test(testing matchers SOURCES testing/matchers_test.cc DEPS mocap_testing_allocations)
 

@@ -1,51 +1,28 @@
-mocap_add_test(apps cli SOURCES cli_test.cc DEPS mocap::core nlohmann_json::nlohmann_json)
-target_compile_definitions(apps_cli_test PRIVATE MOCAP_BINARY="$<TARGET_FILE:mocap>")
-add_dependencies(apps_cli_test mocap)
-mocap_add_test(apps analysis_cli SOURCES analysis_cli_test.cc DEPS mocap::core nlohmann_json::nlohmann_json)
-target_compile_definitions(apps_analysis_cli_test PRIVATE MOCAP_BINARY="$<TARGET_FILE:mocap>")
-add_dependencies(apps_analysis_cli_test mocap)
-mocap_add_test(apps segment_cli SOURCES segment_cli_test.cc DEPS mocap::core nlohmann_json::nlohmann_json)
-target_compile_definitions(apps_segment_cli_test PRIVATE MOCAP_BINARY="$<TARGET_FILE:mocap>")
-add_dependencies(apps_segment_cli_test mocap)
-mocap_add_test(apps dtw_cli SOURCES dtw_cli_test.cc DEPS mocap::core nlohmann_json::nlohmann_json)
-target_compile_definitions(apps_dtw_cli_test PRIVATE MOCAP_BINARY="$<TARGET_FILE:mocap>")
-add_dependencies(apps_dtw_cli_test mocap)
-mocap_add_test(apps simulate_cli SOURCES simulate_cli_test.cc DEPS mocap::core nlohmann_json::nlohmann_json)
-target_compile_definitions(apps_simulate_cli_test PRIVATE MOCAP_BINARY="$<TARGET_FILE:mocap>")
-add_dependencies(apps_simulate_cli_test mocap)
-mocap_add_test(apps capture_cli SOURCES capture_cli_test.cc DEPS mocap::capture)
-target_compile_definitions(apps_capture_cli_test PRIVATE MOCAP_BINARY="$<TARGET_FILE:mocap>")
-add_dependencies(apps_capture_cli_test mocap)
-mocap_add_test(apps calibrate_cli SOURCES calibrate_cli_test.cc DEPS mocap::calib nlohmann_json::nlohmann_json)
-target_compile_definitions(apps_calibrate_cli_test PRIVATE MOCAP_BINARY="$<TARGET_FILE:mocap>")
-add_dependencies(apps_calibrate_cli_test mocap)
-mocap_add_test(apps calibrate_intrinsics_cli SOURCES calibrate_intrinsics_cli_test.cc
+mocap_add_cli_test(cli SOURCES cli_test.cc DEPS mocap::core nlohmann_json::nlohmann_json)
+mocap_add_cli_test(analysis_cli SOURCES analysis_cli_test.cc DEPS mocap::core nlohmann_json::nlohmann_json)
+mocap_add_cli_test(segment_cli SOURCES segment_cli_test.cc DEPS mocap::core nlohmann_json::nlohmann_json)
+mocap_add_cli_test(dtw_cli SOURCES dtw_cli_test.cc DEPS mocap::core nlohmann_json::nlohmann_json)
+mocap_add_cli_test(simulate_cli SOURCES simulate_cli_test.cc DEPS mocap::core nlohmann_json::nlohmann_json)
+mocap_add_cli_test(capture_cli SOURCES capture_cli_test.cc DEPS mocap::capture)
+mocap_add_cli_test(calibrate_cli SOURCES calibrate_cli_test.cc DEPS mocap::calib nlohmann_json::nlohmann_json)
+mocap_add_cli_test(calibrate_intrinsics_cli SOURCES calibrate_intrinsics_cli_test.cc
   DEPS mocap::calib nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs opencv_aruco)
-target_compile_definitions(apps_calibrate_intrinsics_cli_test PRIVATE MOCAP_BINARY="$<TARGET_FILE:mocap>")
-add_dependencies(apps_calibrate_intrinsics_cli_test mocap)
-mocap_add_test(apps reconstruct_cli SOURCES reconstruct_cli_test.cc DEPS mocap::core nlohmann_json::nlohmann_json)
-target_compile_definitions(apps_reconstruct_cli_test PRIVATE MOCAP_BINARY="$<TARGET_FILE:mocap>")
-add_dependencies(apps_reconstruct_cli_test mocap)
+mocap_add_cli_test(reconstruct_cli SOURCES reconstruct_cli_test.cc DEPS mocap::core nlohmann_json::nlohmann_json)
+mocap_add_cli_test(overlay_cli SOURCES overlay_cli_test.cc DEPS mocap::core opencv_core opencv_imgcodecs)
 if(TARGET mocap_testing_v4l2)
   # The mocap binary runs under the umockdev preload (LD_PRELOAD) on a testbed.
-  mocap_add_test(apps cameras_cli SOURCES cameras_cli_test.cc
+  mocap_add_cli_test(cameras_cli SOURCES cameras_cli_test.cc
     DEPS mocap_testing_v4l2 nlohmann_json::nlohmann_json LABELS umockdev)
-  target_compile_definitions(apps_cameras_cli_test PRIVATE MOCAP_BINARY="$<TARGET_FILE:mocap>")
-  add_dependencies(apps_cameras_cli_test mocap)
-  mocap_add_test(apps capture_v4l2_cli SOURCES capture_v4l2_cli_test.cc
+  mocap_add_cli_test(capture_v4l2_cli SOURCES capture_v4l2_cli_test.cc
     DEPS mocap_testing_v4l2 mocap::calib mocap::capture nlohmann_json::nlohmann_json
       -Wl,--no-as-needed umockdev-preload -Wl,--as-needed LABELS umockdev)
-  target_compile_definitions(apps_capture_v4l2_cli_test PRIVATE MOCAP_BINARY="$<TARGET_FILE:mocap>"
+  target_compile_definitions(apps_capture_v4l2_cli_test PRIVATE
     MOCAP_V4L2_MMAP_SHIM_PATH="$<TARGET_FILE:mocap_v4l2_mmap_shim>")
-  add_dependencies(apps_capture_v4l2_cli_test mocap mocap_v4l2_mmap_shim)
+  add_dependencies(apps_capture_v4l2_cli_test mocap_v4l2_mmap_shim)
 endif()
 if(TARGET mocap_testing_ps3eye)
-  mocap_add_test(apps capture_ps3eye_cli SOURCES capture_ps3eye_cli_test.cc
+  mocap_add_cli_test(capture_ps3eye_cli SOURCES capture_ps3eye_cli_test.cc
     DEPS mocap_testing_ps3eye mocap::calib mocap::capture nlohmann_json::nlohmann_json
       -Wl,--no-as-needed umockdev-preload -Wl,--as-needed LABELS umockdev)
-  target_compile_definitions(apps_capture_ps3eye_cli_test PRIVATE MOCAP_BINARY="$<TARGET_FILE:mocap>")
-  add_dependencies(apps_capture_ps3eye_cli_test mocap)
 endif()
-mocap_add_test(apps reliability_cli SOURCES reliability_cli_test.cc DEPS mocap::core nlohmann_json::nlohmann_json)
-target_compile_definitions(apps_reliability_cli_test PRIVATE MOCAP_BINARY="$<TARGET_FILE:mocap>")
-add_dependencies(apps_reliability_cli_test mocap)
+mocap_add_cli_test(reliability_cli SOURCES reliability_cli_test.cc DEPS mocap::core nlohmann_json::nlohmann_json)

@@ -11,7 +11,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include "mocap/testing/command.h"
+#include "mocap/testing/cli.h"
 #include <nlohmann/json.hpp>
 
 #include "mocap/testing/shared_data.h"
@@ -19,21 +19,17 @@
 namespace {
 
 using mocap::testing::CommandResult;
+using mocap::testing::Mocap;
 
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
-
-CommandResult Mocap(const std::string& args) {
-  return mocap::testing::RunCommand(MOCAP_BINARY, args);
-}
 
 std::string Q(const fs::path& p) { return "'" + p.string() + "'"; }
 
 class AnalysisCliTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("mocap_analysis_cli_" + std::to_string(getpid()));
-    fs::create_directories(dir_);
+    dir_ = mocap::testing::TempDir();
   }
   void TearDown() override { fs::remove_all(dir_); }
   fs::path dir_;

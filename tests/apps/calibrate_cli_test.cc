@@ -12,16 +12,15 @@
 #include <nlohmann/json.hpp>
 
 #include "mocap/calib/rig.h"
-#include "mocap/testing/command.h"
+#include "mocap/testing/cli.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 using mocap::testing::CommandResult;
+using mocap::testing::Mocap;
 using mocap::testing::ShellQuote;
 using ::testing::HasSubstr;
-
-CommandResult Mocap(const std::string& args) { return mocap::testing::RunCommand(MOCAP_BINARY, args); }
 
 // Simulated takes shared by the tests (made once).
 class CalibrateCli : public ::testing::Test {

@@ -13,19 +13,16 @@
 #include <string>
 
 #include "mocap/calib/rig.h"
-#include "mocap/testing/command.h"
+#include "mocap/testing/cli.h"
 #include "mocap/testing/shared_data.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 using mocap::testing::CommandResult;
+using mocap::testing::Mocap;
 using mocap::testing::ShellQuote;
 using ::testing::HasSubstr;
-
-CommandResult Mocap(const std::string& args) {
-  return mocap::testing::RunCommand(MOCAP_BINARY, args);
-}
 
 // OpenCV's figures for these 13 photos (../shared/data/MANIFEST.md).
 constexpr double kPublishedRmsPx = 0.196334638034;

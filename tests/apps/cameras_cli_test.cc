@@ -7,7 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "mocap/testing/command.h"
+#include "mocap/testing/cli.h"
 
 namespace {
 
@@ -45,7 +45,7 @@ class CamerasCli : public ::testing::Test {
         "LD_PRELOAD=libumockdev-preload.so.0 UMOCKDEV_DIR=" + mocap::testing::ShellQuote(root) +
         " ";
     g_free(root);
-    return mocap::testing::RunCommand(env + MOCAP_BINARY, args);
+    return mocap::testing::RunCommand(env + mocap::testing::MocapBinary(), args);
   }
 
  private:

@@ -10,23 +10,16 @@
 #include <gtest/gtest.h>
 
 #include "mocap/capture/recording.h"
-#include "mocap/testing/command.h"
+#include "mocap/testing/cli.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 using mocap::testing::CommandResult;
+using mocap::testing::Mocap;
+using mocap::testing::TempDir;
 using mocap::testing::ShellQuote;
 using ::testing::HasSubstr;
-
-CommandResult Mocap(const std::string& args) { return mocap::testing::RunCommand(MOCAP_BINARY, args); }
-
-fs::path TempDir() {
-  const fs::path dir =
-      fs::temp_directory_path() / ("mocap_capture_cli_test_" + std::to_string(getpid()));
-  fs::create_directories(dir);
-  return dir;
-}
 
 std::vector<mocap::capture::FrameSet> ReadSets(const fs::path& take) {
   auto reader = mocap::capture::RecordingReader::Open(take);
@@ -93,7 +86,7 @@ TEST(CaptureCliTest, CtrlCStopsCleanlyWithEverythingRecorded) {
   fs::remove_all(dir);
   // Real time, far longer than we wait: SIGINT after 1.5 s.
   const CommandResult live = mocap::testing::RunCommand(
-      "timeout", "--preserve-status -s INT 1.5 " + std::string(MOCAP_BINARY) +
+      "timeout", "--preserve-status -s INT 1.5 " + mocap::testing::MocapBinary() +
                      " capture --default-rig --source sim --scene lframe --duration 60 --out " +
                      ShellQuote(dir));
   ASSERT_EQ(live.exit_code, 0) << live.output;

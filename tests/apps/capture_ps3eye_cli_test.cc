@@ -15,7 +15,7 @@
 
 #include "mocap/calib/rig.h"
 #include "mocap/capture/recording.h"
-#include "mocap/testing/command.h"
+#include "mocap/testing/cli.h"
 #include "mocap/testing/emulated_ps3eye.h"
 #include "mocap/testing/marker_image.h"
 
@@ -130,7 +130,7 @@ TEST(CapturePs3EyeCli, StreamsToDetectionsAndRecordsFailedCameras) {
   const std::string env = "LD_PRELOAD=libumockdev-preload.so.0 UMOCKDEV_DIR=" +
                           testing::ShellQuote(bus.root_dir()) + " ";
   const testing::CommandResult result = testing::RunCommand(
-      env + MOCAP_BINARY,
+      env + testing::MocapBinary(),
       "capture --rig " + testing::ShellQuote(dir / "rig.yaml") +
           " --source ps3eye --fps 30 --sync hardware --quiet "
           // The unplugs end the take; --duration only bounds a broken run. A
@@ -220,7 +220,7 @@ TEST(CapturePs3EyeCli, NoCameraStartingIsAClearErrorAndRecorded) {
                           testing::ShellQuote(bus.root_dir()) + " ";
   const std::string common = "capture --rig " + testing::ShellQuote(dir / "rig.yaml") + " --source auto ";
   testing::CommandResult result = testing::RunCommand(
-      env + MOCAP_BINARY, common + "--fps 120 --duration 1 --quiet --out " + testing::ShellQuote(dir / "take"));
+      env + testing::MocapBinary(), common + "--fps 120 --duration 1 --quiet --out " + testing::ShellQuote(dir / "take"));
   EXPECT_EQ(result.exit_code, 1) << result.output;
   EXPECT_THAT(result.stderr_text, HasSubstr("no camera could be started"));
   EXPECT_THAT(result.stderr_text, HasSubstr(Id(1)));
@@ -229,7 +229,7 @@ TEST(CapturePs3EyeCli, NoCameraStartingIsAClearErrorAndRecorded) {
   for (const auto& camera : report.at("cameras")) EXPECT_EQ(camera.at("status"), "failed at start");
   EXPECT_THAT(report.at("cameras")[0].at("error").get<std::string>(), HasSubstr("75"));  // VGA's top rate
   // Simulator-only options are refused with real cameras.
-  result = testing::RunCommand(env + MOCAP_BINARY,
+  result = testing::RunCommand(env + testing::MocapBinary(),
                                common + "--fast --out " + testing::ShellQuote(dir / "take2"));
   EXPECT_EQ(result.exit_code, 2) << result.output;
   EXPECT_THAT(result.stderr_text, HasSubstr("for the simulator"));

@@ -15,7 +15,7 @@
 
 #include "mocap/calib/rig.h"
 #include "mocap/capture/recording.h"
-#include "mocap/testing/command.h"
+#include "mocap/testing/cli.h"
 #include "mocap/testing/emulated_v4l2.h"
 #include "mocap/testing/marker_image.h"
 
@@ -52,7 +52,7 @@ TEST(CaptureV4l2Cli, StarterRigThenCaptureToDetections) {
 
   // The starter rig: the camera by its id, at the size it streams at.
   testing::CommandResult result =
-      testing::RunCommand(env + MOCAP_BINARY, "cameras rig --out " + testing::ShellQuote(dir / "rig.yaml"));
+      testing::RunCommand(env + testing::MocapBinary(), "cameras rig --out " + testing::ShellQuote(dir / "rig.yaml"));
   ASSERT_EQ(result.exit_code, 0) << result.output;
   EXPECT_THAT(result.stdout_text, HasSubstr("v4l2:dev:video0  640x480"));
   auto rig = calib::ReadRig(dir / "rig.yaml");
@@ -65,7 +65,7 @@ TEST(CaptureV4l2Cli, StarterRigThenCaptureToDetections) {
   absent.id = CameraId("v4l2:serial:NOT-HERE");
   rig->cameras.push_back(absent);
   ASSERT_TRUE(calib::WriteRig(*rig, dir / "rig.yaml").ok());
-  result = testing::RunCommand(env + MOCAP_BINARY, "cameras rig --out " + testing::ShellQuote(dir / "rig.yaml"));
+  result = testing::RunCommand(env + testing::MocapBinary(), "cameras rig --out " + testing::ShellQuote(dir / "rig.yaml"));
   EXPECT_EQ(result.exit_code, 1);
   EXPECT_THAT(result.stderr_text, HasSubstr("--force"));  // a rig file is never overwritten silently
 
@@ -97,7 +97,7 @@ TEST(CaptureV4l2Cli, StarterRigThenCaptureToDetections) {
     }
   });
   result = testing::RunCommand(
-      env + MOCAP_BINARY, "capture --rig " + testing::ShellQuote(dir / "rig.yaml") +
+      env + testing::MocapBinary(), "capture --rig " + testing::ShellQuote(dir / "rig.yaml") +
                               " --source v4l2 --fps 30 --sync hardware --exposure-us 2000 "
                               // The unplug ends the take; --duration only bounds a broken run.
                               "--duration 120 --set-timeout-ms 2000 "

@@ -9,7 +9,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include "mocap/testing/command.h"
+#include "mocap/testing/cli.h"
 #include <nlohmann/json.hpp>
 
 #include "mocap/testing/shared_data.h"
@@ -17,21 +17,13 @@
 namespace {
 
 using mocap::testing::CommandResult;
+using mocap::testing::Mocap;
+using mocap::testing::TempDir;
 
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-CommandResult Mocap(const std::string& args) {
-  return mocap::testing::RunCommand(MOCAP_BINARY, args);
-}
-
 std::string Quoted(const fs::path& p) { return "'" + p.string() + "'"; }
-
-fs::path TempDir() {
-  const fs::path dir = fs::temp_directory_path() / ("mocap_cli_test_" + std::to_string(getpid()));
-  fs::create_directories(dir);
-  return dir;
-}
 
 TEST(CliTest, HelpListsCommands) {
   const CommandResult run = Mocap("--help");

@@ -2,7 +2,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include "mocap/testing/command.h"
+#include "mocap/testing/cli.h"
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -17,19 +17,15 @@
 namespace {
 
 using mocap::testing::CommandResult;
+using mocap::testing::Mocap;
 
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-CommandResult Mocap(const std::string& args) {
-  return mocap::testing::RunCommand(MOCAP_BINARY, args);
-}
-
 class DtwCliTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("mocap_dtw_cli_test_" + std::to_string(getpid()));
-    fs::create_directories(dir_);
+    dir_ = mocap::testing::TempDir();
   }
   void TearDown() override { fs::remove_all(dir_); }
 

@@ -8,16 +8,15 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "mocap/testing/command.h"
+#include "mocap/testing/cli.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 using mocap::testing::CommandResult;
+using mocap::testing::Mocap;
 using mocap::testing::ShellQuote;
 using ::testing::HasSubstr;
-
-CommandResult Mocap(const std::string& args) { return mocap::testing::RunCommand(MOCAP_BINARY, args); }
 
 nlohmann::json Json(const CommandResult& result) {
   auto json = nlohmann::json::parse(result.stdout_text, nullptr, false);

@@ -14,17 +14,16 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "mocap/testing/command.h"
+#include "mocap/testing/cli.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 using mocap::testing::CommandResult;
+using mocap::testing::Mocap;
 using mocap::testing::ShellQuote;
 using ::testing::HasSubstr;
 using ::testing::Not;
-
-CommandResult Mocap(const std::string& args) { return mocap::testing::RunCommand(MOCAP_BINARY, args); }
 
 void Write(const fs::path& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
 std::string Read(const fs::path& path) { return mocap::testing::ReadFileText(path); }
@@ -176,7 +175,7 @@ TEST_F(ReliabilityCli, AFailedWriteNamesTheReasonAndLeavesNothing) {
   Write(script, "#!/bin/sh\ntrap '' XFSZ\nulimit -f 32\nexec \"$@\"\n");
   fs::permissions(script, fs::perms::owner_all);
   const CommandResult run = mocap::testing::RunCommand(
-      ShellQuote(script), std::string(MOCAP_BINARY) + " positions " + ShellQuote(bvh) + " -o " +
+      ShellQuote(script), mocap::testing::MocapBinary() + " positions " + ShellQuote(bvh) + " -o " +
                               ShellQuote(dir_ / "p.csv"));
   EXPECT_EQ(run.exit_code, 1) << run.output;
   EXPECT_THAT(run.stderr_text, HasSubstr("File too large"));
@@ -221,7 +220,7 @@ TEST_F(ReliabilityCli, AFifoIsRefusedAtOnce) {
   const fs::path fifo = dir_ / "pipe.bvh";
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
   // `timeout` turns the old hang into exit 124 instead of a stuck suite.
-  const CommandResult run = mocap::testing::RunCommand("timeout 120 " MOCAP_BINARY, "info " + ShellQuote(fifo));
+  const CommandResult run = mocap::testing::RunCommand("timeout 120 " + mocap::testing::MocapBinary(), "info " + ShellQuote(fifo));
   EXPECT_EQ(run.exit_code, 1) << run.output;
   EXPECT_THAT(run.stderr_text, HasSubstr("FIFO"));
 }

@@ -12,7 +12,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include "mocap/testing/command.h"
+#include "mocap/testing/cli.h"
 #include <nlohmann/json.hpp>
 
 #include "mocap/testing/shared_data.h"
@@ -20,26 +20,21 @@
 namespace {
 
 using mocap::testing::CommandResult;
+using mocap::testing::Mocap;
+using mocap::testing::TempDir;
 
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 using ::testing::Not;
 
 // with_stderr = false: stdout only (for JSON).
-CommandResult Mocap(const std::string& args, bool with_stderr = true) {
-  CommandResult run = mocap::testing::RunCommand(MOCAP_BINARY, args);
+CommandResult Mocap(const std::string& args, bool with_stderr) {
+  CommandResult run = mocap::testing::Mocap(args);
   if (!with_stderr) run.output = run.stdout_text;
   return run;
 }
 
 std::string Quoted(const fs::path& p) { return "'" + p.string() + "'"; }
-
-fs::path TempDir() {
-  const fs::path dir =
-      fs::temp_directory_path() / ("mocap_segment_cli_test_" + std::to_string(getpid()));
-  fs::create_directories(dir);
-  return dir;
-}
 
 TEST(SegmentCliTest, HelpNamesTheOptions) {
   const CommandResult run = Mocap("segment --help");

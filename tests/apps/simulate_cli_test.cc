@@ -13,24 +13,17 @@
 
 #include "mocap/core/analysis/labels.h"
 #include "mocap/core/motion_file.h"
-#include "mocap/testing/command.h"
+#include "mocap/testing/cli.h"
 #include "mocap/testing/shared_data.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 using mocap::testing::CommandResult;
+using mocap::testing::Mocap;
+using mocap::testing::TempDir;
 using mocap::testing::ShellQuote;
 using ::testing::HasSubstr;
-
-CommandResult Mocap(const std::string& args) { return mocap::testing::RunCommand(MOCAP_BINARY, args); }
-
-fs::path TempDir() {
-  const fs::path dir = fs::temp_directory_path() /
-                       ("mocap_simulate_cli_test_" + std::to_string(getpid()));
-  fs::create_directories(dir);
-  return dir;
-}
 
 std::string Slurp(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
