@@ -33,7 +33,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     rest = rest.subspan(n);
     if (frame.has_value()) {
       ++completed;
-      if (frame->pixels.size() != image_bytes || frame->pixels.data() != buffer.data()) std::abort();
+      if (frame->pixels.size() != image_bytes || frame->pixels.data() != buffer.data())
+        std::abort();
       if (assembler.has_buffer()) std::abort();
       // Alternate between re-arming and starving the assembler.
       if (completed % 3 != 0) assembler.SetBuffer(buffer);

@@ -7,6 +7,7 @@ set -euo pipefail
 packages=(
   build-essential cmake ninja-build pkg-config
   clang-14 libclang-rt-14-dev libfuzzer-14-dev  # fuzzers (libFuzzer) and sanitizers
+  clang-format-14        # scripts/check-format.sh
   libeigen3-dev          # linear algebra
   libopencv-dev          # image processing, chessboard calibration
   libopencv-contrib-dev  # ArUco / ChArUco boards (intrinsic calibration)

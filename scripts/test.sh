@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Sets up the machine, builds everything with warnings as errors and runs all
-# tests; then builds again with clang under AddressSanitizer +
+# Sets up the machine, checks the format of changed files, builds everything
+# with warnings as errors and runs all tests; then builds again with clang under AddressSanitizer +
 # UndefinedBehaviorSanitizer, runs all tests once more, and runs every
 # libFuzzer target for a bounded number of inputs.
 #   MOCAP_QUICK=1  skip the sanitizer and fuzzing stage (local iteration)
@@ -13,6 +13,9 @@ jobs=${MOCAP_JOBS:-2}
 export MOCAP_SHARED_DIR=${MOCAP_SHARED_DIR:-$root/../shared}
 
 bash scripts/setup.sh
+
+echo "== format (clang-format over the C++ files changed since .ci/format-base)"
+bash scripts/check-format.sh
 
 echo "== build (gcc, warnings as errors)"
 cmake -S . -B build/release -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \

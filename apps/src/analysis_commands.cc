@@ -1,18 +1,17 @@
 #include "analysis_commands.h"
-#include "cli_args.h"
-#include "cli_output.h"
 
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
 #include "analysis_io.h"
+#include "cli_args.h"
+#include "cli_output.h"
 #include "mocap/core/analysis/labels.h"
 #include "mocap/core/analysis/motion_database.h"
 #include "mocap/core/analysis/motion_library.h"
@@ -48,19 +47,22 @@ struct BuildArgs {
 int RunDbBuild(const BuildArgs& a) {
   if (!a.labels.empty() && a.labels.size() != a.inputs.size()) {
     return Fail(kCommand, InvalidArgumentError("--labels given " + std::to_string(a.labels.size()) +
-                                     " times for " + std::to_string(a.inputs.size()) +
-                                     " inputs (give one per input, in order)"));
+                                               " times for " + std::to_string(a.inputs.size()) +
+                                               " inputs (give one per input, in order)"));
   }
   if (!a.labels_csv.empty() && a.labels_csv.size() != a.inputs.size()) {
-    return Fail(kCommand, InvalidArgumentError("--labels-csv given " + std::to_string(a.labels_csv.size()) +
+    return Fail(kCommand,
+                InvalidArgumentError("--labels-csv given " + std::to_string(a.labels_csv.size()) +
                                      " times for " + std::to_string(a.inputs.size()) + " inputs"));
   }
   if (!a.labels.empty() && !a.labels_csv.empty()) {
     return Fail(kCommand, InvalidArgumentError("give --labels or --labels-csv, not both"));
   }
   if ((!a.labels.empty() || !a.labels_csv.empty()) && a.input.cut()) {
-    return Fail(kCommand, InvalidArgumentError(
-        "--start-frame/--end-frame cannot be combined with labels (labels cover whole files)"));
+    return Fail(
+        kCommand,
+        InvalidArgumentError(
+            "--start-frame/--end-frame cannot be combined with labels (labels cover whole files)"));
   }
   if (!a.labels.empty() && a.label_names.empty()) {
     return Fail(kCommand, InvalidArgumentError("--labels needs --label-names FILE"));
@@ -87,7 +89,8 @@ int RunDbBuild(const BuildArgs& a) {
   LibraryOptions options = a.literal ? LiteralLibraryOptions() : DefaultLibraryOptions();
   options.threshold = a.threshold;
   options.threshold_quantile = a.quantile;
-  options.clustering = a.clustering == "leader" ? ClusteringMethod::kLeader : ClusteringMethod::kPaper;
+  options.clustering =
+      a.clustering == "leader" ? ClusteringMethod::kLeader : ClusteringMethod::kPaper;
   options.merge_factor = a.merge;
   if (a.normalize) options.dtw.normalize_by_length = true;
   options.progress = [](const std::string& line) { std::cerr << "mocap: " << line << "\n"; };
@@ -111,12 +114,12 @@ int RunDbBuild(const BuildArgs& a) {
     PrintJson(j, "mocap");
   } else {
     PrintOut("%s: %zu motions (%zu added), references: %zu\n", a.db.c_str(),
-                library->motions().size(), library->motions().size() - existing,
-                j["references"].size());
+             library->motions().size(), library->motions().size() - existing,
+             j["references"].size());
     for (const auto& p : j["parts"]) {
       PrintOut("  %-12s %5d segments %4d primitives  T=%.4g\n",
-                  p["part"].get<std::string>().c_str(), p["segments"].get<int>(),
-                  p["primitives"].get<int>(), p["threshold"].get<double>());
+               p["part"].get<std::string>().c_str(), p["segments"].get<int>(),
+               p["primitives"].get<int>(), p["threshold"].get<double>());
     }
   }
   return 0;
@@ -138,7 +141,8 @@ nlohmann::json SequenceJson(const SymbolSequence& s, int offset) {
 std::string SequenceText(const SymbolSequence& s) {
   std::string out;
   for (int symbol : s.symbols) {
-    out += (out.empty() ? "" : " ") + (symbol == kUnknownSymbol ? std::string("?") : std::to_string(symbol));
+    out += (out.empty() ? "" : " ") +
+           (symbol == kUnknownSymbol ? std::string("?") : std::to_string(symbol));
   }
   return out;
 }
@@ -170,9 +174,9 @@ int RunIndex(const std::string& db, const std::string& input, const AnalysisInpu
                             {"after", SequenceJson(repaired, in.start_frame)}});
     } else {
       PrintOut("%-12s %4d segments, unknown %d -> %d after repair\n  before: %s\n  after:  %s\n",
-                  std::string(BodyPartName(sequence.part)).c_str(), n, unknown_before,
-                  repaired.CountUnknown(), SequenceText(sequence).c_str(),
-                  SequenceText(repaired).c_str());
+               std::string(BodyPartName(sequence.part)).c_str(), n, unknown_before,
+               repaired.CountUnknown(), SequenceText(sequence).c_str(),
+               SequenceText(repaired).c_str());
     }
   }
   if (json) PrintJson(j, "mocap");
@@ -186,7 +190,8 @@ Result<std::vector<BodyPart>> ParseParts(const std::string& list) {
   std::size_t start = 0;
   while (start <= list.size() && !list.empty()) {
     const std::size_t comma = list.find(',', start);
-    const std::string name = list.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    const std::string name =
+        list.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
     auto part = ParseBodyPart(name);
     if (!part) {
       std::string valid;
@@ -212,13 +217,13 @@ int RunRecognize(const std::string& db, const std::string& input, const Analysis
   auto parts = ParseParts(parts_list);
   if (!parts.ok()) return Fail(kCommand, parts.status());
   options.parts = *parts;
-  options.method = method == "literal"    ? RecognitionMethod::kLiteral
+  options.method = method == "literal"   ? RecognitionMethod::kLiteral
                    : method == "symbols" ? RecognitionMethod::kWindowedLikelihood
                                          : RecognitionMethod::kNearestReference;
   auto table = library->Index(*motion);
   if (!table.ok()) return Fail(kCommand, table.status());
-  auto result = Recognize(*library, std::move(*table), motion->num_frames, motion->frame_rate_hz,
-                          options);
+  auto result =
+      Recognize(*library, std::move(*table), motion->num_frames, motion->frame_rate_hz, options);
   if (!result.ok()) return Fail(kCommand, result.status());
   if (json) {
     nlohmann::json j;
@@ -242,11 +247,11 @@ int RunRecognize(const std::string& db, const std::string& input, const Analysis
   const int o = in.start_frame;
   for (const RecognizedInterval& i : result->intervals) {
     PrintOut("%6d-%-6d %7.2f-%-7.2f s  %s\n", i.frames.begin + o, i.frames.end - 1 + o,
-                (i.frames.begin + o) / motion->frame_rate_hz,
-                (i.frames.end + o) / motion->frame_rate_hz, i.label.c_str());
+             (i.frames.begin + o) / motion->frame_rate_hz,
+             (i.frames.end + o) / motion->frame_rate_hz, i.label.c_str());
   }
   PrintOut("%zu motion boundaries (unknown symbols left in %s)\n", result->boundaries.size(),
-              options.parts.size() == 1 ? "the part" : ">= 2 parts");
+           options.parts.size() == 1 ? "the part" : ">= 2 parts");
   return 0;
 }
 
@@ -270,15 +275,19 @@ int RunSearch(const std::string& db, const std::string& input, const AnalysisInp
     const std::vector<std::string> labels = LabelPerFrame(m.labels, m.num_frames);
     const std::string label = labels.empty() ? "" : labels[(h.frames.begin + h.frames.end - 1) / 2];
     if (json) {
-      j.push_back({{"rank", rank}, {"motion", m.name}, {"source", m.source},
-                   {"start_frame", h.frames.begin}, {"end_frame", h.frames.end - 1},
+      j.push_back({{"rank", rank},
+                   {"motion", m.name},
+                   {"source", m.source},
+                   {"start_frame", h.frames.begin},
+                   {"end_frame", h.frames.end - 1},
                    {"start_s", h.frames.begin / m.frame_rate_hz},
-                   {"end_s", h.frames.end / m.frame_rate_hz}, {"score", h.score},
+                   {"end_s", h.frames.end / m.frame_rate_hz},
+                   {"score", h.score},
                    {"label", label}});
     } else {
       PrintOut("%2d. %-10s frames %6d-%-6d (%.2f-%.2f s) score %.3f %s\n", rank, m.name.c_str(),
-                  h.frames.begin, h.frames.end - 1, h.frames.begin / m.frame_rate_hz,
-                  h.frames.end / m.frame_rate_hz, h.score, label.c_str());
+               h.frames.begin, h.frames.end - 1, h.frames.begin / m.frame_rate_hz,
+               h.frames.end / m.frame_rate_hz, h.score, label.c_str());
     }
     ++rank;
   }
@@ -295,8 +304,9 @@ void AddAnalysisCommands(CLI::App& app, int* exit_code) {
     auto a = std::make_shared<BuildArgs>();
     auto threshold = std::make_shared<double>(0.0);
     CLI::App* cmd = db->add_subcommand(
-        "build", "Add motions (with optional exercise labels) to the database and rebuild "
-                 "primitives, transition graphs and reference motions over all it holds");
+        "build",
+        "Add motions (with optional exercise labels) to the database and rebuild "
+        "primitives, transition graphs and reference motions over all it holds");
     cmd->add_option("--db", a->db, "database file (created when absent)")->required();
     cmd->add_option("inputs", a->inputs, "motion files (.htr, .bvh, .amc with --skeleton)")
         ->check(InputFile());
@@ -367,7 +377,8 @@ void AddAnalysisCommands(CLI::App& app, int* exit_code) {
                     "symbol likelihood) or literal (the Fig. 12 symbol vote)")
         ->check(CLI::IsMember({"nearest", "symbols", "literal"}));
     cmd->add_flag("--json", *json, "machine-readable output");
-    cmd->callback([=] { *exit_code = RunRecognize(*db_path, *input, *in, *parts, *method, *json); });
+    cmd->callback(
+        [=] { *exit_code = RunRecognize(*db_path, *input, *in, *parts, *method, *json); });
   }
   {
     auto db_path = std::make_shared<std::string>();
@@ -375,11 +386,14 @@ void AddAnalysisCommands(CLI::App& app, int* exit_code) {
     auto in = std::make_shared<AnalysisInputOptions>();
     auto top = std::make_shared<int>(5);
     auto json = std::make_shared<bool>(false);
-    CLI::App* cmd = app.add_subcommand("search", "Find takes and time spans similar to a query clip");
+    CLI::App* cmd =
+        app.add_subcommand("search", "Find takes and time spans similar to a query clip");
     cmd->add_option("--db", *db_path, "motion database")->required();
     cmd->add_option("query", *input, "query motion file")->required()->check(InputFile());
     AddAnalysisInputOptions(cmd, in.get());
-    cmd->add_option("--top", *top, "number of hits")->capture_default_str()->check(CLI::PositiveNumber);
+    cmd->add_option("--top", *top, "number of hits")
+        ->capture_default_str()
+        ->check(CLI::PositiveNumber);
     cmd->add_flag("--json", *json, "machine-readable output");
     cmd->callback([=] { *exit_code = RunSearch(*db_path, *input, *in, *top, *json); });
   }

@@ -1,7 +1,6 @@
 #include "calibrate_command.h"
-#include "cli_args.h"
-#include "cli_output.h"
 
+#include <fmt/format.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -10,16 +9,15 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <set>
 #include <sstream>
 #include <string>
 #include <vector>
 
-#include <fmt/format.h>
-#include <nlohmann/json.hpp>
-
-#include "mocap/core/file_io.h"
+#include "cli_args.h"
+#include "cli_output.h"
 #include "mocap/calib/calibration_report.h"
 #include "mocap/calib/floor.h"
 #include "mocap/calib/geometry.h"
@@ -28,6 +26,7 @@
 #include "mocap/calib/wand.h"
 #include "mocap/calib/wand_identification.h"
 #include "mocap/capture/recording.h"
+#include "mocap/core/file_io.h"
 #include "mocap/core/text.h"
 #include "take_detections.h"
 
@@ -67,7 +66,9 @@ Result<std::vector<calib::RigCamera>> InitialCameras(const RigSolveArgs& args,
   } else if (!args.take.empty() && fs::exists(fs::path(args.take) / "rig.yaml")) {
     file = fs::path(args.take) / "rig.yaml";
   } else {
-    return InvalidArgumentError("no camera intrinsics: pass --intrinsics RIG.yaml (from `mocap calibrate intrinsics` or a rig file)");
+    return InvalidArgumentError(
+        "no camera intrinsics: pass --intrinsics RIG.yaml (from `mocap calibrate intrinsics` or a "
+        "rig file)");
   }
   auto rig = calib::ReadRig(file);
   if (!rig.ok()) return rig.status();
@@ -94,7 +95,8 @@ Result<std::vector<calib::RigCamera>> InitialCameras(const RigSolveArgs& args,
     for (const CameraId& id : ids) {
       const calib::RigCamera* camera = rig.value().Find(id);
       if (camera == nullptr) {
-        return NotFoundError(fmt::format("camera {} of the take has no intrinsics in {}", id.str(), file.string()));
+        return NotFoundError(
+            fmt::format("camera {} of the take has no intrinsics in {}", id.str(), file.string()));
       }
       cameras.push_back(*camera);
     }
@@ -124,44 +126,50 @@ std::function<void(const calib::SolveProgress&)> ProgressPrinter(bool quiet) {
     if (p.stage == "init") {
       std::cerr << "initialising cameras from pairwise essential matrices\n";
     } else if (p.stage == "solve" && tty) {
-      std::cerr << fmt::format("\rbundle adjustment round {}/{}: iteration {:3d}, cost {:.6g}   ", p.round,
-                               p.rounds, p.iteration, p.cost)
+      std::cerr << fmt::format("\rbundle adjustment round {}/{}: iteration {:3d}, cost {:.6g}   ",
+                               p.round, p.rounds, p.iteration, p.cost)
                 << std::flush;
     } else if (p.stage == "round done") {
       std::cerr << (tty ? "\r" : "")
-                << fmt::format("bundle adjustment round {}/{}: inlier RMS {:.4f} px{}\n", p.round, p.rounds,
-                               p.rms_px, tty ? "                    " : "");
+                << fmt::format("bundle adjustment round {}/{}: inlier RMS {:.4f} px{}\n", p.round,
+                               p.rounds, p.rms_px, tty ? "                    " : "");
     }
   };
 }
 
-void PrintSummary(const calib::RigCalibrationResult& result, const fs::path& out, const fs::path& report) {
-  std::cout << fmt::format("{:<16} {:>7} {:>8} {:>8} {:>9} {:>9}\n", "camera", "frames", "inliers", "outliers",
-                           "rms px", "coverage");
+void PrintSummary(const calib::RigCalibrationResult& result, const fs::path& out,
+                  const fs::path& report) {
+  std::cout << fmt::format("{:<16} {:>7} {:>8} {:>8} {:>9} {:>9}\n", "camera", "frames", "inliers",
+                           "outliers", "rms px", "coverage");
   for (const auto& c : result.cameras) {
-    std::cout << fmt::format("{:<16} {:>7} {:>8} {:>8} {:>9.4f} {:>8.0f}%\n", c.id.str(), c.frames, c.inliers,
-                             c.outliers, c.rms_reprojection_px, 100.0 * c.coverage_fraction);
+    std::cout << fmt::format("{:<16} {:>7} {:>8} {:>8} {:>9.4f} {:>8.0f}%\n", c.id.str(), c.frames,
+                             c.inliers, c.outliers, c.rms_reprojection_px,
+                             100.0 * c.coverage_fraction);
   }
-  std::cout << fmt::format("reprojection RMS {:.4f} px, mean ray error {:.3f} mm", result.rms_reprojection_px,
-                           result.mean_ray_error_mm);
+  std::cout << fmt::format("reprojection RMS {:.4f} px, mean ray error {:.3f} mm",
+                           result.rms_reprojection_px, result.mean_ray_error_mm);
   if (result.wand_length_mean_mm) {
-    std::cout << fmt::format(", wand length {:.3f} +- {:.3f} mm (nominal {:.1f})", *result.wand_length_mean_mm,
-                             *result.wand_length_std_mm, *result.wand_length_nominal_mm);
+    std::cout << fmt::format(", wand length {:.3f} +- {:.3f} mm (nominal {:.1f})",
+                             *result.wand_length_mean_mm, *result.wand_length_std_mm,
+                             *result.wand_length_nominal_mm);
   }
   std::cout << fmt::format("\ngrade: {}; {} frames, {} rounds, {} iterations, {:.2f} s\n",
-                           calib::CalibrationGradeName(result.grade),
-                           result.frames_used, result.rounds, result.iterations, result.solve_seconds);
+                           calib::CalibrationGradeName(result.grade), result.frames_used,
+                           result.rounds, result.iterations, result.solve_seconds);
   if (!result.metric) {
-    std::cout << "scale: unknown (single marker without --scale): set it with `mocap calibrate floor`\n";
+    std::cout
+        << "scale: unknown (single marker without --scale): set it with `mocap calibrate floor`\n";
   }
   for (const std::string& warning : result.warnings) std::cout << "warning: " << warning << "\n";
-  std::cout << "wrote " << out.string() << " and the report " << (report / "report.md").string() << "\n";
+  std::cout << "wrote " << out.string() << " and the report " << (report / "report.md").string()
+            << "\n";
 }
 
 int RunRigSolve(const std::string& command, const RigSolveArgs& args) {
   const bool wand_mode = command == "wand";
   if (args.take.empty() == args.detections.empty()) {
-    return Fail("mocap calibrate " + command, InvalidArgumentError("give exactly one of --take DIR and --detections CSV"));
+    return Fail("mocap calibrate " + command,
+                InvalidArgumentError("give exactly one of --take DIR and --detections CSV"));
   }
   {
     OutputRules rules{.extensions = {".yaml", ".yml"}};
@@ -169,7 +177,8 @@ int RunRigSolve(const std::string& command, const RigSolveArgs& args) {
       if (!input->empty()) rules.inputs.emplace_back(*input);
     }
     if (!args.take.empty()) rules.input_folders.emplace_back(args.take);
-    if (Status s = CheckOutputPath(args.out, rules, "-o"); !s.ok()) return Fail("mocap calibrate " + command, s);
+    if (Status s = CheckOutputPath(args.out, rules, "-o"); !s.ok())
+      return Fail("mocap calibrate " + command, s);
   }
   // Camera ids: the take's, or the intrinsics file's for a CSV.
   std::vector<CameraId> take_ids;
@@ -194,16 +203,16 @@ int RunRigSolve(const std::string& command, const RigSolveArgs& args) {
   auto frames = ToBlobFrames(*detections, ids);
   if (!frames.ok()) return Fail("mocap calibrate " + command, frames.status());
   if (!args.quiet) {
-    std::cerr << fmt::format("{} frame sets from {}; intrinsics from {}\n", frames->size(), detections->source,
-                             intrinsics_from);
+    std::cerr << fmt::format("{} frame sets from {}; intrinsics from {}\n", frames->size(),
+                             detections->source, intrinsics_from);
   }
   if (!args.keep_static) {
     const std::vector<std::int64_t> removed =
         calib::RemoveStaticBlobs(frames.value(), static_cast<int>(ids.size()));
     for (std::size_t c = 0; c < ids.size(); ++c) {
       if (removed[c] > 0 && !args.quiet && !args.json) {
-        std::cerr << fmt::format("camera {}: left out {} static blobs (strobes, reflections)\n", ids[c].str(),
-                                 removed[c]);
+        std::cerr << fmt::format("camera {}: left out {} static blobs (strobes, reflections)\n",
+                                 ids[c].str(), removed[c]);
       }
     }
   }
@@ -224,7 +233,9 @@ int RunRigSolve(const std::string& command, const RigSolveArgs& args) {
     fs::path wand_file = args.wand;
     if (wand_file.empty()) {
       if (args.take.empty() || !fs::exists(fs::path(args.take) / "wand.yaml")) {
-        return Fail("mocap calibrate " + command, InvalidArgumentError("no wand file: pass --wand WAND.yaml (marker positions in mm)"));
+        return Fail(
+            "mocap calibrate " + command,
+            InvalidArgumentError("no wand file: pass --wand WAND.yaml (marker positions in mm)"));
       }
       wand_file = fs::path(args.take) / "wand.yaml";
     }
@@ -235,12 +246,17 @@ int RunRigSolve(const std::string& command, const RigSolveArgs& args) {
         calib::IdentifyWand(frames.value(), static_cast<int>(ids.size()), *wand);
     for (std::size_t c = 0; c < ids.size(); ++c) {
       const auto& s = found.cameras[c];
-      identification.push_back({{"camera", ids[c].str()}, {"frames", s.frames}, {"identified", s.identified},
-                                {"too_few_blobs", s.too_few}, {"no_wand", s.no_wand}, {"ambiguous", s.ambiguous},
+      identification.push_back({{"camera", ids[c].str()},
+                                {"frames", s.frames},
+                                {"identified", s.identified},
+                                {"too_few_blobs", s.too_few},
+                                {"no_wand", s.no_wand},
+                                {"ambiguous", s.ambiguous},
                                 {"too_many_blobs", s.too_many}});
       if (!args.quiet && !args.json) {
-        std::cerr << fmt::format("camera {}: wand found in {} of {} frames ({} ambiguous, {} without the wand)\n",
-                                 ids[c].str(), s.identified, s.frames, s.ambiguous, s.no_wand + s.too_few);
+        std::cerr << fmt::format(
+            "camera {}: wand found in {} of {} frames ({} ambiguous, {} without the wand)\n",
+            ids[c].str(), s.identified, s.frames, s.ambiguous, s.no_wand + s.too_few);
       }
     }
     observations = found.observations;
@@ -259,9 +275,11 @@ int RunRigSolve(const std::string& command, const RigSolveArgs& args) {
       const bool parsed = fields.size() == 3 && text::ParseDouble(fields[2], &distance_mm);
       const std::string_view a = parsed ? fields[0] : "", b = parsed ? fields[1] : "";
       if (!parsed || index(a) < 0 || index(b) < 0 || !(distance_mm > 0.0)) {
-        return Fail("mocap calibrate " + command, InvalidArgumentError("--scale '" + args.scale +
-                                                  "': expected CAM_A,CAM_B,MM with two of the rig's camera ids "
-                                                  "and their centres' distance in mm"));
+        return Fail(
+            "mocap calibrate " + command,
+            InvalidArgumentError("--scale '" + args.scale +
+                                 "': expected CAM_A,CAM_B,MM with two of the rig's camera ids "
+                                 "and their centres' distance in mm"));
       }
       options.scale_cameras = std::make_pair(index(a), index(b));
       options.scale_distance_m = distance_mm / 1000.0;
@@ -274,8 +292,10 @@ int RunRigSolve(const std::string& command, const RigSolveArgs& args) {
   rig.provenance["intrinsics_from"] = intrinsics_from;
   rig.provenance["detections"] = detections->source;
   const fs::path report = ReportDir(args);
-  if (Status s = calib::WriteCalibrationReport(*result, observations, report); !s.ok()) return Fail("mocap calibrate " + command, s);
-  if (Status s = calib::WriteRig(rig, args.out); !s.ok()) return Fail("mocap calibrate " + command, s);
+  if (Status s = calib::WriteCalibrationReport(*result, observations, report); !s.ok())
+    return Fail("mocap calibrate " + command, s);
+  if (Status s = calib::WriteRig(rig, args.out); !s.ok())
+    return Fail("mocap calibrate " + command, s);
   if (args.json) {
     nlohmann::json json = calib::CalibrationReportJson(*result);
     json["rig"] = args.out;
@@ -290,20 +310,26 @@ int RunRigSolve(const std::string& command, const RigSolveArgs& args) {
 
 void AddRigSolveOptions(CLI::App* cmd, const std::shared_ptr<RigSolveArgs>& args) {
   cmd->add_option("--take", args->take,
-                  "take folder: a capture recording (detections.bin), a take with detections.csv, or one with "
+                  "take folder: a capture recording (detections.bin), a take with detections.csv, "
+                  "or one with "
                   "frames (run through the marker detector)")
       ->check(InputFolder());
-  cmd->add_option("--detections", args->detections, "2-D detections CSV (mocap detect / capture export)")
+  cmd->add_option("--detections", args->detections,
+                  "2-D detections CSV (mocap detect / capture export)")
       ->check(InputFile());
-  cmd->add_option("--intrinsics", args->intrinsics,
-                  "camera models: a rig file naming the cameras, or one camera from `mocap calibrate "
-                  "intrinsics` for all (default: the take's rig.yaml; its poses are not used)")
+  cmd->add_option(
+         "--intrinsics", args->intrinsics,
+         "camera models: a rig file naming the cameras, or one camera from `mocap calibrate "
+         "intrinsics` for all (default: the take's rig.yaml; its poses are not used)")
       ->check(InputFile());
-  cmd->add_flag("--refine-intrinsics", args->refine_intrinsics, "refine fx, fy, cx, cy of every camera");
+  cmd->add_flag("--refine-intrinsics", args->refine_intrinsics,
+                "refine fx, fy, cx, cy of every camera");
   cmd->add_flag("--refine-distortion", args->refine_distortion, "refine k1 k2 p1 p2 k3");
-  cmd->add_flag("--shared-lens", args->shared_lens, "all cameras have the same lens: one distortion for all");
+  cmd->add_flag("--shared-lens", args->shared_lens,
+                "all cameras have the same lens: one distortion for all");
   cmd->add_flag("--keep-static", args->keep_static,
-                "keep blobs that stay at one pixel in many frames (by default they are left out as strobes or "
+                "keep blobs that stay at one pixel in many frames (by default they are left out as "
+                "strobes or "
                 "reflections the masks missed)");
   cmd->add_option("--min-frames", args->min_frames, "frames a camera must see the prop in")
       ->check(CLI::Range(1, 1000000))
@@ -312,7 +338,8 @@ void AddRigSolveOptions(CLI::App* cmd, const std::shared_ptr<RigSolveArgs>& args
                   "solver threads (0: all cores; more than one changes the last digits run to run)")
       ->check(CLI::Range(0, 256))
       ->capture_default_str();
-  cmd->add_option("--report", args->report, "report folder (default: next to the output, <name>_report)");
+  cmd->add_option("--report", args->report,
+                  "report folder (default: next to the output, <name>_report)");
   cmd->add_flag("--json", args->json, "print the figures as JSON");
   cmd->add_flag("--quiet", args->quiet, "no progress on stderr");
   cmd->add_option("-o,--out", args->out, "rig file to write (YAML)")->required();
@@ -338,16 +365,19 @@ int RunFloor(const FloorArgs& args) {
     std::error_code ec;
     const bool into_rig = std::filesystem::equivalent(args.out, args.rig, ec) && !ec;
     if (!args.take.empty() && !into_rig) rules.input_folders.emplace_back(args.take);
-    if (Status s = CheckOutputPath(args.out, rules, "-o"); !s.ok()) return Fail("mocap calibrate floor", s);
+    if (Status s = CheckOutputPath(args.out, rules, "-o"); !s.ok())
+      return Fail("mocap calibrate floor", s);
   }
   auto rig = calib::ReadRig(args.rig);
   if (!rig.ok()) return Fail("mocap calibrate floor", rig.status());
   std::vector<CameraId> ids;
   for (const auto& camera : rig->cameras) ids.push_back(camera.id);
   if (args.take.empty() == args.detections.empty()) {
-    return Fail("mocap calibrate floor", InvalidArgumentError("give exactly one of --take DIR and --detections CSV"));
+    return Fail("mocap calibrate floor",
+                InvalidArgumentError("give exactly one of --take DIR and --detections CSV"));
   }
-  auto detections = args.take.empty() ? LoadDetectionsCsv(args.detections, ids) : LoadTakeDetections(args.take);
+  auto detections =
+      args.take.empty() ? LoadDetectionsCsv(args.detections, ids) : LoadTakeDetections(args.take);
   if (!detections.ok()) return Fail("mocap calibrate floor", detections.status());
   PrintTakeWarnings(*detections, "mocap calibrate floor");
   auto frames = ToBlobFrames(*detections, ids);
@@ -355,7 +385,9 @@ int RunFloor(const FloorArgs& args) {
   fs::path lframe_file = args.lframe;
   if (lframe_file.empty()) {
     if (args.take.empty() || !fs::exists(fs::path(args.take) / "lframe.yaml")) {
-      return Fail("mocap calibrate floor", InvalidArgumentError("no L-frame file: pass --lframe LFRAME.yaml (marker centres in mm)"));
+      return Fail("mocap calibrate floor",
+                  InvalidArgumentError(
+                      "no L-frame file: pass --lframe LFRAME.yaml (marker centres in mm)"));
     }
     lframe_file = fs::path(args.take) / "lframe.yaml";
   }
@@ -370,9 +402,12 @@ int RunFloor(const FloorArgs& args) {
     floor->rig.provenance["scale"] = "L-frame " + lframe->name;
     // The ray error is in millimetres now (the floor scaled the figures).
     const auto ray = floor->rig.quality.find("mean_ray_error_mm");
-    if (ray != floor->rig.quality.end()) floor->rig.provenance["grade"] = std::string(calib::CalibrationGradeName(calib::GradeCalibration(ray->second, std::nullopt)));
+    if (ray != floor->rig.quality.end())
+      floor->rig.provenance["grade"] = std::string(
+          calib::CalibrationGradeName(calib::GradeCalibration(ray->second, std::nullopt)));
   }
-  if (Status s = calib::WriteRig(floor->rig, args.out); !s.ok()) return Fail("mocap calibrate floor", s);
+  if (Status s = calib::WriteRig(floor->rig, args.out); !s.ok())
+    return Fail("mocap calibrate floor", s);
   if (args.json) {
     nlohmann::json json;
     json["rig"] = args.out;
@@ -384,16 +419,19 @@ int RunFloor(const FloorArgs& args) {
     PrintJson(json, "mocap calibrate");
     return 0;
   }
-  std::cout << fmt::format("L-frame '{}' found in {} frames: fit RMS {:.3f} mm", lframe->name, floor->frames_used,
-                           1000.0 * floor->fit_rms_m);
-  if (options.solve_scale) std::cout << fmt::format(", scale {:.6f} (rig had no scale)", floor->scale);
+  std::cout << fmt::format("L-frame '{}' found in {} frames: fit RMS {:.3f} mm", lframe->name,
+                           floor->frames_used, 1000.0 * floor->fit_rms_m);
+  if (options.solve_scale)
+    std::cout << fmt::format(", scale {:.6f} (rig had no scale)", floor->scale);
   std::cout << "\n";
   for (std::size_t i = 0; i < floor->markers_in_world_m.size(); ++i) {
     const Eigen::Vector3d& x = floor->markers_in_world_m[i];
-    std::cout << fmt::format("  marker {}: ({:8.2f}, {:8.2f}, {:8.2f}) mm, {:.3f} mm from the model\n", i,
-                             1000.0 * x.x(), 1000.0 * x.y(), 1000.0 * x.z(), 1000.0 * floor->marker_error_m[i]);
+    std::cout << fmt::format(
+        "  marker {}: ({:8.2f}, {:8.2f}, {:8.2f}) mm, {:.3f} mm from the model\n", i,
+        1000.0 * x.x(), 1000.0 * x.y(), 1000.0 * x.z(), 1000.0 * floor->marker_error_m[i]);
   }
-  std::cout << "world frame: origin on the floor at the L-frame's corner, x along its long arm, z up; wrote "
+  std::cout << "world frame: origin on the floor at the L-frame's corner, x along its long arm, z "
+               "up; wrote "
             << args.out << "\n";
   return 0;
 }
@@ -417,7 +455,8 @@ int RunCompare(const CompareArgs& args) {
   for (const auto& camera : rig->cameras) {
     const calib::RigCamera* other = reference->Find(camera.id);
     if (other == nullptr) {
-      return Fail("mocap calibrate compare", NotFoundError("camera " + camera.id.str() + " is not in " + args.reference));
+      return Fail("mocap calibrate compare",
+                  NotFoundError("camera " + camera.id.str() + " is not in " + args.reference));
     }
     a.push_back(camera.cam_from_world.Inverse().translation_m());
     b.push_back(other->cam_from_world.Inverse().translation_m());
@@ -427,7 +466,9 @@ int RunCompare(const CompareArgs& args) {
   calib::Similarity align;
   if (args.align != "none") {
     auto found = calib::AlignPoints(a, b, args.align == "similarity");
-    if (!found) return Fail("mocap calibrate compare", InvalidArgumentError("cannot align: fewer than 3 cameras or all in a line"));
+    if (!found)
+      return Fail("mocap calibrate compare",
+                  InvalidArgumentError("cannot align: fewer than 3 cameras or all in a line"));
     align = *found;
   }
   nlohmann::json json;
@@ -435,24 +476,32 @@ int RunCompare(const CompareArgs& args) {
   json["scale"] = align.scale;
   json["cameras"] = nlohmann::json::array();
   double worst_mm = 0.0, worst_deg = 0.0;
-  if (!args.json) std::cout << fmt::format("{:<16} {:>12} {:>12}\n", "camera", "centre mm", "angle deg");
+  if (!args.json)
+    std::cout << fmt::format("{:<16} {:>12} {:>12}\n", "camera", "centre mm", "angle deg");
   for (std::size_t i = 0; i < a.size(); ++i) {
     const double centre_mm = 1000.0 * (align.Apply(a[i]) - b[i]).norm();
-    const Eigen::Quaterniond solved = pairs_a[i]->cam_from_world.rotation() * align.rigid.rotation().conjugate();
+    const Eigen::Quaterniond solved =
+        pairs_a[i]->cam_from_world.rotation() * align.rigid.rotation().conjugate();
     const double angle_deg =
-        Eigen::AngleAxisd(solved.conjugate() * pairs_b[i]->cam_from_world.rotation()).angle() * 180.0 / M_PI;
+        Eigen::AngleAxisd(solved.conjugate() * pairs_b[i]->cam_from_world.rotation()).angle() *
+        180.0 / M_PI;
     worst_mm = std::max(worst_mm, centre_mm);
     worst_deg = std::max(worst_deg, angle_deg);
-    json["cameras"].push_back({{"id", pairs_a[i]->id.str()}, {"centre_error_mm", centre_mm}, {"angle_error_deg", angle_deg}});
-    if (!args.json) std::cout << fmt::format("{:<16} {:>12.4f} {:>12.5f}\n", pairs_a[i]->id.str(), centre_mm, angle_deg);
+    json["cameras"].push_back({{"id", pairs_a[i]->id.str()},
+                               {"centre_error_mm", centre_mm},
+                               {"angle_error_deg", angle_deg}});
+    if (!args.json)
+      std::cout << fmt::format("{:<16} {:>12.4f} {:>12.5f}\n", pairs_a[i]->id.str(), centre_mm,
+                               angle_deg);
   }
   json["worst_centre_error_mm"] = worst_mm;
   json["worst_angle_error_deg"] = worst_deg;
   if (args.json) {
     PrintJson(json, "mocap calibrate");
   } else {
-    std::cout << fmt::format("worst: {:.4f} mm, {:.5f} deg (alignment: {}{})\n", worst_mm, worst_deg, args.align,
-                             args.align == "similarity" ? fmt::format(", scale {:.6f}", align.scale) : "");
+    std::cout << fmt::format(
+        "worst: {:.4f} mm, {:.5f} deg (alignment: {}{})\n", worst_mm, worst_deg, args.align,
+        args.align == "similarity" ? fmt::format(", scale {:.6f}", align.scale) : "");
   }
   return 0;
 }
@@ -461,40 +510,54 @@ int RunCompare(const CompareArgs& args) {
 
 void AddCalibrateCommand(CLI::App& app, int* exit_code) {
   CLI::App* calibrate = app.add_subcommand(
-      "calibrate", "Calibrate cameras: intrinsics from board images, the rig from a wand wave (or one waved "
-                   "marker), the floor from an L-frame; compare rigs");
+      "calibrate",
+      "Calibrate cameras: intrinsics from board images, the rig from a wand wave (or one waved "
+      "marker), the floor from an L-frame; compare rigs");
   calibrate->require_subcommand(1);
   AddCalibrateIntrinsicsCommand(*calibrate, exit_code);
 
   auto wand = std::make_shared<RigSolveArgs>();
-  CLI::App* wand_cmd = calibrate->add_subcommand(
-      "wand", "Rig calibration from a wand wave: finds the wand in every camera, initialises the cameras from "
-              "pairwise essential matrices, solves one bundle adjustment (Ceres) with outlier rejection; writes "
-              "the rig and a quality report");
+  CLI::App* wand_cmd =
+      calibrate->add_subcommand("wand",
+                                "Rig calibration from a wand wave: finds the wand in every camera, "
+                                "initialises the cameras from "
+                                "pairwise essential matrices, solves one bundle adjustment (Ceres) "
+                                "with outlier rejection; writes "
+                                "the rig and a quality report");
   AddRigSolveOptions(wand_cmd, wand);
-  wand_cmd->add_option("--wand", wand->wand, "wand file (marker positions in mm; default: the take's wand.yaml)")
+  wand_cmd
+      ->add_option("--wand", wand->wand,
+                   "wand file (marker positions in mm; default: the take's wand.yaml)")
       ->check(InputFile());
   wand_cmd->callback([wand, exit_code] { *exit_code = RunRigSolve("wand", *wand); });
 
   auto points = std::make_shared<RigSolveArgs>();
   CLI::App* points_cmd = calibrate->add_subcommand(
-      "points", "Rig calibration from one waved marker or LED (frames where a camera sees exactly one blob); "
-                "the scale comes from --scale or later from `mocap calibrate floor`");
+      "points",
+      "Rig calibration from one waved marker or LED (frames where a camera sees exactly one blob); "
+      "the scale comes from --scale or later from `mocap calibrate floor`");
   AddRigSolveOptions(points_cmd, points);
-  points_cmd->add_option("--scale", points->scale,
-                         "CAM_A,CAM_B,MM: the distance between two cameras' centres, for a metric rig");
+  points_cmd->add_option(
+      "--scale", points->scale,
+      "CAM_A,CAM_B,MM: the distance between two cameras' centres, for a metric rig");
   points_cmd->callback([points, exit_code] { *exit_code = RunRigSolve("points", *points); });
 
   auto floor = std::make_shared<FloorArgs>();
-  CLI::App* floor_cmd = calibrate->add_subcommand(
-      "floor", "Set the world frame from an L-frame on the floor: origin at its corner, x along the long arm, "
-               "z up (and the scale, for a rig calibrated without one)");
-  floor_cmd->add_option("--take", floor->take, "take of the L-frame (detections.bin, detections.csv or frames)")
+  CLI::App* floor_cmd =
+      calibrate->add_subcommand("floor",
+                                "Set the world frame from an L-frame on the floor: origin at its "
+                                "corner, x along the long arm, "
+                                "z up (and the scale, for a rig calibrated without one)");
+  floor_cmd
+      ->add_option("--take", floor->take,
+                   "take of the L-frame (detections.bin, detections.csv or frames)")
       ->check(InputFolder());
   floor_cmd->add_option("--detections", floor->detections, "2-D detections CSV of the L-frame")
       ->check(InputFile());
   floor_cmd->add_option("--rig", floor->rig, "calibrated rig file")->required()->check(InputFile());
-  floor_cmd->add_option("--lframe", floor->lframe, "L-frame file (marker centres in mm; default: the take's lframe.yaml)")
+  floor_cmd
+      ->add_option("--lframe", floor->lframe,
+                   "L-frame file (marker centres in mm; default: the take's lframe.yaml)")
       ->check(InputFile());
   floor_cmd->add_flag("--json", floor->json, "print the figures as JSON");
   floor_cmd->add_option("-o,--out", floor->out, "rig file to write (may be the input)")->required();
@@ -502,12 +565,17 @@ void AddCalibrateCommand(CLI::App& app, int* exit_code) {
 
   auto compare = std::make_shared<CompareArgs>();
   CLI::App* compare_cmd = calibrate->add_subcommand(
-      "compare", "Camera centre and orientation differences between a rig and a reference rig (the "
-                 "simulator's truth, or an earlier calibration)");
+      "compare",
+      "Camera centre and orientation differences between a rig and a reference rig (the "
+      "simulator's truth, or an earlier calibration)");
   compare_cmd->add_option("rig", compare->rig, "rig file")->required()->check(InputFile());
-  compare_cmd->add_option("reference", compare->reference, "reference rig file")->required()->check(InputFile());
-  compare_cmd->add_option("--align", compare->align,
-                          "none (same world frame), rigid (best rotation + translation) or similarity (and scale)")
+  compare_cmd->add_option("reference", compare->reference, "reference rig file")
+      ->required()
+      ->check(InputFile());
+  compare_cmd
+      ->add_option(
+          "--align", compare->align,
+          "none (same world frame), rigid (best rotation + translation) or similarity (and scale)")
       ->check(CLI::IsMember({"none", "rigid", "similarity"}))
       ->capture_default_str();
   compare_cmd->add_flag("--json", compare->json, "print the figures as JSON");

@@ -16,9 +16,9 @@
 
 #include "calibrate_command.h"
 #include "cli_output.h"
-#include "mocap/core/file_io.h"
 #include "mocap/calib/intrinsic_calibration.h"
 #include "mocap/calib/rig.h"
+#include "mocap/core/file_io.h"
 
 namespace mocap::apps {
 namespace {
@@ -174,8 +174,10 @@ void PrintJson(const calib::IntrinsicResult& result, const IntrinsicsArgs& args)
 }
 
 int RunCalibrateIntrinsics(const IntrinsicsArgs& args) {
-  if (args.camera_id.empty()) return Fail(kCommand, InvalidArgumentError("--camera-id must not be empty"));
-  if (Status s = CheckOutputPath(args.out, {.extensions = {".yaml", ".yml"}}, "-o"); !s.ok()) return Fail(kCommand, s);
+  if (args.camera_id.empty())
+    return Fail(kCommand, InvalidArgumentError("--camera-id must not be empty"));
+  if (Status s = CheckOutputPath(args.out, {.extensions = {".yaml", ".yml"}}, "-o"); !s.ok())
+    return Fail(kCommand, s);
   auto pattern = calib::ParseCalibrationPattern(args.pattern, args.square_mm);
   if (!pattern.ok()) return Fail(kCommand, pattern.status());
   std::vector<fs::path> images;

@@ -1,6 +1,6 @@
 #include "capture_command.h"
-#include "cli_args.h"
 
+#include <fmt/format.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -14,8 +14,7 @@
 #include <string>
 #include <thread>
 
-#include <fmt/format.h>
-
+#include "cli_args.h"
 #include "cli_output.h"
 #include "mocap/calib/rig.h"
 #include "mocap/capture/camera_factory.h"
@@ -76,8 +75,9 @@ std::string StatusLine(const capture::CaptureSessionStats& session, double elaps
     line += fmt::format(" c{} {:.0f}fps {:.1f}mk d{} s{:.2f}ms{}", c, fps, camera.blobs_per_frame,
                         dropped, skew_ms, camera.error.empty() ? "" : " ERR");
   }
-  line += fmt::format(" | lat {:.2f}/{:.2f} ms | {:.1f} MB", stats.latency_median_us / 1e3,
-                      stats.latency_p99_us / 1e3, static_cast<double>(session.bytes_recorded) / 1e6);
+  line +=
+      fmt::format(" | lat {:.2f}/{:.2f} ms | {:.1f} MB", stats.latency_median_us / 1e3,
+                  stats.latency_p99_us / 1e3, static_cast<double>(session.bytes_recorded) / 1e6);
   return line;
 }
 
@@ -105,25 +105,29 @@ Result<Cameras> RealCameras(const CaptureArgs& args, const calib::Rig& rig) {
   for (std::size_t c = 0; c < rig.cameras.size(); ++c) {
     const CameraId& id = rig.cameras[c].id;
     auto camera = capture::OpenCamera(id, static_cast<int>(c), options, found);
-    cameras.push_back(camera.ok() ? std::move(camera).value() : capture::MakeUnavailableCamera(id, camera.status()));
+    cameras.push_back(camera.ok() ? std::move(camera).value()
+                                  : capture::MakeUnavailableCamera(id, camera.status()));
   }
   return cameras;
 }
 
 // The cameras --source names, in session order; a replay's rig keeps only
 // the take's cameras, in the order the take has them.
-Result<Cameras> MakeCameras(const CaptureArgs& args, const std::string& replay_dir, calib::Rig& rig) {
+Result<Cameras> MakeCameras(const CaptureArgs& args, const std::string& replay_dir,
+                            calib::Rig& rig) {
   if (IsHardware(args.source)) return RealCameras(args, rig);
   if (!replay_dir.empty()) {
     std::vector<CameraId> rig_ids;
     for (const auto& camera : rig.cameras) rig_ids.push_back(camera.id);
-    MOCAP_ASSIGN_OR_RETURN(const std::vector<CameraId> ids, capture::OrderReplayCameras(replay_dir, rig_ids));
+    MOCAP_ASSIGN_OR_RETURN(const std::vector<CameraId> ids,
+                           capture::OrderReplayCameras(replay_dir, rig_ids));
     calib::Rig ordered = rig;
     ordered.cameras.clear();
     for (const CameraId& id : ids) ordered.cameras.push_back(*rig.Find(id));
     rig = std::move(ordered);
     return capture::MakeReplayCameras(
-        replay_dir, ids, args.fast ? capture::ReplayPacing::kAsFastAsPossible : capture::ReplayPacing::kRealTime);
+        replay_dir, ids,
+        args.fast ? capture::ReplayPacing::kAsFastAsPossible : capture::ReplayPacing::kRealTime);
   }
   simulators::SimulatedCaptureOptions sim;
   sim.scene = args.scene == "wand"     ? simulators::StandardScene::kWand
@@ -131,25 +135,28 @@ Result<Cameras> MakeCameras(const CaptureArgs& args, const std::string& replay_d
                                        : simulators::StandardScene::kPerformer;
   sim.duration_s = args.duration_s;
   sim.frame_rate_hz = args.fps;
-  sim.sync = args.sync == "free" ? capture::SyncMode::kFreeRunning : capture::SyncMode::kHardwareTrigger;
+  sim.sync =
+      args.sync == "free" ? capture::SyncMode::kFreeRunning : capture::SyncMode::kHardwareTrigger;
   sim.drop_probability = args.drop_probability;
   sim.seed = args.seed;
   sim.real_time = !args.fast;
   return simulators::MakeSimulatedCaptureCameras(rig, sim);
 }
 
-capture::CaptureSessionConfig SessionConfig(const CaptureArgs& args, const calib::Rig& rig, std::string rig_text) {
+capture::CaptureSessionConfig SessionConfig(const CaptureArgs& args, const calib::Rig& rig,
+                                            std::string rig_text) {
   capture::CaptureSessionConfig config;
   config.take_dir = args.out;
   for (const auto& camera : rig.cameras) {
     capture::RecordedCamera recorded;
     recorded.id = camera.id;
-    recorded.format = {camera.model.width_px(), camera.model.height_px(), capture::PixelFormat::kGrey8,
-                       camera.model.width_px()};
+    recorded.format = {camera.model.width_px(), camera.model.height_px(),
+                       capture::PixelFormat::kGrey8, camera.model.width_px()};
     config.session.cameras.push_back(recorded);
   }
   config.session.nominal_rate_hz = args.fps;
-  config.session.sync = args.sync == "free" ? capture::SyncMode::kFreeRunning : capture::SyncMode::kHardwareTrigger;
+  config.session.sync =
+      args.sync == "free" ? capture::SyncMode::kFreeRunning : capture::SyncMode::kHardwareTrigger;
   config.session.rig_snapshot = std::move(rig_text);
   config.set_timeout_s = args.set_timeout_ms * 1e-3;
   config.simulated_time = args.fast;
@@ -163,27 +170,32 @@ capture::CaptureSessionConfig SessionConfig(const CaptureArgs& args, const calib
 int Report(const capture::CaptureSession& session, const CaptureArgs& args, const Status& closed,
            double elapsed_s, const calib::Rig& rig) {
   const capture::CaptureSessionStats stats = session.Statistics();
-  if (!args.quiet) std::cerr << (isatty(STDERR_FILENO) != 0 ? "\r" : "") << StatusLine(stats, elapsed_s) << "\n";
+  if (!args.quiet)
+    std::cerr << (isatty(STDERR_FILENO) != 0 ? "\r" : "") << StatusLine(stats, elapsed_s) << "\n";
   if (args.frames) {
-    std::cerr << fmt::format("{}: {} raw frames recorded, {} left out (encoder behind), {} could not be written\n",
-                             kCommand, stats.frames_written, stats.frames_skipped, stats.frames_failed);
-    if (!stats.frames_error.empty()) std::cerr << kCommand << ": error: " << stats.frames_error << "\n";
+    std::cerr << fmt::format(
+        "{}: {} raw frames recorded, {} left out (encoder behind), {} could not be written\n",
+        kCommand, stats.frames_written, stats.frames_skipped, stats.frames_failed);
+    if (!stats.frames_error.empty())
+      std::cerr << kCommand << ": error: " << stats.frames_error << "\n";
   }
   for (const std::string& note : session.notes()) Warn(note);
   const capture::PipelineStats& pipeline = stats.pipeline;
   for (std::size_t c = 0; c < pipeline.cameras.size(); ++c) {
     if (!pipeline.cameras[c].error.empty() && !pipeline.cameras[c].failed_at_start) {
-      std::cerr << kCommand << ": camera " << rig.cameras[c].id << ": " << pipeline.cameras[c].error << "\n";
+      std::cerr << kCommand << ": camera " << rig.cameras[c].id << ": " << pipeline.cameras[c].error
+                << "\n";
     }
   }
   if (pipeline.sink_errors > 0) {
-    std::cerr << fmt::format("{}: {} frame sets could not be recorded: {}\n", kCommand, pipeline.sink_errors,
-                             pipeline.sink_error);
+    std::cerr << fmt::format("{}: {} frame sets could not be recorded: {}\n", kCommand,
+                             pipeline.sink_errors, pipeline.sink_error);
   }
   if (!closed.ok()) return Fail(kCommand, closed);
-  std::cout << fmt::format("recorded {} frame sets ({} partial) from {} cameras in {:.1f} s to {}{}\n",
-                           stats.sets_recorded, pipeline.sync.partial_sets, rig.cameras.size(), elapsed_s,
-                           args.out, g_interrupted.load() ? " (interrupted)" : "");
+  std::cout << fmt::format(
+      "recorded {} frame sets ({} partial) from {} cameras in {:.1f} s to {}{}\n",
+      stats.sets_recorded, pipeline.sync.partial_sets, rig.cameras.size(), elapsed_s, args.out,
+      g_interrupted.load() ? " (interrupted)" : "");
   return pipeline.sink_errors > 0 ? kExitError : kExitOk;
 }
 
@@ -192,12 +204,13 @@ void ReportFailedCameras(const capture::PipelineStats& at_start, const calib::Ri
   for (std::size_t c = 0; c < at_start.cameras.size(); ++c) {
     if (!at_start.cameras[c].failed_at_start) continue;
     ++failed;
-    std::cerr << kCommand << ": camera " << rig.cameras[c].id << " failed at start: " << at_start.cameras[c].error
-              << "\n";
+    std::cerr << kCommand << ": camera " << rig.cameras[c].id
+              << " failed at start: " << at_start.cameras[c].error << "\n";
   }
   if (failed > 0) {
     std::cerr << fmt::format("{}: the take goes on with {} of {} cameras\n", kCommand,
-                             at_start.cameras.size() - static_cast<std::size_t>(failed), at_start.cameras.size());
+                             at_start.cameras.size() - static_cast<std::size_t>(failed),
+                             at_start.cameras.size());
   }
 }
 
@@ -205,7 +218,8 @@ int RunCapture(const CaptureArgs& args) {
   const bool replay = args.source.rfind("replay:", 0) == 0;
   const std::string replay_dir = replay ? args.source.substr(7) : "";
   if (replay && !std::filesystem::is_directory(replay_dir)) {
-    return Fail(kCommand, NotFoundError("--source replay:DIR: no take folder '" + replay_dir + "'"));
+    return Fail(kCommand,
+                NotFoundError("--source replay:DIR: no take folder '" + replay_dir + "'"));
   }
   auto rig = LoadRig(args, replay_dir);
   if (!rig.ok()) return Fail(kCommand, rig.status());
@@ -215,7 +229,8 @@ int RunCapture(const CaptureArgs& args) {
   if (!cameras.ok()) return Fail(kCommand, cameras.status());
 
   capture::CaptureSession session(std::move(cameras).value());
-  const Status configured = session.Configure(SessionConfig(args, *rig, std::move(rig_text).value()));
+  const Status configured =
+      session.Configure(SessionConfig(args, *rig, std::move(rig_text).value()));
   for (const auto& warnings : session.camera_warnings()) {
     for (const std::string& warning : warnings) Warn(warning);
   }
@@ -233,18 +248,20 @@ int RunCapture(const CaptureArgs& args) {
   while (!g_interrupted.load() && !session.Wait(std::chrono::milliseconds(20))) {
     const auto now = std::chrono::steady_clock::now();
     // Real cameras stream until told to stop: --duration of wall time.
-    if (IsHardware(args.source) && now - started >= std::chrono::duration<double>(args.duration_s)) break;
+    if (IsHardware(args.source) && now - started >= std::chrono::duration<double>(args.duration_s))
+      break;
     // A take of a fixed length in frames (QTM's capture period in frames).
     if (args.max_sets > 0 && session.Statistics().pipeline.sets >= args.max_sets) break;
     if (!args.quiet && now - last_status >= std::chrono::milliseconds(tty ? 250 : 1000)) {
       last_status = now;
       const double elapsed_s = std::chrono::duration<double>(now - started).count();
-      std::cerr << (tty ? "\r" : "") << StatusLine(session.Statistics(), elapsed_s) << (tty ? "" : "\n")
-                << std::flush;
+      std::cerr << (tty ? "\r" : "") << StatusLine(session.Statistics(), elapsed_s)
+                << (tty ? "" : "\n") << std::flush;
     }
   }
   const Status closed = session.Stop();
-  const double elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  const double elapsed_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   return Report(session, args, closed, elapsed_s, *rig);
 }
 
@@ -288,7 +305,9 @@ void AddCaptureCommand(CLI::App& app, int* exit_code) {
                   "stop once this many frame sets are recorded (a take's length in frames; "
                   "--duration still ends it first)")
       ->check(CLI::PositiveNumber);
-  cmd->add_option("--fps", args->fps, "frame rate, Hz")->check(CLI::Range(1.0, 1000.0))->capture_default_str();
+  cmd->add_option("--fps", args->fps, "frame rate, Hz")
+      ->check(CLI::Range(1.0, 1000.0))
+      ->capture_default_str();
   cmd->add_option("--sync", args->sync, "hardware (triggered) or free (free-running cameras)")
       ->check(CLI::IsMember({"hardware", "free"}))
       ->capture_default_str();
@@ -310,15 +329,18 @@ void AddCaptureCommand(CLI::App& app, int* exit_code) {
                   "PS3 Eye output: raw (Bayer, half the USB bandwidth) or yuyv")
       ->check(CLI::IsMember({"raw", "yuyv"}))
       ->capture_default_str();
-  cmd->add_flag("--fast", args->fast, "simulator: deliver frames as fast as possible, not in real time");
+  cmd->add_flag("--fast", args->fast,
+                "simulator: deliver frames as fast as possible, not in real time");
   cmd->add_flag("--quiet", args->quiet, "no live status line");
   cmd->add_option("--seed", args->seed, "simulator random seed")->capture_default_str();
-  cmd->add_option("--out", args->out, "take folder to create (must not exist or be empty)")->required();
+  cmd->add_option("--out", args->out, "take folder to create (must not exist or be empty)")
+      ->required();
   cmd->callback([args, exit_code, rig, default_rig] {
     const bool replay = args->source.rfind("replay:", 0) == 0;  // has its own rig.yaml
     if (IsHardware(args->source) && (args->fast || args->drop_probability > 0.0)) {
-      std::cerr << "mocap capture: error: --fast and --drop-prob are for the simulator, not --source "
-                << args->source << "\n";
+      std::cerr
+          << "mocap capture: error: --fast and --drop-prob are for the simulator, not --source "
+          << args->source << "\n";
       *exit_code = kExitUsage;
       return;
     }

@@ -4,7 +4,6 @@
 
 #include <cstdarg>
 #include <cstdio>
-
 #include <iostream>
 #include <streambuf>
 
@@ -36,7 +35,8 @@ class ControlEscapingBuffer : public std::streambuf {
   std::streamsize xsputn(const char* s, std::streamsize n) override {
     std::streamsize done = 0;
     for (; done < n; ++done) {
-      if (traits_type::eq_int_type(overflow(traits_type::to_int_type(s[done])), traits_type::eof())) break;
+      if (traits_type::eq_int_type(overflow(traits_type::to_int_type(s[done])), traits_type::eof()))
+        break;
     }
     return done;
   }

@@ -2,10 +2,9 @@
 // for every verb (docs/cli.md#exit-status-and-output).
 #pragma once
 
+#include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
-
-#include <nlohmann/json.hpp>
 
 #include "mocap/core/status.h"
 

@@ -1,7 +1,6 @@
 #include "detect_command.h"
-#include "cli_args.h"
 
-#include "cli_output.h"
+#include <fmt/format.h>
 
 #include <algorithm>
 #include <cmath>
@@ -11,17 +10,17 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <thread>
 #include <tuple>
 #include <vector>
 
-#include <fmt/format.h>
-#include <nlohmann/json.hpp>
-
-#include "mocap/core/file_io.h"
+#include "cli_args.h"
+#include "cli_output.h"
 #include "mocap/capture/recording.h"
+#include "mocap/core/file_io.h"
 #include "mocap/simulators/detection_truth.h"
 #include "take_detections.h"
 
@@ -44,7 +43,8 @@ constexpr std::string_view kCommand = "mocap detect";
 
 int RunDetect(const DetectArgs& args) {
   const fs::path take(args.take);
-  if (Status s = CheckOutputPath(args.out, {.extensions = {".csv"}, .input_folders = {take}}, "-o"); !s.ok()) {
+  if (Status s = CheckOutputPath(args.out, {.extensions = {".csv"}, .input_folders = {take}}, "-o");
+      !s.ok()) {
     return Fail(kCommand, s);
   }
   capture::DetectorOptions detector;
@@ -60,7 +60,8 @@ int RunDetect(const DetectArgs& args) {
   PrintTakeWarnings(*detected, "mocap detect");
   const std::vector<capture::FrameSet>& sets = detected->sets;
   const std::vector<CameraId>& ids = detected->cameras;
-  if (Status s = capture::WriteDetectionsCsv(args.out, sets, ids, detected->origin); !s.ok()) return Fail(kCommand, s);
+  if (Status s = capture::WriteDetectionsCsv(args.out, sets, ids, detected->origin); !s.ok())
+    return Fail(kCommand, s);
   std::int64_t blobs = 0;
   std::int64_t frames = 0;
   for (const auto& set : sets) {
@@ -77,7 +78,8 @@ int RunDetect(const DetectArgs& args) {
   if (!fs::exists(take / "truth_2d.csv")) return 0;
   auto truth = simulators::ReadTruthImagePoints(take);
   if (!truth.ok()) return Fail(kCommand, truth.status());
-  const simulators::DetectionScore score = simulators::ScoreDetections(sets, ids, *truth, args.match_px);
+  const simulators::DetectionScore score =
+      simulators::ScoreDetections(sets, ids, *truth, args.match_px);
   std::cout << fmt::format(
       "against the take's truth: {} of {} markers found within {:g} px ({:.1f}%), centroid error "
       "RMS {:.4f} px, max {:.4f} px; {} blobs are not markers (strobes, reflections, merges)\n",
@@ -109,7 +111,8 @@ void AddDetectCommand(CLI::App& app, int* exit_code) {
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
   cmd->add_flag("--split", args->split, "split blobs of two touching markers");
-  cmd->add_option("--match-px", args->match_px, "truth comparison: largest distance to count a marker found, pixels")
+  cmd->add_option("--match-px", args->match_px,
+                  "truth comparison: largest distance to count a marker found, pixels")
       ->check(CLI::Range(0.01, 100.0))
       ->capture_default_str();
   cmd->callback([args, exit_code] { *exit_code = RunDetect(*args); });

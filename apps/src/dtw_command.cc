@@ -1,5 +1,4 @@
 #include "dtw_command.h"
-#include "cli_output.h"
 
 #include <cmath>
 #include <cstdio>
@@ -11,6 +10,7 @@
 #include <string_view>
 #include <vector>
 
+#include "cli_output.h"
 #include "mocap/core/analysis/dtw.h"
 #include "mocap/core/analysis/point_csv.h"
 #include "mocap/core/status.h"
@@ -33,7 +33,8 @@ constexpr std::string_view kCommand = "mocap";
 
 int RunDtw(const DtwArgs& args) {
   if (args.band && *args.band < 0) {
-    return Fail(kCommand, InvalidArgumentError("--band must be >= 0, not " + std::to_string(*args.band)));
+    return Fail(kCommand,
+                InvalidArgumentError("--band must be >= 0, not " + std::to_string(*args.band)));
   }
   auto a = analysis::ReadPointCsv(args.a_path);
   if (!a.ok()) return Fail(kCommand, a.status());
@@ -46,7 +47,8 @@ int RunDtw(const DtwArgs& args) {
   const Result<double> distance = analysis::Dtw(*a, *b, options);
   if (!distance.ok()) {
     // axis_weights is what --weights sets.
-    return Fail(kCommand, distance.status().WithContext("A = " + args.a_path + ", B = " + args.b_path +
+    return Fail(kCommand,
+                distance.status().WithContext("A = " + args.a_path + ", B = " + args.b_path +
                                               (args.weights.empty() ? "" : ", --weights")));
   }
   if (args.json) {

@@ -1,21 +1,20 @@
 // The `mocap` command line: argument parsing and wiring only.
+#include <CLI/CLI.hpp>
 #include <iostream>
 
-#include <CLI/CLI.hpp>
-
 #include "analysis_commands.h"
-#include "cli_args.h"
-#include "cli_output.h"
 #include "calibrate_command.h"
 #include "cameras_command.h"
 #include "capture_command.h"
+#include "cli_args.h"
+#include "cli_output.h"
 #include "detect_command.h"
 #include "dtw_command.h"
 #include "motion_commands.h"
-#include "report_command.h"
-#include "segment_command.h"
 #include "overlay_command.h"
 #include "reconstruct_command.h"
+#include "report_command.h"
+#include "segment_command.h"
 #include "simulate_command.h"
 
 int main(int argc, char** argv) {

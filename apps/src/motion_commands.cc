@@ -1,6 +1,4 @@
 #include "motion_commands.h"
-#include "cli_args.h"
-#include "cli_output.h"
 
 #include <cctype>
 #include <cmath>
@@ -10,11 +8,12 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 
-#include <nlohmann/json.hpp>
-
+#include "cli_args.h"
+#include "cli_output.h"
 #include "mocap/core/asf_amc.h"
 #include "mocap/core/body_parts.h"
 #include "mocap/core/bvh.h"
@@ -61,8 +60,10 @@ void PrintWarnings(const LoadedMotion& loaded) {
 
 Status RejectMotionOptions(const InputOptions& in) {
   if (!in.skeleton.empty() || !in.bvh_unit.empty() || in.amc_rate_hz > 0) {
-    return InvalidArgumentError("--skeleton, --bvh-unit and --amc-rate apply to motions, not to the "
-                                "marker file " + in.path);
+    return InvalidArgumentError(
+        "--skeleton, --bvh-unit and --amc-rate apply to motions, not to the "
+        "marker file " +
+        in.path);
   }
   return Status::Ok();
 }
@@ -122,11 +123,11 @@ int RunMarkerInfo(const InputOptions& in, bool json) {
     PrintOut("format:        TRC\n");
   }
   PrintOut("markers:       %d\n", t.num_markers());
-  PrintOut("frames:        %d at %.6g Hz (%.3f s), first frame %d\n", t.num_frames,
-              t.frame_rate_hz, duration_s, t.first_frame_number);
+  PrintOut("frames:        %d at %.6g Hz (%.3f s), first frame %d\n", t.num_frames, t.frame_rate_hz,
+           duration_s, t.first_frame_number);
   PrintOut("units:         length %s (read as metres)\n", loaded->length_unit.c_str());
   PrintOut("up axis:       %s%s\n", std::string(AxisName(t.up_axis)).c_str(),
-              c3d ? "" : " (TRC does not say; Y assumed)");
+           c3d ? "" : " (TRC does not say; Y assumed)");
   PrintOut("missing:       %.1f%% of samples\n", 100.0 * MissingFraction(t));
   return 0;
 }
@@ -136,14 +137,17 @@ int RunMarkerInfo(const InputOptions& in, bool json) {
 int RunMarkerConvert(const InputOptions& in, const std::string& out, const std::string& unit,
                      bool units_given, bool htr_options_given, bool json) {
   if (htr_options_given) {
-    return Fail(kCommand, InvalidArgumentError("--euler-order and --radians apply to HTR output, not to "
+    return Fail(kCommand,
+                InvalidArgumentError("--euler-order and --radians apply to HTR output, not to "
                                      "marker files"));
   }
   if (!reconstruct::IsMarkerFile(out)) {
-    return Fail(kCommand, InvalidArgumentError("output " + out + " must end in .trc or .c3d for the marker file " +
-                                     in.path));
+    return Fail(kCommand,
+                InvalidArgumentError("output " + out +
+                                     " must end in .trc or .c3d for the marker file " + in.path));
   }
-  if (Status s = CheckOutputPath(out, {.inputs = {in.path}}, "output"); !s.ok()) return Fail(kCommand, s);
+  if (Status s = CheckOutputPath(out, {.inputs = {in.path}}, "output"); !s.ok())
+    return Fail(kCommand, s);
   auto loaded = LoadMarkers(in);
   if (!loaded.ok()) return Fail(kCommand, loaded.status());
   if (!json) PrintWarnings(loaded->warnings, "convert");
@@ -151,10 +155,12 @@ int RunMarkerConvert(const InputOptions& in, const std::string& out, const std::
   if (units_given) {
     out_unit = *ParseLengthUnit(unit);
     if (out_unit == LengthUnit::kInch) {
-      return Fail(kCommand, InvalidArgumentError("marker files are written in mm, cm or m, not in"));
+      return Fail(kCommand,
+                  InvalidArgumentError("marker files are written in mm, cm or m, not in"));
     }
   } else if (auto file_unit = ParseLengthUnit(loaded->length_unit);
-             file_unit && (*file_unit == LengthUnit::kMetre || *file_unit == LengthUnit::kCentimetre)) {
+             file_unit &&
+             (*file_unit == LengthUnit::kMetre || *file_unit == LengthUnit::kCentimetre)) {
     out_unit = *file_unit;
   }
   // What the output cannot hold of the input (analog channels into TRC, ...)
@@ -180,10 +186,10 @@ int RunMarkerConvert(const InputOptions& in, const std::string& out, const std::
     PrintJson(j, "mocap");
     return 0;
   }
-  PrintOut("wrote %s: %d markers, %d frames at %.6g Hz, %s (%s -> %s)\n", out.c_str(),
-              t.num_markers(), t.num_frames, t.frame_rate_hz,
-              std::string(LengthUnitName(out_unit)).c_str(),
-              std::string(reconstruct::MarkerFileFormatName(loaded->format)).c_str(), out_format.c_str());
+  PrintOut(
+      "wrote %s: %d markers, %d frames at %.6g Hz, %s (%s -> %s)\n", out.c_str(), t.num_markers(),
+      t.num_frames, t.frame_rate_hz, std::string(LengthUnitName(out_unit)).c_str(),
+      std::string(reconstruct::MarkerFileFormatName(loaded->format)).c_str(), out_format.c_str());
   return 0;
 }
 
@@ -226,28 +232,30 @@ int RunInfo(const InputOptions& in, bool json) {
   PrintOut("file:          %s\n", in.path.c_str());
   PrintOut("format:        %s\n", std::string(MotionFormatName(loaded->format)).c_str());
   PrintOut("segments:      %d (%d joints, %d end sites), roots: ", s.size(), joints,
-              s.size() - joints);
+           s.size() - joints);
   for (std::size_t i = 0; i < roots.size(); ++i) {
     PrintOut("%s%s", i ? ", " : "", roots[i].c_str());
   }
   PrintOut("\nframes:        %d at %.6g Hz (%.3f s)\n", m.num_frames(), m.frame_rate_hz(),
-              duration_s);
+           duration_s);
   PrintOut("units:         length %s, angles %s (read as metres, radians)\n",
-              loaded->length_unit.c_str(), loaded->angle_unit.c_str());
+           loaded->length_unit.c_str(), loaded->angle_unit.c_str());
   PrintOut("up axis:       %s\n", std::string(AxisName(m.up_axis())).c_str());
   PrintOut("body parts:    %s\n",
-              parts ? std::string(SkeletonConventionName(parts->convention)).c_str()
-                    : "no known naming convention");
+           parts ? std::string(SkeletonConventionName(parts->convention)).c_str()
+                 : "no known naming convention");
   return 0;
 }
 
 int RunConvert(const InputOptions& in, const std::string& out, const std::string& order,
                const std::string& unit, bool radians, bool json) {
   if (reconstruct::IsMarkerFile(out)) {
-    return Fail(kCommand, InvalidArgumentError("marker files (" + out + ") are written from TRC or C3D input; " +
-                                     in.path + " is a motion"));
+    return Fail(kCommand, InvalidArgumentError("marker files (" + out +
+                                               ") are written from TRC or C3D input; " + in.path +
+                                               " is a motion"));
   }
-  if (Status s = CheckOutputPath(out, InputRules(in, {".htr"}), "output"); !s.ok()) return Fail(kCommand, s);
+  if (Status s = CheckOutputPath(out, InputRules(in, {".htr"}), "output"); !s.ok())
+    return Fail(kCommand, s);
   auto loaded = Load(in);
   if (!loaded.ok()) return Fail(kCommand, loaded.status());
   if (!json) PrintWarnings(*loaded);
@@ -270,15 +278,15 @@ int RunConvert(const InputOptions& in, const std::string& out, const std::string
     return 0;
   }
   PrintOut("wrote %s: %d segments, %d frames at %.6g Hz (%s)\n", out.c_str(),
-              loaded->motion.num_segments(), loaded->motion.num_frames(),
-              loaded->motion.frame_rate_hz(),
-              std::string(MotionFormatName(loaded->format)).c_str());
+           loaded->motion.num_segments(), loaded->motion.num_frames(),
+           loaded->motion.frame_rate_hz(), std::string(MotionFormatName(loaded->format)).c_str());
   return 0;
 }
 
 int RunPositions(const InputOptions& in, const std::string& frame_name, const std::string& out,
                  bool json) {
-  if (Status s = CheckOutputPath(out, InputRules(in, {".csv"}), "-o"); !s.ok()) return Fail(kCommand, s);
+  if (Status s = CheckOutputPath(out, InputRules(in, {".csv"}), "-o"); !s.ok())
+    return Fail(kCommand, s);
   auto loaded = Load(in);
   if (!loaded.ok()) return Fail(kCommand, loaded.status());
   if (!json) PrintWarnings(*loaded);
@@ -295,7 +303,8 @@ int RunPositions(const InputOptions& in, const std::string& frame_name, const st
   csv += '\n';
   char buffer[32];
   for (int f = 0; f < trajectories->num_frames(); ++f) {
-    std::snprintf(buffer, sizeof(buffer), "%.6f", SampleTime(f, trajectories->frame_rate_hz).count());
+    std::snprintf(buffer, sizeof(buffer), "%.6f",
+                  SampleTime(f, trajectories->frame_rate_hz).count());
     csv += std::to_string(f) + ',' + buffer;
     for (Eigen::Index c = 0; c < trajectories->positions_m.cols(); ++c) {
       const double v = trajectories->positions_m(f, c);
@@ -327,7 +336,7 @@ int RunPositions(const InputOptions& in, const std::string& frame_name, const st
     return 0;
   }
   PrintOut("wrote %s: %d joints x %d frames, %s frame, metres\n", out.c_str(),
-              trajectories->num_joints(), trajectories->num_frames(), frame_name.c_str());
+           trajectories->num_joints(), trajectories->num_frames(), frame_name.c_str());
   return 0;
 }
 
@@ -338,9 +347,10 @@ void AddMotionCommands(CLI::App& app, int* exit_code) {
     auto in = std::make_shared<InputOptions>();
     auto json = std::make_shared<bool>(false);
     CLI::App* cmd = app.add_subcommand(
-        "info", "Print format, segment/joint count, frame count, frame rate and units of a "
-                "motion file (HTR, BVH, ASF, ASF/AMC), or marker count, frame count, rate and "
-                "units of a marker file (TRC, C3D)");
+        "info",
+        "Print format, segment/joint count, frame count, frame rate and units of a "
+        "motion file (HTR, BVH, ASF, ASF/AMC), or marker count, frame count, rate and "
+        "units of a marker file (TRC, C3D)");
     AddInputOptions(cmd, in.get(), "motion or marker file (.htr, .bvh, .asf, .amc, .trc, .c3d)");
     cmd->add_flag("--json", *json, "machine-readable output");
     cmd->callback([=] { *exit_code = RunInfo(*in, *json); });
@@ -355,8 +365,10 @@ void AddMotionCommands(CLI::App& app, int* exit_code) {
         "convert",
         "Convert a BVH, ASF/AMC or HTR motion to HTR, or a TRC/C3D marker file to TRC or C3D "
         "(chosen by the output's extension)");
-    AddInputOptions(cmd, in.get(), "motion file (.htr, .bvh, .amc with --skeleton) or marker file (.trc, .c3d)");
-    cmd->add_option("output", *out, "output .htr file (motions) or .trc/.c3d file (markers)")->required();
+    AddInputOptions(cmd, in.get(),
+                    "motion file (.htr, .bvh, .amc with --skeleton) or marker file (.trc, .c3d)");
+    cmd->add_option("output", *out, "output .htr file (motions) or .trc/.c3d file (markers)")
+        ->required();
     CLI::Option* order_option =
         cmd->add_option("--euler-order", *order, "EulerRotationOrder of the output")
             ->capture_default_str()
@@ -373,8 +385,9 @@ void AddMotionCommands(CLI::App& app, int* exit_code) {
     cmd->add_flag("--json", *json, "machine-readable summary");
     cmd->callback([=] {
       if (reconstruct::IsMarkerFile(in->path)) {
-        *exit_code = RunMarkerConvert(*in, *out, *unit, units_option->count() > 0,
-                                      order_option->count() > 0 || radians_option->count() > 0, *json);
+        *exit_code =
+            RunMarkerConvert(*in, *out, *unit, units_option->count() > 0,
+                             order_option->count() > 0 || radians_option->count() > 0, *json);
         return;
       }
       *exit_code = RunConvert(*in, *out, *order, *unit, *radians, *json);

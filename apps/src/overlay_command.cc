@@ -1,5 +1,6 @@
 #include "overlay_command.h"
-#include "cli_args.h"
+
+#include <fmt/format.h>
 
 #include <algorithm>
 #include <cmath>
@@ -7,18 +8,17 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
 
-#include <fmt/format.h>
-#include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
-
+#include "cli_args.h"
+#include "mocap/capture/frame_files.h"
 #include "mocap/core/file_io.h"
 #include "mocap/core/status.h"
-#include "mocap/capture/frame_files.h"
 #include "mocap/simulators/take_reader.h"
 
 namespace mocap::apps {
@@ -42,7 +42,8 @@ int RunOverlay(const OverlayArgs& args) {
     return 1;
   };
   const fs::path take(args.take);
-  if (Status s = CheckOutputPath(args.out, {.extensions = {".png"}, .input_folders = {take}}, "-o"); !s.ok()) {
+  if (Status s = CheckOutputPath(args.out, {.extensions = {".png"}, .input_folders = {take}}, "-o");
+      !s.ok()) {
     return fail(s);
   }
   auto frames = capture::ReadFrameIndex(take);
@@ -51,15 +52,17 @@ int RunOverlay(const OverlayArgs& args) {
   const capture::FrameIndexEntry* chosen = nullptr;
   for (const capture::FrameIndexEntry& entry : *frames) {
     if (entry.camera.str() != args.camera || entry.image.empty()) continue;
-    if (args.sequence >= 0 ? entry.sequence == args.sequence : chosen == nullptr || entry.markers > chosen->markers) {
+    if (args.sequence >= 0 ? entry.sequence == args.sequence
+                           : chosen == nullptr || entry.markers > chosen->markers) {
       chosen = &entry;
       if (args.sequence >= 0) break;
     }
   }
   if (chosen == nullptr) {
-    return fail(NotFoundError(fmt::format(
-        "{}: no image for camera '{}'{} (a take made with --no-frames has none)", (take / "frames.csv").string(),
-        args.camera, args.sequence >= 0 ? fmt::format(" sequence {}", args.sequence) : "")));
+    return fail(NotFoundError(
+        fmt::format("{}: no image for camera '{}'{} (a take made with --no-frames has none)",
+                    (take / "frames.csv").string(), args.camera,
+                    args.sequence >= 0 ? fmt::format(" sequence {}", args.sequence) : "")));
   }
   const long long sequence = chosen->sequence;
   const std::string image_name = chosen->image;
@@ -96,9 +99,10 @@ int RunOverlay(const OverlayArgs& args) {
       y1 = std::max(y1, row.centre_px.y());
     }
     constexpr int kMarginPx = 40;
-    region = cv::Rect(cv::Point(static_cast<int>(x0) - kMarginPx, static_cast<int>(y0) - kMarginPx),
-                      cv::Point(static_cast<int>(x1) + kMarginPx, static_cast<int>(y1) + kMarginPx)) &
-             cv::Rect(0, 0, grey.cols, grey.rows);
+    region =
+        cv::Rect(cv::Point(static_cast<int>(x0) - kMarginPx, static_cast<int>(y0) - kMarginPx),
+                 cv::Point(static_cast<int>(x1) + kMarginPx, static_cast<int>(y1) + kMarginPx)) &
+        cv::Rect(0, 0, grey.cols, grey.rows);
     // At least as wide as high, so a tall performer is not a sliver.
     if (region.width < region.height) {
       const int grow = region.height - region.width;
@@ -131,11 +135,15 @@ int RunOverlay(const OverlayArgs& args) {
   }
   if (!truth.empty() && args.zoom > 1) {
     // The largest blob, magnified, with its true centre as a cross.
-    const simulators::TruthImagePoint& big = *std::max_element(truth.begin(), truth.end(),
-        [](const simulators::TruthImagePoint& a, const simulators::TruthImagePoint& b) { return a.radius_px < b.radius_px; });
+    const simulators::TruthImagePoint& big = *std::max_element(
+        truth.begin(), truth.end(),
+        [](const simulators::TruthImagePoint& a, const simulators::TruthImagePoint& b) {
+          return a.radius_px < b.radius_px;
+        });
     const int half = std::max(6, static_cast<int>(std::ceil(big.radius_px * 2.0)));
     const cv::Rect window(static_cast<int>(std::lround(big.centre_px.x())) - half,
-                          static_cast<int>(std::lround(big.centre_px.y())) - half, 2 * half + 1, 2 * half + 1);
+                          static_cast<int>(std::lround(big.centre_px.y())) - half, 2 * half + 1,
+                          2 * half + 1);
     const cv::Rect inside = window & cv::Rect(0, 0, grey.cols, grey.rows);
     if (inside.area() > 0) {
       // Stretched to its own range: the blob's profile, not its brightness.
@@ -149,8 +157,10 @@ int RunOverlay(const OverlayArgs& args) {
       const double cx = (big.centre_px.x() - inside.x + 0.5) * args.zoom;
       const double cy = (big.centre_px.y() - inside.y + 0.5) * args.zoom;
       const cv::Scalar red(60, 60, 255);
-      cv::line(inset, {fixed(cx - 8), fixed(cy)}, {fixed(cx + 8), fixed(cy)}, red, 1, cv::LINE_AA, kShift);
-      cv::line(inset, {fixed(cx), fixed(cy - 8)}, {fixed(cx), fixed(cy + 8)}, red, 1, cv::LINE_AA, kShift);
+      cv::line(inset, {fixed(cx - 8), fixed(cy)}, {fixed(cx + 8), fixed(cy)}, red, 1, cv::LINE_AA,
+               kShift);
+      cv::line(inset, {fixed(cx), fixed(cy - 8)}, {fixed(cx), fixed(cy + 8)}, red, 1, cv::LINE_AA,
+               kShift);
       cv::putText(inset, big.marker + " x" + std::to_string(args.zoom), {4, 14},
                   cv::FONT_HERSHEY_SIMPLEX, 0.45, green, 1, cv::LINE_AA);
       cv::rectangle(inset, {0, 0}, {inset.cols - 1, inset.rows - 1}, green, 1);
@@ -168,7 +178,8 @@ int RunOverlay(const OverlayArgs& args) {
               {6, picture.rows - 8}, cv::FONT_HERSHEY_SIMPLEX, 0.4, green, 1, cv::LINE_AA);
   try {
     std::vector<std::uint8_t> png;
-    if (!cv::imencode(".png", picture, png)) return fail(IoError(args.out + ": cannot encode the PNG"));
+    if (!cv::imencode(".png", picture, png))
+      return fail(IoError(args.out + ": cannot encode the PNG"));
     const Status written = WriteFileAtomically(
         args.out, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
     if (!written.ok()) return fail(written);

@@ -1,28 +1,28 @@
 #include "reconstruct_command.h"
-#include "cli_args.h"
-#include "cli_output.h"
-
-#include <cmath>
-#include <filesystem>
-#include <tuple>
-#include <iostream>
-#include <memory>
-#include <optional>
-#include <string>
-#include <vector>
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>
-#include <nlohmann/json.hpp>
 
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <tuple>
+#include <vector>
+
+#include "cli_args.h"
+#include "cli_output.h"
 #include "mocap/calib/rig.h"
 #include "mocap/core/file_io.h"
 #include "mocap/core/htr.h"
 #include "mocap/reconstruct/evaluation.h"
-#include "mocap/simulators/take_reader.h"
 #include "mocap/reconstruct/marker_files.h"
 #include "mocap/reconstruct/marker_set.h"
 #include "mocap/reconstruct/reconstruction.h"
+#include "mocap/simulators/take_reader.h"
 #include "take_detections.h"
 
 namespace mocap::apps {
@@ -57,8 +57,10 @@ Result<double> TakeRateHz(const TakeDetections& detections) {
     const double dt = std::chrono::duration<double>(b.time - a.time).count();
     if (b.index > a.index && dt > 0) periods.push_back(dt / static_cast<double>(b.index - a.index));
   }
-  if (periods.empty()) return InvalidArgumentError(detections.source + ": cannot tell the frame rate");
-  std::nth_element(periods.begin(), periods.begin() + static_cast<long>(periods.size() / 2), periods.end());
+  if (periods.empty())
+    return InvalidArgumentError(detections.source + ": cannot tell the frame rate");
+  std::nth_element(periods.begin(), periods.begin() + static_cast<long>(periods.size() / 2),
+                   periods.end());
   return 1.0 / periods[periods.size() / 2];
 }
 
@@ -89,13 +91,15 @@ nlohmann::json SummaryJson(const reconstruct::ReconstructionSummary& s) {
 int RunReconstruct(const ReconstructArgs& args) {
   const std::string cmd = "mocap reconstruct";
   const fs::path take(args.take);
-  if (!fs::is_directory(take)) return Fail(cmd, NotFoundError("--take: no folder '" + args.take + "'"));
+  if (!fs::is_directory(take))
+    return Fail(cmd, NotFoundError("--take: no folder '" + args.take + "'"));
   fs::path rig_path = args.rig;
   if (rig_path.empty()) {
     rig_path = take / "rig.yaml";
     if (!fs::exists(rig_path)) {
-      return Fail(cmd, NotFoundError(args.take + " has no calibration (rig.yaml): pass --rig RIG.yaml "
-                                     "from `mocap calibrate wand` + `mocap calibrate floor`"));
+      return Fail(
+          cmd, NotFoundError(args.take + " has no calibration (rig.yaml): pass --rig RIG.yaml "
+                                         "from `mocap calibrate wand` + `mocap calibrate floor`"));
     }
     std::cerr << "mocap reconstruct: note: using the take's own rig " << rig_path.string() << "\n";
   }
@@ -107,9 +111,9 @@ int RunReconstruct(const ReconstructArgs& args) {
     OutputRules rules;
     rules.inputs = {rig_path, set_path};
     rules.input_folders = {take};
-    for (const auto& [option, path, ext] : {std::tuple{"-o", &args.out_htr, ".htr"},
-                                            std::tuple{"--trc", &args.trc, ".trc"},
-                                            std::tuple{"--c3d", &args.c3d, ".c3d"}}) {
+    for (const auto& [option, path, ext] :
+         {std::tuple{"-o", &args.out_htr, ".htr"}, std::tuple{"--trc", &args.trc, ".trc"},
+          std::tuple{"--c3d", &args.c3d, ".c3d"}}) {
       if (path->empty()) continue;
       rules.extensions = {ext};
       if (Status s = CheckOutputPath(*path, rules, option); !s.ok()) return Fail(cmd, s);
@@ -118,8 +122,8 @@ int RunReconstruct(const ReconstructArgs& args) {
   auto rig = calib::ReadRig(rig_path);
   if (!rig.ok()) return Fail(cmd, rig.status());
   if (!fs::exists(set_path)) {
-    return Fail(cmd, NotFoundError("no marker set: pass --markerset SET.yaml (" + set_path.string() +
-                                   " does not exist)"));
+    return Fail(cmd, NotFoundError("no marker set: pass --markerset SET.yaml (" +
+                                   set_path.string() + " does not exist)"));
   }
   auto set = reconstruct::ReadMarkerSet(set_path);
   if (!set.ok()) return Fail(cmd, set.status());
@@ -161,19 +165,22 @@ int RunReconstruct(const ReconstructArgs& args) {
     std::cerr << fmt::format(
         "mocap reconstruct: warning: {:.0f}% of the triangulated points match no marker of {}: "
         "the performer wears markers the set lacks, or the set does not fit\n",
-        100.0 * static_cast<double>(r.summary.unlabelled_points) / static_cast<double>(r.summary.points),
+        100.0 * static_cast<double>(r.summary.unlabelled_points) /
+            static_cast<double>(r.summary.points),
         set_path.string());
   }
   std::vector<std::string> never_seen;
   for (int m = 0; m < r.trajectories.num_markers(); ++m) {
     bool seen = false;
-    for (int f = 0; f < r.trajectories.num_frames && !seen; ++f) seen = r.trajectories.Present(f, m);
+    for (int f = 0; f < r.trajectories.num_frames && !seen; ++f)
+      seen = r.trajectories.Present(f, m);
     if (!seen) never_seen.push_back(r.trajectories.marker_names[static_cast<std::size_t>(m)]);
   }
   if (!never_seen.empty()) {
-    std::cerr << fmt::format("mocap reconstruct: warning: {} of {} markers of {} were never labelled: {}\n",
-                             never_seen.size(), r.trajectories.num_markers(), set_path.string(),
-                             fmt::join(never_seen, ", "));
+    std::cerr << fmt::format(
+        "mocap reconstruct: warning: {} of {} markers of {} were never labelled: {}\n",
+        never_seen.size(), r.trajectories.num_markers(), set_path.string(),
+        fmt::join(never_seen, ", "));
   }
   if (!args.out_htr.empty()) {
     if (!r.motion) return Fail(cmd, InternalError("no skeleton was solved"));
@@ -244,7 +251,9 @@ nlohmann::json EvaluationJson(const reconstruct::ReconstructionEvaluation& e) {
                       {"filled_rms_mm", e.filled_rms_mm}};
   nlohmann::json angles = nlohmann::json::array();
   for (const auto& a : e.joint_angles) {
-    angles.push_back({{"segment", a.segment}, {"frames", a.frames}, {"rms_deg", a.rms_deg},
+    angles.push_back({{"segment", a.segment},
+                      {"frames", a.frames},
+                      {"rms_deg", a.rms_deg},
                       {"max_deg", a.max_deg}});
   }
   j["joint_angles"] = angles;
@@ -267,8 +276,9 @@ int RunEvaluate(const EvaluateArgs& args) {
       }
     }
     if (markers_path.empty()) {
-      return Fail(cmd, NotFoundError("no marker file beside " + args.result +
-                                     " (same name, .c3d or .trc): pass the marker file as --result"));
+      return Fail(cmd,
+                  NotFoundError("no marker file beside " + args.result +
+                                " (same name, .c3d or .trc): pass the marker file as --result"));
     }
   } else if (motion_path.empty()) {
     fs::path candidate = fs::path(args.result).replace_extension(".htr");
@@ -356,13 +366,15 @@ void AddReconstructCommands(CLI::App& app, int* exit_code) {
   cmd->add_flag("--json", args->json, "machine-readable summary");
   cmd->callback([args, exit_code] {
     if (args->out_htr.empty() && args->trc.empty() && args->c3d.empty()) {
-      *exit_code = Fail("mocap reconstruct", InvalidArgumentError("nothing to write: give -o OUT.htr, --trc or --c3d"));
+      *exit_code = Fail("mocap reconstruct",
+                        InvalidArgumentError("nothing to write: give -o OUT.htr, --trc or --c3d"));
       return;
     }
     *exit_code = RunReconstruct(*args);
   });
 
-  CLI::App* evaluate = app.add_subcommand("evaluate", "measure results against a simulated take's truth");
+  CLI::App* evaluate =
+      app.add_subcommand("evaluate", "measure results against a simulated take's truth");
   evaluate->require_subcommand(1);
   auto eargs = std::make_shared<EvaluateArgs>();
   CLI::App* ecmd = evaluate->add_subcommand(
@@ -370,9 +382,10 @@ void AddReconstructCommands(CLI::App& app, int* exit_code) {
   ecmd->add_option("--take", eargs->take, "simulated take folder (markers.csv, truth_2d.csv)")
       ->required()
       ->check(InputFolder());
-  ecmd->add_option("--result", eargs->result,
-                   "the reconstruction: a .c3d or .trc (with the .htr of the same name if present), "
-                   "or the .htr (with its .c3d or .trc)")
+  ecmd->add_option(
+          "--result", eargs->result,
+          "the reconstruction: a .c3d or .trc (with the .htr of the same name if present), "
+          "or the .htr (with its .c3d or .trc)")
       ->required()
       ->check(InputFile());
   ecmd->add_option("--motion", eargs->motion, "the solved skeleton, if not beside the markers");

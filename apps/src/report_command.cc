@@ -1,25 +1,24 @@
 #include "report_command.h"
-#include "cli_args.h"
-#include "cli_output.h"
 
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
-#include <string>
-#include <vector>
-
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <string>
+#include <vector>
 
 #include "analysis_io.h"
-#include "mocap/core/file_io.h"
+#include "cli_args.h"
+#include "cli_output.h"
 #include "mocap/core/analysis/evaluation.h"
 #include "mocap/core/analysis/labels.h"
 #include "mocap/core/analysis/motion_database.h"
 #include "mocap/core/analysis/recognition.h"
+#include "mocap/core/file_io.h"
 
 namespace mocap::apps {
 namespace {
@@ -119,7 +118,8 @@ bool PlotSymbolTable(const MotionTrajectories& motion, const SymbolTable& table,
                 cv::LINE_AA);
   };
   caption(0, "labels");
-  for (const LabelInterval& l : motion.labels) band(0, l.frames.begin, l.frames.end, LabelColour(l.name, names));
+  for (const LabelInterval& l : motion.labels)
+    band(0, l.frames.begin, l.frames.end, LabelColour(l.name, names));
   caption(1, "recognised");
   for (const RecognizedInterval& i : recognition.intervals) {
     band(1, i.frames.begin, i.frames.end, LabelColour(i.label, names));
@@ -128,19 +128,21 @@ bool PlotSymbolTable(const MotionTrajectories& motion, const SymbolTable& table,
     const SymbolSequence& s = table.parts[p];
     caption(static_cast<int>(p) + 2, std::string(BodyPartName(s.part)));
     for (std::size_t k = 0; k < s.segments.size(); ++k) {
-      band(static_cast<int>(p) + 2, s.segments[k].begin, s.segments[k].end, SymbolColour(s.symbols[k]));
+      band(static_cast<int>(p) + 2, s.segments[k].begin, s.segments[k].end,
+           SymbolColour(s.symbols[k]));
     }
   }
   int x = left;
   for (const std::string& name : names) {
-    cv::rectangle(image, {x, rows * row_h + 20}, {x + 14, rows * row_h + 34}, LabelColour(name, names),
-                  cv::FILLED);
+    cv::rectangle(image, {x, rows * row_h + 20}, {x + 14, rows * row_h + 34},
+                  LabelColour(name, names), cv::FILLED);
     cv::putText(image, name, {x + 18, rows * row_h + 32}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0},
                 1, cv::LINE_AA);
     x += 30 + 9 * static_cast<int>(name.size());
   }
-  cv::putText(image, "grey: unknown or not a reference; black: unknown symbol", {x + 20, rows * row_h + 32},
-              cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1, cv::LINE_AA);
+  cv::putText(image, "grey: unknown or not a reference; black: unknown symbol",
+              {x + 20, rows * row_h + 32}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1,
+              cv::LINE_AA);
   return cv::imwrite(path, image);
 }
 
@@ -148,17 +150,20 @@ int RunReport(const ReportArgs& a) {
   auto library = LoadMotionLibrary(a.db);
   if (!library.ok()) return Fail(kCommand, library.status());
   if (!a.test_labels.empty() && !a.test_labels_csv.empty()) {
-    return Fail(kCommand, InvalidArgumentError("give --test-labels or --test-labels-csv, not both"));
+    return Fail(kCommand,
+                InvalidArgumentError("give --test-labels or --test-labels-csv, not both"));
   }
   if ((!a.test_labels.empty() || !a.test_labels_csv.empty()) && a.input.cut()) {
     return Fail(kCommand, InvalidArgumentError(
-        "--start-frame/--end-frame cannot be combined with test labels"));
+                              "--start-frame/--end-frame cannot be combined with test labels"));
   }
   auto test = LoadAnalysisInput(a.test, a.input, library->options().trajectory_frame);
   if (!test.ok()) return Fail(kCommand, test.status());
   if (!a.test_labels.empty()) {
-    if (a.label_names.empty()) return Fail(kCommand, InvalidArgumentError("--test-labels needs --label-names"));
-    auto labels = ReadFrameLabels(a.test_labels, a.label_names, a.frames_per_label, test->num_frames);
+    if (a.label_names.empty())
+      return Fail(kCommand, InvalidArgumentError("--test-labels needs --label-names"));
+    auto labels =
+        ReadFrameLabels(a.test_labels, a.label_names, a.frames_per_label, test->num_frames);
     if (!labels.ok()) return Fail(kCommand, labels.status());
     test->labels = std::move(*labels);
   } else if (!a.test_labels_csv.empty()) {
@@ -180,8 +185,9 @@ int RunReport(const ReportArgs& a) {
   md += "Library: `" + a.db + "` (" + std::to_string(library->motions().size()) +
         " motions); held-out motion: `" + a.test + "` (" + std::to_string(test->num_frames) +
         " frames).\n\n";
-  md += "## Table 1: clustering\n\nPurity: share of labelled segments that carry their "
-        "cluster's majority exercise label (the paper judged errors by eye).\n\n";
+  md +=
+      "## Table 1: clustering\n\nPurity: share of labelled segments that carry their "
+      "cluster's majority exercise label (the paper judged errors by eye).\n\n";
   md += "| part | N_S segments | N_C clusters | impure clusters | purity % | threshold |\n";
   md += "|---|---|---|---|---|---|\n";
   for (const ClusteringRow& r : table1) {
@@ -190,45 +196,55 @@ int RunReport(const ReportArgs& a) {
                   std::string(BodyPartName(r.part)).c_str(), r.segments, r.clusters, r.impure,
                   100 * r.purity, r.threshold);
     md += line;
-    j["table1"].push_back({{"part", std::string(BodyPartName(r.part))}, {"segments", r.segments},
-                           {"clusters", r.clusters}, {"impure", r.impure}, {"purity", r.purity},
+    j["table1"].push_back({{"part", std::string(BodyPartName(r.part))},
+                           {"segments", r.segments},
+                           {"clusters", r.clusters},
+                           {"impure", r.impure},
+                           {"purity", r.purity},
                            {"threshold", r.threshold}});
   }
   md += "\n## Table 2: automatic indexing of the held-out motion\n\n";
   md += "R_B (trained): R_B over the segments whose exercise the library has as a reference.\n\n";
-  md += "| part | N_Seg | N_A | R_A % | N_B | R_B % | R_B (trained) % |\n|---|---|---|---|---|---|---|\n";
+  md +=
+      "| part | N_Seg | N_A | R_A % | N_B | R_B % | R_B (trained) % "
+      "|\n|---|---|---|---|---|---|---|\n";
   for (const IndexingRow& r : *table2) {
     char line[256];
     std::snprintf(line, sizeof(line), "| %s | %d | %d | %.1f | %d | %.1f | %.1f |\n",
                   std::string(BodyPartName(r.part)).c_str(), r.segments, r.known_before,
                   r.rate_before(), r.known_after, r.rate_after(), r.rate_after_trained());
     md += line;
-    j["table2"].push_back({{"part", std::string(BodyPartName(r.part))}, {"n_seg", r.segments},
-                           {"n_a", r.known_before}, {"r_a", r.rate_before()},
-                           {"n_b", r.known_after}, {"r_b", r.rate_after()},
+    j["table2"].push_back({{"part", std::string(BodyPartName(r.part))},
+                           {"n_seg", r.segments},
+                           {"n_a", r.known_before},
+                           {"r_a", r.rate_before()},
+                           {"n_b", r.known_after},
+                           {"r_b", r.rate_after()},
                            {"r_b_trained", r.rate_after_trained()}});
   }
   const std::vector<std::string> names = ReferenceNames(*library);
   Recognition shown;
   if (!test->labels.empty() && names.empty()) {
-    md += "\n## Recognition\n\nThe library has no labelled motions: nothing to recognise "
-          "against.\n";
+    md +=
+        "\n## Recognition\n\nThe library has no labelled motions: nothing to recognise "
+        "against.\n";
   }
   if (!test->labels.empty() && !names.empty()) {
-    md += "\n## Recognition (per-frame accuracy against the labels)\n\n"
-          "All frames: every labelled frame. Known exercises: frames whose exercise the "
-          "library has as a reference. Open set: all frames, where a frame of an exercise the "
-          "library lacks counts as right when labelled unknown.\n\n"
-          "| method | all frames % | known exercises % | open set % |\n|---|---|---|---|\n";
-    for (RecognitionMethod method : {RecognitionMethod::kLiteral,
-                                     RecognitionMethod::kWindowedLikelihood,
-                                     RecognitionMethod::kNearestReference}) {
+    md +=
+        "\n## Recognition (per-frame accuracy against the labels)\n\n"
+        "All frames: every labelled frame. Known exercises: frames whose exercise the "
+        "library has as a reference. Open set: all frames, where a frame of an exercise the "
+        "library lacks counts as right when labelled unknown.\n\n"
+        "| method | all frames % | known exercises % | open set % |\n|---|---|---|---|\n";
+    for (RecognitionMethod method :
+         {RecognitionMethod::kLiteral, RecognitionMethod::kWindowedLikelihood,
+          RecognitionMethod::kNearestReference}) {
       auto table = library->Index(*test);
       if (!table.ok()) return Fail(kCommand, table.status());
       RecognitionOptions options;
       options.method = method;
-      auto result = Recognize(*library, std::move(*table), test->num_frames, test->frame_rate_hz,
-                              options);
+      auto result =
+          Recognize(*library, std::move(*table), test->num_frames, test->frame_rate_hz, options);
       if (!result.ok()) return Fail(kCommand, result.status());
       const RecognitionScores scores =
           ScoreRecognition(*result, test->labels, names, test->num_frames);
@@ -251,15 +267,18 @@ int RunReport(const ReportArgs& a) {
   for (SymbolSequence& s : table->parts) RepairWithTransitions(*library->FindPart(s.part), &s);
   const std::string fig5 = (fs::path(a.out_dir) / "segmented_trajectory.png").string();
   const std::string symbols = (fs::path(a.out_dir) / "symbol_table.png").string();
-  md += "\n## Plots\n\n![segmented trajectory](segmented_trajectory.png)\n\n"
-        "![symbol table](symbol_table.png)\n";
+  md +=
+      "\n## Plots\n\n![segmented trajectory](segmented_trajectory.png)\n\n"
+      "![symbol table](symbol_table.png)\n";
   if (!PlotSegmentedTrajectory(*test, table->parts.front(),
                                static_cast<int>(10 * test->frame_rate_hz), fig5) ||
       !PlotSymbolTable(*test, *table, shown, names, symbols)) {
     return Fail(kCommand, IoError(a.out_dir + ": cannot write the plots"));
   }
-  for (const auto& [name, text] : {std::pair{"report.md", md}, std::pair{"report.json", JsonFileText(j, "mocap report")}}) {
-    if (Status s = WriteFileAtomically(fs::path(a.out_dir) / name, text); !s.ok()) return Fail(kCommand, s);
+  for (const auto& [name, text] :
+       {std::pair{"report.md", md}, std::pair{"report.json", JsonFileText(j, "mocap report")}}) {
+    if (Status s = WriteFileAtomically(fs::path(a.out_dir) / name, text); !s.ok())
+      return Fail(kCommand, s);
   }
   if (a.json) {
     PrintJson(j, "mocap report");
@@ -276,8 +295,9 @@ void AddReportCommand(CLI::App& app, int* exit_code) {
   report->require_subcommand(1);
   auto a = std::make_shared<ReportArgs>();
   CLI::App* cmd = report->add_subcommand(
-      "paper", "The paper's Table 1 and Table 2 and recognition accuracy on our data, as "
-               "Markdown plus plots");
+      "paper",
+      "The paper's Table 1 and Table 2 and recognition accuracy on our data, as "
+      "Markdown plus plots");
   cmd->add_option("--db", a->db, "motion database built with mocap db build")->required();
   cmd->add_option("--test", a->test, "held-out motion to index and recognise")
       ->required()

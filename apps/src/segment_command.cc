@@ -1,16 +1,15 @@
 #include "segment_command.h"
-#include "cli_args.h"
-#include "cli_output.h"
 
 #include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 
-#include <nlohmann/json.hpp>
-
+#include "cli_args.h"
+#include "cli_output.h"
 #include "mocap/core/analysis/segmentation.h"
 #include "mocap/core/body_parts.h"
 #include "mocap/core/kinematics.h"
@@ -93,7 +92,8 @@ int RunSegment(const SegmentArgs& args) {
   if (!segment.ok()) return Fail(kCommand, segment.status());
   const std::string segment_name = motion.skeleton().segment(*segment).name;
   if (motion.num_frames() < 2) {
-    return Fail(kCommand, InvalidArgumentError(args.path + ": " + std::to_string(motion.num_frames()) +
+    return Fail(kCommand,
+                InvalidArgumentError(args.path + ": " + std::to_string(motion.num_frames()) +
                                      " frames; segmentation needs at least 2"));
   }
 
@@ -105,10 +105,12 @@ int RunSegment(const SegmentArgs& args) {
     if (!positions_m.row(f).allFinite()) {
       char time[32];
       std::snprintf(time, sizeof(time), "%.3f", SampleTime(f, trajectories->frame_rate_hz).count());
-      return Fail(kCommand, InvalidArgumentError(
-          args.path + ": segment '" + segment_name + "' has no position at frame " +
-          std::to_string(f) + " (t = " + time +
-          " s; missing sample here or in a parent segment); fill or cut the gap first"));
+      return Fail(
+          kCommand,
+          InvalidArgumentError(
+              args.path + ": segment '" + segment_name + "' has no position at frame " +
+              std::to_string(f) + " (t = " + time +
+              " s; missing sample here or in a parent segment); fill or cut the gap first"));
     }
   }
 

@@ -1,7 +1,6 @@
 #include "simulate_command.h"
-#include "cli_args.h"
 
-#include "cli_output.h"
+#include <fmt/format.h>
 
 #include <chrono>
 #include <cmath>
@@ -13,8 +12,8 @@
 #include <string>
 #include <system_error>
 
-#include <fmt/format.h>
-
+#include "cli_args.h"
+#include "cli_output.h"
 #include "mocap/calib/rig.h"
 #include "mocap/core/text.h"
 #include "mocap/simulators/calisthenics.h"
@@ -97,8 +96,10 @@ Result<NoiseOptions> ParseNoise(const std::string& text) {
   } else {
     double read_noise = 0.0;
     if (!text::ParseDouble(text, &read_noise) || !(read_noise >= 0.0) || read_noise > 50.0) {
-      return InvalidArgumentError("--noise: expected none, low, default, high or a read noise in "
-                                  "DN between 0 and 50, got '" + text + "'");
+      return InvalidArgumentError(
+          "--noise: expected none, low, default, high or a read noise in "
+          "DN between 0 and 50, got '" +
+          text + "'");
     }
     noise.read_noise_dn = read_noise;
   }
@@ -113,7 +114,8 @@ Motion TruncateMotion(const Motion& motion, int frames) {
     for (int s = 0; s < motion.num_segments(); ++s) {
       out.set_parent_from_segment(FrameIndex(f), SegmentIndex(s),
                                   motion.parent_from_segment(FrameIndex(f), SegmentIndex(s)));
-      out.set_present(FrameIndex(f), SegmentIndex(s), motion.present(FrameIndex(f), SegmentIndex(s)));
+      out.set_present(FrameIndex(f), SegmentIndex(s),
+                      motion.present(FrameIndex(f), SegmentIndex(s)));
     }
   }
   return out;
@@ -136,8 +138,8 @@ Motion MotionInWorld(const Motion& motion, const RigidTransform& world_from_moti
   out.set_up_axis(Axis::kZ);
   for (SegmentIndex root : motion.skeleton().Roots()) {
     for (int f = 0; f < motion.num_frames(); ++f) {
-      out.set_parent_from_segment(FrameIndex(f), root,
-                                  world_from_motion * motion.parent_from_segment(FrameIndex(f), root));
+      out.set_parent_from_segment(
+          FrameIndex(f), root, world_from_motion * motion.parent_from_segment(FrameIndex(f), root));
     }
   }
   return out;
@@ -159,7 +161,7 @@ int RunSimulate(const SimulateArgs& args) {
   auto noise = ParseNoise(args.noise);
   if (!noise.ok()) return Fail(kCommand, noise.status());
   sim.render.noise = noise.value();
-  sim.render.format = args.bits == 8 ? PixelFormat::kGrey8
+  sim.render.format = args.bits == 8    ? PixelFormat::kGrey8
                       : args.bits == 10 ? PixelFormat::kY10
                                         : PixelFormat::kY16;
   sim.render.motion_blur_samples = args.blur_samples;
@@ -222,22 +224,22 @@ int RunSimulate(const SimulateArgs& args) {
       truth.description = "calisthenics routine";
     }
     if (args.seconds > 0) {
-      const int frames = std::min(
-          motion.num_frames(),
-          static_cast<int>(std::ceil(args.seconds * motion.frame_rate_hz())) + 1);
+      const int frames =
+          std::min(motion.num_frames(),
+                   static_cast<int>(std::ceil(args.seconds * motion.frame_rate_hz())) + 1);
       motion = TruncateMotion(motion, frames);
       truth.labels = ClipLabels(truth.labels, frames);
       truth.repetitions = ClipLabels(truth.repetitions, frames);
     }
     auto performer = MakePerformer(motion.skeleton(), motion.up_axis());
     if (!performer.ok()) {
-      return Fail(kCommand, performer.status().WithContext(args.motion_path.empty() ? "performer"
-                                                                          : args.motion_path));
+      return Fail(kCommand, performer.status().WithContext(
+                                args.motion_path.empty() ? "performer" : args.motion_path));
     }
     // The marker-set model reconstruction labels with and solves the
     // skeleton of (the subject as the simulator dressed it).
-    auto marker_set = reconstruct::FormatMarkerSet(
-        MarkerSetOfPerformer(performer.value(), motion.up_axis()));
+    auto marker_set =
+        reconstruct::FormatMarkerSet(MarkerSetOfPerformer(performer.value(), motion.up_axis()));
     if (!marker_set.ok()) return Fail(kCommand, marker_set.status());
     truth.extra_files.emplace_back("markerset.yaml", std::move(marker_set).value());
     auto made = MakePerformerTrack(performer.value(), motion, world_from_motion);
@@ -254,10 +256,10 @@ int RunSimulate(const SimulateArgs& args) {
   auto source = SimulatedFrameSource::Create(std::move(rig).value(), std::move(track), sim);
   if (!source.ok()) return Fail(kCommand, source.status());
   const SimulatedFrameSource& frames = *source.value();
-  std::cout << fmt::format("simulating {} with {} cameras: {:.2f} s at {:g} fps ({} sync), {} frames{}\n",
-                           frames.scene().kind, frames.rig().cameras.size(), frames.duration_s(),
-                           args.fps, args.sync, frames.frames_total(),
-                           args.frames ? " with images" : ", truth only");
+  std::cout << fmt::format(
+      "simulating {} with {} cameras: {:.2f} s at {:g} fps ({} sync), {} frames{}\n",
+      frames.scene().kind, frames.rig().cameras.size(), frames.duration_s(), args.fps, args.sync,
+      frames.frames_total(), args.frames ? " with images" : ", truth only");
   if (args.frames) {
     // Noisy IR frames hardly compress (about 2.3 bits per pixel at the
     // default noise, measured): check the size before filming, not after
@@ -268,23 +270,27 @@ int RunSimulate(const SimulateArgs& args) {
     }
     const double bytes_per_pixel =
         (sim.render.noise.enabled ? 0.3 : 0.01) * (args.bits == 8 ? 1.0 : 1.8);
-    const double estimate_bytes = static_cast<double>(frames.frames_total()) *
-                                  static_cast<double>(pixels) /
-                                  static_cast<double>(frames.rig().cameras.size()) * bytes_per_pixel;
+    const double estimate_bytes =
+        static_cast<double>(frames.frames_total()) * static_cast<double>(pixels) /
+        static_cast<double>(frames.rig().cameras.size()) * bytes_per_pixel;
     std::error_code ec;
     const fs::path parent = fs::absolute(fs::path(args.out), ec).parent_path();
     const fs::space_info space = fs::space(parent, ec);
     if (!ec && estimate_bytes > 0.9 * static_cast<double>(space.available)) {
-      return Fail(kCommand, FailedPreconditionError(fmt::format(
-          "the frames would take about {:.1f} GB but {} has {:.1f} GB free; use --no-frames "
-          "(timing and 2-D truth only) or fewer --seconds",
-          estimate_bytes / 1e9, parent.string(), static_cast<double>(space.available) / 1e9)));
+      return Fail(
+          kCommand,
+          FailedPreconditionError(fmt::format(
+              "the frames would take about {:.1f} GB but {} has {:.1f} GB free; use --no-frames "
+              "(timing and 2-D truth only) or fewer --seconds",
+              estimate_bytes / 1e9, parent.string(), static_cast<double>(space.available) / 1e9)));
     }
     if (estimate_bytes > 4e9 && !args.frames_explicit) {
-      return Fail(kCommand, FailedPreconditionError(fmt::format(
-          "the frames would take about {:.1f} GB; pass --frames to write them anyway, or "
-          "--no-frames for timing and 2-D truth only",
-          estimate_bytes / 1e9)));
+      return Fail(
+          kCommand,
+          FailedPreconditionError(fmt::format(
+              "the frames would take about {:.1f} GB; pass --frames to write them anyway, or "
+              "--no-frames for timing and 2-D truth only",
+              estimate_bytes / 1e9)));
     }
   }
   TakeWriteOptions write;
@@ -331,11 +337,13 @@ void AddSimulateCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--cameras", args->cameras, "cameras of the built-in rig")
       ->check(CLI::Range(1, 64))
       ->capture_default_str();
-  cmd->add_option("--resolution", args->resolution,
-                  "image size of the built-in rig's cameras, pixels (1280x1024, 640x480, 320x240, ...)")
+  cmd->add_option(
+         "--resolution", args->resolution,
+         "image size of the built-in rig's cameras, pixels (1280x1024, 640x480, 320x240, ...)")
       ->capture_default_str();
   cmd->add_option("--scene", args->scene,
-                  "what is filmed: wand, marker (one waved marker, for `calibrate points`), lframe or performer")
+                  "what is filmed: wand, marker (one waved marker, for `calibrate points`), lframe "
+                  "or performer")
       ->required()
       ->check(CLI::IsMember({"wand", "marker", "lframe", "performer"}));
   auto* motion = cmd->add_option("--motion", args->motion_path,
@@ -351,8 +359,9 @@ void AddSimulateCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--height", args->height_m, "performer height for the routine, metres")
       ->check(CLI::Range(1.0, 2.3))
       ->capture_default_str();
-  cmd->add_option("--seconds", args->seconds,
-                  "seconds to film (default: wand and marker 20, lframe 1, performer the whole motion)")
+  cmd->add_option(
+         "--seconds", args->seconds,
+         "seconds to film (default: wand and marker 20, lframe 1, performer the whole motion)")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--fps", args->fps, "camera frame rate, Hz")
       ->check(CLI::Range(1.0, 1000.0))
@@ -435,7 +444,8 @@ void AddSimulateCommand(CLI::App& app, int* exit_code) {
       return;
     }
     if (args->scene != "performer" && (!args->motion_path.empty() || !args->routine.empty())) {
-      std::cerr << "mocap simulate: error: --motion and --routine apply to --scene performer only\n";
+      std::cerr
+          << "mocap simulate: error: --motion and --routine apply to --scene performer only\n";
       *exit_code = 2;
       return;
     }
@@ -447,7 +457,8 @@ void AddSimulateCommand(CLI::App& app, int* exit_code) {
       if (is_flag) {
         const bool off = !option->results().empty() && option->results().back() == "false";
         // --frames is negatable: write what was typed.
-        args->command_line += off ? " --no-" + option->get_name().substr(2) : " " + option->get_name();
+        args->command_line +=
+            off ? " --no-" + option->get_name().substr(2) : " " + option->get_name();
         continue;
       }
       args->command_line += " " + option->get_name();

@@ -1,5 +1,7 @@
 #include "take_detections.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <chrono>
 #include <fstream>
@@ -7,8 +9,6 @@
 #include <map>
 #include <memory>
 #include <thread>
-
-#include <fmt/format.h>
 
 #include "mocap/calib/rig.h"
 #include "mocap/capture/pipeline.h"
@@ -28,14 +28,16 @@ Result<std::vector<CameraId>> TakeCameraOrder(const fs::path& take) {
   if (!rig.ok()) return rig.status();
   std::vector<CameraId> ids;
   for (const auto& camera : rig.value().cameras) {
-    if (std::find(listed.value().begin(), listed.value().end(), camera.id) != listed.value().end()) {
+    if (std::find(listed.value().begin(), listed.value().end(), camera.id) !=
+        listed.value().end()) {
       ids.push_back(camera.id);
     }
   }
   return ids;
 }
 
-Result<TakeDetections> DetectTakeFrames(const fs::path& take, const capture::DetectorOptions& detector) {
+Result<TakeDetections> DetectTakeFrames(const fs::path& take,
+                                        const capture::DetectorOptions& detector) {
   auto order = TakeCameraOrder(take);
   if (!order.ok()) return order.status();
   TakeDetections out;
@@ -49,7 +51,8 @@ Result<TakeDetections> DetectTakeFrames(const fs::path& take, const capture::Det
   std::vector<std::unique_ptr<capture::FrameSource>> cameras;
   for (std::size_t c = 0; c < out.cameras.size(); ++c) {
     cameras.push_back(std::make_unique<capture::ReplayFrameSource>(
-        take, out.cameras[c], static_cast<int>(c), epoch, capture::ReplayPacing::kAsFastAsPossible));
+        take, out.cameras[c], static_cast<int>(c), epoch,
+        capture::ReplayPacing::kAsFastAsPossible));
   }
   capture::PipelineOptions options;
   options.sync.frame_rate_hz = timing.frame_rate_hz;
@@ -75,12 +78,15 @@ Result<TakeDetections> DetectTakeFrames(const fs::path& take, const capture::Det
     // frames the detector could not read are the take's damage: counted.
     const std::int64_t missing = c < stats.sync.cameras.size() ? stats.sync.cameras[c].dropped : 0;
     if (missing > 0) {
-      out.warnings.push_back(fmt::format("{}: camera {}: {} frames missing from the recording (gaps in its "
-                                         "sequence numbers)", take.string(), out.cameras[c].str(), missing));
+      out.warnings.push_back(
+          fmt::format("{}: camera {}: {} frames missing from the recording (gaps in its "
+                      "sequence numbers)",
+                      take.string(), out.cameras[c].str(), missing));
     }
     if (stats.cameras[c].detect_errors > 0) {
       out.warnings.push_back(fmt::format("{}: camera {}: {} frames could not be detected",
-                                         take.string(), out.cameras[c].str(), stats.cameras[c].detect_errors));
+                                         take.string(), out.cameras[c].str(),
+                                         stats.cameras[c].detect_errors));
     }
   }
   return out;
@@ -93,7 +99,8 @@ Result<TakeDetections> LoadDetectionsCsv(const fs::path& csv, std::span<const Ca
   auto sets = capture::ReadDetectionsCsv(csv, cameras, out.origin);
   if (!sets.ok()) return sets.status();
   out.sets = std::move(sets).value();
-  MOCAP_ASSIGN_OR_RETURN(const simulators::TakeTiming timing, simulators::ReadTakeTiming(csv.parent_path()));
+  MOCAP_ASSIGN_OR_RETURN(const simulators::TakeTiming timing,
+                         simulators::ReadTakeTiming(csv.parent_path()));
   out.frame_rate_hz = timing.frame_rate_hz;
   return out;
 }
@@ -104,7 +111,8 @@ void PrintTakeWarnings(const TakeDetections& detections, const std::string& comm
   }
 }
 
-Result<TakeDetections> LoadTakeDetections(const fs::path& take, const capture::DetectorOptions& detector) {
+Result<TakeDetections> LoadTakeDetections(const fs::path& take,
+                                          const capture::DetectorOptions& detector) {
   if (fs::exists(take / "detections.bin")) {
     auto reader = capture::RecordingReader::Open(take);
     if (!reader.ok()) return reader.status();
@@ -127,9 +135,10 @@ Result<TakeDetections> LoadTakeDetections(const fs::path& take, const capture::D
                              "its last frame sets may be missing");
     }
     if (corrupt + truncated > 0) {
-      out.warnings.push_back(fmt::format("{}: {} damaged chunk(s) skipped, {} cut at the end of the file; "
-                                         "{} frame sets read",
-                                         out.source, corrupt, truncated, out.sets.size()));
+      out.warnings.push_back(
+          fmt::format("{}: {} damaged chunk(s) skipped, {} cut at the end of the file; "
+                      "{} frame sets read",
+                      out.source, corrupt, truncated, out.sets.size()));
     }
     return out;
   }
@@ -140,14 +149,16 @@ Result<TakeDetections> LoadTakeDetections(const fs::path& take, const capture::D
       if (!rig.ok()) return rig.status();
       for (const auto& camera : rig.value().cameras) ids.push_back(camera.id);
     } else {
-      return NotFoundError((take / "detections.csv").string() +
-                           ": the take has no rig.yaml naming its cameras; pass --detections with --intrinsics");
+      return NotFoundError(
+          (take / "detections.csv").string() +
+          ": the take has no rig.yaml naming its cameras; pass --detections with --intrinsics");
     }
     return LoadDetectionsCsv(take / "detections.csv", ids);
   }
   if (fs::exists(take / "frames.csv")) return DetectTakeFrames(take, detector);
-  return NotFoundError(take.string() +
-                       ": no detections.bin, detections.csv or frames.csv: not a take folder with 2-D data");
+  return NotFoundError(
+      take.string() +
+      ": no detections.bin, detections.csv or frames.csv: not a take folder with 2-D data");
 }
 
 Result<std::vector<calib::BlobFrame>> ToBlobFrames(const TakeDetections& detections,
@@ -156,8 +167,9 @@ Result<std::vector<calib::BlobFrame>> ToBlobFrames(const TakeDetections& detecti
   for (const CameraId& id : detections.cameras) {
     auto it = std::find(rig_ids.begin(), rig_ids.end(), id);
     if (it == rig_ids.end()) {
-      return FailedPreconditionError("camera " + id.str() + " of " + detections.source +
-                                     " is not in the rig; the rig and the take disagree on cameras");
+      return FailedPreconditionError(
+          "camera " + id.str() + " of " + detections.source +
+          " is not in the rig; the rig and the take disagree on cameras");
     }
     index_of_slot.push_back(static_cast<int>(it - rig_ids.begin()));
   }
@@ -172,7 +184,8 @@ Result<std::vector<calib::BlobFrame>> ToBlobFrames(const TakeDetections& detecti
       calib::CameraBlobs view;
       view.camera = index_of_slot[c];
       view.time_offset_s = slot.skew_s;
-      for (const capture::Blob& blob : slot.detections.blobs) view.blobs_px.push_back(blob.centroid_px);
+      for (const capture::Blob& blob : slot.detections.blobs)
+        view.blobs_px.push_back(blob.centroid_px);
       frame.views.push_back(std::move(view));
     }
     frames.push_back(std::move(frame));

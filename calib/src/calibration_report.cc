@@ -1,5 +1,7 @@
 #include "mocap/calib/calibration_report.h"
 
+#include <fmt/printf.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -12,7 +14,6 @@
 #include <string_view>
 #include <system_error>
 #include <vector>
-#include <fmt/printf.h>
 
 #include "mocap/core/file_io.h"
 #include "mocap/core/json_text.h"
@@ -45,7 +46,6 @@ constexpr GradeStep kGradeScale[] = {
     {CalibrationGrade::kGreat, 1.0},       {CalibrationGrade::kGood, 1.5},
     {CalibrationGrade::kFair, 3.0},        {CalibrationGrade::kPoor, 0.0}};
 
-
 std::string Fixed(double value, int digits) {
   if (!std::isfinite(value)) return "n/a";
   return fmt::sprintf("%.*f", digits, value);
@@ -72,8 +72,9 @@ std::string GradeMeaning(CalibrationGrade grade) {
   for (const GradeStep& step : kGradeScale) {
     if (grade == step.grade) {
       if (step.below_mm == 0.0) {
-        return fmt::sprintf("the mean ray error or the wand-length standard deviation is %.1f mm or more",
-                      previous_mm);
+        return fmt::sprintf(
+            "the mean ray error or the wand-length standard deviation is %.1f mm or more",
+            previous_mm);
       }
       return fmt::sprintf(
           "the mean ray error (and, with a wand, the wand-length standard deviation) is under "
@@ -90,7 +91,8 @@ std::string GradeScaleText() {
   for (const GradeStep& step : kGradeScale) {
     if (!text.empty()) text += ", ";
     text += CalibrationGradeName(step.grade);
-    text += step.below_mm > 0.0 ? fmt::sprintf(" < %.1f mm", step.below_mm) : std::string(" otherwise");
+    text +=
+        step.below_mm > 0.0 ? fmt::sprintf(" < %.1f mm", step.below_mm) : std::string(" otherwise");
   }
   return text;
 }
@@ -111,14 +113,14 @@ Status CheckCamera(const RigCalibrationResult& result, int camera, std::size_t o
   if (camera < 0 || static_cast<std::size_t>(camera) >= result.rig.cameras.size() ||
       static_cast<std::size_t>(camera) >= result.cameras.size()) {
     return InvalidArgumentError(
-        fmt::sprintf("coverage image: camera index %d is not one of the result's %zu cameras", camera,
-               result.cameras.size()));
+        fmt::sprintf("coverage image: camera index %d is not one of the result's %zu cameras",
+                     camera, result.cameras.size()));
   }
   if (result.outlier.size() != observation_count) {
     return InvalidArgumentError(
         fmt::sprintf("coverage image: %zu observations given, but the result flags %zu: pass the "
-               "observations it was solved from",
-               observation_count, result.outlier.size()));
+                     "observations it was solved from",
+                     observation_count, result.outlier.size()));
   }
   return Status::Ok();
 }
@@ -248,12 +250,12 @@ CoverageDots ClassifyDots(const RigCalibrationResult& result, int camera,
     out.dots.emplace_back(o.pixel_px, kind);
     if (kind == DotKind::kInlierDot) {
       // Clamped while a double: casting one beyond int's range is undefined.
-      const int cx = static_cast<int>(std::clamp(
-          std::floor((o.pixel_px.x() + 0.5) * kCoverageGrid / model.width_px()), 0.0,
-          kCoverageGrid - 1.0));
-      const int cy = static_cast<int>(std::clamp(
-          std::floor((o.pixel_px.y() + 0.5) * kCoverageGrid / model.height_px()), 0.0,
-          kCoverageGrid - 1.0));
+      const int cx = static_cast<int>(
+          std::clamp(std::floor((o.pixel_px.x() + 0.5) * kCoverageGrid / model.width_px()), 0.0,
+                     kCoverageGrid - 1.0));
+      const int cy = static_cast<int>(
+          std::clamp(std::floor((o.pixel_px.y() + 0.5) * kCoverageGrid / model.height_px()), 0.0,
+                     kCoverageGrid - 1.0));
       out.occupied.insert(cy * kCoverageGrid + cx);
     }
   }
@@ -292,11 +294,12 @@ void DrawDots(cv::Mat& image, const CoverageDots& dots, double scale) {
       if (kind != pass) continue;
       const double u = (pixel.x() + 0.5) * scale - 0.5;
       const double v = (pixel.y() + 0.5) * scale - 0.5;
-      if (!(u > -3.0 && u < width + 3.0 && v > -3.0 && v < height + 3.0)) continue;  // not in the picture
+      if (!(u > -3.0 && u < width + 3.0 && v > -3.0 && v < height + 3.0))
+        continue;  // not in the picture
       const cv::Point at(static_cast<int>(std::lround(u)), static_cast<int>(std::lround(v)));
       const cv::Scalar colour = kind == DotKind::kInlierDot    ? kInlier
                                 : kind == DotKind::kOutlierDot ? kOutlier
-                                                            : kUnused;
+                                                               : kUnused;
       cv::circle(image, at, kind == DotKind::kOutlierDot ? 2 : 1, colour, cv::FILLED, cv::LINE_8);
     }
   }
@@ -307,10 +310,10 @@ void DrawCaption(cv::Mat& image, const CameraCalibrationQuality& quality) {
   const int band = std::min(image.rows, kCaptionHeightPx);
   cv::Mat top = image(cv::Rect(0, 0, image.cols, band));
   top.convertTo(top, -1, 0.35);
-  const std::string caption =
-      fmt::sprintf("%s: %lld inliers, RMS %s px, coverage %.0f%%", quality.id.str().c_str(),
-             static_cast<long long>(quality.inliers),
-             Fixed(quality.rms_reprojection_px, 2).c_str(), 100.0 * quality.coverage_fraction);
+  const std::string caption = fmt::sprintf(
+      "%s: %lld inliers, RMS %s px, coverage %.0f%%", quality.id.str().c_str(),
+      static_cast<long long>(quality.inliers), Fixed(quality.rms_reprojection_px, 2).c_str(),
+      100.0 * quality.coverage_fraction);
   cv::putText(image, caption, cv::Point(4, band - 5), cv::FONT_HERSHEY_SIMPLEX, 0.42, kCaption, 1,
               cv::LINE_AA);
 }
@@ -322,8 +325,9 @@ Result<CoverageImage> RenderCoverageImage(const RigCalibrationResult& result, in
                                           int max_width_px) {
   MOCAP_RETURN_IF_ERROR(CheckCamera(result, camera, observations.size()));
   if (max_width_px < kMinCoverageWidthPx) {
-    return InvalidArgumentError(fmt::sprintf("coverage image: max_width_px must be at least %d, got %d",
-                                       kMinCoverageWidthPx, max_width_px));
+    return InvalidArgumentError(
+        fmt::sprintf("coverage image: max_width_px must be at least %d, got %d",
+                     kMinCoverageWidthPx, max_width_px));
   }
   const CameraModel& model = result.rig.cameras[static_cast<std::size_t>(camera)].model;
   const CameraCalibrationQuality& quality = result.cameras[static_cast<std::size_t>(camera)];
@@ -384,13 +388,13 @@ Status WriteCalibrationReport(const RigCalibrationResult& result,
   if (result.cameras.size() != result.rig.cameras.size()) {
     return InvalidArgumentError(
         fmt::sprintf("calibration report: the result has %zu camera figures for %zu cameras",
-               result.cameras.size(), result.rig.cameras.size()));
+                     result.cameras.size(), result.rig.cameras.size()));
   }
   if (result.outlier.size() != observations.size()) {
     return InvalidArgumentError(
         fmt::sprintf("calibration report: %zu observations given, but the result flags %zu: pass "
-               "the observations it was solved from",
-               observations.size(), result.outlier.size()));
+                     "the observations it was solved from",
+                     observations.size(), result.outlier.size()));
   }
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);

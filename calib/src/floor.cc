@@ -1,5 +1,7 @@
 #include "mocap/calib/floor.h"
 
+#include <fmt/printf.h>
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
@@ -9,7 +11,6 @@
 #include <optional>
 #include <set>
 #include <utility>
-#include <fmt/printf.h>
 
 #include "mocap/calib/geometry.h"
 
@@ -37,7 +38,6 @@ constexpr std::size_t kExtraCandidates = 4;
 constexpr double kAssignmentRelativeTolerance = 0.2;
 // Bound on the assignment search (nodes visited).
 constexpr long kMaxSearchNodes = 2'000'000;
-
 
 struct FrameRay {
   WorldRay ray;
@@ -349,12 +349,13 @@ bool EndsWith(const std::string& s, std::string_view suffix) {
 Status CheckFloorInputs(const Rig& rig, std::span<const BlobFrame> frames,
                         const LFrameGeometry& lframe, const FloorOptions& options) {
   if (!(options.max_ray_distance_m > 0.0) || !std::isfinite(options.max_ray_distance_m)) {
-    return InvalidArgumentError(
-        fmt::sprintf("floor: max_ray_distance_m must be positive, got %g", options.max_ray_distance_m));
+    return InvalidArgumentError(fmt::sprintf("floor: max_ray_distance_m must be positive, got %g",
+                                             options.max_ray_distance_m));
   }
   if (options.min_cameras_per_marker < 2) {
-    return InvalidArgumentError(fmt::sprintf("floor: min_cameras_per_marker must be at least 2, got %d",
-                                       options.min_cameras_per_marker));
+    return InvalidArgumentError(
+        fmt::sprintf("floor: min_cameras_per_marker must be at least 2, got %d",
+                     options.min_cameras_per_marker));
   }
   if (!(options.max_fit_rms_m > 0.0)) {
     return InvalidArgumentError(
@@ -363,9 +364,9 @@ Status CheckFloorInputs(const Rig& rig, std::span<const BlobFrame> frames,
   MOCAP_RETURN_IF_ERROR(ValidateLFrameGeometry(lframe));
   MOCAP_RETURN_IF_ERROR(ValidateRig(rig));
   if (rig.cameras.size() < 2) {
-    return InvalidArgumentError(
-        fmt::sprintf("floor: the rig has %zu camera(s); the L-frame needs at least 2 to be triangulated",
-               rig.cameras.size()));
+    return InvalidArgumentError(fmt::sprintf(
+        "floor: the rig has %zu camera(s); the L-frame needs at least 2 to be triangulated",
+        rig.cameras.size()));
   }
   if (frames.empty()) return InvalidArgumentError("floor: the L-frame take has no frames");
   const std::size_t camera_count = rig.cameras.size();
@@ -374,7 +375,7 @@ Status CheckFloorInputs(const Rig& rig, std::span<const BlobFrame> frames,
       if (view.camera < 0 || static_cast<std::size_t>(view.camera) >= camera_count) {
         return InvalidArgumentError(
             fmt::sprintf("floor: frame %lld: camera index %d is not one of the rig's %zu cameras",
-                   static_cast<long long>(frame.frame), view.camera, camera_count));
+                         static_cast<long long>(frame.frame), view.camera, camera_count));
       }
     }
   }
@@ -481,12 +482,12 @@ Result<std::vector<const Cluster*>> KeepClusters(const std::vector<Cluster>& clu
     }
   }
   if (kept.size() < marker_count) {
-    return NotFoundError(
-        fmt::sprintf("floor: found %zu of the L-frame's %zu markers (seen by at least %d cameras in "
-               "at least %.0f%% of the %zu frames; median blobs per frame by camera: %s): check "
-               "that every marker is visible to %d cameras",
-               kept.size(), marker_count, options.min_cameras_per_marker, 100.0 * kMinFrameShare,
-               frames.size(), BlobsPerCamera(rig, frames).c_str(), options.min_cameras_per_marker));
+    return NotFoundError(fmt::sprintf(
+        "floor: found %zu of the L-frame's %zu markers (seen by at least %d cameras in "
+        "at least %.0f%% of the %zu frames; median blobs per frame by camera: %s): check "
+        "that every marker is visible to %d cameras",
+        kept.size(), marker_count, options.min_cameras_per_marker, 100.0 * kMinFrameShare,
+        frames.size(), BlobsPerCamera(rig, frames).c_str(), options.min_cameras_per_marker));
   }
   // Best supported first: most frames, then most rays per frame.
   std::stable_sort(kept.begin(), kept.end(), [](const Cluster* a, const Cluster* b) {
@@ -507,9 +508,9 @@ Result<Assignment> FitLFrame(const LFrameGeometry& lframe,
   const std::optional<Assignment> best = search.Run();
   if (!best) {
     if (search.exhausted()) {
-      return InternalError(
-          fmt::sprintf("floor: identifying the L-frame's %zu markers among %zu points took too long",
-                 marker_count, candidates.size()));
+      return InternalError(fmt::sprintf(
+          "floor: identifying the L-frame's %zu markers among %zu points took too long",
+          marker_count, candidates.size()));
     }
     return FailedPreconditionError(fmt::sprintf(
         "floor: L-frame fit RMS above %.1f mm: no %zu of the %zu triangulated points match the "
@@ -519,10 +520,10 @@ Result<Assignment> FitLFrame(const LFrameGeometry& lframe,
         100.0 * kAssignmentRelativeTolerance));
   }
   if (!(best->rms_m <= options.max_fit_rms_m)) {
-    return FailedPreconditionError(
-        fmt::sprintf("floor: L-frame fit RMS %.1f mm exceeds %.1f mm: check the L-frame file ('%s') "
-               "or whether the frame moved during the take",
-               1000.0 * best->rms_m, 1000.0 * options.max_fit_rms_m, lframe.name.c_str()));
+    return FailedPreconditionError(fmt::sprintf(
+        "floor: L-frame fit RMS %.1f mm exceeds %.1f mm: check the L-frame file ('%s') "
+        "or whether the frame moved during the take",
+        1000.0 * best->rms_m, 1000.0 * options.max_fit_rms_m, lframe.name.c_str()));
   }
 
   return *best;
@@ -530,8 +531,7 @@ Result<Assignment> FitLFrame(const LFrameGeometry& lframe,
 
 // Moves the rig's cameras into the L-frame's world (metric when scaled);
 // fails when most cameras end up below the floor.
-Status MoveCamerasToFloor(const Similarity& new_from_old, const LFrameGeometry& lframe,
-                          Rig& rig) {
+Status MoveCamerasToFloor(const Similarity& new_from_old, const LFrameGeometry& lframe, Rig& rig) {
   const std::size_t camera_count = rig.cameras.size();
   const RigidTransform old_from_new = new_from_old.rigid.Inverse();
   // x_new = R (s x_old) + t. A camera's frame takes metric units too:
@@ -549,10 +549,10 @@ Status MoveCamerasToFloor(const Similarity& new_from_old, const LFrameGeometry& 
   // the floor mean the file's arms are swapped (its mirror image fits a flat
   // frame equally well).
   if (2 * above_floor <= camera_count) {
-    return FailedPreconditionError(
-        fmt::sprintf("floor: %zu of the %zu cameras would be below the floor: the L-frame file ('%s') "
-               "is probably mirrored (x must be the long arm, y the short arm, z = x cross y up)",
-               camera_count - above_floor, camera_count, lframe.name.c_str()));
+    return FailedPreconditionError(fmt::sprintf(
+        "floor: %zu of the %zu cameras would be below the floor: the L-frame file ('%s') "
+        "is probably mirrored (x must be the long arm, y the short arm, z = x cross y up)",
+        camera_count - above_floor, camera_count, lframe.name.c_str()));
   }
 
   return Status::Ok();

@@ -442,8 +442,7 @@ Result<CameraModel> ToCameraModel(const Solve& solve, cv::Size image_size) {
   distortion.k6 = coefficient(7);
   CameraModel model(image_size.width, image_size.height, intrinsics, distortion);
   if (Status s = model.Validate(); !s.ok()) {
-    return NotConvergedError(
-                  "calibration gave an invalid camera (" + s.message() + ")");
+    return NotConvergedError("calibration gave an invalid camera (" + s.message() + ")");
   }
   return model;
 }

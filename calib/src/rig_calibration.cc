@@ -1,5 +1,11 @@
 #include "mocap/calib/rig_calibration.h"
 
+#include <ceres/ceres.h>
+#include <ceres/product_manifold.h>
+#include <ceres/rotation.h>
+#include <fmt/format.h>
+
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -10,17 +16,11 @@
 #include <map>
 #include <memory>
 #include <numeric>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core.hpp>
 #include <set>
 #include <thread>
 #include <utility>
-
-#include <ceres/ceres.h>
-#include <ceres/product_manifold.h>
-#include <ceres/rotation.h>
-#include <fmt/format.h>
-#include <opencv2/calib3d.hpp>
-#include <opencv2/core.hpp>
-#include <Eigen/Geometry>
 
 #include "mocap/calib/geometry.h"
 
@@ -54,8 +54,8 @@ constexpr double kSyncOffsetMinErrorPx = 0.3;
 // OpenCV's distortion in a form Ceres can differentiate (the formula of
 // camera_model.h); k4-k6 are held fixed.
 template <typename T>
-void ProjectNormalized(const T* intrinsics, const T* distortion, const double* rational,
-                       const T& x, const T& y, T* u, T* v) {
+void ProjectNormalized(const T* intrinsics, const T* distortion, const double* rational, const T& x,
+                       const T& y, T* u, T* v) {
   const T r2 = x * x + y * y;
   const T num = T(1.0) + r2 * (distortion[0] + r2 * (distortion[1] + r2 * distortion[4]));
   const T den = T(1.0) + r2 * (T(rational[0]) + r2 * (T(rational[1]) + r2 * T(rational[2])));
@@ -91,13 +91,14 @@ bool ReprojectWorldPoint(const T* rotation_xyzw, const T* translation, const T* 
 // Marker `position_m` along a wand at `origin` (marker 0) pointing along the
 // unit `direction`.
 struct WandMarkerResidual {
-  WandMarkerResidual(const Eigen::Vector2d& observed_px, double marker_position_m, const double* rational_terms)
+  WandMarkerResidual(const Eigen::Vector2d& observed_px, double marker_position_m,
+                     const double* rational_terms)
       : observed(observed_px), position_m(marker_position_m) {
     std::copy(rational_terms, rational_terms + 3, rational);
   }
   template <typename T>
-  bool operator()(const T* rotation, const T* translation, const T* intrinsics,
-                  const T* distortion, const T* wand_pose, T* residual) const {
+  bool operator()(const T* rotation, const T* translation, const T* intrinsics, const T* distortion,
+                  const T* wand_pose, T* residual) const {
     T point[3];
     for (int i = 0; i < 3; ++i) point[i] = wand_pose[i] + T(position_m) * wand_pose[3 + i];
     return ReprojectWorldPoint(rotation, translation, intrinsics, distortion, rational, point,
@@ -109,12 +110,13 @@ struct WandMarkerResidual {
 };
 
 struct PointResidual {
-  PointResidual(const Eigen::Vector2d& observed_px, const double* rational_terms) : observed(observed_px) {
+  PointResidual(const Eigen::Vector2d& observed_px, const double* rational_terms)
+      : observed(observed_px) {
     std::copy(rational_terms, rational_terms + 3, rational);
   }
   template <typename T>
-  bool operator()(const T* rotation, const T* translation, const T* intrinsics,
-                  const T* distortion, const T* point, T* residual) const {
+  bool operator()(const T* rotation, const T* translation, const T* intrinsics, const T* distortion,
+                  const T* point, T* residual) const {
     return ReprojectWorldPoint(rotation, translation, intrinsics, distortion, rational, point,
                                observed, residual);
   }
@@ -151,9 +153,9 @@ struct CameraParams {
   bool posed = false;
 
   RigidTransform cam_from_world() const {
-    return RigidTransform(Eigen::Quaterniond(rotation_xyzw[3], rotation_xyzw[0], rotation_xyzw[1],
-                                             rotation_xyzw[2]),
-                          Eigen::Vector3d(translation[0], translation[1], translation[2]));
+    return RigidTransform(
+        Eigen::Quaterniond(rotation_xyzw[3], rotation_xyzw[0], rotation_xyzw[1], rotation_xyzw[2]),
+        Eigen::Vector3d(translation[0], translation[1], translation[2]));
   }
   void set_cam_from_world(const RigidTransform& t) {
     const Eigen::Quaterniond q = t.rotation().normalized();
@@ -225,7 +227,10 @@ class RigSolver {
  public:
   RigSolver(std::span<const RigCamera> cameras, std::span<const MarkerObservation> observations,
             Mode mode, const WandGeometry* wand, const RigSolveOptions& options)
-      : cameras_(cameras), observations_(observations), mode_(mode), wand_(wand),
+      : cameras_(cameras),
+        observations_(observations),
+        mode_(mode),
+        wand_(wand),
         options_(options) {}
 
   Result<RigCalibrationResult> Run();
@@ -243,8 +248,9 @@ class RigSolver {
   Status CheckCameraFrames(bool after_solve) const;
   Status Initialise();
   Status InitialisePair(int parent, int child);
-  void SharedPoints(int parent, int child, std::int64_t offset, std::vector<cv::Point2d>* points_parent,
-                    std::vector<cv::Point2d>* points_child, std::vector<std::pair<std::size_t, int>>* keys) const;
+  void SharedPoints(int parent, int child, std::int64_t offset,
+                    std::vector<cv::Point2d>* points_parent, std::vector<cv::Point2d>* points_child,
+                    std::vector<std::pair<std::size_t, int>>* keys) const;
   void TriangulateTargets();
   std::optional<Eigen::Vector3d> Triangulate(std::int64_t frame, int marker, bool inliers_only,
                                              std::vector<WorldRay>* rays) const;
@@ -293,7 +299,9 @@ class RigSolver {
 
 Status RigSolver::Prepare() {
   const int n = static_cast<int>(cameras_.size());
-  if (n < 2) return InvalidArgumentError("rig calibration needs at least 2 cameras, got " + std::to_string(n));
+  if (n < 2)
+    return InvalidArgumentError("rig calibration needs at least 2 cameras, got " +
+                                std::to_string(n));
   if (Status s = ValidateRigSolveOptions(options_, n); !s.ok()) return s;
   if (mode_ == Mode::kWand) {
     if (Status s = ValidateWandGeometry(*wand_); !s.ok()) return s;
@@ -312,7 +320,8 @@ Status RigSolver::Prepare() {
     p.intrinsics[1] = k.fy_px;
     p.intrinsics[2] = k.cx_px;
     p.intrinsics[3] = k.cy_px;
-    const int group = options_.lens_groups.empty() ? c : options_.lens_groups[static_cast<std::size_t>(c)];
+    const int group =
+        options_.lens_groups.empty() ? c : options_.lens_groups[static_cast<std::size_t>(c)];
     auto [it, inserted] = lens_index.emplace(group, static_cast<int>(lenses_.size()));
     if (inserted) {
       const Distortion& d = camera.model.distortion();
@@ -332,17 +341,20 @@ Status RigSolver::Prepare() {
   for (std::size_t i = 0; i < observations_.size(); ++i) {
     const MarkerObservation& o = observations_[i];
     if (o.camera < 0 || o.camera >= n) {
-      return InvalidArgumentError(fmt::format("observation {} (frame {}): camera index {} is not one of the rig's {} cameras",
-                                              i, o.frame, o.camera, n));
+      return InvalidArgumentError(fmt::format(
+          "observation {} (frame {}): camera index {} is not one of the rig's {} cameras", i,
+          o.frame, o.camera, n));
     }
     if (o.marker < 0 || o.marker >= markers) {
-      return InvalidArgumentError(fmt::format("observation {} (frame {}, camera {}): marker {} but the {} has {} marker(s)",
-                                              i, o.frame, Id(o.camera).str(), o.marker,
-                                              mode_ == Mode::kWand ? "wand" : "single-marker mode", markers));
+      return InvalidArgumentError(
+          fmt::format("observation {} (frame {}, camera {}): marker {} but the {} has {} marker(s)",
+                      i, o.frame, Id(o.camera).str(), o.marker,
+                      mode_ == Mode::kWand ? "wand" : "single-marker mode", markers));
     }
     if (!o.pixel_px.allFinite()) {
-      return InvalidArgumentError(fmt::format("observation {} (frame {}, camera {}): pixel is not finite", i,
-                                              o.frame, Id(o.camera).str()));
+      return InvalidArgumentError(
+          fmt::format("observation {} (frame {}, camera {}): pixel is not finite", i, o.frame,
+                      Id(o.camera).str()));
     }
     frames.insert(o.frame);
   }
@@ -359,8 +371,8 @@ Status RigSolver::Prepare() {
     const std::size_t s = slot[o.frame];
     slot_of_observation_[i] = s;
     if (!seen.insert({s, o.camera, o.marker}).second) {
-      return InvalidArgumentError(fmt::format("frame {}, camera {}: marker {} observed twice", o.frame,
-                                              Id(o.camera).str(), o.marker));
+      return InvalidArgumentError(fmt::format("frame {}, camera {}: marker {} observed twice",
+                                              o.frame, Id(o.camera).str(), o.marker));
     }
     by_slot_[s].push_back(i);
     const CameraModel& model = cameras_[static_cast<std::size_t>(o.camera)].model;
@@ -395,11 +407,13 @@ Status RigSolver::CheckCameraFrames(bool after_solve) const {
       return FailedPreconditionError(fmt::format(
           "camera {}: never saw {}{}; check that it is connected, aimed at the volume and its "
           "exposure shows the markers, or leave it out of the rig",
-          cameras_[c].id.str(), prop, after_solve ? " in frames consistent with the other cameras" : ""));
+          cameras_[c].id.str(), prop,
+          after_solve ? " in frames consistent with the other cameras" : ""));
     }
     if (count < options_.min_frames_per_camera) {
       return FailedPreconditionError(fmt::format(
-          "camera {}: {} frame(s) of {}{}, at least {} needed; wave it longer in front of this camera",
+          "camera {}: {} frame(s) of {}{}, at least {} needed; wave it longer in front of this "
+          "camera",
           cameras_[c].id.str(), count, prop, after_solve ? " left after outlier rejection" : "",
           options_.min_frames_per_camera));
     }
@@ -430,7 +444,8 @@ WorldRay RigSolver::RayOf(std::size_t i) const {
   const RigidTransform world_from_cam = p.cam_from_world().Inverse();
   Eigen::Vector2d n = normalized_[i];
   if (options_.refine_intrinsics || options_.refine_distortion) {
-    const LensParams& lens = lenses_[static_cast<std::size_t>(lens_of_camera_[static_cast<std::size_t>(o.camera)])];
+    const LensParams& lens =
+        lenses_[static_cast<std::size_t>(lens_of_camera_[static_cast<std::size_t>(o.camera)])];
     Distortion d;
     d.k1 = lens.distortion[0];
     d.k2 = lens.distortion[1];
@@ -440,9 +455,10 @@ WorldRay RigSolver::RayOf(std::size_t i) const {
     d.k4 = lens.rational[0];
     d.k5 = lens.rational[1];
     d.k6 = lens.rational[2];
-    const CameraModel model(cameras_[static_cast<std::size_t>(o.camera)].model.width_px(),
-                            cameras_[static_cast<std::size_t>(o.camera)].model.height_px(),
-                            PinholeIntrinsics{p.intrinsics[0], p.intrinsics[1], p.intrinsics[2], p.intrinsics[3]}, d);
+    const CameraModel model(
+        cameras_[static_cast<std::size_t>(o.camera)].model.width_px(),
+        cameras_[static_cast<std::size_t>(o.camera)].model.height_px(),
+        PinholeIntrinsics{p.intrinsics[0], p.intrinsics[1], p.intrinsics[2], p.intrinsics[3]}, d);
     const Eigen::Vector2d distorted((o.pixel_px.x() - p.intrinsics[2]) / p.intrinsics[0],
                                     (o.pixel_px.y() - p.intrinsics[3]) / p.intrinsics[1]);
     if (auto u = model.Undistort(distorted)) n = *u;
@@ -455,7 +471,8 @@ WorldRay RigSolver::RayOf(std::size_t i) const {
 
 // Normalised points of the markers both cameras saw, the child's `offset`
 // frames after the parent's; `keys` gets (parent's slot, marker).
-void RigSolver::SharedPoints(int parent, int child, std::int64_t offset, std::vector<cv::Point2d>* points_parent,
+void RigSolver::SharedPoints(int parent, int child, std::int64_t offset,
+                             std::vector<cv::Point2d>* points_parent,
                              std::vector<cv::Point2d>* points_child,
                              std::vector<std::pair<std::size_t, int>>* keys) const {
   points_parent->clear();
@@ -488,8 +505,8 @@ void RigSolver::SharedPoints(int parent, int child, std::int64_t offset, std::ve
 
 // Median Sampson distance (normalised units) of the best essential matrix
 // for these correspondences; infinity when none is found.
-double MedianEpipolarError(const std::vector<cv::Point2d>& all_a, const std::vector<cv::Point2d>& all_b,
-                           double threshold) {
+double MedianEpipolarError(const std::vector<cv::Point2d>& all_a,
+                           const std::vector<cv::Point2d>& all_b, double threshold) {
   if (all_a.size() < 8) return std::numeric_limits<double>::infinity();
   // A median needs no more than a spread-out sample; least-median fitting
   // costs in proportion to the points.
@@ -502,7 +519,8 @@ double MedianEpipolarError(const std::vector<cv::Point2d>& all_a, const std::vec
     b.push_back(all_b[k]);
   }
   cv::Mat mask;
-  const cv::Mat e_cv = cv::findEssentialMat(a, b, cv::Mat::eye(3, 3, CV_64F), cv::LMEDS, 0.999, threshold, mask);
+  const cv::Mat e_cv =
+      cv::findEssentialMat(a, b, cv::Mat::eye(3, 3, CV_64F), cv::LMEDS, 0.999, threshold, mask);
   if (e_cv.rows != 3 || e_cv.cols != 3) return std::numeric_limits<double>::infinity();
   Eigen::Matrix3d e;
   for (int i = 0; i < 3; ++i) {
@@ -517,7 +535,8 @@ double MedianEpipolarError(const std::vector<cv::Point2d>& all_a, const std::vec
     const Eigen::Vector3d etx2 = e.transpose() * x2;
     const double num = x2.dot(ex1);
     const double den = ex1.head<2>().squaredNorm() + etx2.head<2>().squaredNorm();
-    d.push_back(den > 0.0 ? std::abs(num) / std::sqrt(den) : std::numeric_limits<double>::infinity());
+    d.push_back(den > 0.0 ? std::abs(num) / std::sqrt(den)
+                          : std::numeric_limits<double>::infinity());
   }
   std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
   return d[d.size() / 2];
@@ -534,11 +553,13 @@ Status RigSolver::InitialisePair(int parent, int child) {
   const CameraParams& pp = params_[static_cast<std::size_t>(parent)];
   CameraParams& pc = params_[static_cast<std::size_t>(child)];
   // RANSAC threshold: about 2 px in normalised units.
-  const double focal_px = 0.5 * (pp.intrinsics[0] + pp.intrinsics[1] + pc.intrinsics[0] + pc.intrinsics[1]) / 2.0;
+  const double focal_px =
+      0.5 * (pp.intrinsics[0] + pp.intrinsics[1] + pc.intrinsics[0] + pc.intrinsics[1]) / 2.0;
   const double threshold = 2.0 / focal_px;
   cv::Mat inlier_mask;
-  const cv::Mat essential = cv::findEssentialMat(points_parent, points_child, cv::Mat::eye(3, 3, CV_64F),
-                                                 cv::RANSAC, 0.9999, threshold, inlier_mask);
+  const cv::Mat essential =
+      cv::findEssentialMat(points_parent, points_child, cv::Mat::eye(3, 3, CV_64F), cv::RANSAC,
+                           0.9999, threshold, inlier_mask);
   if (essential.empty() || essential.rows != 3) {
     return FailedPreconditionError(fmt::format(
         "cameras {} and {}: no consistent relative pose from {} shared observations (essential "
@@ -557,19 +578,21 @@ Status RigSolver::InitialisePair(int parent, int child) {
       if (shifted_parent.size() < points_parent.size() / 2) continue;
       const double shifted = MedianEpipolarError(shifted_parent, shifted_child, threshold);
       if (shifted < kSyncOffsetRatio * at_zero && at_zero * focal_px > kSyncOffsetMinErrorPx) {
-        return FailedPreconditionError(fmt::format(
-            "cameras {} and {} are out of sync: camera {}'s frame n matches camera {}'s frame n{:+d} "
-            "(median epipolar error {:.2f} px as recorded, {:.2f} px shifted); check the sync cable or the "
-            "cameras' timestamps, or re-record",
-            Id(parent).str(), Id(child).str(), Id(parent).str(), Id(child).str(), offset, at_zero * focal_px,
-            shifted * focal_px));
+        return FailedPreconditionError(
+            fmt::format("cameras {} and {} are out of sync: camera {}'s frame n matches camera "
+                        "{}'s frame n{:+d} "
+                        "(median epipolar error {:.2f} px as recorded, {:.2f} px shifted); check "
+                        "the sync cable or the "
+                        "cameras' timestamps, or re-record",
+                        Id(parent).str(), Id(child).str(), Id(parent).str(), Id(child).str(),
+                        offset, at_zero * focal_px, shifted * focal_px));
       }
     }
   }
   cv::Mat r_cv;
   cv::Mat t_cv;
-  const int in_front = cv::recoverPose(essential, points_parent, points_child, cv::Mat::eye(3, 3, CV_64F),
-                                       r_cv, t_cv, inlier_mask);
+  const int in_front = cv::recoverPose(essential, points_parent, points_child,
+                                       cv::Mat::eye(3, 3, CV_64F), r_cv, t_cv, inlier_mask);
   if (in_front < static_cast<int>(0.5 * static_cast<double>(points_parent.size()))) {
     return FailedPreconditionError(fmt::format(
         "cameras {} and {}: only {} of {} shared observations fit one relative pose; check the "
@@ -587,14 +610,16 @@ Status RigSolver::InitialisePair(int parent, int child) {
   // Triangulate the shared observations in the pair frame (parent camera,
   // unit baseline).
   auto triangulate_pair = [&](std::size_t k) -> std::optional<Eigen::Vector3d> {
-    if (!inlier_mask.empty() && inlier_mask.at<unsigned char>(static_cast<int>(k)) == 0) return std::nullopt;
+    if (!inlier_mask.empty() && inlier_mask.at<unsigned char>(static_cast<int>(k)) == 0)
+      return std::nullopt;
     WorldRay rays[2];
     rays[0].origin_m = Eigen::Vector3d::Zero();
     rays[0].direction = Eigen::Vector3d(points_parent[k].x, points_parent[k].y, 1.0).normalized();
     const RigidTransform parent_from_child = child_from_parent_unit.Inverse();
     rays[1].origin_m = parent_from_child.translation_m();
     rays[1].direction =
-        (parent_from_child.rotation() * Eigen::Vector3d(points_child[k].x, points_child[k].y, 1.0)).normalized();
+        (parent_from_child.rotation() * Eigen::Vector3d(points_child[k].x, points_child[k].y, 1.0))
+            .normalized();
     auto x = IntersectRays(rays);
     if (!x || x->z() <= 0.0) return std::nullopt;
     return x;
@@ -639,7 +664,8 @@ Status RigSolver::InitialisePair(int parent, int child) {
       const double nominal = MarkerPosition(marker) / wand_->length_m();
       if (std::abs(measured - nominal) > kMaxWandRatioError) {
         return FailedPreconditionError(fmt::format(
-            "the wand does not fit the wand file: between cameras {} and {} marker {} lies at {:.3f} "
+            "the wand does not fit the wand file: between cameras {} and {} marker {} lies at "
+            "{:.3f} "
             "of the wand length, the file '{}' says {:.3f} ({:.0f} of {:.0f} mm); check the wand "
             "file's marker positions",
             Id(parent).str(), Id(child).str(), marker, measured, wand_->name, nominal,
@@ -674,7 +700,9 @@ Status RigSolver::InitialisePair(int parent, int child) {
             "calibrated camera",
             Id(child).str(), ratios.size(), Id(parent).str()));
       }
-      std::nth_element(ratios.begin(), ratios.begin() + static_cast<std::ptrdiff_t>(ratios.size() / 2), ratios.end());
+      std::nth_element(ratios.begin(),
+                       ratios.begin() + static_cast<std::ptrdiff_t>(ratios.size() / 2),
+                       ratios.end());
       scale = ratios[ratios.size() / 2];
     }
   }
@@ -831,19 +859,20 @@ Status RigSolver::SolveRound(int round, int rounds, ceres::Solver::Summary* summ
     if (!targets_[s].valid) continue;
     const MarkerObservation& o = observations_[i];
     CameraParams& p = params_[static_cast<std::size_t>(o.camera)];
-    const auto lens_index = static_cast<std::size_t>(lens_of_camera_[static_cast<std::size_t>(o.camera)]);
+    const auto lens_index =
+        static_cast<std::size_t>(lens_of_camera_[static_cast<std::size_t>(o.camera)]);
     LensParams& lens = lenses_[lens_index];
     Target& target = targets_[s];
     if (mode_ == Mode::kWand) {
       auto* cost = new ceres::AutoDiffCostFunction<WandMarkerResidual, 2, 4, 3, 4, 5, 6>(
           new WandMarkerResidual(o.pixel_px, MarkerPosition(o.marker), lens.rational));
-      problem.AddResidualBlock(cost, loss, p.rotation_xyzw, p.translation, p.intrinsics, lens.distortion,
-                               target.pose);
+      problem.AddResidualBlock(cost, loss, p.rotation_xyzw, p.translation, p.intrinsics,
+                               lens.distortion, target.pose);
     } else {
       auto* cost = new ceres::AutoDiffCostFunction<PointResidual, 2, 4, 3, 4, 5, 3>(
           new PointResidual(o.pixel_px, lens.rational));
-      problem.AddResidualBlock(cost, loss, p.rotation_xyzw, p.translation, p.intrinsics, lens.distortion,
-                               target.pose);
+      problem.AddResidualBlock(cost, loss, p.rotation_xyzw, p.translation, p.intrinsics,
+                               lens.distortion, target.pose);
     }
     camera_used[static_cast<std::size_t>(o.camera)] = true;
     lens_used[lens_index] = true;
@@ -852,8 +881,9 @@ Status RigSolver::SolveRound(int round, int rounds, ceres::Solver::Summary* summ
   }
   for (std::size_t c = 0; c < params_.size(); ++c) {
     if (!camera_used[c]) {
-      return FailedPreconditionError(fmt::format(
-          "camera {}: no observations left in frames another camera also sees", cameras_[c].id.str()));
+      return FailedPreconditionError(
+          fmt::format("camera {}: no observations left in frames another camera also sees",
+                      cameras_[c].id.str()));
     }
     CameraParams& p = params_[c];
     problem.SetManifold(p.rotation_xyzw, new ceres::EigenQuaternionManifold);
@@ -864,13 +894,15 @@ Status RigSolver::SolveRound(int round, int rounds, ceres::Solver::Summary* summ
     if (!options_.refine_intrinsics) problem.SetParameterBlockConstant(p.intrinsics);
   }
   for (std::size_t l = 0; l < lenses_.size(); ++l) {
-    if (lens_used[l] && !options_.refine_distortion) problem.SetParameterBlockConstant(lenses_[l].distortion);
+    if (lens_used[l] && !options_.refine_distortion)
+      problem.SetParameterBlockConstant(lenses_[l].distortion);
   }
   if (mode_ == Mode::kWand) {
     for (std::size_t s = 0; s < frames_.size(); ++s) {
       if (target_used[s]) {
-        problem.SetManifold(targets_[s].pose,
-                            new ceres::ProductManifold<ceres::EuclideanManifold<3>, ceres::SphereManifold<3>>());
+        problem.SetManifold(
+            targets_[s].pose,
+            new ceres::ProductManifold<ceres::EuclideanManifold<3>, ceres::SphereManifold<3>>());
       }
     }
   } else {
@@ -894,9 +926,10 @@ Status RigSolver::SolveRound(int round, int rounds, ceres::Solver::Summary* summ
     }
     CameraParams& pa = params_[static_cast<std::size_t>(a)];
     CameraParams& pb = params_[static_cast<std::size_t>(b)];
-    problem.AddResidualBlock(
-        new ceres::AutoDiffCostFunction<CentreDistanceResidual, 1, 4, 3, 4, 3>(new CentreDistanceResidual(distance_m)),
-        nullptr, pa.rotation_xyzw, pa.translation, pb.rotation_xyzw, pb.translation);
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<CentreDistanceResidual, 1, 4, 3, 4, 3>(
+                                 new CentreDistanceResidual(distance_m)),
+                             nullptr, pa.rotation_xyzw, pa.translation, pb.rotation_xyzw,
+                             pb.translation);
   }
 
   ceres::Solver::Options solver;
@@ -904,8 +937,9 @@ Status RigSolver::SolveRound(int round, int rounds, ceres::Solver::Summary* summ
   // small dense camera system.
   solver.linear_solver_type = params_.size() <= 40 ? ceres::DENSE_SCHUR : ceres::SPARSE_SCHUR;
   solver.max_num_iterations = options_.max_iterations;
-  solver.num_threads = options_.threads > 0 ? options_.threads
-                                            : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  solver.num_threads = options_.threads > 0
+                           ? options_.threads
+                           : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   solver.function_tolerance = 1e-10;
   solver.gradient_tolerance = 1e-12;
   solver.parameter_tolerance = 1e-10;
@@ -919,8 +953,9 @@ Status RigSolver::SolveRound(int round, int rounds, ceres::Solver::Summary* summ
     return NotConvergedError("bundle adjustment failed in round " + std::to_string(round) + ": " +
                              summary->message);
   }
-  last_termination_ =
-      summary->termination_type == ceres::CONVERGENCE ? Termination::kConverged : Termination::kIterationLimit;
+  last_termination_ = summary->termination_type == ceres::CONVERGENCE
+                          ? Termination::kConverged
+                          : Termination::kIterationLimit;
   return Status::Ok();
 }
 
@@ -931,11 +966,12 @@ void RigSolver::ComputeResiduals() {
     if (!targets_[s].valid) continue;
     const MarkerObservation& o = observations_[i];
     const CameraParams& p = params_[static_cast<std::size_t>(o.camera)];
-    const LensParams& lens = lenses_[static_cast<std::size_t>(lens_of_camera_[static_cast<std::size_t>(o.camera)])];
+    const LensParams& lens =
+        lenses_[static_cast<std::size_t>(lens_of_camera_[static_cast<std::size_t>(o.camera)])];
     const Eigen::Vector3d x = TargetPoint(s, o.marker);
     double r[2];
-    if (ReprojectWorldPoint(p.rotation_xyzw, p.translation, p.intrinsics, lens.distortion, lens.rational,
-                            x.data(), o.pixel_px, r)) {
+    if (ReprojectWorldPoint(p.rotation_xyzw, p.translation, p.intrinsics, lens.distortion,
+                            lens.rational, x.data(), o.pixel_px, r)) {
       residual_px_[i] = Eigen::Vector2d(r[0], r[1]);
     }
   }
@@ -954,9 +990,9 @@ std::vector<RigCamera> RigSolver::SolvedCameras() const {
     d.p1 = lens.distortion[2];
     d.p2 = lens.distortion[3];
     d.k3 = lens.distortion[4];
-    camera.model = CameraModel(camera.model.width_px(), camera.model.height_px(),
-                               PinholeIntrinsics{p.intrinsics[0], p.intrinsics[1], p.intrinsics[2], p.intrinsics[3]},
-                               d);
+    camera.model = CameraModel(
+        camera.model.width_px(), camera.model.height_px(),
+        PinholeIntrinsics{p.intrinsics[0], p.intrinsics[1], p.intrinsics[2], p.intrinsics[3]}, d);
     cameras.push_back(std::move(camera));
   }
   return cameras;
@@ -1007,7 +1043,8 @@ Result<RigCalibrationResult> RigSolver::Run() {
   if (!(result.rms_reprojection_px <= options_.max_inlier_rms_px)) {
     return FailedPreconditionError(fmt::format(
         "the bundle adjustment did not converge to a consistent rig: inlier RMS reprojection "
-        "error {:.2f} px after {} rounds (at most {:.2f} px accepted); check the intrinsics (--intrinsics, or "
+        "error {:.2f} px after {} rounds (at most {:.2f} px accepted); check the intrinsics "
+        "(--intrinsics, or "
         "--refine-intrinsics), the wand file and sync",
         result.rms_reprojection_px, result.rounds, options_.max_inlier_rms_px));
   }
@@ -1021,11 +1058,14 @@ Result<RigCalibrationResult> RigSolver::Run() {
     flagged += camera.outliers;
   }
   if (given > 0 && static_cast<double>(flagged) > kMaxOutlierShare * static_cast<double>(given)) {
-    return FailedPreconditionError(fmt::format(
-        "the bundle adjustment did not converge to a consistent rig: {:.0f}% of the {} observations are "
-        "outliers (at most {:.0f}% expected); check the intrinsics (--intrinsics, or --refine-intrinsics), "
-        "the wand file and sync",
-        100.0 * static_cast<double>(flagged) / static_cast<double>(given), given, 100.0 * kMaxOutlierShare));
+    return FailedPreconditionError(
+        fmt::format("the bundle adjustment did not converge to a consistent rig: {:.0f}% of the {} "
+                    "observations are "
+                    "outliers (at most {:.0f}% expected); check the intrinsics (--intrinsics, or "
+                    "--refine-intrinsics), "
+                    "the wand file and sync",
+                    100.0 * static_cast<double>(flagged) / static_cast<double>(given), given,
+                    100.0 * kMaxOutlierShare));
   }
   return result;
 }
@@ -1068,12 +1108,13 @@ RigCalibrationResult RigSolver::Summarise(double seconds) const {
   for (std::size_t c = 0; c < n; ++c) {
     CameraCalibrationQuality& q = result.cameras[c];
     q.frames = static_cast<std::int64_t>(frames[c].size());
-    q.rms_reprojection_px = q.inliers > 0 ? std::sqrt(sum2[c] / static_cast<double>(q.inliers)) : 0.0;
+    q.rms_reprojection_px =
+        q.inliers > 0 ? std::sqrt(sum2[c] / static_cast<double>(q.inliers)) : 0.0;
     q.coverage_fraction = static_cast<double>(cells[c].size()) / (kCoverageGrid * kCoverageGrid);
     if (q.coverage_fraction < 0.15) {
       result.warnings.push_back(fmt::format(
-          "camera {}: the {} covered {:.0f}% of the image; wave it through the corners too", q.id.str(),
-          mode_ == Mode::kWand ? "wand" : "marker", 100.0 * q.coverage_fraction));
+          "camera {}: the {} covered {:.0f}% of the image; wave it through the corners too",
+          q.id.str(), mode_ == Mode::kWand ? "wand" : "marker", 100.0 * q.coverage_fraction));
     }
   }
   result.rms_reprojection_px = total > 0 ? std::sqrt(total2 / static_cast<double>(total)) : 0.0;
@@ -1087,7 +1128,8 @@ RigCalibrationResult RigSolver::Summarise(double seconds) const {
   for (std::size_t s = 0; s < frames_.size(); ++s) result.frames_used += targets_[s].valid ? 1 : 0;
   Rig solved;
   solved.cameras = SolvedCameras();
-  const PropFigures figures = MeasurePropFigures(solved, observations_, wand_, std::span<const bool>(use.get(), observations_.size()));
+  const PropFigures figures = MeasurePropFigures(
+      solved, observations_, wand_, std::span<const bool>(use.get(), observations_.size()));
   result.mean_ray_error_mm = figures.mean_ray_error_mm;
   if (mode_ == Mode::kWand) {
     result.wand_length_nominal_mm = 1000.0 * wand_->length_m();
@@ -1099,29 +1141,35 @@ RigCalibrationResult RigSolver::Summarise(double seconds) const {
   result.solve_seconds = seconds;
   // Without a scale the ray error is in the rig's arbitrary unit: no grade
   // until the floor (or a known distance) sets the scale.
-  result.grade = result.metric ? GradeCalibration(result.mean_ray_error_mm, result.wand_length_std_mm)
-                               : CalibrationGrade::kUngraded;
+  result.grade = result.metric
+                     ? GradeCalibration(result.mean_ray_error_mm, result.wand_length_std_mm)
+                     : CalibrationGrade::kUngraded;
   result.termination = last_termination_;
   if (!result.metric) {
     result.warnings.push_back(
-        "no metric scale: the mean ray error is in the rig's own unit (the first cameras' distance); "
+        "no metric scale: the mean ray error is in the rig's own unit (the first cameras' "
+        "distance); "
         "`mocap calibrate floor` sets the scale from the L-frame");
   }
   result.warnings.insert(result.warnings.end(), warnings_.begin(), warnings_.end());
 
   Rig& rig = result.rig;
   rig.cameras = SolvedCameras();
-  rig.provenance["source"] = mode_ == Mode::kWand ? "mocap calibrate wand" : "mocap calibrate points";
+  rig.provenance["source"] =
+      mode_ == Mode::kWand ? "mocap calibrate wand" : "mocap calibrate points";
   rig.provenance["created"] = NowIsoUtc();
-  rig.provenance["gauge"] = "world = camera " + cameras_[0].id.str() + " frame (until the floor is set)";
+  rig.provenance["gauge"] =
+      "world = camera " + cameras_[0].id.str() + " frame (until the floor is set)";
   if (mode_ == Mode::kWand) {
-    rig.provenance["wand"] = fmt::format("{} ({} markers, {:.1f} mm)", wand_->name, MarkerCount(), 1000.0 * wand_->length_m());
+    rig.provenance["wand"] = fmt::format("{} ({} markers, {:.1f} mm)", wand_->name, MarkerCount(),
+                                         1000.0 * wand_->length_m());
     rig.provenance["scale"] = "wand";
   } else if (options_.scale_cameras) {
-    rig.provenance["scale"] = fmt::format("cameras {} and {} {:.1f} mm apart",
-                                          cameras_[static_cast<std::size_t>(options_.scale_cameras->first)].id.str(),
-                                          cameras_[static_cast<std::size_t>(options_.scale_cameras->second)].id.str(),
-                                          1000.0 * options_.scale_distance_m);
+    rig.provenance["scale"] =
+        fmt::format("cameras {} and {} {:.1f} mm apart",
+                    cameras_[static_cast<std::size_t>(options_.scale_cameras->first)].id.str(),
+                    cameras_[static_cast<std::size_t>(options_.scale_cameras->second)].id.str(),
+                    1000.0 * options_.scale_distance_m);
   } else {
     rig.provenance["scale"] = "unknown";
   }
@@ -1146,18 +1194,24 @@ RigCalibrationResult RigSolver::Summarise(double seconds) const {
 }  // namespace
 
 Status ValidateRigSolveOptions(const RigSolveOptions& options, int camera_count) {
-  if (!options.lens_groups.empty() && static_cast<int>(options.lens_groups.size()) != camera_count) {
+  if (!options.lens_groups.empty() &&
+      static_cast<int>(options.lens_groups.size()) != camera_count) {
     return InvalidArgumentError(fmt::format("lens_groups has {} entries for {} cameras",
                                             options.lens_groups.size(), camera_count));
   }
   for (double t : options.round_thresholds_px) {
-    if (!(t > 0.0 && std::isfinite(t))) return InvalidArgumentError("outlier thresholds must be positive pixels");
+    if (!(t > 0.0 && std::isfinite(t)))
+      return InvalidArgumentError("outlier thresholds must be positive pixels");
   }
-  if (!(options.outlier_sigmas > 0.0)) return InvalidArgumentError("outlier_sigmas must be positive");
-  if (!(options.robust_loss_px > 0.0)) return InvalidArgumentError("robust_loss_px must be positive");
-  if (!(options.max_inlier_rms_px > 0.0)) return InvalidArgumentError("max_inlier_rms_px must be positive");
+  if (!(options.outlier_sigmas > 0.0))
+    return InvalidArgumentError("outlier_sigmas must be positive");
+  if (!(options.robust_loss_px > 0.0))
+    return InvalidArgumentError("robust_loss_px must be positive");
+  if (!(options.max_inlier_rms_px > 0.0))
+    return InvalidArgumentError("max_inlier_rms_px must be positive");
   if (options.max_iterations < 1) return InvalidArgumentError("max_iterations must be at least 1");
-  if (options.min_frames_per_camera < 1) return InvalidArgumentError("min_frames_per_camera must be at least 1");
+  if (options.min_frames_per_camera < 1)
+    return InvalidArgumentError("min_frames_per_camera must be at least 1");
   if (options.scale_cameras) {
     const auto [a, b] = *options.scale_cameras;
     if (a < 0 || b < 0 || a >= camera_count || b >= camera_count || a == b) {
@@ -1172,18 +1226,26 @@ Status ValidateRigSolveOptions(const RigSolveOptions& options, int camera_count)
 
 std::string_view CalibrationGradeName(CalibrationGrade grade) {
   switch (grade) {
-    case CalibrationGrade::kExceptional: return "exceptional";
-    case CalibrationGrade::kExcellent: return "excellent";
-    case CalibrationGrade::kGreat: return "great";
-    case CalibrationGrade::kGood: return "good";
-    case CalibrationGrade::kFair: return "fair";
-    case CalibrationGrade::kPoor: return "poor";
-    case CalibrationGrade::kUngraded: return "ungraded (no scale)";
+    case CalibrationGrade::kExceptional:
+      return "exceptional";
+    case CalibrationGrade::kExcellent:
+      return "excellent";
+    case CalibrationGrade::kGreat:
+      return "great";
+    case CalibrationGrade::kGood:
+      return "good";
+    case CalibrationGrade::kFair:
+      return "fair";
+    case CalibrationGrade::kPoor:
+      return "poor";
+    case CalibrationGrade::kUngraded:
+      return "ungraded (no scale)";
   }
   return "?";
 }
 
-CalibrationGrade GradeCalibration(double mean_ray_error_mm, std::optional<double> wand_length_std_mm) {
+CalibrationGrade GradeCalibration(double mean_ray_error_mm,
+                                  std::optional<double> wand_length_std_mm) {
   const double figure = std::max(mean_ray_error_mm, wand_length_std_mm.value_or(0.0));
   if (!std::isfinite(figure)) return CalibrationGrade::kPoor;
   if (figure < 0.3) return CalibrationGrade::kExceptional;
@@ -1195,15 +1257,17 @@ CalibrationGrade GradeCalibration(double mean_ray_error_mm, std::optional<double
 }
 
 std::string RigCalibrationResult::BriefReport() const {
-  return fmt::format("{} cameras, {} frames, {} rounds, {} iterations ({}); reprojection RMS {:.3f} px, "
-                     "ray error {:.3f} mm, grade {}",
-                     cameras.size(), frames_used, rounds, iterations, TerminationName(termination),
-                     rms_reprojection_px, mean_ray_error_mm, CalibrationGradeName(grade));
+  return fmt::format(
+      "{} cameras, {} frames, {} rounds, {} iterations ({}); reprojection RMS {:.3f} px, "
+      "ray error {:.3f} mm, grade {}",
+      cameras.size(), frames_used, rounds, iterations, TerminationName(termination),
+      rms_reprojection_px, mean_ray_error_mm, CalibrationGradeName(grade));
 }
 
 Result<RigCalibrationResult> CalibrateRigFromWand(std::span<const RigCamera> cameras,
                                                   std::span<const MarkerObservation> observations,
-                                                  const WandGeometry& wand, const RigSolveOptions& options) {
+                                                  const WandGeometry& wand,
+                                                  const RigSolveOptions& options) {
   RigSolver solver(cameras, observations, Mode::kWand, &wand, options);
   return solver.Run();
 }
@@ -1219,7 +1283,8 @@ PropFigures MeasurePropFigures(const Rig& rig, std::span<const MarkerObservation
                                const WandGeometry* wand, std::span<const bool> use) {
   // Reading past `use` would be undefined.
   MOCAP_CHECK(use.empty() || use.size() == observations.size(),
-              fmt::format("MeasurePropFigures: {} use flags for {} observations", use.size(), observations.size()));
+              fmt::format("MeasurePropFigures: {} use flags for {} observations", use.size(),
+                          observations.size()));
   PropFigures figures;
   // (frame, marker) -> rays.
   std::map<std::pair<std::int64_t, int>, std::vector<WorldRay>> rays;
@@ -1231,10 +1296,12 @@ PropFigures MeasurePropFigures(const Rig& rig, std::span<const MarkerObservation
     auto ray_in_cam = camera.model.RayInCam(o.pixel_px);
     if (!ray_in_cam) continue;
     const RigidTransform world_from_cam = camera.cam_from_world.Inverse();
-    rays[{o.frame, o.marker}].push_back({world_from_cam.translation_m(), world_from_cam.rotation() * *ray_in_cam});
+    rays[{o.frame, o.marker}].push_back(
+        {world_from_cam.translation_m(), world_from_cam.rotation() * *ray_in_cam});
   }
   const int last = wand != nullptr ? static_cast<int>(wand->marker_positions_m.size()) - 1 : 0;
-  std::map<std::int64_t, std::pair<std::optional<Eigen::Vector3d>, std::optional<Eigen::Vector3d>>> ends;
+  std::map<std::int64_t, std::pair<std::optional<Eigen::Vector3d>, std::optional<Eigen::Vector3d>>>
+      ends;
   std::set<std::int64_t> frames;
   double ray_sum = 0.0;
   std::int64_t ray_count = 0;
@@ -1250,13 +1317,15 @@ PropFigures MeasurePropFigures(const Rig& rig, std::span<const MarkerObservation
     if (wand != nullptr && key.second == last) ends[key.first].second = x;
   }
   figures.frames = static_cast<std::int64_t>(frames.size());
-  figures.mean_ray_error_mm = ray_count > 0 ? 1000.0 * ray_sum / static_cast<double>(ray_count) : 0.0;
+  figures.mean_ray_error_mm =
+      ray_count > 0 ? 1000.0 * ray_sum / static_cast<double>(ray_count) : 0.0;
   std::vector<double> lengths;
   for (const auto& [frame, pair] : ends) {
     if (pair.first && pair.second) lengths.push_back((*pair.second - *pair.first).norm());
   }
   if (!lengths.empty()) {
-    const double mean = std::accumulate(lengths.begin(), lengths.end(), 0.0) / static_cast<double>(lengths.size());
+    const double mean =
+        std::accumulate(lengths.begin(), lengths.end(), 0.0) / static_cast<double>(lengths.size());
     double var = 0.0;
     for (double l : lengths) var += (l - mean) * (l - mean);
     var /= static_cast<double>(std::max<std::size_t>(1, lengths.size() - 1));

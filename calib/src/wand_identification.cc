@@ -2,10 +2,10 @@
 
 #include <algorithm>
 #include <array>
-#include <utility>
 #include <cmath>
 #include <cstdlib>
 #include <iostream>
+#include <utility>
 
 namespace mocap::calib {
 namespace {
@@ -139,7 +139,8 @@ WandIdentification IdentifyWand(std::span<const BlobFrame> frames, int camera_co
                                 const WandIdentificationOptions& options) {
   const Status valid = ValidateWandGeometry(wand);
   MOCAP_CHECK(valid.ok() && camera_count >= 0,
-              "IdentifyWand: invalid arguments: " + valid.ToString() + ", camera_count " + std::to_string(camera_count));
+              "IdentifyWand: invalid arguments: " + valid.ToString() + ", camera_count " +
+                  std::to_string(camera_count));
   WandIdentification result;
   result.cameras.resize(static_cast<std::size_t>(camera_count));
   ViewSearch search(wand, options);

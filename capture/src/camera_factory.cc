@@ -45,14 +45,16 @@ Result<std::unique_ptr<FrameSource>> OpenCamera(const CameraId& id, int camera_i
   }
   if (options.kind != CameraKind::kAuto && options.kind != kind) {
     return InvalidArgumentError("rig camera '" + id.str() + "' is a " + KindName(kind) +
-                                " camera, but --source " + KindName(options.kind) + " was asked for");
+                                " camera, but --source " + KindName(options.kind) +
+                                " was asked for");
   }
   const DiscoveredCamera* found = nullptr;
   for (const DiscoveredCamera& camera : connected.cameras) {
     if (camera.id == id.str()) found = &camera;
   }
   if (found == nullptr) {
-    return NotFoundError("camera " + id.str() + " is not connected (`mocap cameras list` shows what is)");
+    return NotFoundError("camera " + id.str() +
+                         " is not connected (`mocap cameras list` shows what is)");
   }
   if (kind == CameraKind::kV4l2) {
     V4l2Options v4l2;
@@ -60,12 +62,14 @@ Result<std::unique_ptr<FrameSource>> OpenCamera(const CameraId& id, int camera_i
     // poll() does not reflect the queue (emulated ones).
     v4l2.poll_slice = std::chrono::milliseconds(5);
     v4l2.gain = options.gain;
-    return std::unique_ptr<FrameSource>(std::make_unique<V4l2Source>(found->device, id, camera_index, v4l2));
+    return std::unique_ptr<FrameSource>(
+        std::make_unique<V4l2Source>(found->device, id, camera_index, v4l2));
   }
   Ps3EyeOptions ps3eye;  // the size comes from the session (StreamConfig)
   if (options.ps3eye_yuyv) ps3eye.mode.format = ps3eye::OutputFormat::kYuyv;
   if (options.gain >= 0) ps3eye.ir.gain = options.gain;
-  return std::unique_ptr<FrameSource>(std::make_unique<Ps3EyeSource>(found->device, id, camera_index, ps3eye));
+  return std::unique_ptr<FrameSource>(
+      std::make_unique<Ps3EyeSource>(found->device, id, camera_index, ps3eye));
 }
 
 std::unique_ptr<FrameSource> MakeUnavailableCamera(CameraId id, Status why) {

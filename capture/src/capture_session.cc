@@ -1,9 +1,8 @@
 #include "mocap/capture/capture_session.h"
 
 #include <algorithm>
-#include <thread>
-
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "mocap/core/file_io.h"
 #include "mocap/core/json_text.h"
@@ -12,10 +11,14 @@ namespace mocap::capture {
 
 std::string_view SessionStateName(SessionState state) {
   switch (state) {
-    case SessionState::kCreated: return "created";
-    case SessionState::kConfigured: return "configured";
-    case SessionState::kRunning: return "running";
-    case SessionState::kStopped: return "stopped";
+    case SessionState::kCreated:
+      return "created";
+    case SessionState::kConfigured:
+      return "configured";
+    case SessionState::kRunning:
+      return "running";
+    case SessionState::kStopped:
+      return "stopped";
   }
   return "?";
 }
@@ -43,8 +46,9 @@ Status CaptureSession::Require(SessionState wanted, std::string_view call) const
 Status CaptureSession::Configure(CaptureSessionConfig config) {
   MOCAP_RETURN_IF_ERROR(Require(SessionState::kCreated, "Configure"));
   if (config.session.cameras.size() != cameras_.size()) {
-    return InvalidArgumentError("capture session: " + std::to_string(cameras_.size()) + " cameras but " +
-                                std::to_string(config.session.cameras.size()) + " in the session info");
+    return InvalidArgumentError("capture session: " + std::to_string(cameras_.size()) +
+                                " cameras but " + std::to_string(config.session.cameras.size()) +
+                                " in the session info");
   }
   for (std::size_t c = 0; c < cameras_.size(); ++c) {
     if (config.session.cameras[c].id != cameras_[c]->id()) {
@@ -66,7 +70,8 @@ Status CaptureSession::Configure(CaptureSessionConfig config) {
     }
     // Live: frames the encoder cannot keep up with are left out; sources
     // that are not live wait for it instead, so every frame is kept.
-    auto recorder = FrameRecorder::Create(config_.take_dir, ids, max_bytes, 32, config_.simulated_time);
+    auto recorder =
+        FrameRecorder::Create(config_.take_dir, ids, max_bytes, 32, config_.simulated_time);
     if (!recorder.ok()) {
       (void)recording_->Close();
       return recorder.status();
@@ -104,25 +109,29 @@ Status CaptureSession::CreatePipeline() {
     options.continue_without_failed_cameras = true;
     options.exposure_us = config_.exposure_us;
     for (const RecordedCamera& camera : config_.session.cameras) {
-      options.camera_formats.push_back({camera.format.width_px, camera.format.height_px, PixelFormat::kGrey8, 0});
+      options.camera_formats.push_back(
+          {camera.format.width_px, camera.format.height_px, PixelFormat::kGrey8, 0});
     }
   }
   RecordingWriter* recording = recording_.get();
   const std::vector<FrameSetConsumer>* consumers = &consumers_;
   // The sink runs on the pipeline's set thread only.
-  MOCAP_ASSIGN_OR_RETURN(pipeline_, CapturePipeline::Create(std::move(cameras_), options,
-                                                            [recording, consumers](const FrameSet& set) {
-                                                              Status s = recording->Append(set);
-                                                              for (const auto& consumer : *consumers) consumer(set);
-                                                              return s;
-                                                            }));
+  MOCAP_ASSIGN_OR_RETURN(pipeline_,
+                         CapturePipeline::Create(std::move(cameras_), options,
+                                                 [recording, consumers](const FrameSet& set) {
+                                                   Status s = recording->Append(set);
+                                                   for (const auto& consumer : *consumers)
+                                                     consumer(set);
+                                                   return s;
+                                                 }));
   return Status::Ok();
 }
 
 Status CaptureSession::AddConsumer(FrameSetConsumer consumer) {
   if (state_ != SessionState::kCreated && state_ != SessionState::kConfigured) {
-    return FailedPreconditionError("capture session: AddConsumer needs a session not yet started, this one is " +
-                                   std::string(SessionStateName(state_)));
+    return FailedPreconditionError(
+        "capture session: AddConsumer needs a session not yet started, this one is " +
+        std::string(SessionStateName(state_)));
   }
   consumers_.push_back(std::move(consumer));
   return Status::Ok();
@@ -148,7 +157,8 @@ bool CaptureSession::Wait(std::chrono::nanoseconds timeout) const {
   while (!pipeline_->finished()) {
     const auto now = std::chrono::steady_clock::now();
     if (now >= until) return false;
-    std::this_thread::sleep_for(std::min<std::chrono::nanoseconds>(until - now, std::chrono::milliseconds(5)));
+    std::this_thread::sleep_for(
+        std::min<std::chrono::nanoseconds>(until - now, std::chrono::milliseconds(5)));
   }
   return true;
 }
@@ -202,7 +212,7 @@ void CaptureSession::WriteCameraReport(const PipelineStats* stats) {
         rejected = sync.late + sync.held_out + sync.displaced;
       }
     }
-    const std::string status = camera.failed_at_start ? "failed at start"
+    const std::string status = camera.failed_at_start  ? "failed at start"
                                : !camera.error.empty() ? "failed during take"
                                                        : "ok";
     list.push_back({{"id", config_.session.cameras[c].id.str()},
@@ -214,7 +224,8 @@ void CaptureSession::WriteCameraReport(const PipelineStats* stats) {
                     {"dropped", dropped},
                     {"rejected", rejected},
                     {"pipeline_drops", camera.queue_drops},
-                    {"warnings", c < camera_warnings_.size() ? camera_warnings_[c] : std::vector<std::string>{}},
+                    {"warnings", c < camera_warnings_.size() ? camera_warnings_[c]
+                                                             : std::vector<std::string>{}},
                     {"sync",
                      {{"frames_in_sets", sync.frames_in_sets},
                       {"sets_missed", sync.sets_missed},

@@ -105,7 +105,6 @@ struct PendingSet {
   std::int64_t time_ns = 0;  // relative to the origin
 };
 
-
 // The header's column positions.
 struct CsvHeader {
   std::array<int, kColumnCount> field_of = MakeAbsentColumns();  // column -> field, -1: absent
@@ -262,8 +261,8 @@ Status AddCsvRow(const CsvLine& line, const CsvRow& row, std::size_t camera_coun
       p.time_line = line.line_number;
       p.time_ns = row.set_ns;
     } else if (p.time_ns != row.set_ns) {
-      return line.ColumnError(kColSetTime, "differs from line " + std::to_string(p.time_line) +
-                                               " of the same frame");
+      return line.ColumnError(
+          kColSetTime, "differs from line " + std::to_string(p.time_line) + " of the same frame");
     }
   }
   CameraSlot& slot = p.set.cameras[row.camera];
@@ -278,8 +277,8 @@ Status AddCsvRow(const CsvLine& line, const CsvRow& row, std::size_t camera_coun
     d.arrival = arrival;
     p.slot_line[row.camera] = line.line_number;
   } else {
-    const std::string other = "differs from line " + std::to_string(p.slot_line[row.camera]) +
-                              " (same frame and camera)";
+    const std::string other =
+        "differs from line " + std::to_string(p.slot_line[row.camera]) + " (same frame and camera)";
     if (d.sequence != row.sequence) return line.ColumnError(kColSequence, other);
     if (d.exposure_start != exposure_start) return line.ColumnError(kColExposure, other);
     if (d.arrival != arrival) return line.ColumnError(kColArrival, other);
@@ -334,7 +333,8 @@ std::string FormatDetectionsCsv(std::span<const FrameSet> sets, std::span<const 
     for (std::size_t c = 0; c < set.cameras.size(); ++c) {
       const CameraSlot& slot = set.cameras[c];
       if (!slot.present) continue;
-      MOCAP_CHECK(c < cameras.size(), "FormatDetectionsCsv: frame set " + std::to_string(set.index) +
+      MOCAP_CHECK(c < cameras.size(), "FormatDetectionsCsv: frame set " +
+                                          std::to_string(set.index) +
                                           " has more slots than cameras");
       const FrameDetections& d = slot.detections;
       timing.clear();
@@ -437,7 +437,8 @@ Result<std::vector<CameraId>> ReadDetectionsCsvCameras(const fs::path& path) {
   std::set<std::string_view> seen;
   while (csv.Next()) {
     const auto field = csv.Field(column);
-    if (field.ok() && !field->empty() && seen.insert(*field).second) ids.emplace_back(std::string(*field));
+    if (field.ok() && !field->empty() && seen.insert(*field).second)
+      ids.emplace_back(std::string(*field));
   }
   return ids;
 }

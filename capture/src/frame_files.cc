@@ -1,11 +1,10 @@
 #include "mocap/capture/frame_files.h"
 
 #include <limits>
-
-#include "mocap/core/csv.h"
-
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+
+#include "mocap/core/csv.h"
 
 namespace mocap::capture {
 
@@ -26,7 +25,8 @@ Result<std::vector<unsigned char>> EncodeFramePng(std::span<const std::uint8_t> 
     return InvalidArgumentError("PNG encoding: " + std::to_string(pixels.size()) +
                                 " bytes for a frame of " + std::to_string(format.size_bytes()));
   }
-  if (compression < 0 || compression > 9) return InvalidArgumentError("PNG compression must be 0-9");
+  if (compression < 0 || compression > 9)
+    return InvalidArgumentError("PNG compression must be 0-9");
   std::vector<unsigned char> png;
   try {
     cv::Mat mat;
@@ -65,8 +65,9 @@ Result<std::vector<FrameIndexEntry>> ReadFrameIndex(const std::filesystem::path&
   }
   MOCAP_ASSIGN_OR_RETURN(CsvReader csv, CsvReader::Open(index));
   int columns[7];
-  const char* names[7] = {"camera", "sequence", "exposure_start_host_s", "sensor_timestamp_s",
-                          "arrival_host_s", "markers", "image"};
+  const char* names[7] = {
+      "camera",  "sequence", "exposure_start_host_s", "sensor_timestamp_s", "arrival_host_s",
+      "markers", "image"};
   for (int i = 0; i < 7; ++i) {
     MOCAP_ASSIGN_OR_RETURN(columns[i], csv.Column(names[i]));
   }
@@ -91,7 +92,8 @@ Result<std::vector<FrameIndexEntry>> ReadFrameIndex(const std::filesystem::path&
     MOCAP_ASSIGN_OR_RETURN(entry.arrival_host_s, csv.Double(columns[4]));
     MOCAP_ASSIGN_OR_RETURN(entry.markers, csv.Int(columns[5]));
     entry.image = std::string(csv.row()[static_cast<std::size_t>(columns[6])]);
-    if (entry.image.find("..") != std::string::npos || (!entry.image.empty() && entry.image.front() == '/')) {
+    if (entry.image.find("..") != std::string::npos ||
+        (!entry.image.empty() && entry.image.front() == '/')) {
       return csv.Error("image path " + text::Quote(entry.image) + " leaves the take folder");
     }
     entries.push_back(std::move(entry));

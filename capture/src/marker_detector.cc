@@ -96,8 +96,8 @@ bool ScanRow8Sse2(const std::uint8_t* row, int width_px, int threshold_dn, std::
       bits[w] = 0;
       continue;
     }
-    const std::uint64_t m = NotZero16(s0) | NotZero16(s1) << 16 | NotZero16(s2) << 32 |
-                            NotZero16(s3) << 48;
+    const std::uint64_t m =
+        NotZero16(s0) | NotZero16(s1) << 16 | NotZero16(s2) << 32 | NotZero16(s3) << 48;
     bits[w] = m;
     any |= m;
   }
@@ -399,8 +399,8 @@ Status ValidateDetectorOptions(const DetectorOptions& o) {
       return InvalidArgumentError("DetectorOptions.regions_of_interest[" + std::to_string(i) +
                                   "] needs x_px, y_px >= 0 and a positive size (got " +
                                   std::to_string(r.x_px) + "," + std::to_string(r.y_px) + " " +
-                                  std::to_string(r.width_px) + "x" +
-                                  std::to_string(r.height_px) + ")");
+                                  std::to_string(r.width_px) + "x" + std::to_string(r.height_px) +
+                                  ")");
     }
   }
   if (o.max_runs < 1 || o.max_runs > (1 << 24)) {
@@ -511,7 +511,8 @@ Result<StaticMask> StaticMask::Deserialize(std::string_view bytes) {
     std::uint64_t run = 0;
     int shift = 0;
     while (true) {
-      if (at >= body_end || shift > 56) return error("bad run length at byte " + std::to_string(at));
+      if (at >= body_end || shift > 56)
+        return error("bad run length at byte " + std::to_string(at));
       const auto byte = static_cast<unsigned char>(bytes[at++]);
       run |= static_cast<std::uint64_t>(byte & 0x7f) << shift;
       shift += 7;
@@ -615,8 +616,8 @@ void MarkerDetector::EstimateBackground(std::span<const std::uint8_t> pixels) {
   const int step = options_.background_sample_step_px;
   samples_.clear();
   for (int i = 0; i < rows; ++i) {
-    const int y = static_cast<int>((2 * static_cast<std::int64_t>(i) + 1) * format_.height_px /
-                                   (2 * rows));
+    const int y =
+        static_cast<int>((2 * static_cast<std::int64_t>(i) + 1) * format_.height_px / (2 * rows));
     const std::uint8_t* row = pixels.data() + static_cast<std::size_t>(y) * format_.stride_bytes;
     for (int x = step / 2; x < format_.width_px; x += step) {
       samples_.push_back(static_cast<std::uint16_t>(LoadPixel(row, x, bytes)));
@@ -915,8 +916,7 @@ Status MarkerDetector::MeasureBlobs(std::span<const std::uint8_t> pixels, std::v
     for (std::int32_t r = blob_label.head; r >= 0; r = runs_[r].next) {
       area += runs_[r].x1 - runs_[r].x0;
     }
-    if (static_cast<double>(area) < options_.min_area_px ||
-        static_cast<double>(area) > max_area) {
+    if (static_cast<double>(area) < options_.min_area_px || static_cast<double>(area) > max_area) {
       ++stats_.rejected_area;
       continue;
     }
@@ -974,8 +974,8 @@ Status MarkerDetector::MeasureBlobs(std::span<const std::uint8_t> pixels, std::v
             Side side;
             side.ux = shape.ux;
             side.uy = shape.uy;
-            side.t0 = (ox + shape.mean_x) * shape.ux + (oy + shape.mean_y) * shape.uy + t_origin +
-                      cut;
+            side.t0 =
+                (ox + shape.mean_x) * shape.ux + (oy + shape.mean_y) * shape.uy + t_origin + cut;
             ++stats_.splits;
             ++stats_.candidates;
             for (const int sign : {-1, 1}) {

@@ -4,8 +4,8 @@
 #include <array>
 #include <atomic>
 #include <limits>
-#include <optional>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "mocap/capture/internal/spsc_queue.h"
@@ -38,8 +38,7 @@ struct CapturePipeline::Impl {
   // producer thread and one consumer thread.
   struct Lane {
     Lane(std::unique_ptr<FrameSource> camera, std::optional<MarkerDetector> marker_detector,
-         int queue_capacity,
-         int buffers)
+         int queue_capacity, int buffers)
         : source(std::move(camera)),
           detector(std::move(marker_detector)),
           frames(static_cast<std::size_t>(queue_capacity)),
@@ -49,10 +48,10 @@ struct CapturePipeline::Impl {
     std::unique_ptr<FrameSource> source;
     std::optional<MarkerDetector> detector;  // none when the camera failed at start
     bool failed_at_start = false;
-    SpscQueue<FrameItem> frames;            // capture thread -> worker
-    SpscQueue<int> releases;                // worker -> capture thread (buffer slots)
-    SpscQueue<DetectionsItem> detections;   // worker -> set thread
-    SpscQueue<FrameDetections> recycled;    // set thread -> worker (blob storage)
+    SpscQueue<FrameItem> frames;           // capture thread -> worker
+    SpscQueue<int> releases;               // worker -> capture thread (buffer slots)
+    SpscQueue<DetectionsItem> detections;  // worker -> set thread
+    SpscQueue<FrameDetections> recycled;   // set thread -> worker (blob storage)
     std::atomic<std::int64_t> frame_count{0};
     std::atomic<std::int64_t> queue_drops{0};
     std::atomic<std::int64_t> detect_errors{0};
@@ -65,7 +64,7 @@ struct CapturePipeline::Impl {
     std::string error;
     std::thread capture_thread;
     std::array<HostTime, kDequeueRing> dequeued{};  // set thread only
-    HostTime last_arrival{};                         // set thread only
+    HostTime last_arrival{};                        // set thread only
 
     void SetError(const Status& status) {
       std::lock_guard<std::mutex> lock(error_mutex);
@@ -112,8 +111,8 @@ struct CapturePipeline::Impl {
 constexpr double kMaxLeadFrames = 6.0;
 
 void CapturePipeline::Impl::CaptureLoop(Lane& lane) {
-  const auto max_lead_ns = static_cast<std::int64_t>(kMaxLeadFrames * 1e9 /
-                                                     std::max(1.0, options.sync.frame_rate_hz));
+  const auto max_lead_ns =
+      static_cast<std::int64_t>(kMaxLeadFrames * 1e9 / std::max(1.0, options.sync.frame_rate_hz));
   while (!stop_capture.load(std::memory_order_acquire)) {
     if (options.simulated_time) {
       std::int64_t slowest = std::numeric_limits<std::int64_t>::max();
@@ -154,10 +153,10 @@ void CapturePipeline::Impl::CaptureLoop(Lane& lane) {
       break;
     }
     lane.frame_count.fetch_add(1, std::memory_order_relaxed);
-    lane.last_arrival_ns.store(
-        std::chrono::duration_cast<std::chrono::nanoseconds>(next.value().arrival.time_since_epoch())
-            .count(),
-        std::memory_order_release);
+    lane.last_arrival_ns.store(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                   next.value().arrival.time_since_epoch())
+                                   .count(),
+                               std::memory_order_release);
     FrameItem item{next.value(), HostClock::now()};
     bool queued = lane.frames.TryPush(item);
     // A source on its own timeline loses nothing by waiting; a live camera
@@ -226,8 +225,9 @@ void CapturePipeline::Impl::Deliver(const FrameSet& set) {
   for (const CameraSlot& slot : set.cameras) {
     if (!slot.present) continue;
     const Lane& lane = *lanes[static_cast<std::size_t>(slot.detections.camera)];
-    last = std::max(last, lane.dequeued[static_cast<std::size_t>(
-                              ((slot.detections.sequence % kDequeueRing) + kDequeueRing) % kDequeueRing)]);
+    last = std::max(
+        last, lane.dequeued[static_cast<std::size_t>(
+                  ((slot.detections.sequence % kDequeueRing) + kDequeueRing) % kDequeueRing)]);
   }
   const Status sunk = sink ? sink(set) : Status::Ok();
   std::lock_guard<std::mutex> lock(stats_mutex);
@@ -270,8 +270,8 @@ void CapturePipeline::Impl::SetLoop() {
     // time is where the slowest camera still delivering is.
     HostTime slowest = HostTime::max();
     for (const auto& lane : lanes) {
-      const bool done = lane->ended.load(std::memory_order_acquire) &&
-                        lane->frames.size() == 0 && lane->detections.size() == 0;
+      const bool done = lane->ended.load(std::memory_order_acquire) && lane->frames.size() == 0 &&
+                        lane->detections.size() == 0;
       if (!done) slowest = std::min(slowest, lane->last_arrival);
     }
     const HostTime sources_now = slowest == HostTime::max() ? HostTime{} : slowest;
@@ -379,8 +379,9 @@ Result<std::unique_ptr<CapturePipeline>> CapturePipeline::Create(
     } else if (camera.state() != SourceState::kClosed) {
       (void)camera.Close();
     }
-    auto lane = std::make_unique<Impl::Lane>(std::move(cameras[c]), std::move(detector),
-                                             options.frame_queue_capacity, options.buffers_per_camera);
+    auto lane =
+        std::make_unique<Impl::Lane>(std::move(cameras[c]), std::move(detector),
+                                     options.frame_queue_capacity, options.buffers_per_camera);
     if (!prepared.ok()) lane->Fail(prepared.status());
     impl->lanes.push_back(std::move(lane));
   }
@@ -411,18 +412,19 @@ Status CapturePipeline::Start() {
   }
   if (live == 0) {
     return UnavailableError("pipeline: no camera could be started; first error: " +
-                                               impl.lanes.front()->error);
+                            impl.lanes.front()->error);
   }
   impl.started = true;
   const int cameras = static_cast<int>(impl.lanes.size());
-  const int threads = std::min(cameras, impl.options.detection_threads > 0
-                                            ? impl.options.detection_threads
-                                            : std::max(1, (cameras + 1) / 2));
+  const int threads =
+      std::min(cameras, impl.options.detection_threads > 0 ? impl.options.detection_threads
+                                                           : std::max(1, (cameras + 1) / 2));
   impl.capture_running.store(live);
   impl.workers_running.store(threads);
   for (int w = 0; w < threads; ++w) {
     std::vector<Impl::Lane*> owned;
-    for (int c = w; c < cameras; c += threads) owned.push_back(impl.lanes[static_cast<std::size_t>(c)].get());
+    for (int c = w; c < cameras; c += threads)
+      owned.push_back(impl.lanes[static_cast<std::size_t>(c)].get());
     impl.workers.emplace_back([&impl, owned] { impl.WorkerLoop(owned); });
   }
   impl.set_thread = std::thread([&impl] { impl.SetLoop(); });

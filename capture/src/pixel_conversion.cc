@@ -99,13 +99,19 @@ Status BayerToGrey(const ConstPlane& bayer, BayerPattern pattern, const MutableP
   int cell_gain[4];
   for (int cell = 0; cell < 4; ++cell) {
     switch (BayerColorAt(pattern, cell & 1, cell >> 1)) {
-      case BayerColor::kRed: cell_gain[cell] = q8(gains.red); break;
-      case BayerColor::kGreen: cell_gain[cell] = q8(gains.green); break;
-      case BayerColor::kBlue: cell_gain[cell] = q8(gains.blue); break;
+      case BayerColor::kRed:
+        cell_gain[cell] = q8(gains.red);
+        break;
+      case BayerColor::kGreen:
+        cell_gain[cell] = q8(gains.green);
+        break;
+      case BayerColor::kBlue:
+        cell_gain[cell] = q8(gains.blue);
+        break;
     }
   }
-  const bool unity = cell_gain[0] == 256 && cell_gain[1] == 256 && cell_gain[2] == 256 &&
-                     cell_gain[3] == 256;
+  const bool unity =
+      cell_gain[0] == 256 && cell_gain[1] == 256 && cell_gain[2] == 256 && cell_gain[3] == 256;
   static constexpr int kWeight[3] = {1, 2, 1};
   for (int y = 0; y < h; ++y) {
     const std::uint8_t* rows[3];
@@ -123,8 +129,7 @@ Status BayerToGrey(const ConstPlane& bayer, BayerPattern pattern, const MutableP
         for (int kx = 0; kx < 3; ++kx) {
           const int v = rows[ky][xs[kx]];
           const int weight = kWeight[ky] * kWeight[kx];
-          sum += unity ? weight * v
-                       : weight * v * cell_gain[(row_parity[ky] << 1) | (xs[kx] & 1)];
+          sum += unity ? weight * v : weight * v * cell_gain[(row_parity[ky] << 1) | (xs[kx] & 1)];
         }
       }
       const int denom = unity ? 16 : 16 * 256;
@@ -144,8 +149,7 @@ Status CopyPlane(const ConstPlane& source, const MutablePlane& target, int bytes
   const std::size_t row_bytes = static_cast<std::size_t>(source.width_px) * bytes_per_pixel;
   for (int y = 0; y < source.height_px; ++y) {
     std::memcpy(target.bytes.data() + static_cast<std::size_t>(y) * target.stride_bytes,
-                source.bytes.data() + static_cast<std::size_t>(y) * source.stride_bytes,
-                row_bytes);
+                source.bytes.data() + static_cast<std::size_t>(y) * source.stride_bytes, row_bytes);
   }
   return Status::Ok();
 }
@@ -160,7 +164,8 @@ Status Y16ToGrey(const ConstPlane& source, int shift, const MutablePlane& grey) 
         source.bytes.data() + static_cast<std::size_t>(y) * source.stride_bytes;
     std::uint8_t* out = grey.bytes.data() + static_cast<std::size_t>(y) * grey.stride_bytes;
     for (int x = 0; x < grey.width_px; ++x) {
-      const unsigned v = static_cast<unsigned>(in[2 * x]) | (static_cast<unsigned>(in[2 * x + 1]) << 8);
+      const unsigned v =
+          static_cast<unsigned>(in[2 * x]) | (static_cast<unsigned>(in[2 * x + 1]) << 8);
       out[x] = static_cast<std::uint8_t>(std::min(255u, v >> shift));
     }
   }

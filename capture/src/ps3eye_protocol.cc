@@ -34,11 +34,11 @@ constexpr RegValue kBridgeInit[] = {
 // form of gspca's sensor_init_772x): clock, AEC/AGC window and limits, DSP
 // defaults, de-noise off. IR settings override exposure, gain and the autos.
 constexpr RegValue kSensorInit[] = {
-    {0x3D, 0x00}, {0x11, 0x01}, {0x14, 0x40}, {0x15, 0x00}, {0x63, 0xAA}, {0x64, 0x87},
-    {0x66, 0x00}, {0x20, 0x10}, {0x4E, 0x0F}, {0x3E, 0xF3}, {0x0D, 0x41}, {0x32, 0x00},
-    {0x13, 0xF0}, {0x22, 0x7F}, {0x23, 0x03}, {0x24, 0x40}, {0x25, 0x30}, {0x26, 0xA1},
-    {0x2A, 0x00}, {0x2B, 0x00}, {0x13, 0xF7}, {0x0C, 0xC0}, {0x11, 0x00}, {0x0D, 0x41},
-    {0x8E, 0x00},
+    {0x3D, 0x00}, {0x11, 0x01}, {0x14, 0x40}, {0x15, 0x00}, {0x63, 0xAA},
+    {0x64, 0x87}, {0x66, 0x00}, {0x20, 0x10}, {0x4E, 0x0F}, {0x3E, 0xF3},
+    {0x0D, 0x41}, {0x32, 0x00}, {0x13, 0xF0}, {0x22, 0x7F}, {0x23, 0x03},
+    {0x24, 0x40}, {0x25, 0x30}, {0x26, 0xA1}, {0x2A, 0x00}, {0x2B, 0x00},
+    {0x13, 0xF7}, {0x0C, 0xC0}, {0x11, 0x00}, {0x0D, 0x41}, {0x8E, 0x00},
 };
 
 // Sensor window per resolution (HSTART, HSIZE, VSTART, VSIZE, HOutSize,
@@ -52,10 +52,9 @@ constexpr RegValue kSensorWindowQvga[] = {{0x17, 0x3F}, {0x18, 0x50}, {0x19, 0x0
 // 75 fps VGA and 187 fps QVGA) without the entries it marks as corrupting the
 // video (83 fps VGA, 205 and 290 fps QVGA).
 constexpr FrameRateSetting kRatesVga[] = {
-    {75, 0x01, 0x81, 0x02}, {60, 0x00, 0x41, 0x04}, {50, 0x01, 0x41, 0x02},
-    {40, 0x02, 0xC1, 0x04}, {30, 0x04, 0x81, 0x02}, {25, 0x00, 0x01, 0x02},
-    {20, 0x04, 0x41, 0x02}, {15, 0x09, 0x81, 0x02}, {10, 0x09, 0x41, 0x02},
-    {8, 0x02, 0x01, 0x02},  {5, 0x04, 0x01, 0x02},  {3, 0x06, 0x01, 0x02},
+    {75, 0x01, 0x81, 0x02}, {60, 0x00, 0x41, 0x04}, {50, 0x01, 0x41, 0x02}, {40, 0x02, 0xC1, 0x04},
+    {30, 0x04, 0x81, 0x02}, {25, 0x00, 0x01, 0x02}, {20, 0x04, 0x41, 0x02}, {15, 0x09, 0x81, 0x02},
+    {10, 0x09, 0x41, 0x02}, {8, 0x02, 0x01, 0x02},  {5, 0x04, 0x01, 0x02},  {3, 0x06, 0x01, 0x02},
     {2, 0x09, 0x01, 0x02},
 };
 constexpr FrameRateSetting kRatesQvga[] = {
@@ -111,7 +110,9 @@ RegisterWrite BridgeWrite(std::uint8_t reg, std::uint8_t value) {
 RegisterWrite SensorWrite(std::uint8_t reg, std::uint8_t value) {
   return {Op::kWrite, Target::kSensor, reg, value, 0xFF, {}};
 }
-RegisterWrite SensorRead(std::uint8_t reg) { return {Op::kRead, Target::kSensor, reg, 0, 0xFF, {}}; }
+RegisterWrite SensorRead(std::uint8_t reg) {
+  return {Op::kRead, Target::kSensor, reg, 0, 0xFF, {}};
+}
 RegisterWrite SensorUpdate(std::uint8_t reg, std::uint8_t keep_mask, std::uint8_t set_bits) {
   return {Op::kUpdate, Target::kSensor, reg, set_bits, keep_mask, {}};
 }
@@ -196,9 +197,10 @@ Result<RegisterSequence> ModeSequence(const Mode& mode) {
   out.push_back(BridgeWrite(0xC1, static_cast<std::uint8_t>(mode.height_px / 8)));
   if (raw) {
     // Raw input, no colour processing in the bridge (PS3EYEDriver).
-    AppendBridge(out, std::initializer_list<RegValue>{
-                          {0xC2, 0x01}, {0xC3, 0x01}, {0x50, 0x89}, {0x88, 0x08}, {0x8D, 0x00},
-                          {0x8E, 0x00}});
+    AppendBridge(
+        out,
+        std::initializer_list<RegValue>{
+            {0xC2, 0x01}, {0xC3, 0x01}, {0x50, 0x89}, {0x88, 0x08}, {0x8D, 0x00}, {0x8E, 0x00}});
   } else {
     // YUV input (gspca).
     AppendBridge(out, std::initializer_list<RegValue>{
@@ -232,9 +234,9 @@ Result<RegisterSequence> IrSequence(const IrSettings& settings) {
                                 " out of range (0 to 63)");
   }
   RegisterSequence out;
-  out.push_back(SensorWrite(kSensorCom8, 0xF0));           // AGC, AEC, AWB off
-  out.push_back(SensorUpdate(kSensorDsp, 0xFC, 0x00));     // clear bits 0-1
-  out.push_back(SensorWrite(kSensorAwbControl, 0xAA));     // AWB off
+  out.push_back(SensorWrite(kSensorCom8, 0xF0));        // AGC, AEC, AWB off
+  out.push_back(SensorUpdate(kSensorDsp, 0xFC, 0x00));  // clear bits 0-1
+  out.push_back(SensorWrite(kSensorAwbControl, 0xAA));  // AWB off
   out.push_back(SensorWrite(kSensorGain, GainRegisterValue(settings.gain)));
   const auto e = static_cast<unsigned>(settings.exposure);
   out.push_back(SensorWrite(kSensorExposureHigh, static_cast<std::uint8_t>((e >> 7) & 0xFF)));
@@ -302,8 +304,8 @@ Status RunSequence(std::span<const RegisterWrite> sequence, BridgeBus& bus,
           break;
         }
         const auto value = static_cast<std::uint8_t>((*read & step.keep_mask) | step.value);
-        status = sensor ? SensorWriteOverBus(bus, step.reg, value)
-                        : bus.WriteRegister(step.reg, value);
+        status =
+            sensor ? SensorWriteOverBus(bus, step.reg, value) : bus.WriteRegister(step.reg, value);
         break;
       }
     }
@@ -341,11 +343,21 @@ void PayloadAssembler::BeginFrame(std::uint8_t fid, std::uint32_t pts) {
 // having been cut off before its EOF.
 void PayloadAssembler::DropFrame(Fault fault) {
   switch (fault) {
-    case Fault::kNone: ++counters_.dropped_no_eof; break;
-    case Fault::kError: ++counters_.dropped_error; break;
-    case Fault::kLong: ++counters_.dropped_long; break;
-    case Fault::kBadHeader: ++counters_.dropped_bad_header; break;
-    case Fault::kNoBuffer: ++counters_.dropped_no_buffer; break;
+    case Fault::kNone:
+      ++counters_.dropped_no_eof;
+      break;
+    case Fault::kError:
+      ++counters_.dropped_error;
+      break;
+    case Fault::kLong:
+      ++counters_.dropped_long;
+      break;
+    case Fault::kBadHeader:
+      ++counters_.dropped_bad_header;
+      break;
+    case Fault::kNoBuffer:
+      ++counters_.dropped_no_buffer;
+      break;
   }
   in_frame_ = false;
 }
@@ -511,8 +523,8 @@ void PtsClock::Fit() {
 HostTime PtsClock::ToHost(std::int64_t ticks) const {
   const double x = static_cast<double>(ticks) / options_.ticks_per_second;
   const double host_s = x * (1.0 + slope_) + offset_s_;
-  return epoch_ + std::chrono::duration_cast<HostClock::duration>(
-                      std::chrono::duration<double>(host_s));
+  return epoch_ +
+         std::chrono::duration_cast<HostClock::duration>(std::chrono::duration<double>(host_s));
 }
 
 SensorTime PtsClock::ToSensor(std::int64_t ticks) const {

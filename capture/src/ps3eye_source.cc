@@ -22,11 +22,13 @@ std::string UsbErrorText(int error) {
 class UsbBridge : public ps3eye::BridgeBus {
  public:
   UsbBridge(libusb_device_handle* handle, std::chrono::milliseconds timeout, std::string where)
-      : handle_(handle), timeout_ms_(static_cast<unsigned>(timeout.count())), where_(std::move(where)) {}
+      : handle_(handle),
+        timeout_ms_(static_cast<unsigned>(timeout.count())),
+        where_(std::move(where)) {}
 
   Status WriteRegister(std::uint8_t reg, std::uint8_t value) override {
-    const int r = libusb_control_transfer(handle_, ps3eye::kRequestTypeWrite, ps3eye::kBridgeRequest,
-                                          0, reg, &value, 1, timeout_ms_);
+    const int r = libusb_control_transfer(handle_, ps3eye::kRequestTypeWrite,
+                                          ps3eye::kBridgeRequest, 0, reg, &value, 1, timeout_ms_);
     return r == 1 ? Status::Ok() : Failure("writing", reg, r);
   }
   Result<std::uint8_t> ReadRegister(std::uint8_t reg) override {
@@ -179,8 +181,9 @@ Status Ps3EyeSource::DoOpen() {
   }
   Status status;
   if (found == nullptr) {
-    status = NotFoundError(Where() + ": no USB device there (unplugged? run "
-                                                     "`mocap cameras list`)");
+    status = NotFoundError(Where() +
+                           ": no USB device there (unplugged? run "
+                           "`mocap cameras list`)");
   } else {
     libusb_device_descriptor descriptor{};
     (void)libusb_get_device_descriptor(found, &descriptor);
@@ -267,13 +270,15 @@ Status Ps3EyeSource::DoConfigure(StreamConfig& config) {
   }
   UsbBridge bridge(handle_, options_.control_timeout, Where());
   MOCAP_RETURN_IF_ERROR(ps3eye::RunSequence(mode_sequence.value(), bridge).WithContext("mode"));
-  MOCAP_RETURN_IF_ERROR(ps3eye::RunSequence(ir_sequence.value(), bridge).WithContext("IR settings"));
+  MOCAP_RETURN_IF_ERROR(
+      ps3eye::RunSequence(ir_sequence.value(), bridge).WithContext("IR settings"));
   mode_ = mode;
   ir_ = ir;
   config.format = FrameFormat{mode.width_px, mode.height_px, PixelFormat::kGrey8, mode.width_px};
   config.frame_rate_hz = mode.fps;
   const std::size_t grey_bytes = config.format.size_bytes();
-  grey_.assign(static_cast<std::size_t>(config.buffer_count), std::vector<std::uint8_t>(grey_bytes));
+  grey_.assign(static_cast<std::size_t>(config.buffer_count),
+               std::vector<std::uint8_t>(grey_bytes));
   buffer_state_.assign(grey_.size(), BufferState::kFree);
   pending_.assign(grey_.size(), Frame{});
   ready_.clear();
@@ -298,7 +303,8 @@ Status Ps3EyeSource::DoStart() {
 
   // Transfers go in before the bridge starts sending, so nothing is lost.
   const auto count = static_cast<std::size_t>(options_.transfers_in_flight);
-  transfer_memory_.assign(count, std::vector<std::uint8_t>(static_cast<std::size_t>(options_.transfer_bytes)));
+  transfer_memory_.assign(
+      count, std::vector<std::uint8_t>(static_cast<std::size_t>(options_.transfer_bytes)));
   streaming_ = true;
   for (std::size_t i = 0; i < count; ++i) {
     libusb_transfer* transfer = libusb_alloc_transfer(0);
@@ -340,7 +346,8 @@ void Ps3EyeSource::HandleTransfer(libusb_transfer* transfer) {
       consecutive_errors_ = 0;
       ++stats_.transfers;
       assembler_->FeedTransfer(
-          std::span<const std::uint8_t>(transfer->buffer, static_cast<std::size_t>(transfer->actual_length)),
+          std::span<const std::uint8_t>(transfer->buffer,
+                                        static_cast<std::size_t>(transfer->actual_length)),
           [this](const ps3eye::AssembledFrame& frame) { OnFrame(frame); });
       stats_.payloads = assembler_->counters();
       Resubmit(transfer);
@@ -350,8 +357,9 @@ void Ps3EyeSource::HandleTransfer(libusb_transfer* transfer) {
       // lost; the parser drops it).
       ++stats_.stalls;
       if (++consecutive_errors_ >= options_.max_consecutive_transfer_errors && failure_.ok()) {
-        failure_ = IoError(Where() + ": the bulk endpoint stalled " + std::to_string(consecutive_errors_) +
-                           " times in a row (check the cable, hub and USB bandwidth)");
+        failure_ =
+            IoError(Where() + ": the bulk endpoint stalled " + std::to_string(consecutive_errors_) +
+                    " times in a row (check the cable, hub and USB bandwidth)");
         streaming_ = false;
       }
       const int r = libusb_clear_halt(handle_, bulk_endpoint_);
@@ -440,7 +448,8 @@ void Ps3EyeSource::OnFrame(const ps3eye::AssembledFrame& assembled) {
 }
 
 void Ps3EyeSource::HandleEvents(std::chrono::nanoseconds wait) {
-  const auto us = std::max<std::int64_t>(0, std::chrono::duration_cast<std::chrono::microseconds>(wait).count());
+  const auto us = std::max<std::int64_t>(
+      0, std::chrono::duration_cast<std::chrono::microseconds>(wait).count());
   timeval tv{static_cast<time_t>(us / 1000000), static_cast<suseconds_t>(us % 1000000)};
   const int r = libusb_handle_events_timeout_completed(context_, &tv, nullptr);
   if (r == LIBUSB_ERROR_NO_DEVICE) gone_ = true;

@@ -293,7 +293,8 @@ namespace recording_internal {
 
 Result<std::string> ReadFileLimited(const std::filesystem::path& path, std::int64_t max_bytes) {
   // A FIFO or device would block or stream forever: regular files only.
-  if (Status regular = CheckInputFile(path); !regular.ok() && regular.code() != ErrorCode::kNotFound) {
+  if (Status regular = CheckInputFile(path);
+      !regular.ok() && regular.code() != ErrorCode::kNotFound) {
     return regular;
   }
   std::FILE* file = std::fopen(path.c_str(), "rb");
@@ -532,7 +533,8 @@ DetectionsReader::~DetectionsReader() {
 Result<std::unique_ptr<DetectionsReader>> DetectionsReader::Open(const fs::path& path,
                                                                  int camera_count, HostTime start) {
   // A FIFO or device would block or stream forever: regular files only.
-  if (Status regular = CheckInputFile(path); !regular.ok() && regular.code() != ErrorCode::kNotFound) {
+  if (Status regular = CheckInputFile(path);
+      !regular.ok() && regular.code() != ErrorCode::kNotFound) {
     return regular;
   }
   std::FILE* file = std::fopen(path.c_str(), "rb");

@@ -1,15 +1,15 @@
 #include "mocap/capture/replay_source.h"
-#include "mocap/capture/frame_files.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <sstream>
 #include <thread>
 
-#include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
+#include "mocap/capture/frame_files.h"
 
 namespace mocap::capture {
 
@@ -31,8 +31,9 @@ Status ReplayFrameSource::DoOpen() {
     if (row.camera != id()) continue;
     if (row.image.empty()) return ParseError(file, row.line, "no image recorded for this frame");
     if (!entries_.empty() && row.sequence <= entries_.back().sequence) {
-      return ParseError(file, row.line, "sequence " + std::to_string(row.sequence) + " of camera " + id().str() +
-                                            " does not increase");
+      return ParseError(file, row.line,
+                        "sequence " + std::to_string(row.sequence) + " of camera " + id().str() +
+                            " does not increase");
     }
     entries_.push_back({row.sequence, row.sensor_timestamp_s, row.arrival_host_s, row.image});
   }
@@ -127,9 +128,8 @@ Result<Frame> ReplayFrameSource::DoNext(std::chrono::nanoseconds timeout) {
   const int bytes = BytesPerPixel(format.pixel_format);
   if (image.empty() || image.cols != format.width_px || image.rows != format.height_px ||
       image.channels() != 1 || (bytes == 1) != (image.depth() == CV_8U)) {
-    return UnavailableError(
-                  "camera " + id().str() + ": cannot read frame " + std::to_string(entry.sequence) +
-                      " (" + path.string() + ")");
+    return UnavailableError("camera " + id().str() + ": cannot read frame " +
+                            std::to_string(entry.sequence) + " (" + path.string() + ")");
   }
   std::vector<std::uint8_t>& buffer = buffers_[static_cast<std::size_t>(slot)];
   for (int y = 0; y < format.height_px; ++y) {
@@ -148,8 +148,8 @@ Result<Frame> ReplayFrameSource::DoNext(std::chrono::nanoseconds timeout) {
   Frame frame;
   frame.camera = camera_index_;
   frame.sequence = entry.sequence;
-  frame.exposure_start = SensorTime(std::chrono::duration_cast<SensorClock::duration>(
-      Seconds(entry.exposure_sensor_s)));
+  frame.exposure_start = SensorTime(
+      std::chrono::duration_cast<SensorClock::duration>(Seconds(entry.exposure_sensor_s)));
   frame.arrival = arrival;
   frame.format = format;
   frame.pixels = std::span<const std::uint8_t>(buffer.data(), format.size_bytes());
@@ -183,7 +183,8 @@ Result<std::vector<CameraId>> OrderReplayCameras(const fs::path& take_dir,
   MOCAP_ASSIGN_OR_RETURN(const std::vector<CameraId> listed, ListReplayCameras(take_dir));
   for (const CameraId& id : listed) {
     if (std::find(session_order.begin(), session_order.end(), id) == session_order.end()) {
-      return InvalidArgumentError("camera " + id.str() + " of " + take_dir.string() + " is not in the rig");
+      return InvalidArgumentError("camera " + id.str() + " of " + take_dir.string() +
+                                  " is not in the rig");
     }
   }
   std::vector<CameraId> ids;
@@ -199,7 +200,8 @@ std::vector<std::unique_ptr<FrameSource>> MakeReplayCameras(const fs::path& take
   auto epoch = std::make_shared<SharedEpoch>();
   std::vector<std::unique_ptr<FrameSource>> cameras;
   for (std::size_t c = 0; c < ids.size(); ++c) {
-    cameras.push_back(std::make_unique<ReplayFrameSource>(take_dir, ids[c], static_cast<int>(c), epoch, pacing));
+    cameras.push_back(
+        std::make_unique<ReplayFrameSource>(take_dir, ids[c], static_cast<int>(c), epoch, pacing));
   }
   return cameras;
 }

@@ -72,8 +72,6 @@ void AppendIntLine(std::string& out, std::string_view key, std::int64_t value) {
   out += "\n";
 }
 
-
-
 constexpr std::int64_t kI64Max = std::numeric_limits<std::int64_t>::max();
 constexpr std::int64_t kI64Min = std::numeric_limits<std::int64_t>::min();
 

@@ -26,9 +26,12 @@ std::string FourccName(std::uint32_t fourcc) {
 
 std::uint32_t FourccOf(PixelFormat format) {
   switch (format) {
-    case PixelFormat::kGrey8: return V4L2_PIX_FMT_GREY;
-    case PixelFormat::kY10: return V4L2_PIX_FMT_Y10;
-    case PixelFormat::kY16: return V4L2_PIX_FMT_Y16;
+    case PixelFormat::kGrey8:
+      return V4L2_PIX_FMT_GREY;
+    case PixelFormat::kY10:
+      return V4L2_PIX_FMT_Y10;
+    case PixelFormat::kY16:
+      return V4L2_PIX_FMT_Y16;
   }
   return 0;
 }
@@ -100,8 +103,7 @@ SensorTime ExposureStart(const v4l2_buffer& buf, HostTime arrival) {
     return SensorTime(std::chrono::seconds(buf.timestamp.tv_sec) +
                       std::chrono::microseconds(buf.timestamp.tv_usec));
   }
-  return SensorTime(
-      std::chrono::duration_cast<SensorClock::duration>(arrival.time_since_epoch()));
+  return SensorTime(std::chrono::duration_cast<SensorClock::duration>(arrival.time_since_epoch()));
 }
 
 }  // namespace
@@ -125,7 +127,7 @@ Status V4l2Source::Errno(ErrorCode code, const char* ioctl_name, int error) cons
 
 Status V4l2Source::Gone(int error) const {
   return UnavailableError("camera " + id().str() + " (" + device_path_ +
-                                             ") is gone: " + std::strerror(error));
+                          ") is gone: " + std::strerror(error));
 }
 
 int V4l2Source::Ioctl(unsigned long request, void* arg) const {
@@ -142,16 +144,16 @@ Status V4l2Source::DoOpen() {
   fd_ = ::open(device_path_.c_str(), O_RDWR | O_NONBLOCK | O_CLOEXEC);
   if (fd_ < 0) {
     const int error = errno;
-    return Status(error == ENOENT ? ErrorCode::kNotFound : ErrorCode::kUnavailable,
-                  "cannot open " + device_path_ + " (camera " + id().str() +
-                      "): " + std::strerror(error));
+    return Status(
+        error == ENOENT ? ErrorCode::kNotFound : ErrorCode::kUnavailable,
+        "cannot open " + device_path_ + " (camera " + id().str() + "): " + std::strerror(error));
   }
   v4l2_capability cap{};
   if (const int e = Ioctl(VIDIOC_QUERYCAP, &cap); e != 0) {
     const Status status =
-        e == ENOTTY ? UnsupportedError(device_path_ + " (camera " + id().str() +
-                                                          ") is not a V4L2 device")
-                    : Errno(ErrorCode::kIoError, "VIDIOC_QUERYCAP", e);
+        e == ENOTTY
+            ? UnsupportedError(device_path_ + " (camera " + id().str() + ") is not a V4L2 device")
+            : Errno(ErrorCode::kIoError, "VIDIOC_QUERYCAP", e);
     DoClose();
     return status;
   }
@@ -173,7 +175,8 @@ Status V4l2Source::SetControl(std::uint32_t id_value, std::int32_t value, const 
                               bool required) {
   v4l2_queryctrl query{};
   query.id = id_value;
-  if (const int e = Ioctl(VIDIOC_QUERYCTRL, &query); e != 0 || (query.flags & V4L2_CTRL_FLAG_DISABLED)) {
+  if (const int e = Ioctl(VIDIOC_QUERYCTRL, &query);
+      e != 0 || (query.flags & V4L2_CTRL_FLAG_DISABLED)) {
     if (e != 0 && e != EINVAL) return Errno(ErrorCode::kIoError, "VIDIOC_QUERYCTRL", e);
     warnings_.push_back("camera " + id().str() + " (" + device_path_ + ") has no control " + name);
     return required ? UnsupportedError(warnings_.back()) : Status::Ok();
@@ -203,8 +206,8 @@ Result<std::vector<std::uint32_t>> V4l2Source::OfferedFourccs() const {
 
 Status V4l2Source::DoConfigure(StreamConfig& config) {
   warnings_.clear();
-  for (const double g : {options_.bayer_gains.red, options_.bayer_gains.green,
-                         options_.bayer_gains.blue}) {
+  for (const double g :
+       {options_.bayer_gains.red, options_.bayer_gains.green, options_.bayer_gains.blue}) {
     if (!(g >= 0.0 && g <= 4.0)) {
       return InvalidArgumentError("camera " + id().str() + " (" + device_path_ +
                                   "): Bayer gains must be 0 to 4, got " + std::to_string(g));
@@ -218,17 +221,16 @@ Status V4l2Source::DoConfigure(StreamConfig& config) {
     return Errno(ErrorCode::kIoError, "VIDIOC_G_FMT", e);
   }
   const bool camera_default = config.format.width_px == 0 && config.format.height_px == 0;
-  MOCAP_ASSIGN_OR_RETURN(
-      const CameraFormat* chosen,
-      ChooseCameraFormat(offered, config.format.pixel_format, camera_default,
-                         "camera " + id().str() + " (" + device_path_ + ")"));
+  MOCAP_ASSIGN_OR_RETURN(const CameraFormat* chosen,
+                         ChooseCameraFormat(offered, config.format.pixel_format, camera_default,
+                                            "camera " + id().str() + " (" + device_path_ + ")"));
   const std::uint32_t fourcc = chosen->fourcc;
   v4l2_format format{};
   format.type = kCapture;
-  format.fmt.pix.width = camera_default ? current.fmt.pix.width
-                                        : static_cast<std::uint32_t>(config.format.width_px);
-  format.fmt.pix.height = camera_default ? current.fmt.pix.height
-                                         : static_cast<std::uint32_t>(config.format.height_px);
+  format.fmt.pix.width =
+      camera_default ? current.fmt.pix.width : static_cast<std::uint32_t>(config.format.width_px);
+  format.fmt.pix.height =
+      camera_default ? current.fmt.pix.height : static_cast<std::uint32_t>(config.format.height_px);
   format.fmt.pix.pixelformat = fourcc;
   format.fmt.pix.field = V4L2_FIELD_NONE;
   if (const int e = Ioctl(VIDIOC_S_FMT, &format); e != 0) {
@@ -252,8 +254,8 @@ Status V4l2Source::DoConfigure(StreamConfig& config) {
   config.format.width_px = width;
   config.format.height_px = height;
   config.format.pixel_format = chosen->delivered;
-  camera_stride_bytes_ = std::max(static_cast<int>(format.fmt.pix.bytesperline),
-                                  width * chosen->bytes_per_pixel);
+  camera_stride_bytes_ =
+      std::max(static_cast<int>(format.fmt.pix.bytesperline), width * chosen->bytes_per_pixel);
   camera_frame_bytes_ =
       static_cast<std::size_t>(camera_stride_bytes_) * static_cast<std::size_t>(height);
   // Converted frames are ours: 8-bit grey rows without padding.
@@ -299,8 +301,10 @@ Status V4l2Source::SetExposureAndGain(StreamConfig& config) {
   if (config.exposure_us > 0.0) {
     MOCAP_RETURN_IF_ERROR(
         SetControl(V4L2_CID_EXPOSURE_AUTO, V4L2_EXPOSURE_MANUAL, "exposure_auto", false));
-    const auto units = static_cast<std::int32_t>(std::max(1L, std::lround(config.exposure_us / 100.0)));
-    MOCAP_RETURN_IF_ERROR(SetControl(V4L2_CID_EXPOSURE_ABSOLUTE, units, "exposure_absolute", false));
+    const auto units =
+        static_cast<std::int32_t>(std::max(1L, std::lround(config.exposure_us / 100.0)));
+    MOCAP_RETURN_IF_ERROR(
+        SetControl(V4L2_CID_EXPOSURE_ABSOLUTE, units, "exposure_absolute", false));
     v4l2_control control{};
     control.id = V4L2_CID_EXPOSURE_ABSOLUTE;
     if (Ioctl(VIDIOC_G_CTRL, &control) == 0) config.exposure_us = 100.0 * control.value;
@@ -310,7 +314,6 @@ Status V4l2Source::SetExposureAndGain(StreamConfig& config) {
   }
   return Status::Ok();
 }
-
 
 Status V4l2Source::DoStart() {
   const bool mmap = options_.io_method == V4l2IoMethod::kMmap;
@@ -326,8 +329,8 @@ Status V4l2Source::DoStart() {
                  mmap ? "VIDIOC_REQBUFS (MMAP)" : "VIDIOC_REQBUFS (USERPTR)", e);
   }
   if (request.count == 0) {
-    return UnavailableError("VIDIOC_REQBUFS on " + device_path_ + " (camera " +
-                                               id().str() + ") granted no buffers");
+    return UnavailableError("VIDIOC_REQBUFS on " + device_path_ + " (camera " + id().str() +
+                            ") granted no buffers");
   }
   buffers_.assign(request.count, Buffer{});
   auto fail = [this](Status status) {
@@ -345,11 +348,10 @@ Status V4l2Source::DoStart() {
         return fail(e == ENODEV ? Gone(e) : Errno(ErrorCode::kIoError, "VIDIOC_QUERYBUF", e));
       }
       if (buf.length < camera_frame_bytes_) {
-        return fail(IoError(
-                           "VIDIOC_QUERYBUF on " + device_path_ + " (camera " + id().str() +
-                               "): buffer " + std::to_string(i) + " holds " +
-                               std::to_string(buf.length) + " bytes, a frame needs " +
-                               std::to_string(camera_frame_bytes_)));
+        return fail(IoError("VIDIOC_QUERYBUF on " + device_path_ + " (camera " + id().str() +
+                            "): buffer " + std::to_string(i) + " holds " +
+                            std::to_string(buf.length) + " bytes, a frame needs " +
+                            std::to_string(camera_frame_bytes_)));
       }
       // Read only: frames are lent out as const pixels.
       void* mapped = ::mmap(nullptr, buf.length, PROT_READ, MAP_SHARED, fd_, buf.m.offset);
@@ -403,10 +405,11 @@ void V4l2Source::WarnAboutTimestamps(std::uint32_t buffer_flags) {
   if (!warned_timestamps_ &&
       (clock != V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC || source != V4L2_BUF_FLAG_TSTAMP_SRC_SOE)) {
     warned_timestamps_ = true;  // once per source: no logging per frame
-    warnings_.push_back("camera " + id().str() + " (" + device_path_ +
-                        (clock != V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC
-                             ? "): no monotonic buffer timestamps; using arrival times"
-                             : "): timestamps mark the end of the frame, not the start of exposure"));
+    warnings_.push_back(
+        "camera " + id().str() + " (" + device_path_ +
+        (clock != V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC
+             ? "): no monotonic buffer timestamps; using arrival times"
+             : "): timestamps mark the end of the frame, not the start of exposure"));
   }
 }
 
@@ -477,7 +480,7 @@ Result<Frame> V4l2Source::DoNext(std::chrono::nanoseconds timeout) {
     const auto remaining = deadline - HostClock::now();
     if (remaining <= HostClock::duration::zero()) {
       return TimeoutError("camera " + id().str() + " (" + device_path_ +
-                                             "): no frame within the timeout");
+                          "): no frame within the timeout");
     }
     auto wait = std::chrono::duration_cast<std::chrono::nanoseconds>(remaining);
     if (options_.poll_slice > std::chrono::nanoseconds::zero()) {
@@ -501,8 +504,8 @@ Result<Frame> V4l2Source::DoNext(std::chrono::nanoseconds timeout) {
         continue;
       }
       if (pe != EAGAIN) return Gone(pe);
-      return UnavailableError(
-                    "camera " + id().str() + " (" + device_path_ + "): poll reported an error");
+      return UnavailableError("camera " + id().str() + " (" + device_path_ +
+                              "): poll reported an error");
     }
   }
 }

@@ -91,8 +91,8 @@
 #include <utility>
 #include <vector>
 
-#include "mocap/core/text.h"
 #include "mocap/core/euler.h"
+#include "mocap/core/text.h"
 
 namespace mocap {
 namespace {
@@ -490,8 +490,7 @@ class AsfParser {
   // The entries of a bone, one function each; `bone` is the bone being read.
   Status BoneName(const Fields& fields, Node& bone) {
     if (fields.size() != 2) {
-      return reader_.Error("bone name expects one field, got " +
-                           std::to_string(fields.size() - 1));
+      return reader_.Error("bone name expects one field, got " + std::to_string(fields.size() - 1));
     }
     if (!bone.name.empty()) {
       return reader_.Error("bone " + Quote(bone.name) + " has a second name line");
@@ -957,7 +956,8 @@ void WarnFramesLackingBones(const AsfModel& model, const LineReader& reader,
   }
   if (lacking == 0) return;
   const AmcFrame& first = frames[first_lacking];
-  const std::vector<int> missing = MissingBones(expected, listed, model.nodes.size(), first_lacking);
+  const std::vector<int> missing =
+      MissingBones(expected, listed, model.nodes.size(), first_lacking);
   std::string message = FrameLocation(reader, first) + "frame " + std::to_string(first.number) +
                         " lacks " + std::to_string(missing.size()) + " of the " +
                         std::to_string(num_expected) + " bones that other frames list (" +
@@ -1148,8 +1148,8 @@ class AmcLineParser {
     }
     const Node& node = model_.nodes[it->second];
     const int frame = amc_.num_frames - 1;
-    unsigned char& listed_here =
-        listed_[static_cast<std::size_t>(frame) * num_nodes_ + static_cast<std::size_t>(it->second)];
+    unsigned char& listed_here = listed_[static_cast<std::size_t>(frame) * num_nodes_ +
+                                         static_cast<std::size_t>(it->second)];
     if (listed_here != 0) {
       return reader_.Error("bone " + Quote(bone_name) + " listed twice in frame " +
                            std::to_string(last_frame_number_));
@@ -1171,8 +1171,7 @@ class AmcLineParser {
       if (node.dofs[i] == Dof::kLength && !warned_length_[it->second]) {
         warned_length_[it->second] = true;
         warnings_->push_back(reader_.file_name() + ":" + std::to_string(reader_.line_number()) +
-                             ": bone " + Quote(bone_name) +
-                             ": dof 'l' (length change) is ignored");
+                             ": bone " + Quote(bone_name) + ": dof 'l' (length change) is ignored");
       }
     }
     if (expected > 0) {

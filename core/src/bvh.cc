@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
-#include "mocap/core/text.h"
 #include "mocap/core/euler.h"
+#include "mocap/core/text.h"
 
 namespace mocap {
 namespace {
@@ -78,9 +78,7 @@ class Tokenizer {
     }
     return true;
   }
-  void Push(std::string_view text) {
-    pending_.push_back({text, lines_->line_number()});
-  }
+  void Push(std::string_view text) { pending_.push_back({text, lines_->line_number()}); }
 
   LineReader* lines_;
   std::vector<Token> pending_;
@@ -94,9 +92,8 @@ struct Channel {
 };
 
 std::optional<Channel> ParseChannelName(std::string_view name) {
-  static constexpr std::array<std::string_view, 6> kNames = {
-      "Xposition", "Yposition", "Zposition",
-      "Xrotation", "Yrotation", "Zrotation"};
+  static constexpr std::array<std::string_view, 6> kNames = {"Xposition", "Yposition", "Zposition",
+                                                             "Xrotation", "Yrotation", "Zrotation"};
   for (int i = 0; i < 6; ++i) {
     // Case-insensitive: "XRotation" and "xrotation" occur in the wild.
     if (EqualsIgnoreCase(name, kNames[i])) return Channel{i >= 3, i % 3};
@@ -157,23 +154,18 @@ class BvhParser {
   }
 
  private:
-  Status Error(int line, std::string_view what) const {
-    return lines_.ErrorAt(line, what);
-  }
+  Status Error(int line, std::string_view what) const { return lines_.ErrorAt(line, what); }
   Status EndOfFile(std::string_view expected) const {
-    return Error(tokens_.line(),
-                 "unexpected end of file, expected " + std::string(expected));
+    return Error(tokens_.line(), "unexpected end of file, expected " + std::string(expected));
   }
 
-  Status ExpectKeyword(std::string_view keyword, std::string_view context,
-                       Token* token) {
+  Status ExpectKeyword(std::string_view keyword, std::string_view context, Token* token) {
     if (!tokens_.Next(token)) {
       return EndOfFile(std::string(keyword) + " " + std::string(context));
     }
     if (!EqualsIgnoreCase(token->text, keyword)) {
-      return Error(token->line, "expected " + std::string(keyword) + " " +
-                                    std::string(context) + ", got " +
-                                    Quote(token->text));
+      return Error(token->line, "expected " + std::string(keyword) + " " + std::string(context) +
+                                    ", got " + Quote(token->text));
     }
     return Status::Ok();
   }
@@ -182,15 +174,13 @@ class BvhParser {
     Token token;
     if (!tokens_.Next(&token)) return EndOfFile(what);
     if (!text::ParseDouble(token.text, value)) {
-      return Error(token.line, "expected " + std::string(what) + ", got " +
-                                   Quote(token.text));
+      return Error(token.line, "expected " + std::string(what) + ", got " + Quote(token.text));
     }
     return Status::Ok();
   }
 
   // "Key: value", "Key:value" (some writers omit the space).
-  Status ExpectKeyValue(std::string_view key, std::string_view context,
-                        Token* value) {
+  Status ExpectKeyValue(std::string_view key, std::string_view context, Token* value) {
     Token token;
     if (!tokens_.Next(&token)) return EndOfFile(std::string(context));
     if (EqualsIgnoreCase(token.text, key)) {
@@ -199,33 +189,28 @@ class BvhParser {
       }
       return Status::Ok();
     }
-    if (token.text.size() > key.size() &&
-        EqualsIgnoreCase(token.text.substr(0, key.size()), key)) {
+    if (token.text.size() > key.size() && EqualsIgnoreCase(token.text.substr(0, key.size()), key)) {
       *value = {token.text.substr(key.size()), token.line};
       return Status::Ok();
     }
-    return Error(token.line, "expected " + std::string(context) + ", got " +
-                                 Quote(token.text));
+    return Error(token.line, "expected " + std::string(context) + ", got " + Quote(token.text));
   }
 
   Status ParseHierarchy() {
     Token token;
-    MOCAP_RETURN_IF_ERROR(
-        ExpectKeyword("HIERARCHY", "at the start of a BVH file", &token));
+    MOCAP_RETURN_IF_ERROR(ExpectKeyword("HIERARCHY", "at the start of a BVH file", &token));
     while (true) {
       if (!tokens_.Next(&token)) {
         return EndOfFile(skeleton_.size() == 0 ? "ROOT" : "ROOT or MOTION");
       }
       if (EqualsIgnoreCase(token.text, "ROOT")) {
         MOCAP_RETURN_IF_ERROR(ParseJointTree(token));
-      } else if (EqualsIgnoreCase(token.text, "MOTION") &&
-                 skeleton_.size() > 0) {
+      } else if (EqualsIgnoreCase(token.text, "MOTION") && skeleton_.size() > 0) {
         return Status::Ok();
       } else {
-        return Error(token.line,
-                     std::string("expected ") +
-                         (skeleton_.size() == 0 ? "ROOT" : "ROOT or MOTION") +
-                         ", got " + Quote(token.text));
+        return Error(token.line, std::string("expected ") +
+                                     (skeleton_.size() == 0 ? "ROOT" : "ROOT or MOTION") +
+                                     ", got " + Quote(token.text));
       }
     }
   }
@@ -239,9 +224,8 @@ class BvhParser {
     while (!open.empty()) {
       const OpenJoint& current = open.back();
       const std::string& name = skeleton_.segment(current.index).name;
-      const std::string closing = "JOINT, End Site or '}' closing " +
-                                  Quote(name) + " (opened at line " +
-                                  std::to_string(current.open_line) + ")";
+      const std::string closing = "JOINT, End Site or '}' closing " + Quote(name) +
+                                  " (opened at line " + std::to_string(current.open_line) + ")";
       if (!tokens_.Next(&token)) return EndOfFile(closing);
       if (EqualsIgnoreCase(token.text, "JOINT")) {
         MOCAP_RETURN_IF_ERROR(OpenJointBlock(token, current.index, &open));
@@ -250,12 +234,10 @@ class BvhParser {
       } else if (token.text == "}") {
         open.pop_back();
       } else if (ParseChannelName(token.text)) {
-        return Error(token.line,
-                     "more channel names than CHANNELS declared for " +
-                         Quote(name) + ": " + Quote(token.text));
+        return Error(token.line, "more channel names than CHANNELS declared for " + Quote(name) +
+                                     ": " + Quote(token.text));
       } else {
-        return Error(token.line,
-                     "expected " + closing + ", got " + Quote(token.text));
+        return Error(token.line, "expected " + closing + ", got " + Quote(token.text));
       }
     }
     return Status::Ok();
@@ -263,26 +245,22 @@ class BvhParser {
 
   // "<ROOT|JOINT> name { OFFSET x y z [CHANNELS n ...]" (OFFSET and CHANNELS
   // in either order), leaving the block open on `open`.
-  Status OpenJointBlock(const Token& keyword, SegmentIndex parent,
-                        std::vector<OpenJoint>* open) {
+  Status OpenJointBlock(const Token& keyword, SegmentIndex parent, std::vector<OpenJoint>* open) {
     const std::string kind(keyword.text);
     Token name;
     if (!tokens_.Next(&name)) return EndOfFile("a name after " + kind);
     if (name.text == "{" || name.text == "}") {
-      return Error(name.line, "expected a name after " + kind + ", got " +
-                                  Quote(name.text));
+      return Error(name.line, "expected a name after " + kind + ", got " + Quote(name.text));
     }
     Token brace;
     if (!tokens_.Next(&brace)) {
       return EndOfFile("'{' after " + kind + " " + Quote(name.text));
     }
     if (brace.text != "{") {
-      return Error(brace.line, "expected '{' after " + kind + " " +
-                                   Quote(name.text) + ", got " +
+      return Error(brace.line, "expected '{' after " + kind + " " + Quote(name.text) + ", got " +
                                    Quote(brace.text));
     }
-    MOCAP_ASSIGN_OR_RETURN(const SegmentIndex index,
-                           AddSegment(name, parent, /*end_site=*/false));
+    MOCAP_ASSIGN_OR_RETURN(const SegmentIndex index, AddSegment(name, parent, /*end_site=*/false));
     open->push_back({index, keyword.line, 0});
 
     bool have_offset = false;
@@ -300,12 +278,10 @@ class BvhParser {
       }
     }
     if (!have_offset) {
-      const std::string expected = "OFFSET in " + kind + " " +
-                                   Quote(name.text) + " (opened at line " +
-                                   std::to_string(keyword.line) + ")";
+      const std::string expected = "OFFSET in " + kind + " " + Quote(name.text) +
+                                   " (opened at line " + std::to_string(keyword.line) + ")";
       if (!tokens_.Peek(&token)) return EndOfFile(expected);
-      return Error(token.line,
-                   "expected " + expected + ", got " + Quote(token.text));
+      return Error(token.line, "expected " + expected + ", got " + Quote(token.text));
     }
     return Status::Ok();
   }
@@ -317,31 +293,27 @@ class BvhParser {
     MOCAP_RETURN_IF_ERROR(ExpectKeyword("Site", "after End", &token));
     if (!tokens_.Next(&token)) return EndOfFile("'{' after End Site");
     if (token.text != "{") {
-      return Error(token.line,
-                   "expected '{' after End Site, got " + Quote(token.text));
+      return Error(token.line, "expected '{' after End Site, got " + Quote(token.text));
     }
     ++parent->end_sites;
     std::string name = skeleton_.segment(parent->index).name + "_end";
     if (parent->end_sites > 1) name += std::to_string(parent->end_sites);
-    MOCAP_ASSIGN_OR_RETURN(
-        const SegmentIndex index,
-        AddSegment({name, end_keyword.line}, parent->index, /*end_site=*/true));
+    MOCAP_ASSIGN_OR_RETURN(const SegmentIndex index,
+                           AddSegment({name, end_keyword.line}, parent->index, /*end_site=*/true));
     const std::string context =
         "in End Site (opened at line " + std::to_string(end_keyword.line) + ")";
     MOCAP_RETURN_IF_ERROR(ExpectKeyword("OFFSET", context, &token));
     MOCAP_RETURN_IF_ERROR(ReadOffsetValues(index));
     if (!tokens_.Next(&token)) return EndOfFile("'}' closing End Site");
     if (token.text != "}") {
-      return Error(token.line,
-                   "expected '}' closing End Site (opened at line " +
-                       std::to_string(end_keyword.line) + "), got " +
-                       Quote(token.text));
+      return Error(token.line, "expected '}' closing End Site (opened at line " +
+                                   std::to_string(end_keyword.line) + "), got " +
+                                   Quote(token.text));
     }
     return Status::Ok();
   }
 
-  Result<SegmentIndex> AddSegment(const Token& name, SegmentIndex parent,
-                                  bool end_site) {
+  Result<SegmentIndex> AddSegment(const Token& name, SegmentIndex parent, bool end_site) {
     Segment segment;
     segment.name = std::string(name.text);
     segment.parent = parent;
@@ -378,36 +350,32 @@ class BvhParser {
     long long count = 0;
     if (!text::ParseInt(count_token.text, &count)) {
       return Error(count_token.line,
-                   "expected a channel count after CHANNELS, got " +
-                       Quote(count_token.text));
+                   "expected a channel count after CHANNELS, got " + Quote(count_token.text));
     }
     // Six is every translation and rotation axis once; more cannot be
     // meaningful and would let a header number size the frame rows.
     if (count < 0 || count > 6) {
-      return Error(count_token.line, "CHANNELS count " +
-                                         Quote(count_token.text) +
-                                         " out of range, expected 0 to 6");
+      return Error(count_token.line,
+                   "CHANNELS count " + Quote(count_token.text) + " out of range, expected 0 to 6");
     }
     JointInfo& joint = joints_[index.value()];
     joint.first_value = total_channels_;
     bool seen[6] = {false, false, false, false, false, false};
     for (long long i = 0; i < count; ++i) {
-      const std::string expected = "channel name " + std::to_string(i + 1) +
-                                   " of " + std::to_string(count) +
-                                   " (CHANNELS at line " +
+      const std::string expected = "channel name " + std::to_string(i + 1) + " of " +
+                                   std::to_string(count) + " (CHANNELS at line " +
                                    std::to_string(keyword.line) + ")";
       Token name;
       if (!tokens_.Next(&name)) return EndOfFile(expected);
       const std::optional<Channel> channel = ParseChannelName(name.text);
       if (!channel) {
-        return Error(name.line, "expected " + expected +
-                                    " (Xposition ... Zrotation), got " +
+        return Error(name.line, "expected " + expected + " (Xposition ... Zrotation), got " +
                                     Quote(name.text));
       }
       const int slot = (channel->rotation ? 3 : 0) + channel->axis;
       if (seen[slot]) {
-        return Error(name.line, "channel " + Quote(name.text) +
-                                    " listed twice in one CHANNELS line");
+        return Error(name.line,
+                     "channel " + Quote(name.text) + " listed twice in one CHANNELS line");
       }
       seen[slot] = true;
       joint.channels.push_back(*channel);
@@ -418,37 +386,31 @@ class BvhParser {
 
   Status ParseMotionHeader() {
     Token value;
-    MOCAP_RETURN_IF_ERROR(
-        ExpectKeyValue("Frames:", "'Frames:' after MOTION", &value));
+    MOCAP_RETURN_IF_ERROR(ExpectKeyValue("Frames:", "'Frames:' after MOTION", &value));
     frames_line_ = value.line;
     if (!text::ParseInt(value.text, &declared_frames_)) {
       return Error(value.line,
-                   "expected a whole frame count after Frames:, got " +
-                       Quote(value.text));
+                   "expected a whole frame count after Frames:, got " + Quote(value.text));
     }
     if (declared_frames_ < 0) {
       return Error(value.line, "Frames: " + Quote(value.text) + " is negative");
     }
     Token token;
-    MOCAP_RETURN_IF_ERROR(
-        ExpectKeyword("Frame", "Time: after Frames:", &token));
+    MOCAP_RETURN_IF_ERROR(ExpectKeyword("Frame", "Time: after Frames:", &token));
     MOCAP_RETURN_IF_ERROR(ExpectKeyValue("Time:", "'Frame Time:'", &value));
     double frame_time_s = 0.0;
     if (!text::ParseDouble(value.text, &frame_time_s)) {
-      return Error(
-          value.line,
-          "expected the frame time in seconds after Frame Time:, got " +
-              Quote(value.text));
+      return Error(value.line, "expected the frame time in seconds after Frame Time:, got " +
+                                   Quote(value.text));
     }
     if (!(frame_time_s > 0.0) || !std::isfinite(1.0 / frame_time_s)) {
-      return Error(value.line, "Frame Time: " + Quote(value.text) +
-                                   " is not a positive time in seconds");
+      return Error(value.line,
+                   "Frame Time: " + Quote(value.text) + " is not a positive time in seconds");
     }
     frame_rate_hz_ = FrameRateFromFrameTime(frame_time_s);
     if (tokens_.LineHasMore(&token)) {
-      return Error(
-          token.line,
-          "expected the end of the Frame Time: line, got " + Quote(token.text));
+      return Error(token.line,
+                   "expected the end of the Frame Time: line, got " + Quote(token.text));
     }
     if (total_channels_ == 0 && declared_frames_ > 0) {
       // Rows of zero values are blank lines, which are skipped; counting them
@@ -506,25 +468,20 @@ class BvhParser {
     while (lines_.Next(&line)) {
       const std::vector<std::string_view> fields = text::SplitFields(line);
       if (fields.empty()) continue;
-      if (num_rows_ >= declared_frames_ ||
-          num_rows_ >= std::numeric_limits<int>::max()) {
-        return lines_.Error(
-            "more frame rows than Frames: " + std::to_string(declared_frames_) +
-            " (line " + std::to_string(frames_line_) + ")");
+      if (num_rows_ >= declared_frames_ || num_rows_ >= std::numeric_limits<int>::max()) {
+        return lines_.Error("more frame rows than Frames: " + std::to_string(declared_frames_) +
+                            " (line " + std::to_string(frames_line_) + ")");
       }
       if (static_cast<long long>(fields.size()) != total_channels_) {
-        return lines_.Error("expected " + std::to_string(total_channels_) +
-                            " values in frame " + std::to_string(num_rows_) +
-                            " (one per channel), got " +
+        return lines_.Error("expected " + std::to_string(total_channels_) + " values in frame " +
+                            std::to_string(num_rows_) + " (one per channel), got " +
                             std::to_string(fields.size()));
       }
       for (std::size_t i = 0; i < fields.size(); ++i) {
         double value = 0.0;
         if (!text::ParseDouble(fields[i], &value)) {
-          return lines_.Error("expected a number as value " +
-                              std::to_string(i + 1) + " of frame " +
-                              std::to_string(num_rows_) + ", got " +
-                              Quote(fields[i]));
+          return lines_.Error("expected a number as value " + std::to_string(i + 1) + " of frame " +
+                              std::to_string(num_rows_) + ", got " + Quote(fields[i]));
         }
         values_.push_back(value);
       }
@@ -545,11 +502,9 @@ class BvhParser {
                           Quote(last_value) + ")");
     }
     if (num_rows_ < declared_frames_) {
-      return Error(
-          frames_line_,
-          "truncated file: Frames: " + std::to_string(declared_frames_) +
-              " declared here, but only " + std::to_string(num_rows_) +
-              " frame rows follow");
+      return Error(frames_line_, "truncated file: Frames: " + std::to_string(declared_frames_) +
+                                     " declared here, but only " + std::to_string(num_rows_) +
+                                     " frame rows follow");
     }
     return Status::Ok();
   }
@@ -585,16 +540,14 @@ class BvhParser {
     const std::optional<LengthUnit> guess = GuessLengthUnitFromHeight(height);
     if (guess) {
       unit = *guess;
-      loaded.length_unit = std::string(LengthUnitName(unit)) +
-                           " (guessed from height " + height_text + ")";
+      loaded.length_unit =
+          std::string(LengthUnitName(unit)) + " (guessed from height " + height_text + ")";
       loaded.warnings.push_back(
           "BVH files do not state their length unit; guessed '" +
-          std::string(LengthUnitName(unit)) + "' from the base-pose height " +
-          height_text +
+          std::string(LengthUnitName(unit)) + "' from the base-pose height " + height_text +
           " (file units, along Y); override with --bvh-unit (BvhReadOptions::length_unit)");
     } else {
-      loaded.length_unit = std::string(LengthUnitName(unit)) +
-                           " (default; height " + height_text +
+      loaded.length_unit = std::string(LengthUnitName(unit)) + " (default; height " + height_text +
                            " fits no known unit)";
       loaded.warnings.push_back(
           "BVH files do not state their length unit and the base-pose "
@@ -623,9 +576,8 @@ class BvhParser {
       const Channel& channel = joint.channels[c];
       const double value = row[joint.first_value + c];
       if (channel.rotation) {
-        rotation = rotation *
-                   Eigen::AngleAxisd(DegToRad(value),
-                                     Eigen::Vector3d::Unit(channel.axis));
+        rotation =
+            rotation * Eigen::AngleAxisd(DegToRad(value), Eigen::Vector3d::Unit(channel.axis));
       } else {
         translation[channel.axis] += value;
       }
@@ -642,16 +594,13 @@ class BvhParser {
 
     for (int s = 0; s < skeleton_.size(); ++s) {
       skeleton_.mutable_segment(SegmentIndex(s)).parent_from_segment_base =
-          RigidTransform::FromTranslation(joints_[s].offset_in_file_units *
-                                          metres_per_unit);
+          RigidTransform::FromTranslation(joints_[s].offset_in_file_units * metres_per_unit);
     }
 
-    Motion motion(std::move(skeleton_), static_cast<int>(num_rows_),
-                  frame_rate_hz_);
+    Motion motion(std::move(skeleton_), static_cast<int>(num_rows_), frame_rate_hz_);
     motion.set_up_axis(Axis::kY);
     for (long long f = 0; f < num_rows_; ++f) {
-      const double* row =
-          values_.data() + static_cast<std::size_t>(f) * total_channels_;
+      const double* row = values_.data() + static_cast<std::size_t>(f) * total_channels_;
       for (int s = 0; s < motion.num_segments(); ++s) {
         const JointInfo& joint = joints_[s];
         // Joints without channels (and End Sites) keep the base pose the
@@ -684,8 +633,7 @@ class BvhParser {
 
 }  // namespace
 
-std::optional<LengthUnit> GuessLengthUnitFromHeight(
-    double height_in_file_units) {
+std::optional<LengthUnit> GuessLengthUnitFromHeight(double height_in_file_units) {
   // Human standing heights are about 1.0 to 2.5 m. The ranges are kept
   // disjoint; CMU units (0.056444 m) put a person at 18 to 44, and the CMU
   // BVH conversions measure about 30. Between 50 and 53 both CMU and cm fit;
@@ -703,8 +651,7 @@ Result<LoadedMotion> ParseBvh(std::string_view text, std::string_view file_name,
   return BvhParser(text, file_name, options).Parse();
 }
 
-Result<LoadedMotion> ReadBvh(const std::filesystem::path& path,
-                             const BvhReadOptions& options) {
+Result<LoadedMotion> ReadBvh(const std::filesystem::path& path, const BvhReadOptions& options) {
   MOCAP_ASSIGN_OR_RETURN(const std::string text, text::ReadFileBytes(path));
   return ParseBvh(text, path.string(), options);
 }

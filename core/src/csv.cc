@@ -70,7 +70,8 @@ Result<long long> CsvReader::Int(int column) const {
   MOCAP_ASSIGN_OR_RETURN(const std::string_view field, Field(column));
   long long value = 0;
   if (!text::ParseInt(field, &value)) {
-    return Error("column " + ColumnName(column) + ": " + text::Quote(field) + " is not a whole number");
+    return Error("column " + ColumnName(column) + ": " + text::Quote(field) +
+                 " is not a whole number");
   }
   return value;
 }

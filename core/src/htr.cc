@@ -9,8 +9,8 @@
 #include <set>
 #include <unordered_map>
 
-#include "mocap/core/text.h"
 #include "mocap/core/file_io.h"
+#include "mocap/core/text.h"
 
 namespace mocap {
 namespace {
@@ -64,8 +64,7 @@ enum class Section { kNone, kHeader, kHierarchy, kBase, kSegment, kEnd };
 
 class HtrParser {
  public:
-  HtrParser(std::string_view text, std::string_view file_name,
-            const HtrReadOptions& options)
+  HtrParser(std::string_view text, std::string_view file_name, const HtrReadOptions& options)
       : reader_(text, std::string(file_name)), options_(options) {}
 
   Result<LoadedMotion> Parse();
@@ -137,8 +136,8 @@ Status HtrParser::EnterSection(std::string_view name) {
                    "] names a segment that has no [BasePosition] entry");
     }
     if (block_line_.count(segment) != 0) {
-      return Error("second frame block for segment '" + segment +
-                   "' (first at line " + std::to_string(block_line_[segment]) + ")");
+      return Error("second frame block for segment '" + segment + "' (first at line " +
+                   std::to_string(block_line_[segment]) + ")");
     }
     block_line_[segment] = reader_.line_number();
     frames_[segment];
@@ -148,8 +147,7 @@ Status HtrParser::EnterSection(std::string_view name) {
   return Status::Ok();
 }
 
-Status HtrParser::HeaderNumber(std::string_view key, std::string_view value,
-                               double* out) const {
+Status HtrParser::HeaderNumber(std::string_view key, std::string_view value, double* out) const {
   if (!ParseDouble(value, out)) {
     return Error("expected a number after " + std::string(key) + ", got " + Quote(value));
   }
@@ -160,8 +158,8 @@ Status HtrParser::HeaderCount(std::string_view key, std::string_view value,
                               std::optional<long long>* out) const {
   long long v = 0;
   if (!ParseInt(value, &v) || v < 0) {
-    return Error("expected a non-negative integer after " + std::string(key) +
-                 ", got " + Quote(value));
+    return Error("expected a non-negative integer after " + std::string(key) + ", got " +
+                 Quote(value));
   }
   *out = v;
   return Status::Ok();
@@ -186,8 +184,7 @@ std::optional<Status> HtrParser::FileHeaderLine(std::string_view key, std::strin
     }
   } else if (EqualsIgnoreCase(key, "DataType")) {
     if (EqualsIgnoreCase(value, "HTR2")) {
-      return UnsupportedError(reader_.file_name() + ":" +
-                              std::to_string(reader_.line_number()) +
+      return UnsupportedError(reader_.file_name() + ":" + std::to_string(reader_.line_number()) +
                               ": DataType HTR2 (frame-major HTR) is not supported");
     }
     if (!EqualsIgnoreCase(value, "HTRS")) {
@@ -271,22 +268,19 @@ Status HtrParser::HierarchyLine(const std::vector<std::string_view>& f) {
                           ": duplicated hierarchy line for '" + child + "' ignored");
       return Status::Ok();
     }
-    return Error("segment '" + child + "' given a second parent '" + parent +
-                 "' (first '" + p + "' at line " +
-                 std::to_string(hierarchy_line_[child]) + ")");
+    return Error("segment '" + child + "' given a second parent '" + parent + "' (first '" + p +
+                 "' at line " + std::to_string(hierarchy_line_[child]) + ")");
   }
   hierarchy_.emplace_back(child, parent);
   hierarchy_line_[child] = reader_.line_number();
   return Status::Ok();
 }
 
-Status HtrParser::RowLine(const std::vector<std::string_view>& f, bool base,
-                          HtrRow* row) {
-  const char* what = base ? "'name Tx Ty Tz Rx Ry Rz BoneLength'"
-                          : "'frame Tx Ty Tz Rx Ry Rz ScaleFactor'";
+Status HtrParser::RowLine(const std::vector<std::string_view>& f, bool base, HtrRow* row) {
+  const char* what =
+      base ? "'name Tx Ty Tz Rx Ry Rz BoneLength'" : "'frame Tx Ty Tz Rx Ry Rz ScaleFactor'";
   if (f.size() != 8) {
-    return Error(std::string("expected 8 fields ") + what + ", got " +
-                 std::to_string(f.size()));
+    return Error(std::string("expected 8 fields ") + what + ", got " + std::to_string(f.size()));
   }
   if (!base) {
     long long frame_number = 0;
@@ -358,9 +352,9 @@ Status HtrParser::AddBaseSegment(const std::pair<std::string, std::string>& entr
   }
   Eigen::Vector3d angles;
   for (int k = 0; k < 3; ++k) angles[k] = b.values[3 + axes[k]] * rad_per_unit;
-  s.parent_from_segment_base = RigidTransform(
-      RotationFromEuler(header_.euler_order, angles),
-      Eigen::Vector3d(b.values[0], b.values[1], b.values[2]) * m_per_unit);
+  s.parent_from_segment_base =
+      RigidTransform(RotationFromEuler(header_.euler_order, angles),
+                     Eigen::Vector3d(b.values[0], b.values[1], b.values[2]) * m_per_unit);
   s.bone_length_m = b.values[6] * m_per_unit;
   auto index = skeleton.AddSegment(std::move(s));
   if (!index.ok()) return index.status();
@@ -384,8 +378,8 @@ Result<Skeleton> HtrParser::BuildSkeleton() {
     while (!stack.empty()) {
       const std::size_t j = stack.back();
       const std::string& parent = entries[j].second;
-      const bool ready = EqualsIgnoreCase(parent, "GLOBAL") ||
-                         state[entry_of[parent]] == State::kAdded;
+      const bool ready =
+          EqualsIgnoreCase(parent, "GLOBAL") || state[entry_of[parent]] == State::kAdded;
       if (ready) {
         MOCAP_RETURN_IF_ERROR(AddBaseSegment(entries[j], skeleton));
         state[j] = State::kAdded;
@@ -531,8 +525,9 @@ Motion HtrParser::BuildMotion(const Skeleton& skeleton, int num_frames) {
     }
   }
   if (scaled_bones) {
-    warnings_.push_back("bone scale factors other than 1 are recorded in the file "
-                        "but not applied");
+    warnings_.push_back(
+        "bone scale factors other than 1 are recorded in the file "
+        "but not applied");
   }
   return motion;
 }
@@ -554,8 +549,7 @@ Result<LoadedMotion> HtrParser::Parse() {
 bool WritableName(const std::string& name) {
   if (name.empty() || EqualsIgnoreCase(name, "GLOBAL")) return false;
   for (char c : name) {
-    if (c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == '#' || c == '[' ||
-        c == ']') {
+    if (c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == '#' || c == '[' || c == ']') {
       return false;
     }
   }
@@ -577,8 +571,7 @@ Result<LoadedMotion> ParseHtr(std::string_view text, std::string_view file_name,
   return HtrParser(text, file_name, options).Parse();
 }
 
-Result<LoadedMotion> ReadHtr(const std::filesystem::path& path,
-                             const HtrReadOptions& options) {
+Result<LoadedMotion> ReadHtr(const std::filesystem::path& path, const HtrReadOptions& options) {
   MOCAP_ASSIGN_OR_RETURN(std::string text, text::ReadFileBytes(path));
   return ParseHtr(text, path.string(), options);
 }
@@ -607,8 +600,7 @@ std::vector<bool> TranslatingSegments(const Motion& motion) {
   const Skeleton& skeleton = motion.skeleton();
   std::vector<bool> translating(skeleton.size(), false);
   for (int s = 0; s < skeleton.size(); ++s) {
-    const Eigen::Vector3d& base_t =
-        skeleton.segments()[s].parent_from_segment_base.translation_m();
+    const Eigen::Vector3d& base_t = skeleton.segments()[s].parent_from_segment_base.translation_m();
     for (int f = 0; f < motion.num_frames() && !translating[s]; ++f) {
       if (!motion.present(FrameIndex(f), SegmentIndex(s))) continue;
       const Eigen::Vector3d& t =
@@ -718,9 +710,9 @@ void AppendHtrFrameBlocks(std::string* out, const Motion& motion,
         continue;
       }
       const RigidTransform& local = motion.parent_from_segment(FrameIndex(f), SegmentIndex(s));
-      const Eigen::Vector3d frame_t =
-          translating[s] ? Eigen::Vector3d(local.translation_m() - base_t)
-                         : Eigen::Vector3d::Zero();
+      const Eigen::Vector3d frame_t = translating[s]
+                                          ? Eigen::Vector3d(local.translation_m() - base_t)
+                                          : Eigen::Vector3d::Zero();
       writer.AppendPose(out, frame_t, base_inverse * local.rotation());
       *out += "\t1\n";
     }

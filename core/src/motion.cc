@@ -6,9 +6,7 @@
 namespace mocap {
 
 Motion::Motion(Skeleton skeleton, int num_frames, double frame_rate_hz)
-    : skeleton_(std::move(skeleton)),
-      num_frames_(num_frames),
-      frame_rate_hz_(frame_rate_hz) {
+    : skeleton_(std::move(skeleton)), num_frames_(num_frames), frame_rate_hz_(frame_rate_hz) {
   MOCAP_CHECK(num_frames >= 0, "Motion: negative frame count");
   const std::size_t n = static_cast<std::size_t>(num_frames) * skeleton_.size();
   local_.resize(n);
@@ -26,8 +24,7 @@ std::size_t Motion::Offset(FrameIndex frame, SegmentIndex segment) const {
                   segment.value() < skeleton_.size(),
               "Motion: sample (frame " + std::to_string(frame.value()) + ", segment " +
                   std::to_string(segment.value()) + ") out of range");
-  return static_cast<std::size_t>(frame.value()) * skeleton_.size() +
-         segment.value();
+  return static_cast<std::size_t>(frame.value()) * skeleton_.size() + segment.value();
 }
 
 }  // namespace mocap

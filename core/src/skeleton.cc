@@ -7,9 +7,12 @@ namespace mocap {
 
 std::string_view AxisName(Axis axis) {
   switch (axis) {
-    case Axis::kX: return "X";
-    case Axis::kY: return "Y";
-    case Axis::kZ: return "Z";
+    case Axis::kX:
+      return "X";
+    case Axis::kY:
+      return "Y";
+    case Axis::kZ:
+      return "Z";
   }
   return "?";
 }

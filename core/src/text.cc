@@ -1,12 +1,12 @@
 #include "mocap/core/text.h"
 
-#include "mocap/core/file_io.h"
-
 #include <cctype>
 #include <charconv>
 #include <cmath>
 #include <fstream>
 #include <sstream>
+
+#include "mocap/core/file_io.h"
 
 namespace mocap::text {
 

@@ -20,9 +20,12 @@ bool IsContinued(std::string_view name, std::string_view base) {
 
 std::string_view ProcessorName(Processor p) {
   switch (p) {
-    case Processor::kIntel: return "Intel";
-    case Processor::kDec: return "DEC";
-    case Processor::kMips: return "MIPS";
+    case Processor::kIntel:
+      return "Intel";
+    case Processor::kDec:
+      return "DEC";
+    case Processor::kMips:
+      return "MIPS";
   }
   return "Intel";
 }
@@ -106,10 +109,14 @@ Status CheckParameter(const C3dParameter& p) {
 
 UnitScale ScaleFor(LengthUnit unit) {
   switch (unit) {
-    case LengthUnit::kMetre: return {1.0, 1.0};
-    case LengthUnit::kCentimetre: return {100.0, 0.01};
-    case LengthUnit::kMillimetre: return {1000.0, 0.001};
-    default: return {0.0, MetresPerUnit(unit)};
+    case LengthUnit::kMetre:
+      return {1.0, 1.0};
+    case LengthUnit::kCentimetre:
+      return {100.0, 0.01};
+    case LengthUnit::kMillimetre:
+      return {1000.0, 0.001};
+    default:
+      return {0.0, MetresPerUnit(unit)};
   }
 }
 

@@ -56,8 +56,12 @@ Status CheckParameter(const C3dParameter& p);
 struct UnitScale {
   double units_per_metre = 0.0;  // > 0: a power of ten
   double metres_per_unit = 1.0;
-  double ToMetres(double v) const { return units_per_metre > 0 ? v / units_per_metre : v * metres_per_unit; }
-  double FromMetres(double v) const { return units_per_metre > 0 ? v * units_per_metre : v / metres_per_unit; }
+  double ToMetres(double v) const {
+    return units_per_metre > 0 ? v / units_per_metre : v * metres_per_unit;
+  }
+  double FromMetres(double v) const {
+    return units_per_metre > 0 ? v * units_per_metre : v / metres_per_unit;
+  }
 };
 
 UnitScale ScaleFor(LengthUnit unit);

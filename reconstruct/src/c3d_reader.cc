@@ -28,8 +28,10 @@ namespace {
 // The value is 0.1fff... (binary) * 2^(e-128) = (1 + f/2^23) * 2^(e-129);
 // exponent 0 is zero (or, with the sign set, a "reserved operand").
 float DecToFloat(const unsigned char* b) {
-  const std::uint32_t word0 = static_cast<std::uint32_t>(b[0]) | static_cast<std::uint32_t>(b[1]) << 8;
-  const std::uint32_t word1 = static_cast<std::uint32_t>(b[2]) | static_cast<std::uint32_t>(b[3]) << 8;
+  const std::uint32_t word0 = static_cast<std::uint32_t>(b[0]) | static_cast<std::uint32_t>(b[1])
+                                                                     << 8;
+  const std::uint32_t word1 = static_cast<std::uint32_t>(b[2]) | static_cast<std::uint32_t>(b[3])
+                                                                     << 8;
   const std::uint32_t bits = word0 << 16 | word1;
   const int exponent = static_cast<int>((bits >> 23) & 0xffu);
   const bool negative = (bits >> 31) != 0;
@@ -57,14 +59,15 @@ class Codec {
   float F32(const unsigned char* b) const {
     switch (processor_) {
       case Processor::kIntel:
-        return FloatFromBits(static_cast<std::uint32_t>(b[0]) | static_cast<std::uint32_t>(b[1]) << 8 |
-                             static_cast<std::uint32_t>(b[2]) << 16 |
-                             static_cast<std::uint32_t>(b[3]) << 24);
+        return FloatFromBits(
+            static_cast<std::uint32_t>(b[0]) | static_cast<std::uint32_t>(b[1]) << 8 |
+            static_cast<std::uint32_t>(b[2]) << 16 | static_cast<std::uint32_t>(b[3]) << 24);
       case Processor::kMips:
-        return FloatFromBits(static_cast<std::uint32_t>(b[3]) | static_cast<std::uint32_t>(b[2]) << 8 |
-                             static_cast<std::uint32_t>(b[1]) << 16 |
-                             static_cast<std::uint32_t>(b[0]) << 24);
-      case Processor::kDec: return DecToFloat(b);
+        return FloatFromBits(
+            static_cast<std::uint32_t>(b[3]) | static_cast<std::uint32_t>(b[2]) << 8 |
+            static_cast<std::uint32_t>(b[1]) << 16 | static_cast<std::uint32_t>(b[0]) << 24);
+      case Processor::kDec:
+        return DecToFloat(b);
     }
     return 0.0f;
   }
@@ -146,8 +149,9 @@ class C3dReader {
   DeclaredFrames FramesDeclared(const Header& header);
   // ANALOG:USED x (ANALOG:RATE / frame rate), when the parameters say.
   std::optional<std::int64_t> AnalogWordsFromParameters(const Header& header, double rate_hz);
-  Result<Layout> ChooseLayout(const Header& header, bool param_float, const DeclaredFrames& declared,
-                              std::size_t data_bytes, std::optional<std::int64_t> param_analog_words);
+  Result<Layout> ChooseLayout(const Header& header, bool param_float,
+                              const DeclaredFrames& declared, std::size_t data_bytes,
+                              std::optional<std::int64_t> param_analog_words);
   Result<std::int64_t> FramesPresent(std::uint64_t frame_bytes, const DeclaredFrames& declared,
                                      std::size_t data_offset);
   std::vector<std::string> PointLabels(int num_points);
@@ -210,7 +214,8 @@ void C3dReader::ParseParameters(std::size_t start, std::size_t end) {
     const std::size_t name_length = static_cast<std::size_t>(std::abs(nchars));
     const std::size_t word = pos + 2 + name_length;
     if (word + 2 > end) {
-      Warn("byte " + std::to_string(pos) + ": parameter section ends inside a record; rest ignored");
+      Warn("byte " + std::to_string(pos) +
+           ": parameter section ends inside a record; rest ignored");
       break;
     }
     const std::string name =
@@ -298,10 +303,14 @@ std::optional<double> C3dReader::Number(const Parameter& p, std::size_t index) c
   if (index >= p.count) return std::nullopt;
   const unsigned char* b = bytes_ + p.data_offset;
   switch (p.type) {
-    case 1: return static_cast<double>(b[index]);
-    case 2: return static_cast<double>(codec_->I16(b + 2 * index));
-    case 4: return static_cast<double>(codec_->F32(b + 4 * index));
-    default: return std::nullopt;
+    case 1:
+      return static_cast<double>(b[index]);
+    case 2:
+      return static_cast<double>(codec_->I16(b + 2 * index));
+    case 4:
+      return static_cast<double>(codec_->F32(b + 4 * index));
+    default:
+      return std::nullopt;
   }
 }
 
@@ -323,7 +332,8 @@ std::optional<std::int64_t> C3dReader::Count(const Parameter& p, std::size_t ind
   return std::nullopt;
 }
 
-std::optional<std::int64_t> C3dReader::CountParam(std::string_view group, std::string_view name) const {
+std::optional<std::int64_t> C3dReader::CountParam(std::string_view group,
+                                                  std::string_view name) const {
   const Parameter* p = Find(group, name);
   return p ? Count(*p, 0) : std::nullopt;
 }
@@ -473,7 +483,8 @@ std::optional<std::int64_t> C3dReader::TrialField(std::string_view name) const {
   const Parameter* p = Find("TRIAL", name);
   if (!p || p->type != 2 || p->count < 2) return std::nullopt;
   const unsigned char* b = bytes_ + p->data_offset;
-  return static_cast<std::int64_t>(codec_->U16(b)) | static_cast<std::int64_t>(codec_->U16(b + 2)) << 16;
+  return static_cast<std::int64_t>(codec_->U16(b)) | static_cast<std::int64_t>(codec_->U16(b + 2))
+                                                         << 16;
 }
 
 Result<Header> C3dReader::ReadHeader() {
@@ -496,9 +507,15 @@ Result<Header> C3dReader::ReadHeader() {
   }
   const int processor_byte = bytes_[header.param_start + 3];
   switch (processor_byte) {
-    case kIntelByte: header.processor = Processor::kIntel; break;
-    case kDecByte: header.processor = Processor::kDec; break;
-    case kMipsByte: header.processor = Processor::kMips; break;
+    case kIntelByte:
+      header.processor = Processor::kIntel;
+      break;
+    case kDecByte:
+      header.processor = Processor::kDec;
+      break;
+    case kMipsByte:
+      header.processor = Processor::kMips;
+      break;
     default:
       return Error(header.param_start + 3, "unknown processor type " +
                                                std::to_string(processor_byte) +
@@ -612,7 +629,7 @@ DeclaredFrames C3dReader::FramesDeclared(const Header& header) {
 }
 
 std::optional<std::int64_t> C3dReader::AnalogWordsFromParameters(const Header& header,
-                                                                  double rate_hz) {
+                                                                 double rate_hz) {
   const std::optional<std::int64_t> analog_channels = CountParam("ANALOG", "USED");
   if (!analog_channels) return std::nullopt;
   if (*analog_channels == 0) return 0;
@@ -668,8 +685,8 @@ Result<Layout> C3dReader::ChooseLayout(const Header& header, bool param_float,
   }
   if (param_analog_words && *param_analog_words != header.analog_words) {
     Warn("header says " + std::to_string(header.analog_words) +
-         " analog samples per frame, ANALOG:USED x rate ratio " + std::to_string(*param_analog_words) +
-         "; using " + std::to_string(layout.analog_words));
+         " analog samples per frame, ANALOG:USED x rate ratio " +
+         std::to_string(*param_analog_words) + "; using " + std::to_string(layout.analog_words));
   }
   if (param_float != header_float) {
     Warn(std::string("header and POINT:SCALE disagree on float storage; reading ") +
@@ -736,8 +753,8 @@ Result<std::int64_t> C3dReader::FramesPresent(std::uint64_t frame_bytes,
     Warn("header last frame is 65535 and there is no POINT:FRAMES; read " + std::to_string(frames) +
          " frames to the end of the file");
   } else if (frames < declared.count.value_or(0)) {
-    Warn("file ends at byte " + std::to_string(size_) + " after " + std::to_string(frames) + " of " +
-         std::to_string(*declared.count) + " frames; the complete frames are kept");
+    Warn("file ends at byte " + std::to_string(size_) + " after " + std::to_string(frames) +
+         " of " + std::to_string(*declared.count) + " frames; the complete frames are kept");
   }
   if (frames > std::numeric_limits<int>::max()) {
     return Error(8, "frame count " + std::to_string(frames) + " is too large");
@@ -758,8 +775,8 @@ std::vector<std::string> C3dReader::PointLabels(int num_points) {
     }
   }
   if (static_cast<int>(labels.size()) < num_points) {
-    Warn("POINT:LABELS name " + std::to_string(labels.size()) + " of " + std::to_string(num_points) +
-         " points; the others are called point_<n>");
+    Warn("POINT:LABELS name " + std::to_string(labels.size()) + " of " +
+         std::to_string(num_points) + " points; the others are called point_<n>");
   }
   labels.resize(static_cast<std::size_t>(num_points));
   std::unordered_set<std::string> seen;
@@ -792,7 +809,8 @@ Result<LengthUnit> C3dReader::PointUnit(int num_points, LoadedMarkers* loaded) {
   }
   const std::optional<LengthUnit> parsed = ParseLengthUnit(*units_text);
   if (!parsed || *parsed == LengthUnit::kCmuAsf) {
-    return ParamError(*Find("POINT", "UNITS"), "unknown length unit '" + Printable(*units_text) + "'");
+    return ParamError(*Find("POINT", "UNITS"),
+                      "unknown length unit '" + Printable(*units_text) + "'");
   }
   loaded->length_unit = *units_text;
   return *parsed;
@@ -808,7 +826,8 @@ Axis C3dReader::UpAxis() {
     const std::string axis = Upper(s);
     if (axis == "X" || axis == "Y" || axis == "Z") {
       up_axis = axis == "X" ? Axis::kX : axis == "Y" ? Axis::kY : Axis::kZ;
-      if (negative) Warn("POINT:Y_SCREEN is " + *y_screen + ": up axis " + axis + " (sign not kept)");
+      if (negative)
+        Warn("POINT:Y_SCREEN is " + *y_screen + ": up axis " + axis + " (sign not kept)");
     } else {
       Warn("POINT:Y_SCREEN '" + Printable(*y_screen) + "' is not an axis; Z up assumed");
     }
@@ -840,12 +859,14 @@ void C3dReader::ReadPoints(std::int64_t frames, std::size_t data_offset, const L
         for (int k = 0; k < 3; ++k) xyz[k] = codec.I16(b + 2 * k) * scale;
         residual_word = codec.I16(b + 6);
       }
-      if (residual_word < 0 || !std::isfinite(xyz[0]) || !std::isfinite(xyz[1]) || !std::isfinite(xyz[2])) {
+      if (residual_word < 0 || !std::isfinite(xyz[0]) || !std::isfinite(xyz[1]) ||
+          !std::isfinite(xyz[2])) {
         continue;  // missing: NaN, residual -1, no cameras
       }
       const std::size_t i = f * static_cast<std::size_t>(num_points) + static_cast<std::size_t>(m);
       t->positions_m[i] = {units.ToMetres(xyz[0]), units.ToMetres(xyz[1]), units.ToMetres(xyz[2])};
-      t->residual_m[i] = static_cast<float>(units.ToMetres((residual_word & 0xff) * residual_scale));
+      t->residual_m[i] =
+          static_cast<float>(units.ToMetres((residual_word & 0xff) * residual_scale));
       t->camera_mask[i] = static_cast<std::uint8_t>((residual_word >> 8) & 0x7f);
     }
   }
@@ -863,10 +884,12 @@ Result<LoadedMarkers> C3dReader::Read() {
   MOCAP_ASSIGN_OR_RETURN(const std::size_t data_offset, DataOffset(header));
   const DeclaredFrames declared = FramesDeclared(header);
   const std::optional<std::int64_t> param_analog_words = AnalogWordsFromParameters(header, rate_hz);
-  MOCAP_ASSIGN_OR_RETURN(const Layout layout, ChooseLayout(header, scale < 0.0, declared,
-                                                           size_ - data_offset, param_analog_words));
+  MOCAP_ASSIGN_OR_RETURN(
+      const Layout layout,
+      ChooseLayout(header, scale < 0.0, declared, size_ - data_offset, param_analog_words));
   const std::uint64_t frame_bytes = FrameBytes(layout);
-  MOCAP_ASSIGN_OR_RETURN(const std::int64_t frames, FramesPresent(frame_bytes, declared, data_offset));
+  MOCAP_ASSIGN_OR_RETURN(const std::int64_t frames,
+                         FramesPresent(frame_bytes, declared, data_offset));
   const int num_points = static_cast<int>(layout.points);
   std::vector<std::string> labels = PointLabels(num_points);
   LoadedMarkers loaded;
@@ -881,7 +904,8 @@ Result<LoadedMarkers> C3dReader::Read() {
   t.first_frame_number = static_cast<int>(header.first);
   // Frame number 1 is time 0, as OpenSim and most tools count.
   t.first_time_s = static_cast<double>(header.first - 1) / rate_hz;
-  const std::size_t samples = static_cast<std::size_t>(frames) * static_cast<std::size_t>(num_points);
+  const std::size_t samples =
+      static_cast<std::size_t>(frames) * static_cast<std::size_t>(num_points);
   const double nan = std::numeric_limits<double>::quiet_NaN();
   t.positions_m.assign(samples, Eigen::Vector3d::Constant(nan));
   t.residual_m.assign(samples, -1.0f);

@@ -31,7 +31,8 @@ void SetU16(std::string& out, std::size_t at, std::uint16_t v) {
 }
 void SetF32(std::string& out, std::size_t at, float f) {
   const std::uint32_t bits = BitsFromFloat(f);
-  for (int k = 0; k < 4; ++k) out[at + static_cast<std::size_t>(k)] = static_cast<char>((bits >> (8 * k)) & 0xff);
+  for (int k = 0; k < 4; ++k)
+    out[at + static_cast<std::size_t>(k)] = static_cast<char>((bits >> (8 * k)) & 0xff);
 }
 
 // Intel parameter records, chained by their next-record offsets.
@@ -60,8 +61,9 @@ class ParameterWriter {
              std::string_view description) {
     std::string data;
     for (std::uint16_t v : values) PutU16(data, v);
-    Param(group, name, 2, array ? std::vector<int>{static_cast<int>(values.size())} : std::vector<int>{},
-          data, description);
+    Param(group, name, 2,
+          array ? std::vector<int>{static_cast<int>(values.size())} : std::vector<int>{}, data,
+          description);
   }
   void Float(int group, std::string_view name, float value, std::string_view description) {
     std::string data;
@@ -189,23 +191,26 @@ Status CheckAnalog(const C3dAnalog& a, std::int64_t frames) {
 Status CheckWritable(const MarkerTrajectories& t) {
   MOCAP_RETURN_IF_ERROR(ValidateTrajectories(t));
   if (t.num_markers() > 65535) {
-    return InvalidArgumentError("C3D holds at most 65535 points, not " + std::to_string(t.num_markers()));
+    return InvalidArgumentError("C3D holds at most 65535 points, not " +
+                                std::to_string(t.num_markers()));
   }
   for (const std::string& name : t.marker_names) {
-    if (name.size() > 255) return InvalidArgumentError("C3D label longer than 255 characters: " + name.substr(0, 40));
+    if (name.size() > 255)
+      return InvalidArgumentError("C3D label longer than 255 characters: " + name.substr(0, 40));
     if (TrimLabel(name) != name) {
-      return InvalidArgumentError("C3D label '" + name + "' starts or ends with blanks, which readers strip");
+      return InvalidArgumentError("C3D label '" + name +
+                                  "' starts or ends with blanks, which readers strip");
     }
   }
   if (t.first_frame_number < 0 || t.first_frame_number > kHeaderFrameLimit) {
-    return InvalidArgumentError("C3D first frame must be 0..65535, not " + std::to_string(t.first_frame_number));
+    return InvalidArgumentError("C3D first frame must be 0..65535, not " +
+                                std::to_string(t.first_frame_number));
   }
   if (!(t.frame_rate_hz <= std::numeric_limits<float>::max())) {
     return InvalidArgumentError("frame rate too large for C3D");
   }
   return Status::Ok();
 }
-
 
 // Parameters carried over from a file read before.
 struct CarriedParameters {
@@ -274,7 +279,8 @@ Result<WritePlan> PlanWrite(const MarkerTrajectories& t, const C3dWriteOptions& 
   plan.first = t.first_frame_number;
   plan.last = plan.first + plan.frames - 1;
   plan.rate_hz = static_cast<float>(t.frame_rate_hz);
-  if (!(plan.rate_hz > 0.0f)) return InvalidArgumentError("frame rate too small for a 32-bit float");
+  if (!(plan.rate_hz > 0.0f))
+    return InvalidArgumentError("frame rate too small for a 32-bit float");
   return plan;
 }
 
@@ -396,10 +402,11 @@ std::string HeaderAndParameters(const WritePlan& plan, const std::string& record
   out[0] = 2;  // parameters start in block 2
   out[1] = static_cast<char>(kParameterKey);
   SetU16(out, 2, static_cast<std::uint16_t>(plan.t->num_markers()));
-  SetU16(out, 4, static_cast<std::uint16_t>(plan.analog_words));       // analog samples per frame
+  SetU16(out, 4, static_cast<std::uint16_t>(plan.analog_words));        // analog samples per frame
   SetU16(out, 18, static_cast<std::uint16_t>(plan.samples_per_frame));  // word 10: per channel
   SetU16(out, 6, static_cast<std::uint16_t>(plan.first));
-  SetU16(out, 8, static_cast<std::uint16_t>(std::clamp<std::int64_t>(plan.last, 0, kHeaderFrameLimit)));
+  SetU16(out, 8,
+         static_cast<std::uint16_t>(std::clamp<std::int64_t>(plan.last, 0, kHeaderFrameLimit)));
   SetF32(out, 12, static_cast<float>(-plan.residual_scale));
   SetU16(out, 16, data_block);
   SetF32(out, 20, plan.rate_hz);
@@ -469,7 +476,8 @@ Result<std::string> FormatC3d(const MarkerTrajectories& t, const C3dWriteOptions
   // The records hold the data block, which follows them: size them first.
   std::string records = ParameterRecords(plan, 0);
   const std::size_t param_blocks = (4 + records.size() + 2 + kBlockBytes - 1) / kBlockBytes;
-  if (param_blocks > 255) return InvalidArgumentError("C3D parameter section too large (too many labels)");
+  if (param_blocks > 255)
+    return InvalidArgumentError("C3D parameter section too large (too many labels)");
   const auto data_block = static_cast<std::uint16_t>(2 + param_blocks);
   records = ParameterRecords(plan, data_block);
   std::string out = HeaderAndParameters(plan, records, param_blocks, data_block);

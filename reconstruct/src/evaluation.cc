@@ -1,5 +1,7 @@
 #include "mocap/reconstruct/evaluation.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -7,15 +9,14 @@
 #include <string>
 #include <vector>
 
-#include <fmt/format.h>
-
 namespace mocap::reconstruct {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 const Eigen::Vector3d& At(const MarkerTruth& truth, int f, int m) {
-  return truth.positions_m[static_cast<std::size_t>(f) * truth.names.size() + static_cast<std::size_t>(m)];
+  return truth
+      .positions_m[static_cast<std::size_t>(f) * truth.names.size() + static_cast<std::size_t>(m)];
 }
 
 // Truth of marker m at fractional frame x (Catmull-Rom between frames, so
@@ -97,14 +98,15 @@ double Rms(const std::vector<double>& v) {
 Result<double> TruthRate(const MarkerTruth& truth, const MarkerTrajectories& result) {
   if (truth.views.size() != truth.positions_m.size() ||
       truth.positions_m.size() != truth.frame_times_s.size() * truth.names.size()) {
-    return InvalidArgumentError("the truth's positions and views do not match its frames and markers");
+    return InvalidArgumentError(
+        "the truth's positions and views do not match its frames and markers");
   }
   if (truth.num_frames() < 2) return InvalidArgumentError("the take's truth has under two frames");
   const double truth_rate =
       (truth.num_frames() - 1) / (truth.frame_times_s.back() - truth.frame_times_s.front());
   if (std::abs(truth_rate - result.frame_rate_hz) > 1e-3 * truth_rate) {
-    return InvalidArgumentError(fmt::format(
-        "the result is at {:g} Hz, the take's truth at {:g} Hz", result.frame_rate_hz, truth_rate));
+    return InvalidArgumentError(fmt::format("the result is at {:g} Hz, the take's truth at {:g} Hz",
+                                            result.frame_rate_hz, truth_rate));
   }
   return truth_rate;
 }
@@ -139,8 +141,8 @@ Result<int> BestFrameOffset(const MarkerTruth& truth, const MarkerTrajectories& 
   int best_offset = 0;
   double best_median = std::numeric_limits<double>::infinity();
   std::vector<double> distances;
-  const int guess = static_cast<int>(std::lround(
-      (result.TimeS(0) - truth.frame_times_s.front()) * truth_rate));
+  const int guess =
+      static_cast<int>(std::lround((result.TimeS(0) - truth.frame_times_s.front()) * truth_rate));
   for (int delta = -max_offset_frames; delta <= max_offset_frames; ++delta) {
     const int offset = guess + delta;
     distances.clear();
@@ -290,7 +292,8 @@ void SummariseErrors(SampleErrors& errors, ReconstructionEvaluation* eval) {
 
 Result<ReconstructionEvaluation> EvaluateReconstruction(const MarkerTruth& truth,
                                                         const MarkerTrajectories& result,
-                                                        const Motion* solved, const Motion* true_motion,
+                                                        const Motion* solved,
+                                                        const Motion* true_motion,
                                                         const EvaluationOptions& options) {
   MOCAP_ASSIGN_OR_RETURN(const double truth_rate, TruthRate(truth, result));
   MOCAP_ASSIGN_OR_RETURN(const std::vector<int> truth_of, TruthOfResultMarkers(truth, result));

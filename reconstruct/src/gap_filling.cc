@@ -1,13 +1,12 @@
 #include "mocap/reconstruct/gap_filling.h"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
 #include <optional>
 #include <vector>
-
-#include <Eigen/Dense>
 
 #include "mocap/calib/geometry.h"
 
@@ -208,8 +207,8 @@ bool FitSpline(const MarkerTrajectories& t, int m, int first, int last, int supp
 // Fills the gap [first, last] of marker m: from its segment where the
 // neighbours place it (`rigid`), else from the spline. False when some frame
 // stays empty.
-bool FillGap(MarkerTrajectories& t, const RigidModel& model, int m, int first, int last,
-             bool rigid, const GapFillOptions& options, FillScratch& scratch, GapFillStats& stats) {
+bool FillGap(MarkerTrajectories& t, const RigidModel& model, int m, int first, int last, bool rigid,
+             const GapFillOptions& options, FillScratch& scratch, GapFillStats& stats) {
   const int length = last - first + 1;
   std::array<std::optional<Eigen::Vector3d>, 2> edge_offset;
   if (rigid) {
@@ -368,7 +367,8 @@ Status LowPassFilter(MarkerTrajectories& t, double cutoff_hz) {
         std::reverse(buffer.begin(), buffer.end());
         FilterPass(q, buffer);
         std::reverse(buffer.begin(), buffer.end());
-        for (int i = 0; i < n; ++i) t.At(first + i, m)(axis) = buffer[static_cast<std::size_t>(pad + i)];
+        for (int i = 0; i < n; ++i)
+          t.At(first + i, m)(axis) = buffer[static_cast<std::size_t>(pad + i)];
       }
     }
   }

@@ -1,5 +1,6 @@
 #include "mocap/reconstruct/labelling.h"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -8,8 +9,6 @@
 #include <unordered_map>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Dense>
 
 #include "labelling_internal.h"
 
@@ -63,8 +62,8 @@ struct Labeller::Impl {
     // Where the track's marker is expected this frame (constant velocity).
     Eigen::Vector3d Predict(std::int64_t frame) const {
       if (seen < 2 || last_frame == before_frame) return last_position_m;
-      const double steps = static_cast<double>(frame - last_frame) /
-                           static_cast<double>(last_frame - before_frame);
+      const double steps =
+          static_cast<double>(frame - last_frame) / static_cast<double>(last_frame - before_frame);
       return last_position_m + steps * (last_position_m - before_position_m);
     }
   };
@@ -80,15 +79,15 @@ struct Labeller::Impl {
 
   std::vector<Slot> slots;  // active tracks, [0, num_slots), in the tracker's order
   int num_slots = 0;
-  std::vector<Word> candidates;  // per slot, label_words words
+  std::vector<Word> candidates;     // per slot, label_words words
   std::vector<Word> exact_support;  // per slot: candidates with an exact constraint this frame
   std::vector<int> point_slot;
-  std::vector<int> label_slot;  // slot holding each label, or -1
-  std::vector<int> labelled;    // labels held by points with a position this frame
+  std::vector<int> label_slot;      // slot holding each label, or -1
+  std::vector<int> labelled;        // labels held by points with a position this frame
   std::vector<char> label_present;  // per label: in `labelled`
-  std::vector<int> violations;  // per label, this frame
-  std::vector<char> blamed;     // per label: a violation that is its own
-  std::vector<char> used_in_fit;  // per label: its segment's pose used it
+  std::vector<int> violations;      // per label, this frame
+  std::vector<char> blamed;         // per label: a violation that is its own
+  std::vector<char> used_in_fit;    // per label: its segment's pose used it
   std::vector<std::pair<int, int>> violated_pairs;
   // Segment poses and joint positions this frame.
   std::vector<char> segment_posed, segment_bad;
@@ -97,10 +96,10 @@ struct Labeller::Impl {
   std::vector<Eigen::Vector3d> joint_in_world;
   std::vector<Eigen::Vector3d> fit_model, fit_world;
   // Joint solve of the unlabelled tracks.
-  std::vector<int> joint_tracks;    // slots
-  std::vector<int> joint_value;     // per joint track: label or -1
-  std::vector<int> joint_agreed;    // per joint track
-  std::vector<char> label_taken;    // per label, during the solve
+  std::vector<int> joint_tracks;  // slots
+  std::vector<int> joint_value;   // per joint track: label or -1
+  std::vector<int> joint_agreed;  // per joint track
+  std::vector<char> label_taken;  // per label, during the solve
   int joint_best = 0;
   int joint_solutions = 0;
   int joint_nodes = 0;
@@ -109,12 +108,12 @@ struct Labeller::Impl {
   std::vector<int> history_count;
   std::vector<std::int64_t> history_ids;     // kHistoryFrames x max_slots
   std::vector<Eigen::Vector3d> history_pos;  // same
-  int history_head = -1;  // newest entry
+  int history_head = -1;                     // newest entry
   int history_size = 0;
 
   // Track id -> what TrackLabel says: the label + 1 (0: none), and flags.
   // Ids are dense from 0 in practice; others go to the map.
-  static constexpr std::uint32_t kDoubted = 1u << 30;     // on probation or withdrawn
+  static constexpr std::uint32_t kDoubted = 1u << 30;  // on probation or withdrawn
   // Carried two labels, or may have (a swap while unlabelled).
   static constexpr std::uint32_t kTwoLabels = 1u << 29;
   static constexpr std::uint32_t kLabelMask = kTwoLabels - 1;
@@ -469,7 +468,8 @@ struct Labeller::Impl {
       const Eigen::Vector3d expected = sb.Predict(frame);
       const double miss = (pb - expected).norm();
       for (int a = 0; a < num_slots; ++a) {
-        if (a == b || !((points[Idx(SlotAt(a).point)].position_in_world_m - expected).norm() < miss)) {
+        if (a == b ||
+            !((points[Idx(SlotAt(a).point)].position_in_world_m - expected).norm() < miss)) {
           continue;
         }
         for (Slot* slot : {&sb, &SlotAt(a)}) {
@@ -572,7 +572,8 @@ struct Labeller::Impl {
     }
     const int s = model.marker_segment[Idx(label)];
     if (segment_posed[Idx(s)]) {
-      const Eigen::Vector3d predicted = world_from_segment[Idx(s)] * model.marker_offset_m[Idx(label)];
+      const Eigen::Vector3d predicted =
+          world_from_segment[Idx(s)] * model.marker_offset_m[Idx(label)];
       if ((p - predicted).norm() > model.prediction_tolerance_m) return 0;
       evidence += 2;
       exact = true;

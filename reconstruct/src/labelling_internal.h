@@ -3,13 +3,12 @@
 // segment fitting and the first labelling's search.
 #pragma once
 
+#include <Eigen/Dense>
 #include <bit>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
 #include <vector>
-
-#include <Eigen/Dense>
 
 #include "mocap/core/rigid_transform.h"
 #include "mocap/reconstruct/labelling.h"

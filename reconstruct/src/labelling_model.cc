@@ -1,12 +1,11 @@
 // The labeller's model of a marker set: distance bounds between its markers
 // and joints over a skeleton whose joints rotate but do not stretch.
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <optional>
 #include <vector>
-
-#include <Eigen/Dense>
 
 #include "labelling_internal.h"
 
@@ -124,9 +123,9 @@ void SetJoints(const Skeleton& skeleton, Model& model) {
     model.segment_joints[Idx(segment.parent.value())].push_back(j);
   }
   for (int s = 0; s < model.num_segments; ++s) {
-    model.max_fit_points = std::max(
-        model.max_fit_points, static_cast<int>(model.segment_markers[Idx(s)].size() +
-                                               model.segment_joints[Idx(s)].size()));
+    model.max_fit_points =
+        std::max(model.max_fit_points, static_cast<int>(model.segment_markers[Idx(s)].size() +
+                                                        model.segment_joints[Idx(s)].size()));
   }
 }
 

@@ -1,11 +1,10 @@
 // The labeller's first labelling: a constraint search over the tracks of a
 // window of frames.
+#include <Eigen/Dense>
 #include <algorithm>
 #include <limits>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Dense>
 
 #include "labelling_internal.h"
 
@@ -153,7 +152,8 @@ class InitialSearch {
             const int t = assigned_[Idx(m)];
             return t >= 0 ? &Pos(k, t) : nullptr;
           },
-          [&](int o) { return Posed(o); }, [&](int o, int k) -> const RigidTransform& { return Pose(o, k); },
+          [&](int o) { return Posed(o); },
+          [&](int o, int k) -> const RigidTransform& { return Pose(o, k); },
           poses_.data() + Idx(s) * kWindowFrames, model_points_.data(), world_points_.data());
       if (outcome.fit == Fit::kTooFew) continue;
       if (outcome.fit == Fit::kBad) return false;
@@ -183,13 +183,15 @@ class InitialSearch {
           const std::optional<Eigen::Vector3d> other = KnownJoint(q, k, s);
           if (!other) continue;
           const double d = (joint - *other).norm();
-          if (!InRange(d, m_.jj_lo[m_.JointJoint(j, q)], m_.jj_hi[m_.JointJoint(j, q)])) return false;
+          if (!InRange(d, m_.jj_lo[m_.JointJoint(j, q)], m_.jj_hi[m_.JointJoint(j, q)]))
+            return false;
         }
         for (int b = 0; b < m_.n; ++b) {
           const int t = assigned_[Idx(b)];
           if (t < 0 || m_.marker_segment[Idx(b)] == s) continue;
           const double d = (Pos(k, t) - joint).norm();
-          if (!InRange(d, m_.jm_lo[m_.JointMarker(j, b)], m_.jm_hi[m_.JointMarker(j, b)])) return false;
+          if (!InRange(d, m_.jm_lo[m_.JointMarker(j, b)], m_.jm_hi[m_.JointMarker(j, b)]))
+            return false;
         }
       }
     }
@@ -212,7 +214,8 @@ class InitialSearch {
         for (int k = 0; k < kWindowFrames && ok; ++k) {
           const RigidTransform& pose = Pose(s, k);
           if (own) {
-            ok = (pose * m_.marker_offset_m[Idx(b)] - Pos(k, t)).norm() <= m_.prediction_tolerance_m;
+            ok =
+                (pose * m_.marker_offset_m[Idx(b)] - Pos(k, t)).norm() <= m_.prediction_tolerance_m;
             continue;
           }
           for (const int j : joints) {
@@ -303,7 +306,8 @@ class InitialSearch {
     const int n = m_.n;
     std::pair<int, int>* values = values_.data() + Idx(depth) * Idx(t_);
     int num_values = 0;
-    for (int t = NextBit(Domain(depth, a), w_, 0); t >= 0; t = NextBit(Domain(depth, a), w_, t + 1)) {
+    for (int t = NextBit(Domain(depth, a), w_, 0); t >= 0;
+         t = NextBit(Domain(depth, a), w_, t + 1)) {
       int emptied = 0;
       for (int b = 0; b < n; ++b) {
         if (assigned_[Idx(b)] != kUnassigned || b == a) continue;
@@ -363,7 +367,7 @@ class InitialSearch {
   std::vector<Word> compat_;
   std::vector<Word> domains_;  // per depth, per label
   std::vector<Word> union_;
-  std::vector<int> posed_at_;  // per segment: the depth it was posed at, -1
+  std::vector<int> posed_at_;          // per segment: the depth it was posed at, -1
   std::vector<RigidTransform> poses_;  // per segment and window frame
   std::vector<int> queue_;
   std::vector<int> assigned_;

@@ -1,13 +1,13 @@
 #include "mocap/reconstruct/reconstruction.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <string>
 #include <unordered_map>
 #include <vector>
-
-#include <fmt/format.h>
 
 namespace mocap::reconstruct {
 
@@ -20,7 +20,8 @@ Status ValidateReconstructionOptions(const ReconstructionOptions& options) {
     return InvalidArgumentError("ReconstructionOptions.lowpass_cutoff_hz must be >= 0 (0 = off)");
   }
   if (!(options.gate_fraction_of_spacing > 0.0 && options.gate_fraction_of_spacing <= 0.5)) {
-    return InvalidArgumentError("ReconstructionOptions.gate_fraction_of_spacing must be in (0, 0.5]");
+    return InvalidArgumentError(
+        "ReconstructionOptions.gate_fraction_of_spacing must be in (0, 0.5]");
   }
   return Status::Ok();
 }
@@ -97,8 +98,8 @@ namespace {
 Status CheckTake(const calib::Rig& rig, std::span<const calib::BlobFrame> frames,
                  std::span<const double> times_s, double frame_rate_hz) {
   if (frames.size() != times_s.size()) {
-    return InvalidArgumentError(fmt::format("reconstruction: {} frame sets but {} times",
-                                            frames.size(), times_s.size()));
+    return InvalidArgumentError(
+        fmt::format("reconstruction: {} frame sets but {} times", frames.size(), times_s.size()));
   }
   if (frames.empty()) return InvalidArgumentError("reconstruction: the take has no frame sets");
   if (!(frame_rate_hz > 0.0) || !std::isfinite(frame_rate_hz)) {
@@ -106,17 +107,17 @@ Status CheckTake(const calib::Rig& rig, std::span<const calib::BlobFrame> frames
   }
   for (std::size_t i = 1; i < frames.size(); ++i) {
     if (frames[i].frame <= frames[i - 1].frame) {
-      return InvalidArgumentError(fmt::format(
-          "reconstruction: frame sets out of order ({} after {})", frames[i].frame,
-          frames[i - 1].frame));
+      return InvalidArgumentError(
+          fmt::format("reconstruction: frame sets out of order ({} after {})", frames[i].frame,
+                      frames[i - 1].frame));
     }
   }
   for (const calib::BlobFrame& frame : frames) {
     for (const calib::CameraBlobs& view : frame.views) {
       if (view.camera < 0 || view.camera >= static_cast<int>(rig.cameras.size())) {
-        return InvalidArgumentError(fmt::format(
-            "reconstruction: frame set {} has camera index {}, the rig has {} cameras",
-            frame.frame, view.camera, rig.cameras.size()));
+        return InvalidArgumentError(
+            fmt::format("reconstruction: frame set {} has camera index {}, the rig has {} cameras",
+                        frame.frame, view.camera, rig.cameras.size()));
       }
     }
   }
@@ -233,8 +234,7 @@ Status RunOfflinePasses(const MarkerSet& set, const ReconstructionOptions& optio
 
 Result<ReconstructionResult> ReconstructTake(const calib::Rig& rig, const MarkerSet& set,
                                              std::span<const calib::BlobFrame> frames,
-                                             std::span<const double> times_s,
-                                             double frame_rate_hz,
+                                             std::span<const double> times_s, double frame_rate_hz,
                                              const ReconstructionOptions& options) {
   const auto started = std::chrono::steady_clock::now();
   MOCAP_RETURN_IF_ERROR(CheckTake(rig, frames, times_s, frame_rate_hz));

@@ -781,8 +781,9 @@ std::string SkeletonSolveSummary::BriefReport() const {
       "{} marker samples rejected as outliers; {}{}",
       frames, frames_solved, frames_missing, 1e3 * marker_rms_m, 1e3 * marker_max_m,
       markers_rejected, TerminationName(termination),
-      frames_not_converged.empty() ? std::string()
-                                   : fmt::format(" ({} frames at the iteration limit)", frames_not_converged.size()));
+      frames_not_converged.empty()
+          ? std::string()
+          : fmt::format(" ({} frames at the iteration limit)", frames_not_converged.size()));
 }
 
 Result<Motion> SolveSkeleton(const MarkerSet& set, const MarkerTrajectories& trajectories,
@@ -829,14 +830,14 @@ Result<Motion> SolveSkeleton(const MarkerSet& set, const MarkerTrajectories& tra
       summary->frames_missing += s.frames_missing;
       summary->marker_max_m = std::max(summary->marker_max_m, s.max_m);
       summary->markers_rejected += s.rejected;
-      summary->frames_not_converged.insert(summary->frames_not_converged.end(), s.not_converged.begin(),
-                                           s.not_converged.end());
+      summary->frames_not_converged.insert(summary->frames_not_converged.end(),
+                                           s.not_converged.begin(), s.not_converged.end());
       sum_sq += s.sum_sq_m2;
       samples += s.samples;
     }
     summary->marker_rms_m = samples > 0 ? std::sqrt(sum_sq / static_cast<double>(samples)) : 0.0;
-    summary->termination =
-        summary->frames_not_converged.empty() ? Termination::kConverged : Termination::kIterationLimit;
+    summary->termination = summary->frames_not_converged.empty() ? Termination::kConverged
+                                                                 : Termination::kIterationLimit;
   }
   return motion;
 }

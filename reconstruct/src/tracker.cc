@@ -1,6 +1,7 @@
 #include "mocap/reconstruct/tracker.h"
-#include "mocap/reconstruct/internal/correspondence_scratch.h"
 
+#include <Eigen/Cholesky>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -8,8 +9,7 @@
 #include <string>
 #include <utility>
 
-#include <Eigen/Cholesky>
-#include <Eigen/Geometry>
+#include "mocap/reconstruct/internal/correspondence_scratch.h"
 
 namespace mocap::reconstruct {
 namespace {
@@ -91,8 +91,8 @@ struct Track {
     if (held < 2) return;
     // Times as fractions of the window (u in [-1, 0]): the normal matrix is
     // then unitless and its conditioning test means the same at any rate.
-    const double span = std::abs(
-        times_s[static_cast<std::size_t>((newest - held + 1 + kHistory) % kHistory)] - t0);
+    const double span =
+        std::abs(times_s[static_cast<std::size_t>((newest - held + 1 + kHistory) % kHistory)] - t0);
     if (!(span > 0.0) || !std::isfinite(span)) return;
     std::array<double, kHistory> u{};
     std::array<Eigen::Vector3d, kHistory> p;
@@ -149,18 +149,16 @@ Status ValidateTrackerOptions(const TrackerOptions& options) {
   MOCAP_RETURN_IF_ERROR(ValidateTriangulationOptions(options.triangulation)
                             .WithContext("tracker options: triangulation"));
   if (!std::isfinite(options.prediction_gate_m) || !(options.prediction_gate_m > 0.0)) {
-    return InvalidArgumentError(
-        "tracker options: prediction_gate_m must be finite and > 0, got " +
-        std::to_string(options.prediction_gate_m));
+    return InvalidArgumentError("tracker options: prediction_gate_m must be finite and > 0, got " +
+                                std::to_string(options.prediction_gate_m));
   }
   if (options.max_single_ray_frames < 0) {
     return InvalidArgumentError("tracker options: max_single_ray_frames must be >= 0, got " +
                                 std::to_string(options.max_single_ray_frames));
   }
   if (!std::isfinite(options.max_speed_m_per_s) || !(options.max_speed_m_per_s > 0.0)) {
-    return InvalidArgumentError(
-        "tracker options: max_speed_m_per_s must be finite and > 0, got " +
-        std::to_string(options.max_speed_m_per_s));
+    return InvalidArgumentError("tracker options: max_speed_m_per_s must be finite and > 0, got " +
+                                std::to_string(options.max_speed_m_per_s));
   }
   return Status::Ok();
 }
@@ -202,10 +200,12 @@ struct MarkerTracker::Impl {
            t.single_ray_frames < options.max_single_ray_frames;
   }
   void Take(const TriangulatedPoint& p) {
-    for (int i = 0; i < p.ray_count; ++i) used[static_cast<std::size_t>(p.rays[static_cast<std::size_t>(i)])] = 1;
+    for (int i = 0; i < p.ray_count; ++i)
+      used[static_cast<std::size_t>(p.rays[static_cast<std::size_t>(i)])] = 1;
   }
   void Release(const TriangulatedPoint& p) {
-    for (int i = 0; i < p.ray_count; ++i) used[static_cast<std::size_t>(p.rays[static_cast<std::size_t>(i)])] = 0;
+    for (int i = 0; i < p.ray_count; ++i)
+      used[static_cast<std::size_t>(p.rays[static_cast<std::size_t>(i)])] = 0;
   }
 
   RigRays rig_rays;
@@ -217,8 +217,8 @@ struct MarkerTracker::Impl {
   // Per frame, reused.
   std::vector<RayObservation> rays;
   std::vector<std::uint8_t> used;
-  std::vector<int> ray_track;  // per ray: the track it was assigned to, or -1
-  std::vector<int> by_camera;  // ray indices grouped by camera
+  std::vector<int> ray_track;         // per ray: the track it was assigned to, or -1
+  std::vector<int> by_camera;         // ray indices grouped by camera
   std::vector<double> direction_xyz;  // their directions, x y z per ray
   std::vector<double> image_x;        // their image x (X/Z in the camera)
   std::vector<double> ray_image_x;    // the same by ray index
@@ -345,8 +345,10 @@ std::array<bool, kMaxCameras> MarkerTracker::Impl::CamerasOfOneOrigin() const {
     const int end = camera_begin[static_cast<std::size_t>(c) + 1];
     bool same = true;
     for (int k = begin + 1; k < end && same; ++k) {
-      const RayObservation& a = rays[static_cast<std::size_t>(by_camera[static_cast<std::size_t>(begin)])];
-      const RayObservation& b = rays[static_cast<std::size_t>(by_camera[static_cast<std::size_t>(k)])];
+      const RayObservation& a =
+          rays[static_cast<std::size_t>(by_camera[static_cast<std::size_t>(begin)])];
+      const RayObservation& b =
+          rays[static_cast<std::size_t>(by_camera[static_cast<std::size_t>(k)])];
       same = a.time_offset_s == b.time_offset_s && a.ray.origin_m == b.ray.origin_m;
     }
     uniform[static_cast<std::size_t>(c)] = same;
@@ -365,7 +367,8 @@ void MarkerTracker::Impl::GatherPairs(const std::array<bool, kMaxCameras>& unifo
       int begin = camera_begin[static_cast<std::size_t>(c)];
       int end = camera_begin[static_cast<std::size_t>(c) + 1];
       if (begin == end) continue;
-      const RayObservation& first = rays[static_cast<std::size_t>(by_camera[static_cast<std::size_t>(begin)])];
+      const RayObservation& first =
+          rays[static_cast<std::size_t>(by_camera[static_cast<std::size_t>(begin)])];
       Eigen::Vector3d v = SeenBy(track, first) - first.ray.origin_m;
       if (uniform[static_cast<std::size_t>(c)]) {
         // A ray within distance g of a point at depth z, image x x_p, has an
@@ -379,16 +382,18 @@ void MarkerTracker::Impl::GatherPairs(const std::array<bool, kMaxCameras>& unifo
           const auto first_x = image_x.begin() + begin;
           const auto last_x = image_x.begin() + end;
           begin = static_cast<int>(std::lower_bound(first_x, last_x, x - reach) - image_x.begin());
-          end = static_cast<int>(std::upper_bound(first_x + (begin - camera_begin[static_cast<std::size_t>(c)]),
-                                                  last_x, x + reach) -
-                                 image_x.begin());
+          end = static_cast<int>(
+              std::upper_bound(first_x + (begin - camera_begin[static_cast<std::size_t>(c)]),
+                               last_x, x + reach) -
+              image_x.begin());
         } else if (in_cam.z() < -gate) {
           continue;  // behind the camera: no ray of it passes near
         }
       }
       for (int k = begin; k < end; ++k) {
         if (!uniform[static_cast<std::size_t>(c)]) {
-          const RayObservation& ray = rays[static_cast<std::size_t>(by_camera[static_cast<std::size_t>(k)])];
+          const RayObservation& ray =
+              rays[static_cast<std::size_t>(by_camera[static_cast<std::size_t>(k)])];
           v = SeenBy(track, ray) - ray.ray.origin_m;
         }
         const double* d = &direction_xyz[3 * static_cast<std::size_t>(k)];
@@ -396,7 +401,8 @@ void MarkerTracker::Impl::GatherPairs(const std::array<bool, kMaxCameras>& unifo
         // |v|^2 - along^2 cancels to ~1e-15 m^2 at a few metres, far
         // below any gate^2; cheaper than the cross product on this loop.
         const double d2 = v.squaredNorm() - along * along;
-        if (d2 <= gate2 && along > 0.0) pairs.push_back({d2, t, by_camera[static_cast<std::size_t>(k)]});
+        if (d2 <= gate2 && along > 0.0)
+          pairs.push_back({d2, t, by_camera[static_cast<std::size_t>(k)]});
       }
     }
   }
@@ -468,7 +474,8 @@ void MarkerTracker::Impl::TriangulateTracks() {
     if (!t.has_point || t.point.ray_count != 2) continue;
     int ambiguous = 0;
     for (int i = 0; i < 2; ++i) {
-      const RayObservation& mine = rays[static_cast<std::size_t>(t.point.rays[static_cast<std::size_t>(i)])];
+      const RayObservation& mine =
+          rays[static_cast<std::size_t>(t.point.rays[static_cast<std::size_t>(i)])];
       for (std::size_t k = 0; k < rays.size(); ++k) {
         if (used[k] == 0 && RaysMeet(mine, rays[k], options.triangulation)) {
           ++ambiguous;
@@ -519,8 +526,9 @@ void MarkerTracker::Impl::ContinueFromCorrespondence(double time_s) {
   const double radius = kDuplicateShareOfGate * options.prediction_gate_m;
   for (std::size_t f = 0; f < found.size(); ++f) {
     for (Track& track : tracks) {
-      if (!track.has_point || (track.point.position_in_world_m -
-                               found[f].position_in_world_m).squaredNorm() > radius * radius) {
+      if (!track.has_point ||
+          (track.point.position_in_world_m - found[f].position_in_world_m).squaredNorm() >
+              radius * radius) {
         continue;
       }
       found_taken[f] = 1;
@@ -540,8 +548,8 @@ void MarkerTracker::Impl::ContinueFromCorrespondence(double time_s) {
       gate = std::max(gate, options.max_speed_m_per_s * std::abs(time_s - track.fit.time_s));
     }
     for (int f = 0; f < static_cast<int>(found.size()); ++f) {
-      const double d2 =
-          (found[static_cast<std::size_t>(f)].position_in_world_m - track.predicted_m).squaredNorm();
+      const double d2 = (found[static_cast<std::size_t>(f)].position_in_world_m - track.predicted_m)
+                            .squaredNorm();
       if (d2 <= gate * gate) pairs.push_back({d2, t, f});
     }
   }
@@ -558,7 +566,8 @@ void MarkerTracker::Impl::ContinueFromCorrespondence(double time_s) {
     // free-running cameras meet better.
     if (options.compensate_time_offsets && track.samples >= 2) {
       std::optional<TriangulatedPoint> again = Triangulate(
-          track, std::span<const int>(marker.rays.data(), static_cast<std::size_t>(marker.ray_count)));
+          track,
+          std::span<const int>(marker.rays.data(), static_cast<std::size_t>(marker.ray_count)));
       if (again && again->ray_count == marker.ray_count) track.point = *again;
     }
     track.has_point = true;
@@ -615,7 +624,8 @@ void MarkerTracker::Impl::ContinueFromSingleRays() {
     p.position_in_world_m = best_point;
     p.ray_count = 1;
     p.rays[0] = best;
-    p.camera_mask = std::uint32_t{1} << static_cast<unsigned>(rays[static_cast<std::size_t>(best)].camera);
+    p.camera_mask = std::uint32_t{1}
+                    << static_cast<unsigned>(rays[static_cast<std::size_t>(best)].camera);
     t.point = p;
     t.has_point = true;
     t.single_ray = true;

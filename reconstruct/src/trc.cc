@@ -37,7 +37,8 @@ void Cells(std::string_view line, std::vector<std::string_view>* out) {
   std::size_t start = 0;
   while (true) {
     const std::size_t tab = line.find('\t', start);
-    out->push_back(Trim(line.substr(start, tab == std::string_view::npos ? std::string_view::npos : tab - start)));
+    out->push_back(Trim(
+        line.substr(start, tab == std::string_view::npos ? std::string_view::npos : tab - start)));
     if (tab == std::string_view::npos) break;
     start = tab + 1;
   }
@@ -59,7 +60,8 @@ class Lines {
       terminated_ = false;
     } else {
       *line = text_.substr(pos_, end - pos_);
-      pos_ = end + ((text_[end] == '\r' && end + 1 < text_.size() && text_[end + 1] == '\n') ? 2 : 1);
+      pos_ =
+          end + ((text_[end] == '\r' && end + 1 < text_.size() && text_[end + 1] == '\n') ? 2 : 1);
       terminated_ = true;
     }
     ++number_;
@@ -79,13 +81,16 @@ class Lines {
 // Power of ten from file units to metres, where there is one.
 std::optional<int> DecimalShift(LengthUnit unit) {
   switch (unit) {
-    case LengthUnit::kMetre: return 0;
-    case LengthUnit::kCentimetre: return 2;
-    case LengthUnit::kMillimetre: return 3;
-    default: return std::nullopt;
+    case LengthUnit::kMetre:
+      return 0;
+    case LengthUnit::kCentimetre:
+      return 2;
+    case LengthUnit::kMillimetre:
+      return 3;
+    default:
+      return std::nullopt;
   }
 }
-
 
 // A whole-cell decimal number; `shift` divides it by 10^shift exactly (the
 // decimal exponent is moved before the conversion to binary).
@@ -211,7 +216,8 @@ Status TrcParser::ParseHeader(std::string_view keys_line, std::string_view value
   const std::vector<std::string_view> keys = text::SplitFields(keys_line);
   std::vector<std::string_view> values;
   Cells(values_line, &values);
-  if (keys.empty()) return ParseError(file_, 2, "expected the DataRate CameraRate NumFrames ... keys");
+  if (keys.empty())
+    return ParseError(file_, 2, "expected the DataRate CameraRate NumFrames ... keys");
   for (std::size_t i = 0; i < keys.size() && i < values.size(); ++i) {
     const std::string_view key = keys[i];
     const std::string_view value = values[i];
@@ -270,11 +276,12 @@ Status TrcParser::ParseRow(std::string_view line) {
   last_row_cells_ = cells_.size();
   while (!cells_.empty() && cells_.back().empty()) cells_.pop_back();  // trailing tabs
   MarkerTrajectories& t = loaded_.trajectories;
-  if (cells_.size() < 2) return Error("expected 'Frame# Time x y z ...', found " + Quote(Trim(line)));
+  if (cells_.size() < 2)
+    return Error("expected 'Frame# Time x y z ...', found " + Quote(Trim(line)));
   long long frame_number = 0;
   double frame_value = 0;
-  if (ParseNumber(cells_[0], 0, &frame_value) != NumberResult::kOk || frame_value != std::floor(frame_value) ||
-      std::abs(frame_value) > 1e15) {
+  if (ParseNumber(cells_[0], 0, &frame_value) != NumberResult::kOk ||
+      frame_value != std::floor(frame_value) || std::abs(frame_value) > 1e15) {
     return Error("frame number " + Quote(cells_[0]) + " is not a whole number");
   }
   frame_number = static_cast<long long>(frame_value);
@@ -532,7 +539,8 @@ void AppendCoordinate(std::string& out, double metres, int shift) {
     out += std::signbit(metres) ? "-0" : "0";
     return;
   }
-  const auto r = std::to_chars(buffer, buffer + sizeof(buffer), metres, std::chars_format::scientific);
+  const auto r =
+      std::to_chars(buffer, buffer + sizeof(buffer), metres, std::chars_format::scientific);
   const std::string_view sci(buffer, static_cast<std::size_t>(r.ptr - buffer));
   // "-d.ddde-XX": sign, digits, exponent.
   std::size_t i = 0;
@@ -612,12 +620,15 @@ Result<std::string> FormatTrc(const MarkerTrajectories& t, const TrcWriteOptions
   out.reserve(256 + 16 * m + static_cast<std::size_t>(t.num_frames) * (16 + 30 * m));
   out += "PathFileType\t4\t(X/Y/Z)\t";
   out += options.file_name.empty() ? "markers.trc" : options.file_name;
-  out += "\nDataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n";
+  out +=
+      "\nDataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrig"
+      "NumFrames\n";
   const std::string frames = std::to_string(t.num_frames);
   AppendShortest(out, t.frame_rate_hz);
   out += '\t';
   AppendShortest(out, t.frame_rate_hz);
-  out += '\t' + frames + '\t' + std::to_string(m) + '\t' + std::string(LengthUnitName(options.unit)) + '\t';
+  out += '\t' + frames + '\t' + std::to_string(m) + '\t' +
+         std::string(LengthUnitName(options.unit)) + '\t';
   AppendShortest(out, t.frame_rate_hz);
   out += '\t' + std::to_string(t.first_frame_number) + '\t' + frames + "\nFrame#\tTime";
   for (const std::string& name : t.marker_names) out += "\t" + name + "\t\t";

@@ -1,13 +1,13 @@
 #include "mocap/reconstruct/triangulation.h"
-#include "mocap/reconstruct/internal/correspondence_scratch.h"
 
+#include <Eigen/Geometry>
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
 
-#include <Eigen/Geometry>
-#include <Eigen/LU>
+#include "mocap/reconstruct/internal/correspondence_scratch.h"
 
 namespace mocap::reconstruct {
 namespace {
@@ -87,7 +87,7 @@ int RefinePoint(const RigRays& rig, const WorkRay* rays, int count, int iteratio
       Eigen::Matrix<double, 2, 3> d_pixel_d_cam;
       const std::optional<Eigen::Vector2d> pixel =
           rig.rig().cameras[static_cast<std::size_t>(obs.camera)].model.Project(point_in_cam,
-                                                                               &d_pixel_d_cam);
+                                                                                &d_pixel_d_cam);
       if (!pixel) return i;
       const Eigen::Vector2d r = *pixel - obs.pixel_px;
       pixel2 += r.squaredNorm();
@@ -161,9 +161,9 @@ void RayPixelErrors(const RigRays& rig, std::span<const RayObservation> rays,
                     const TriangulatedPoint& point, std::vector<double>& errors_px) {
   errors_px.clear();
   for (int i = 0; i < point.ray_count; ++i) {
-    errors_px.push_back(RayPixelError(
-        rig, rays[static_cast<std::size_t>(point.rays[static_cast<std::size_t>(i)])],
-        point.position_in_world_m));
+    errors_px.push_back(
+        RayPixelError(rig, rays[static_cast<std::size_t>(point.rays[static_cast<std::size_t>(i)])],
+                      point.position_in_world_m));
   }
 }
 
@@ -407,11 +407,12 @@ class Correspondence {
   const RayObservation& Ray(std::int32_t i) const { return rays_[static_cast<std::size_t>(i)]; }
   bool IsFree(std::int32_t i) const { return used_[static_cast<std::size_t>(i)] == 0; }
   std::optional<TriangulatedPoint> Triangulate(const int* chosen, int count) const {
-    return TriangulateRays(rig_, rays_, std::span<const int>(chosen, static_cast<std::size_t>(count)),
-                           options_);
+    return TriangulateRays(rig_, rays_,
+                           std::span<const int>(chosen, static_cast<std::size_t>(count)), options_);
   }
   void Accept(const TriangulatedPoint& p) {
-    for (int i = 0; i < p.ray_count; ++i) used_[static_cast<std::size_t>(p.rays[static_cast<std::size_t>(i)])] = 1;
+    for (int i = 0; i < p.ray_count; ++i)
+      used_[static_cast<std::size_t>(p.rays[static_cast<std::size_t>(i)])] = 1;
     out_.push_back(p);
   }
 
@@ -477,7 +478,8 @@ class Correspondence {
       ++s_.neighbour_begin[static_cast<std::size_t>(e.low) + 1];
       ++s_.neighbour_begin[static_cast<std::size_t>(e.high) + 1];
     }
-    for (std::size_t i = 0; i < rays_.size(); ++i) s_.neighbour_begin[i + 1] += s_.neighbour_begin[i];
+    for (std::size_t i = 0; i < rays_.size(); ++i)
+      s_.neighbour_begin[i + 1] += s_.neighbour_begin[i];
     s_.neighbours.resize(2 * s_.edges.size());
     s_.degree.assign(rays_.size(), 0);  // fill counters here
     for (const CorrespondenceScratch::Edge& e : s_.edges) {
@@ -505,8 +507,8 @@ class Correspondence {
       const double db = ob.ray.direction.dot(w);
       const double sa = (cosine * db - da) / sin2;
       const double sb = (db - cosine * da) / sin2;
-      const Eigen::Vector3d crossing = 0.5 * (oa.ray.origin_m + sa * oa.ray.direction +
-                                              ob.ray.origin_m + sb * ob.ray.direction);
+      const Eigen::Vector3d crossing =
+          0.5 * (oa.ray.origin_m + sa * oa.ray.direction + ob.ray.origin_m + sb * ob.ray.direction);
       std::array<int, kMaxCameras> chosen;
       chosen[0] = e.low;
       chosen[1] = e.high;
@@ -583,7 +585,8 @@ class Correspondence {
           std::array<int, kMaxCameras> left;
           int count = 0;
           for (int i = 0; i < p.ray_count; ++i) {
-            if (i != skip) left[static_cast<std::size_t>(count++)] = p.rays[static_cast<std::size_t>(i)];
+            if (i != skip)
+              left[static_cast<std::size_t>(count++)] = p.rays[static_cast<std::size_t>(i)];
           }
           std::optional<TriangulatedPoint> without = Triangulate(left.data(), count);
           if (without && (!best || without->ray_count > best->ray_count ||
@@ -680,7 +683,8 @@ class Correspondence {
     for (std::size_t c = 0; c < n; ++c) {
       if (s_.candidate_state[c] == kGone) continue;
       const TriangulatedPoint& p = s_.candidates[c];
-      for (int i = 0; i < p.ray_count; ++i) ++s_.ray_uses[static_cast<std::size_t>(p.rays[static_cast<std::size_t>(i)])];
+      for (int i = 0; i < p.ray_count; ++i)
+        ++s_.ray_uses[static_cast<std::size_t>(p.rays[static_cast<std::size_t>(i)])];
     }
     s_.composite.assign(n, 0);
     for (std::size_t c = 0; c < n; ++c) {
@@ -718,7 +722,8 @@ class Correspondence {
       }
       if (count == candidate.ray_count) {
         const TriangulatedPoint& g = s_.gathered[static_cast<std::size_t>(index)];
-        for (int i = 0; i < g.ray_count; ++i) s_.claimed[static_cast<std::size_t>(g.rays[static_cast<std::size_t>(i)])] = 1;
+        for (int i = 0; i < g.ray_count; ++i)
+          s_.claimed[static_cast<std::size_t>(g.rays[static_cast<std::size_t>(i)])] = 1;
         Accept(candidate);
         continue;
       }

@@ -8,10 +8,12 @@
 
 namespace mocap::simulators {
 
-DetectionScore ScoreDetections(std::span<const capture::FrameSet> sets, std::span<const CameraId> ids,
+DetectionScore ScoreDetections(std::span<const capture::FrameSet> sets,
+                               std::span<const CameraId> ids,
                                std::span<const TruthImagePoint> truth, double match_px) {
   std::map<std::pair<CameraId, std::int64_t>, std::vector<Eigen::Vector2d>> centres;
-  for (const TruthImagePoint& point : truth) centres[{point.camera, point.sequence}].push_back(point.centre_px);
+  for (const TruthImagePoint& point : truth)
+    centres[{point.camera, point.sequence}].push_back(point.centre_px);
   DetectionScore score;
   double sum_sq = 0.0;
   for (const capture::FrameSet& set : sets) {
@@ -24,7 +26,8 @@ DetectionScore ScoreDetections(std::span<const capture::FrameSet> sets, std::spa
       for (const Eigen::Vector2d& centre : it->second) {
         ++score.markers;
         double best = match_px;
-        for (const capture::Blob& blob : slot.detections.blobs) best = std::min(best, (blob.centroid_px - centre).norm());
+        for (const capture::Blob& blob : slot.detections.blobs)
+          best = std::min(best, (blob.centroid_px - centre).norm());
         if (best < match_px) {
           ++score.found;
           sum_sq += best * best;

@@ -416,7 +416,8 @@ std::shared_ptr<const std::vector<std::uint8_t>> MakeNoiseField(std::int64_t fie
                                                                 std::uint64_t camera_key) {
   const int bytes = BytesPerPixel(options.format);
   const auto& gaussian = GaussianTable();
-  auto field = std::make_shared<std::vector<std::uint8_t>>(static_cast<std::size_t>(field_px * bytes));
+  auto field =
+      std::make_shared<std::vector<std::uint8_t>>(static_cast<std::size_t>(field_px * bytes));
   Rng field_rng(Mix(camera_key ^ 0x6669656c64ULL));  // "field"
   const double black_dn = options.noise.black_level_dn * raster.gain;
   const double read_dn = options.noise.read_noise_dn * raster.gain;
@@ -442,9 +443,9 @@ std::vector<Spot> MakeReflections(const RenderOptions& options, int width, int h
   for (int k = 0; k < options.static_reflections_per_camera; ++k) {
     Spot spot;
     spot.centre_px = {spot_rng.Uniform() * (width - 1), spot_rng.Uniform() * (height - 1)};
-    spot.radius_px = options.reflection_radius_min_px +
-                     spot_rng.Uniform() *
-                         (options.reflection_radius_max_px - options.reflection_radius_min_px);
+    spot.radius_px =
+        options.reflection_radius_min_px +
+        spot_rng.Uniform() * (options.reflection_radius_max_px - options.reflection_radius_min_px);
     reflections.push_back(spot);
   }
   return reflections;
@@ -476,7 +477,6 @@ std::vector<StrobeSource> FindStrobes(const calib::Rig& rig, int c,
   return strobes;
 }
 
-
 // Background: the frame's rows are consecutive stretches of the noise
 // field from a base picked by the frame seed, each shifted by up to a row
 // (also by the seed), so neighbouring rows and successive frames differ
@@ -498,9 +498,8 @@ void FillBackground(const CameraData& cam, std::uint64_t frame_key, int bytes, I
 
 // The marker's blob in each exposure sample, into blob[0..count); returns
 // the count (the number of samples).
-std::size_t MarkerSamples(const CameraData& cam, const RenderOptions& options,
-                          const Raster& raster, int marker,
-                          std::span<const SceneSnapshot> exposure_samples,
+std::size_t MarkerSamples(const CameraData& cam, const RenderOptions& options, const Raster& raster,
+                          int marker, std::span<const SceneSnapshot> exposure_samples,
                           std::array<BlobSample, kMaxExposureSamples>& blob) {
   const std::vector<double>& diameters = options.marker_diameters_m;
   const double brightness_dn_m2 = options.brightness_at_1m_dn * raster.gain;
@@ -531,7 +530,6 @@ std::size_t MarkerSamples(const CameraData& cam, const RenderOptions& options,
 }  // namespace
 
 struct IrRenderer::CameraState : CameraData {};
-
 
 int IrImage::At(int x, int y) const {
   MOCAP_CHECK(x >= 0 && y >= 0 && x < width_px && y < height_px,
@@ -677,12 +675,13 @@ void IrRenderer::Render(int camera, const SceneSnapshot& mid_exposure,
                         IrImage& image, CameraFrameTruth& truth) const {
   ComputeTruth(camera, mid_exposure, truth);  // also checks `camera`
   MOCAP_CHECK(!exposure_samples.empty() && exposure_samples.size() <= kMaxExposureSamples,
-              "IrRenderer: " + std::to_string(exposure_samples.size()) + " exposure samples; give 1 to " +
-                  std::to_string(kMaxExposureSamples));
+              "IrRenderer: " + std::to_string(exposure_samples.size()) +
+                  " exposure samples; give 1 to " + std::to_string(kMaxExposureSamples));
   for (const SceneSnapshot& sample : exposure_samples) {
     MOCAP_CHECK(sample.marker_in_world_m.size() == mid_exposure.marker_in_world_m.size(),
-                "IrRenderer: an exposure sample has " + std::to_string(sample.marker_in_world_m.size()) +
-                    " markers, mid-exposure " + std::to_string(mid_exposure.marker_in_world_m.size()));
+                "IrRenderer: an exposure sample has " +
+                    std::to_string(sample.marker_in_world_m.size()) + " markers, mid-exposure " +
+                    std::to_string(mid_exposure.marker_in_world_m.size()));
   }
   const CameraData& cam = *cameras_[static_cast<std::size_t>(camera)];
   const Raster raster = MakeRaster(options_);

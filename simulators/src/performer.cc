@@ -1,5 +1,6 @@
 #include "mocap/simulators/performer.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -8,8 +9,6 @@
 #include <limits>
 #include <optional>
 #include <utility>
-
-#include <Eigen/Geometry>
 
 #include "mocap/core/body_parts.h"
 #include "mocap/core/euler.h"
@@ -279,9 +278,9 @@ Status CheckMarkerSetOptions(const MarkerSetOptions& options) {
 Status FindTrunkSegments(const Skeleton& skeleton, const BodyPartMap& map, const Limbs& limbs,
                          Body& b) {
   b.pelvis = map.Segment(BodyPart::kPelvis).valid() ? map.Segment(BodyPart::kPelvis)
-                                                     : RootOf(skeleton, limbs[0].hip);
+                                                    : RootOf(skeleton, limbs[0].hip);
   b.chest = map.Segment(BodyPart::kChest).valid() ? map.Segment(BodyPart::kChest)
-                                                   : skeleton.segment(limbs[0].collar).parent;
+                                                  : skeleton.segment(limbs[0].collar).parent;
   b.head = map.Segment(BodyPart::kHead);
   if (!b.chest.valid() || !b.head.valid()) {
     return NotFoundError("skeleton has no chest or head segment");
@@ -345,8 +344,9 @@ Status MeasureBody(const Skeleton& skeleton, Axis up_axis,
 // Capsules first: markers are placed on their surface.
 void AddCapsules(const Body& b, const Limbs& limbs, Dresser& dresser) {
   const auto at = [&](SegmentIndex s) { return dresser.Origin(s); };
-  dresser.AddCapsule("pelvis", b.pelvis, b.pelvis_centre + b.left * (kPelvisHalfWidthM * b.size), b.pelvis,
-                     b.pelvis_centre - b.left * (kPelvisHalfWidthM * b.size), kPelvisRadiusM * b.girth);
+  dresser.AddCapsule("pelvis", b.pelvis, b.pelvis_centre + b.left * (kPelvisHalfWidthM * b.size),
+                     b.pelvis, b.pelvis_centre - b.left * (kPelvisHalfWidthM * b.size),
+                     kPelvisRadiusM * b.girth);
   dresser.AddCapsule("lower_trunk", b.pelvis, b.Trunk(0.30), b.lower_chest, b.Trunk(0.50),
                      kLowerTrunkRadiusM * b.girth);
   const Eigen::Vector3d chest_top = b.neck_base - b.trunk_up * (0.09 * b.size);
@@ -362,8 +362,10 @@ void AddCapsules(const Body& b, const Limbs& limbs, Dresser& dresser) {
     dresser.AddCapsule(name + "_forearm", l.elbow, at(l.elbow), l.elbow, at(l.wrist),
                        kForearmRadiusM * b.girth);
     dresser.AddCapsule(name + "_hand", l.wrist, at(l.wrist) + b.hand_dir[side] * (0.03 * b.size),
-                       l.wrist, at(l.wrist) + b.hand_dir[side] * (0.09 * b.size), kHandRadiusM * b.girth);
-    dresser.AddCapsule(name + "_thigh", l.hip, at(l.hip), l.hip, at(l.knee), kThighRadiusM * b.girth);
+                       l.wrist, at(l.wrist) + b.hand_dir[side] * (0.09 * b.size),
+                       kHandRadiusM * b.girth);
+    dresser.AddCapsule(name + "_thigh", l.hip, at(l.hip), l.hip, at(l.knee),
+                       kThighRadiusM * b.girth);
     dresser.AddCapsule(name + "_shank", l.knee, at(l.knee), l.knee, at(l.ankle),
                        kShankRadiusM * b.girth);
     dresser.AddCapsule(name + "_foot", l.ankle, at(l.ankle), l.ankle, at(l.foot),
@@ -381,7 +383,8 @@ void AddHeadAndTrunkMarkers(const Body& b, Dresser& dresser) {
   // xiphoid level, and the right-scapula marker that breaks the symmetry.
   dresser.AddMarker("C7", b.chest, b.neck_base, -b.forward + 0.3 * b.up);
   dresser.AddMarker("T10", b.lower_chest, b.Trunk(0.55), -b.forward);
-  dresser.AddMarker("CLAV", b.chest, b.neck_base - b.trunk_up * (0.03 * b.size), b.forward + 0.1 * b.up);
+  dresser.AddMarker("CLAV", b.chest, b.neck_base - b.trunk_up * (0.03 * b.size),
+                    b.forward + 0.1 * b.up);
   dresser.AddMarker("STRN", b.chest, b.Trunk(0.62), b.forward);
   dresser.AddMarker("RBAK", b.chest, b.Trunk(0.80), -b.forward - 0.45 * b.left);
   // Pelvis: iliac spines, front ones wider apart than back ones.
@@ -391,9 +394,10 @@ void AddHeadAndTrunkMarkers(const Body& b, Dresser& dresser) {
                       b.forward + 0.25 * s.sign * b.left + 0.1 * b.up);
   }
   for (const Side& s : kSides) {
-    dresser.AddMarker(std::string(s.prefix) + "PSI", b.pelvis,
-                      b.pelvis_centre + b.left * (s.sign * 0.035 * b.size) + b.trunk_up * (0.02 * b.size),
-                      -b.forward + 0.1 * b.up);
+    dresser.AddMarker(
+        std::string(s.prefix) + "PSI", b.pelvis,
+        b.pelvis_centre + b.left * (s.sign * 0.035 * b.size) + b.trunk_up * (0.02 * b.size),
+        -b.forward + 0.1 * b.up);
   }
 }
 

@@ -40,10 +40,10 @@ Status SimulatedCamera::DoConfigure(capture::StreamConfig& config) {
   }
   if (config.format.width_px != model.width_px() || config.format.height_px != model.height_px() ||
       config.format.pixel_format != pixel_format) {
-    return InvalidArgumentError(
-        "camera " + id().str() + ": the simulated camera delivers only " +
-        std::to_string(model.width_px()) + "x" + std::to_string(model.height_px()) + " " +
-        std::string(capture::PixelFormatName(pixel_format)));
+    return InvalidArgumentError("camera " + id().str() + ": the simulated camera delivers only " +
+                                std::to_string(model.width_px()) + "x" +
+                                std::to_string(model.height_px()) + " " +
+                                std::string(capture::PixelFormatName(pixel_format)));
   }
   const double rate_hz = take_->options().timing.frame_rate_hz;
   if (config.frame_rate_hz != 0.0 && std::abs(config.frame_rate_hz - rate_hz) > 1e-6 * rate_hz) {
@@ -149,7 +149,8 @@ Result<std::vector<std::unique_ptr<SimulatedCamera>>> MakeSimulatedCameras(
   auto epoch = std::make_shared<capture::SharedEpoch>();
   std::vector<std::unique_ptr<SimulatedCamera>> cameras;
   for (int c = 0; c < static_cast<int>(take->rig().cameras.size()); ++c) {
-    cameras.push_back(std::unique_ptr<SimulatedCamera>(new SimulatedCamera(take, c, pacing, epoch)));
+    cameras.push_back(
+        std::unique_ptr<SimulatedCamera>(new SimulatedCamera(take, c, pacing, epoch)));
   }
   return cameras;
 }

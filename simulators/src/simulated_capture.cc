@@ -32,7 +32,8 @@ Result<SceneTrack> MakeStandardScene(StandardScene scene, double duration_s, std
 
 Result<std::vector<std::unique_ptr<capture::FrameSource>>> MakeSimulatedCaptureCameras(
     const calib::Rig& rig, const SimulatedCaptureOptions& options) {
-  MOCAP_ASSIGN_OR_RETURN(SceneTrack track, MakeStandardScene(options.scene, options.duration_s, options.seed));
+  MOCAP_ASSIGN_OR_RETURN(SceneTrack track,
+                         MakeStandardScene(options.scene, options.duration_s, options.seed));
   SimulationOptions sim;
   sim.timing.frame_rate_hz = options.frame_rate_hz;
   sim.timing.sync = options.sync;
@@ -45,7 +46,8 @@ Result<std::vector<std::unique_ptr<capture::FrameSource>>> MakeSimulatedCaptureC
   std::shared_ptr<const SimulatedFrameSource> shared_take(std::move(take));
   MOCAP_ASSIGN_OR_RETURN(
       auto cameras,
-      MakeSimulatedCameras(shared_take, options.real_time ? Pacing::kRealTime : Pacing::kAsFastAsPossible));
+      MakeSimulatedCameras(shared_take,
+                           options.real_time ? Pacing::kRealTime : Pacing::kAsFastAsPossible));
   std::vector<std::unique_ptr<capture::FrameSource>> out;
   for (auto& camera : cameras) out.push_back(std::move(camera));
   return out;

@@ -3,9 +3,8 @@
 #include <cmath>
 #include <limits>
 #include <map>
-#include <unordered_map>
-
 #include <nlohmann/json.hpp>
+#include <unordered_map>
 
 #include "mocap/core/csv.h"
 #include "mocap/core/file_io.h"
@@ -20,13 +19,15 @@ Result<TakeTiming> ReadTakeTiming(const fs::path& take) {
   if (!fs::exists(path)) return out;
   MOCAP_ASSIGN_OR_RETURN(const std::string text, ReadInputFile(path));
   const auto json = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (json.is_discarded() || !json.is_object()) return ParseError(path.string(), 0, "not a JSON object");
+  if (json.is_discarded() || !json.is_object())
+    return ParseError(path.string(), 0, "not a JSON object");
   const auto timing = json.find("timing");
   if (timing == json.end() || !timing->is_object()) return out;
   if (const auto rate = timing->find("frame_rate_hz"); rate != timing->end() && rate->is_number()) {
     out.frame_rate_hz = rate->get<double>();
   }
-  if (const auto exposure = timing->find("exposure_us"); exposure != timing->end() && exposure->is_number()) {
+  if (const auto exposure = timing->find("exposure_us");
+      exposure != timing->end() && exposure->is_number()) {
     out.exposure_s = exposure->get<double>() * 1e-6;
   }
   if (const auto sync = timing->find("sync"); sync != timing->end() && *sync == "free") {
@@ -54,14 +55,16 @@ Result<TruthMarkers> ReadTruthMarkers(const fs::path& take) {
   constexpr long long kMaxFrames = 10'000'000;
   while (csv.Next()) {
     MOCAP_ASSIGN_OR_RETURN(const long long frame, csv.Int(column[0]));
-    if (frame < 0 || frame > kMaxFrames) return csv.Error("frame must be 0 to " + std::to_string(kMaxFrames));
+    if (frame < 0 || frame > kMaxFrames)
+      return csv.Error("frame must be 0 to " + std::to_string(kMaxFrames));
     MOCAP_ASSIGN_OR_RETURN(const double time_s, csv.Double(column[1]));
     MOCAP_ASSIGN_OR_RETURN(const std::string_view marker, csv.Field(column[2]));
     Eigen::Vector3d p;
     for (int i = 0; i < 3; ++i) {
       MOCAP_ASSIGN_OR_RETURN(p[i], csv.Double(column[3 + i]));
     }
-    auto [it, added] = marker_index.emplace(std::string(marker), static_cast<int>(truth.names.size()));
+    auto [it, added] =
+        marker_index.emplace(std::string(marker), static_cast<int>(truth.names.size()));
     if (added) truth.names.emplace_back(marker);
     rows[frame].emplace_back(it->second, p);
     times[frame] = time_s;
@@ -75,7 +78,8 @@ Result<TruthMarkers> ReadTruthMarkers(const fs::path& take) {
   for (const auto& [frame, markers] : rows) {
     truth.frame_times_s[static_cast<std::size_t>(frame)] = times[frame];
     for (const auto& [m, p] : markers) {
-      truth.positions_m[static_cast<std::size_t>(frame) * truth.names.size() + static_cast<std::size_t>(m)] = p;
+      truth.positions_m[static_cast<std::size_t>(frame) * truth.names.size() +
+                        static_cast<std::size_t>(m)] = p;
     }
   }
   // Frames without a row (every marker hidden from the writer: none exist
@@ -83,7 +87,8 @@ Result<TruthMarkers> ReadTruthMarkers(const fs::path& take) {
   const double t0 = truth.frame_times_s.front();
   const double rate = frames > 1 ? (frames - 1) / (truth.frame_times_s.back() - t0) : 1.0;
   for (std::size_t f = 0; f < frames; ++f) {
-    if (!std::isfinite(truth.frame_times_s[f])) truth.frame_times_s[f] = t0 + static_cast<double>(f) / rate;
+    if (!std::isfinite(truth.frame_times_s[f]))
+      truth.frame_times_s[f] = t0 + static_cast<double>(f) / rate;
   }
   return truth;
 }
@@ -117,13 +122,15 @@ Result<std::vector<TruthImagePoint>> ReadTruthImagePoints(const fs::path& take) 
   return points;
 }
 
-std::vector<std::uint8_t> CountViews(const TruthMarkers& truth, std::span<const TruthImagePoint> points) {
+std::vector<std::uint8_t> CountViews(const TruthMarkers& truth,
+                                     std::span<const TruthImagePoint> points) {
   std::vector<std::uint8_t> views(truth.positions_m.size(), 0);
   if (truth.num_frames() == 0) return views;
   std::unordered_map<std::string, std::size_t> marker_index;
   for (std::size_t m = 0; m < truth.names.size(); ++m) marker_index.emplace(truth.names[m], m);
   const double t0 = truth.frame_times_s.front();
-  const double rate = truth.num_frames() > 1 ? (truth.num_frames() - 1) / (truth.frame_times_s.back() - t0) : 1.0;
+  const double rate =
+      truth.num_frames() > 1 ? (truth.num_frames() - 1) / (truth.frame_times_s.back() - t0) : 1.0;
   for (const TruthImagePoint& point : points) {
     const auto it = marker_index.find(point.marker);
     if (it == marker_index.end()) continue;

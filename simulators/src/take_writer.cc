@@ -1,24 +1,24 @@
 #include "mocap/simulators/take_writer.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <system_error>
 #include <thread>
 #include <vector>
-
-#include <fmt/format.h>
-#include <nlohmann/json.hpp>
 
 #include "mocap/calib/rig.h"
 #include "mocap/calib/wand.h"
 #include "mocap/capture/frame_files.h"
 #include "mocap/capture/recording.h"
 #include "mocap/core/file_io.h"
-#include "mocap/core/json_text.h"
 #include "mocap/core/htr.h"
+#include "mocap/core/json_text.h"
 
 namespace mocap::simulators {
 namespace {
@@ -27,7 +27,8 @@ namespace fs = std::filesystem;
 
 Status WriteBytes(const fs::path& path, const std::vector<unsigned char>& bytes) {
   std::ofstream out(path, std::ios::binary);
-  out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+  out.write(reinterpret_cast<const char*>(bytes.data()),
+            static_cast<std::streamsize>(bytes.size()));
   out.close();
   if (!out) return IoError("cannot write " + path.string());
   return Status::Ok();
@@ -267,7 +268,8 @@ Status CreateTakeFolders(const fs::path& dir, const TakeWriteOptions& options,
   if (options.write_frames) {
     for (const std::string& folder : camera_folders) {
       fs::create_directories(dir / "frames" / folder, ec);
-      if (ec) return IoError("cannot create " + (dir / "frames" / folder).string() + ": " + ec.message());
+      if (ec)
+        return IoError("cannot create " + (dir / "frames" / folder).string() + ": " + ec.message());
     }
   }
   return Status::Ok();
@@ -385,18 +387,18 @@ void RenderFrameRecord(const FrameRenderContext& ctx, std::int64_t i, SimulatedF
   }
   const SceneTrack& scene = ctx.source.scene();
   for (const MarkerTruth2d& m : frame.truth.markers) {
-    record.truth_rows += fmt::format(
-        "{},{},{:.9f},{},{:.6f},{:.6f},{:.4f},{:.6f}\n", camera_id, frame.timing.sequence,
-        frame.mid_exposure_host_s, scene.marker_names[static_cast<std::size_t>(m.marker)],
-        m.centre_px.x(), m.centre_px.y(), m.radius_px, m.depth_m);
+    record.truth_rows += fmt::format("{},{},{:.9f},{},{:.6f},{:.6f},{:.4f},{:.6f}\n", camera_id,
+                                     frame.timing.sequence, frame.mid_exposure_host_s,
+                                     scene.marker_names[static_cast<std::size_t>(m.marker)],
+                                     m.centre_px.x(), m.centre_px.y(), m.radius_px, m.depth_m);
   }
   if (ctx.options.detections.write) DetectFrame(ctx, i, frame);
   const double sensor_s =
       std::chrono::duration<double>(frame.timing.exposure_start_sensor.time_since_epoch()).count();
-  record.frame_row = fmt::format("{},{},{:.9f},{:.9f},{:.9f},{},{}\n", camera_id,
-                                 frame.timing.sequence, frame.timing.exposure_start_host_s,
-                                 sensor_s, frame.timing.arrival_host_s, frame.truth.markers.size(),
-                                 image_name);
+  record.frame_row =
+      fmt::format("{},{},{:.9f},{:.9f},{:.9f},{},{}\n", camera_id, frame.timing.sequence,
+                  frame.timing.exposure_start_host_s, sensor_s, frame.timing.arrival_host_s,
+                  frame.truth.markers.size(), image_name);
 }
 
 // Renders every planned frame, in chunks over the worker threads, writing
@@ -409,9 +411,9 @@ Status RenderFrames(const FrameRenderContext& ctx, TakeSummary& summary) {
   frames_csv << "camera,sequence,exposure_start_host_s,sensor_timestamp_s,arrival_host_s,"
                 "markers,image\n";
 
-  const int threads = std::max(1, ctx.options.threads > 0
-                                      ? ctx.options.threads
-                                      : static_cast<int>(std::thread::hardware_concurrency()));
+  const int threads =
+      std::max(1, ctx.options.threads > 0 ? ctx.options.threads
+                                          : static_cast<int>(std::thread::hardware_concurrency()));
   const std::int64_t total = ctx.source.frames_total();
   const std::int64_t chunk = 32 * threads;
   std::vector<FrameRecord> records(static_cast<std::size_t>(std::min<std::int64_t>(chunk, total)));
@@ -463,12 +465,13 @@ nlohmann::json CamerasJson(const SimulatedFrameSource& source, const TakeWriteOp
   nlohmann::json clocks = nlohmann::json::array();
   for (std::size_t c = 0; c < rig.cameras.size(); ++c) {
     const CameraClock& clock = source.plan().clocks[c];
-    clocks.push_back({{"camera", rig.cameras[c].id.str()},
-                      {"sensor_offset_s", clock.offset_s},
-                      {"sensor_drift_ppm", clock.drift_ppm},
-                      {"rate_hz", clock.rate_hz},
-                      {"first_exposure_host_s", clock.phase_s},
-                      {"frames_folder", options.write_frames ? "frames/" + camera_folders[c] : ""}});
+    clocks.push_back(
+        {{"camera", rig.cameras[c].id.str()},
+         {"sensor_offset_s", clock.offset_s},
+         {"sensor_drift_ppm", clock.drift_ppm},
+         {"rate_hz", clock.rate_hz},
+         {"first_exposure_host_s", clock.phase_s},
+         {"frames_folder", options.write_frames ? "frames/" + camera_folders[c] : ""}});
   }
   return clocks;
 }
@@ -488,15 +491,18 @@ nlohmann::json ImagesJson(const TakeWriteOptions& options, const RenderOptions& 
 
 // take.json "files": the take's files by role.
 nlohmann::json FilesJson(const SceneTruth& truth, const TakeProps& props, bool detections) {
-  nlohmann::json files = {{"rig", "rig.yaml"}, {"markers_3d", "markers.csv"},
-                          {"truth_2d", "truth_2d.csv"}, {"frames", "frames.csv"}};
+  nlohmann::json files = {{"rig", "rig.yaml"},
+                          {"markers_3d", "markers.csv"},
+                          {"truth_2d", "truth_2d.csv"},
+                          {"frames", "frames.csv"}};
   if (truth.motion) files["motion"] = "motion.htr";
   if (!truth.labels.empty()) files["labels"] = "labels.csv";
   if (!truth.repetitions.empty()) files["repetitions"] = "repetitions.csv";
   if (props.wand) files["wand"] = "wand.yaml";
   if (props.lframe) files["lframe"] = "lframe.yaml";
   if (detections) files["detections"] = "detections.csv";
-  for (const auto& extra : truth.extra_files) files[fs::path(extra.first).stem().string()] = extra.first;
+  for (const auto& extra : truth.extra_files)
+    files[fs::path(extra.first).stem().string()] = extra.first;
   return files;
 }
 
@@ -568,7 +574,8 @@ Result<TakeSummary> WriteSimulatedTake(const fs::path& dir, const SimulatedFrame
   MOCAP_ASSIGN_OR_RETURN(const TakeProps props, MakeTakeProps(source.scene(), truth));
   const calib::Rig& rig = source.rig();
   std::vector<std::string> camera_folders;
-  for (const auto& camera : rig.cameras) camera_folders.push_back(capture::FrameFolderName(camera.id));
+  for (const auto& camera : rig.cameras)
+    camera_folders.push_back(capture::FrameFolderName(camera.id));
   MOCAP_RETURN_IF_ERROR(CreateTakeFolders(dir, options, camera_folders));
   MOCAP_RETURN_IF_ERROR(WriteSetupFiles(dir, rig, props, truth));
   MOCAP_RETURN_IF_ERROR(WriteTruthFiles(dir, source, truth));

@@ -1,19 +1,18 @@
 // The analysis commands end to end on the real CMU calisthenics: build a
 // database on one sequence, index, recognise and search with the other.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
-#include <sys/wait.h>
-#include <unistd.h>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "mocap/testing/cli.h"
-#include <nlohmann/json.hpp>
-
 #include "mocap/testing/shared_data.h"
 
 namespace {
@@ -28,9 +27,7 @@ std::string Q(const fs::path& p) { return "'" + p.string() + "'"; }
 
 class AnalysisCliTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = mocap::testing::TempDir();
-  }
+  void SetUp() override { dir_ = mocap::testing::TempDir(); }
   void TearDown() override { fs::remove_all(dir_); }
   fs::path dir_;
 };
@@ -45,9 +42,9 @@ TEST_F(AnalysisCliTest, BuildIndexRecognizeSearchReport) {
   const fs::path db = dir_ / "motions.db";
   const std::string skeleton = " --skeleton " + Q(asf);
 
-  const CommandResult build = Mocap("db build --db " + Q(db) + skeleton + " --labels " +
-                                    Q(train_labels) + " --label-names " + Q(names) + " " +
-                                    Q(train) + " --json");
+  const CommandResult build =
+      Mocap("db build --db " + Q(db) + skeleton + " --labels " + Q(train_labels) +
+            " --label-names " + Q(names) + " " + Q(train) + " --json");
   ASSERT_EQ(build.exit_code, 0) << build.output;
   const auto b = nlohmann::json::parse(build.stdout_text);
   EXPECT_EQ(b["motions"], 1);
@@ -76,8 +73,8 @@ TEST_F(AnalysisCliTest, BuildIndexRecognizeSearchReport) {
   const CommandResult arms = Mocap("recognize --db " + Q(db) + skeleton + " " + Q(test) +
                                    " --parts left_wrist,right_wrist --method literal --json");
   ASSERT_EQ(arms.exit_code, 0) << arms.output;
-  const CommandResult bad_part = Mocap("recognize --db " + Q(db) + skeleton + " " + Q(test) +
-                                       " --parts left_tail");
+  const CommandResult bad_part =
+      Mocap("recognize --db " + Q(db) + skeleton + " " + Q(test) + " --parts left_tail");
   EXPECT_EQ(bad_part.exit_code, 1);
   EXPECT_THAT(bad_part.output, HasSubstr("left_tail"));
 
@@ -88,9 +85,9 @@ TEST_F(AnalysisCliTest, BuildIndexRecognizeSearchReport) {
   EXPECT_EQ(s["hits"].size(), 3u);
 
   const fs::path report = dir_ / "report";
-  const CommandResult paper = Mocap("report paper --db " + Q(db) + skeleton + " --test " + Q(test) +
-                                    " --test-labels " + Q(test_labels) + " --label-names " +
-                                    Q(names) + " -o " + Q(report) + " --json");
+  const CommandResult paper =
+      Mocap("report paper --db " + Q(db) + skeleton + " --test " + Q(test) + " --test-labels " +
+            Q(test_labels) + " --label-names " + Q(names) + " -o " + Q(report) + " --json");
   ASSERT_EQ(paper.exit_code, 0) << paper.output;
   const auto p = nlohmann::json::parse(paper.stdout_text);
   EXPECT_EQ(p["table1"].size(), 8u);
@@ -108,20 +105,21 @@ TEST_F(AnalysisCliTest, BadDatabaseAndLabelsLeaveTheDatabaseUnchanged) {
   MOCAP_SHARED_DATA_OR_SKIP(names, "cmu_calisthenics/BehaviorNames.txt");
   const fs::path db = dir_ / "motions.db";
   // 13_29's labels do not cover 13_30: refused, and no database is written.
-  const CommandResult wrong = Mocap("db build --db " + Q(db) + " --skeleton " + Q(asf) +
-                                    " --labels " + Q(labels) + " --label-names " + Q(names) + " " +
-                                    Q(train));
+  const CommandResult wrong =
+      Mocap("db build --db " + Q(db) + " --skeleton " + Q(asf) + " --labels " + Q(labels) +
+            " --label-names " + Q(names) + " " + Q(train));
   EXPECT_EQ(wrong.exit_code, 1);
   EXPECT_THAT(wrong.output, HasSubstr("13_29.labels.txt"));
   EXPECT_FALSE(fs::exists(db));
 
   const fs::path text = dir_ / "notes.db";
   std::ofstream(text) << "hello, this is not an SQLite database but a text file of some length\n";
-  const CommandResult not_db = Mocap("index --db " + Q(text) + " --skeleton " + Q(asf) + " " + Q(train));
+  const CommandResult not_db =
+      Mocap("index --db " + Q(text) + " --skeleton " + Q(asf) + " " + Q(train));
   EXPECT_EQ(not_db.exit_code, 1);
   EXPECT_THAT(not_db.output, HasSubstr("notes.db"));
-  const CommandResult absent = Mocap("recognize --db " + Q(dir_ / "absent.db") + " --skeleton " +
-                                     Q(asf) + " " + Q(train));
+  const CommandResult absent =
+      Mocap("recognize --db " + Q(dir_ / "absent.db") + " --skeleton " + Q(asf) + " " + Q(train));
   EXPECT_EQ(absent.exit_code, 1);
   EXPECT_THAT(absent.output, HasSubstr("db build"));
 }

@@ -1,13 +1,12 @@
 // Runs `mocap capture` as a user would: a simulated session recorded with
 // its frames, replayed to the same detections, stopped with Ctrl-C.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
 #include <string>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "mocap/capture/recording.h"
 #include "mocap/testing/cli.h"
@@ -17,8 +16,8 @@ namespace {
 namespace fs = std::filesystem;
 using mocap::testing::CommandResult;
 using mocap::testing::Mocap;
-using mocap::testing::TempDir;
 using mocap::testing::ShellQuote;
+using mocap::testing::TempDir;
 using ::testing::HasSubstr;
 
 std::vector<mocap::capture::FrameSet> ReadSets(const fs::path& take) {
@@ -37,8 +36,10 @@ std::vector<mocap::capture::FrameSet> ReadSets(const fs::path& take) {
 TEST(CaptureCliTest, SetsEndsTheTakeByCount) {
   const fs::path dir = TempDir() / "sets";
   fs::remove_all(dir);
-  const CommandResult run = Mocap("capture --default-rig --source sim --scene wand --duration 20 "
-                                  "--fps 30 --sets 10 --quiet --out " + ShellQuote(dir));
+  const CommandResult run = Mocap(
+      "capture --default-rig --source sim --scene wand --duration 20 "
+      "--fps 30 --sets 10 --quiet --out " +
+      ShellQuote(dir));
   ASSERT_EQ(run.exit_code, 0) << run.output;
   const auto sets = ReadSets(dir);
   EXPECT_GE(sets.size(), 10u);
@@ -48,8 +49,10 @@ TEST(CaptureCliTest, SetsEndsTheTakeByCount) {
 TEST(CaptureCliTest, SimulatedTakeReplaysToTheSameDetections) {
   const fs::path dir = TempDir() / "replay";
   fs::remove_all(dir);
-  CommandResult run = Mocap("capture --default-rig --source sim --scene wand --duration 0.1 "
-                            "--fast --frames --quiet --out " + ShellQuote(dir / "live"));
+  CommandResult run = Mocap(
+      "capture --default-rig --source sim --scene wand --duration 0.1 "
+      "--fast --frames --quiet --out " +
+      ShellQuote(dir / "live"));
   ASSERT_EQ(run.exit_code, 0) << run.output;
   EXPECT_THAT(run.stdout_text, HasSubstr("recorded 12 frame sets"));
   EXPECT_THAT(run.output, HasSubstr("72 raw frames recorded, 0 left out"));
@@ -99,8 +102,10 @@ TEST(CaptureCliTest, CtrlCStopsCleanlyWithEverythingRecorded) {
 TEST(DetectCliTest, DetectsASimulatedTakeAndComparesWithItsTruth) {
   const fs::path dir = TempDir() / "detect";
   fs::remove_all(dir);
-  CommandResult run = Mocap("simulate --default-rig --cameras 2 --scene lframe --seconds 0.05 "
-                            "--no-strobes --out " + ShellQuote(dir / "take"));
+  CommandResult run = Mocap(
+      "simulate --default-rig --cameras 2 --scene lframe --seconds 0.05 "
+      "--no-strobes --out " +
+      ShellQuote(dir / "take"));
   ASSERT_EQ(run.exit_code, 0) << run.output;
   run = Mocap("detect " + ShellQuote(dir / "take") + " -o " + ShellQuote(dir / "det.csv"));
   ASSERT_EQ(run.exit_code, 0) << run.output;

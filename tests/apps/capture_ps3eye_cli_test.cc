@@ -22,9 +22,9 @@
 namespace mocap {
 namespace {
 
-using ::testing::HasSubstr;
 using testing::EmulatedPs3EyeConfig;
 using testing::EmulatedPs3Eyes;
+using ::testing::HasSubstr;
 
 constexpr int kWidth = 320;
 constexpr int kHeight = 240;
@@ -33,7 +33,8 @@ constexpr int kMarkers = 3;
 // What camera `camera` sees: its own spots at sub-pixel centres, fixed over the take.
 testing::MarkerSpots Spots(int camera) {
   testing::MarkerSpots spots;
-  for (int i = 0; i < kMarkers; ++i) spots.centres_px.emplace_back(60.25 + 80.0 * i + 7.0 * camera, 70.5 + 45.0 * i + 3.0 * camera);
+  for (int i = 0; i < kMarkers; ++i)
+    spots.centres_px.emplace_back(60.25 + 80.0 * i + 7.0 * camera, 70.5 + 45.0 * i + 3.0 * camera);
   return spots;
 }
 
@@ -127,16 +128,18 @@ TEST(CapturePs3EyeCli, StreamsToDetectionsAndRecordsFailedCameras) {
     }
     for (int c = 0; c < 2; ++c) bus.Unplug(c);
   });
-  const std::string env = "LD_PRELOAD=libumockdev-preload.so.0 UMOCKDEV_DIR=" +
-                          testing::ShellQuote(bus.root_dir()) + " ";
-  const testing::CommandResult result = testing::RunCommand(
-      env + testing::MocapBinary(),
-      "capture --rig " + testing::ShellQuote(dir / "rig.yaml") +
-          " --source ps3eye --fps 30 --sync hardware --quiet "
-          // The unplugs end the take; --duration only bounds a broken run. A
-          // frame set waits up to 2 s for a camera late on a loaded machine.
-          "--duration 120 --set-timeout-ms 2000 "
-          "--out " + testing::ShellQuote(dir / "take"));
+  const std::string env =
+      "LD_PRELOAD=libumockdev-preload.so.0 UMOCKDEV_DIR=" + testing::ShellQuote(bus.root_dir()) +
+      " ";
+  const testing::CommandResult result =
+      testing::RunCommand(env + testing::MocapBinary(),
+                          "capture --rig " + testing::ShellQuote(dir / "rig.yaml") +
+                              " --source ps3eye --fps 30 --sync hardware --quiet "
+                              // The unplugs end the take; --duration only bounds a broken run. A
+                              // frame set waits up to 2 s for a camera late on a loaded machine.
+                              "--duration 120 --set-timeout-ms 2000 "
+                              "--out " +
+                              testing::ShellQuote(dir / "take"));
   stop.store(true);
   sensors.join();
   ASSERT_EQ(result.exit_code, 0) << result.output;
@@ -144,15 +147,18 @@ TEST(CapturePs3EyeCli, StreamsToDetectionsAndRecordsFailedCameras) {
   EXPECT_THAT(result.stderr_text, HasSubstr("not connected"));
   EXPECT_THAT(result.stderr_text, HasSubstr("goes on with 3 of 4 cameras"));
 
-  const nlohmann::json report = nlohmann::json::parse(testing::ReadFileText(dir / "take" / "cameras.json"));
+  const nlohmann::json report =
+      nlohmann::json::parse(testing::ReadFileText(dir / "take" / "cameras.json"));
   const auto& cameras = report.at("cameras");
   ASSERT_EQ(cameras.size(), 4u) << report.dump(2);
   for (int c : {0, 1}) {
-    EXPECT_EQ(cameras[c].at("status"), "failed during take") << report.dump(2);  // unplugged at the end
+    EXPECT_EQ(cameras[c].at("status"), "failed during take")
+        << report.dump(2);  // unplugged at the end
     EXPECT_EQ(cameras[c].at("kind"), "ps3eye");
     EXPECT_EQ(cameras[c].at("device"), bus.UsbDevice(c));
   }
-  std::vector<int> in_sets = {ExpectAccounted(cameras[0], kFrames), ExpectAccounted(cameras[1], kFrames),
+  std::vector<int> in_sets = {ExpectAccounted(cameras[0], kFrames),
+                              ExpectAccounted(cameras[1], kFrames),
                               ExpectAccounted(cameras[2], kUnplugAt)};
   EXPECT_EQ(cameras[2].at("status"), "failed during take") << report.dump(2);
   EXPECT_THAT(cameras[2].at("error").get<std::string>(), HasSubstr("unplugged"));
@@ -183,13 +189,15 @@ TEST(CapturePs3EyeCli, StreamsToDetectionsAndRecordsFailedCameras) {
       if (matched == kMarkers && slot.detections.blobs.size() == kMarkers) {
         ++frames_with_all_markers[c];
       } else if (odd.size() < 2000) {
-        odd += "camera " + std::to_string(c) + " seq " + std::to_string(slot.detections.sequence) + ": " +
-               std::to_string(slot.detections.blobs.size()) + " blobs, " + std::to_string(matched) + " matched\n";
+        odd += "camera " + std::to_string(c) + " seq " + std::to_string(slot.detections.sequence) +
+               ": " + std::to_string(slot.detections.blobs.size()) + " blobs, " +
+               std::to_string(matched) + " matched\n";
       }
     }
   }
-  SCOPED_TRACE(::testing::Message() << "sets " << sets.value().size() << ", present " << present[0] << " "
-                                    << present[1] << " " << present[2] << "\n" << odd << report.dump(2));
+  SCOPED_TRACE(::testing::Message() << "sets " << sets.value().size() << ", present " << present[0]
+                                    << " " << present[1] << " " << present[2] << "\n"
+                                    << odd << report.dump(2));
   // Every frame in a set has its markers where the camera saw them, and
   // every frame a camera delivered is in the recording.
   for (int c = 0; c < kConnected; ++c) {
@@ -212,22 +220,28 @@ TEST(CapturePs3EyeCli, NoCameraStartingIsAClearErrorAndRecorded) {
   const std::filesystem::path dir = testing::ScratchDir("capture_ps3eye_cli_none");
   calib::Rig rig;
   for (int port : {1, 9}) {
-    rig.cameras.push_back({CameraId(Id(port)), calib::CameraModel(640, 480, {600, 600, 320, 240}, {}),
+    rig.cameras.push_back({CameraId(Id(port)),
+                           calib::CameraModel(640, 480, {600, 600, 320, 240}, {}),
                            RigidTransform()});
   }
   ASSERT_TRUE(calib::WriteRig(rig, dir / "rig.yaml").ok());
-  const std::string env = "LD_PRELOAD=libumockdev-preload.so.0 UMOCKDEV_DIR=" +
-                          testing::ShellQuote(bus.root_dir()) + " ";
-  const std::string common = "capture --rig " + testing::ShellQuote(dir / "rig.yaml") + " --source auto ";
+  const std::string env =
+      "LD_PRELOAD=libumockdev-preload.so.0 UMOCKDEV_DIR=" + testing::ShellQuote(bus.root_dir()) +
+      " ";
+  const std::string common =
+      "capture --rig " + testing::ShellQuote(dir / "rig.yaml") + " --source auto ";
   testing::CommandResult result = testing::RunCommand(
-      env + testing::MocapBinary(), common + "--fps 120 --duration 1 --quiet --out " + testing::ShellQuote(dir / "take"));
+      env + testing::MocapBinary(),
+      common + "--fps 120 --duration 1 --quiet --out " + testing::ShellQuote(dir / "take"));
   EXPECT_EQ(result.exit_code, 1) << result.output;
   EXPECT_THAT(result.stderr_text, HasSubstr("no camera could be started"));
   EXPECT_THAT(result.stderr_text, HasSubstr(Id(1)));
-  const nlohmann::json report = nlohmann::json::parse(testing::ReadFileText(dir / "take" / "cameras.json"));
+  const nlohmann::json report =
+      nlohmann::json::parse(testing::ReadFileText(dir / "take" / "cameras.json"));
   ASSERT_EQ(report.at("cameras").size(), 2u);
   for (const auto& camera : report.at("cameras")) EXPECT_EQ(camera.at("status"), "failed at start");
-  EXPECT_THAT(report.at("cameras")[0].at("error").get<std::string>(), HasSubstr("75"));  // VGA's top rate
+  EXPECT_THAT(report.at("cameras")[0].at("error").get<std::string>(),
+              HasSubstr("75"));  // VGA's top rate
   // Simulator-only options are refused with real cameras.
   result = testing::RunCommand(env + testing::MocapBinary(),
                                common + "--fast --out " + testing::ShellQuote(dir / "take2"));

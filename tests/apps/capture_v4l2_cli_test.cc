@@ -28,7 +28,8 @@ constexpr int kMarkers = 4;
 
 testing::MarkerSpots Spots() {
   testing::MarkerSpots spots;
-  for (int i = 0; i < kMarkers; ++i) spots.centres_px.emplace_back(100.3 + 110.0 * i, 90.7 + 70.0 * i);
+  for (int i = 0; i < kMarkers; ++i)
+    spots.centres_px.emplace_back(100.3 + 110.0 * i, 90.7 + 70.0 * i);
   spots.sigma_px = 1.8;
   spots.peak_dn = 240.0;
   spots.background_dn = 6.0;
@@ -48,26 +49,30 @@ TEST(CaptureV4l2Cli, StarterRigThenCaptureToDetections) {
   testing::EmulatedV4l2 device(config);
   const std::filesystem::path dir = testing::ScratchDir("capture_v4l2_cli");
   const std::string env = "LD_PRELOAD='libumockdev-preload.so.0 " MOCAP_V4L2_MMAP_SHIM_PATH
-                          "' UMOCKDEV_DIR=" + testing::ShellQuote(device.root_dir()) + " ";
+                          "' UMOCKDEV_DIR=" +
+                          testing::ShellQuote(device.root_dir()) + " ";
 
   // The starter rig: the camera by its id, at the size it streams at.
-  testing::CommandResult result =
-      testing::RunCommand(env + testing::MocapBinary(), "cameras rig --out " + testing::ShellQuote(dir / "rig.yaml"));
+  testing::CommandResult result = testing::RunCommand(
+      env + testing::MocapBinary(), "cameras rig --out " + testing::ShellQuote(dir / "rig.yaml"));
   ASSERT_EQ(result.exit_code, 0) << result.output;
   EXPECT_THAT(result.stdout_text, HasSubstr("v4l2:dev:video0  640x480"));
   auto rig = calib::ReadRig(dir / "rig.yaml");
   ASSERT_TRUE(rig.ok()) << rig.status();
   ASSERT_EQ(rig->cameras.size(), 1u);
   EXPECT_EQ(rig->cameras[0].id.str(), "v4l2:dev:video0");
-  EXPECT_NEAR(rig->cameras[0].model.intrinsics().fx_px, 320.0 / std::tan(28.0 * M_PI / 180.0), 1e-6);
+  EXPECT_NEAR(rig->cameras[0].model.intrinsics().fx_px, 320.0 / std::tan(28.0 * M_PI / 180.0),
+              1e-6);
   // A second camera the rig knows but that is not plugged in.
   calib::RigCamera absent = rig->cameras[0];
   absent.id = CameraId("v4l2:serial:NOT-HERE");
   rig->cameras.push_back(absent);
   ASSERT_TRUE(calib::WriteRig(*rig, dir / "rig.yaml").ok());
-  result = testing::RunCommand(env + testing::MocapBinary(), "cameras rig --out " + testing::ShellQuote(dir / "rig.yaml"));
+  result = testing::RunCommand(env + testing::MocapBinary(),
+                               "cameras rig --out " + testing::ShellQuote(dir / "rig.yaml"));
   EXPECT_EQ(result.exit_code, 1);
-  EXPECT_THAT(result.stderr_text, HasSubstr("--force"));  // a rig file is never overwritten silently
+  EXPECT_THAT(result.stderr_text,
+              HasSubstr("--force"));  // a rig file is never overwritten silently
 
   constexpr int kFrames = 60;
   constexpr int kUnplugAt = 40;
@@ -84,7 +89,8 @@ TEST(CaptureV4l2Cli, StarterRigThenCaptureToDetections) {
       }
     };
     wait_for([&] { return device.state().streaming; });
-    auto next = std::chrono::steady_clock::now();  // a fixed schedule: host time keeps the clock's rate
+    auto next =
+        std::chrono::steady_clock::now();  // a fixed schedule: host time keeps the clock's rate
     for (int k = 0; k < kFrames && !stop.load(); ++k) {
       if (k == kUnplugAt) {
         device.Unplug();  // the driver has every frame before it
@@ -96,19 +102,21 @@ TEST(CaptureV4l2Cli, StarterRigThenCaptureToDetections) {
       std::this_thread::sleep_until(next);
     }
   });
-  result = testing::RunCommand(
-      env + testing::MocapBinary(), "capture --rig " + testing::ShellQuote(dir / "rig.yaml") +
-                              " --source v4l2 --fps 30 --sync hardware --exposure-us 2000 "
-                              // The unplug ends the take; --duration only bounds a broken run.
-                              "--duration 120 --set-timeout-ms 2000 "
-                              "--quiet --out " + testing::ShellQuote(dir / "take"));
+  result = testing::RunCommand(env + testing::MocapBinary(),
+                               "capture --rig " + testing::ShellQuote(dir / "rig.yaml") +
+                                   " --source v4l2 --fps 30 --sync hardware --exposure-us 2000 "
+                                   // The unplug ends the take; --duration only bounds a broken run.
+                                   "--duration 120 --set-timeout-ms 2000 "
+                                   "--quiet --out " +
+                                   testing::ShellQuote(dir / "take"));
   stop.store(true);
   sensor.join();
   ASSERT_EQ(result.exit_code, 0) << result.output;
   EXPECT_THAT(result.stderr_text, HasSubstr("v4l2:serial:NOT-HERE failed at start"));
   EXPECT_EQ(device.state().exposure_absolute, 20);  // 2000 us in 100 us units
 
-  const nlohmann::json report = nlohmann::json::parse(testing::ReadFileText(dir / "take" / "cameras.json"));
+  const nlohmann::json report =
+      nlohmann::json::parse(testing::ReadFileText(dir / "take" / "cameras.json"));
   const auto& cameras = report.at("cameras");
   ASSERT_EQ(cameras.size(), 2u);
   EXPECT_EQ(cameras[0].at("kind"), "v4l2");
@@ -119,8 +127,9 @@ TEST(CaptureV4l2Cli, StarterRigThenCaptureToDetections) {
   // Every frame the sensor made was dequeued (the sensor waited for it);
   // the pipeline may drop some on a loaded machine, counted.
   EXPECT_EQ(frames, kUnplugAt) << report.dump(2);
-  EXPECT_EQ(frames + cameras[0].at("dropped").get<int>() - cameras[0].at("pipeline_drops").get<int>(),
-            kUnplugAt)
+  EXPECT_EQ(
+      frames + cameras[0].at("dropped").get<int>() - cameras[0].at("pipeline_drops").get<int>(),
+      kUnplugAt)
       << report.dump(2);
   EXPECT_EQ(cameras[1].at("status"), "failed at start");
 
@@ -146,8 +155,9 @@ TEST(CaptureV4l2Cli, StarterRigThenCaptureToDetections) {
   // machine's load against its exact simulated clock).
   const int in_sets = cameras[0].at("sync").at("frames_in_sets").get<int>();
   EXPECT_EQ(complete, in_sets);
-  EXPECT_EQ(in_sets + cameras[0].at("rejected").get<int>() + cameras[0].at("pipeline_drops").get<int>(),
-            frames)
+  EXPECT_EQ(
+      in_sets + cameras[0].at("rejected").get<int>() + cameras[0].at("pipeline_drops").get<int>(),
+      frames)
       << report.dump(2);
   EXPECT_GT(in_sets, 0);
   EXPECT_LT(worst_px, 0.1);

@@ -1,16 +1,16 @@
 // Runs the `mocap` binary as a user would, on the real sample files.
+#include "mocap/testing/cli.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
 #include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <string>
-#include <sys/wait.h>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-
-#include "mocap/testing/cli.h"
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "mocap/testing/shared_data.h"
 
@@ -189,7 +189,8 @@ TEST(CliTest, ConvertBetweenTrcAndC3d) {
   MOCAP_SHARED_DATA_OR_SKIP(c3d, "opensim/walking2.c3d");
   const fs::path dir = TempDir();
   const fs::path trc = dir / "walking2.trc";
-  const CommandResult to_trc = Mocap("convert " + Quoted(c3d) + " " + Quoted(trc) + " --units m --json");
+  const CommandResult to_trc =
+      Mocap("convert " + Quoted(c3d) + " " + Quoted(trc) + " --units m --json");
   ASSERT_EQ(to_trc.exit_code, 0) << to_trc.output;
   const auto summary = nlohmann::json::parse(to_trc.stdout_text);
   EXPECT_EQ(summary["output_format"], "TRC");
@@ -246,7 +247,8 @@ TEST(CliTest, MarkerConversionErrors) {
   const CommandResult to_htr = Mocap("convert " + Quoted(trc) + " " + Quoted(dir / "x.htr"));
   EXPECT_EQ(to_htr.exit_code, 1);
   EXPECT_THAT(to_htr.output, HasSubstr(".trc or .c3d"));
-  const CommandResult inches = Mocap("convert " + Quoted(trc) + " " + Quoted(dir / "x.c3d") + " --units in");
+  const CommandResult inches =
+      Mocap("convert " + Quoted(trc) + " " + Quoted(dir / "x.c3d") + " --units in");
   EXPECT_EQ(inches.exit_code, 1);
   EXPECT_THAT(inches.output, HasSubstr("mm, cm or m"));
   const CommandResult euler =

@@ -1,8 +1,6 @@
 // Runs `mocap dtw` as a user would, on small CSV files written here.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-
-#include "mocap/testing/cli.h"
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -14,6 +12,8 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "mocap/testing/cli.h"
+
 namespace {
 
 using mocap::testing::CommandResult;
@@ -24,9 +24,7 @@ using ::testing::HasSubstr;
 
 class DtwCliTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = mocap::testing::TempDir();
-  }
+  void SetUp() override { dir_ = mocap::testing::TempDir(); }
   void TearDown() override { fs::remove_all(dir_); }
 
   // Writes `content` to dir/name and returns the quoted path.

@@ -1,11 +1,11 @@
 // mocap overlay: a simulated take's 2-D truth drawn over one of its frames.
-#include <filesystem>
-#include <string>
-
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include <filesystem>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <string>
 
 #include "mocap/testing/cli.h"
 
@@ -39,7 +39,8 @@ class OverlayCli : public ::testing::Test {
     take_ = new fs::path(mocap::testing::TempDir() / "take");
     fs::remove_all(*take_);
     const CommandResult run = Mocap(
-        "simulate --default-rig --cameras 3 --resolution 320x240 --scene lframe --seconds 0.05 --out " +
+        "simulate --default-rig --cameras 3 --resolution 320x240 --scene lframe --seconds 0.05 "
+        "--out " +
         ShellQuote(*take_));
     ASSERT_EQ(run.exit_code, 0) << run.output;
   }
@@ -69,7 +70,9 @@ TEST_F(OverlayCli, WritesThePngWithTheTruthCircles) {
   // The default inset (zoom 8) widens the picture beside the frame.
   const fs::path zoomed = mocap::testing::TempDir() / "overlay_zoomed.png";
   fs::remove(zoomed);
-  ASSERT_EQ(Mocap("overlay " + ShellQuote(*take_) + " --camera sim-1 -o " + ShellQuote(zoomed)).exit_code, 0);
+  ASSERT_EQ(
+      Mocap("overlay " + ShellQuote(*take_) + " --camera sim-1 -o " + ShellQuote(zoomed)).exit_code,
+      0);
   const cv::Mat with_inset = cv::imread(zoomed.string(), cv::IMREAD_COLOR);
   ASSERT_FALSE(with_inset.empty());
   EXPECT_GT(with_inset.cols, 320);
@@ -77,10 +80,12 @@ TEST_F(OverlayCli, WritesThePngWithTheTruthCircles) {
 
 TEST_F(OverlayCli, ABadCameraOrSequenceIsAnErrorNamingIt) {
   const fs::path out = mocap::testing::TempDir() / "bad.png";
-  CommandResult run = Mocap("overlay " + ShellQuote(*take_) + " --camera sim-9 -o " + ShellQuote(out));
+  CommandResult run =
+      Mocap("overlay " + ShellQuote(*take_) + " --camera sim-9 -o " + ShellQuote(out));
   EXPECT_NE(run.exit_code, 0);
   EXPECT_THAT(run.stderr_text, HasSubstr("'sim-9'"));
-  run = Mocap("overlay " + ShellQuote(*take_) + " --camera sim-0 --sequence 987654 -o " + ShellQuote(out));
+  run = Mocap("overlay " + ShellQuote(*take_) + " --camera sim-0 --sequence 987654 -o " +
+              ShellQuote(out));
   EXPECT_NE(run.exit_code, 0);
   EXPECT_THAT(run.stderr_text, HasSubstr("sequence 987654"));
   EXPECT_FALSE(fs::exists(out));
@@ -95,8 +100,8 @@ TEST_F(OverlayCli, RefusesToWriteOverAFileOfTheTake) {
   EXPECT_THAT(run.stderr_text, HasSubstr("is a file of the take being read"));
   EXPECT_EQ(mocap::testing::ReadFileText(frame), before);
   // Not a PNG name: refused before anything is read.
-  const CommandResult jpeg =
-      Mocap("overlay " + ShellQuote(*take_) + " -o " + ShellQuote(mocap::testing::TempDir() / "x.jpg"));
+  const CommandResult jpeg = Mocap("overlay " + ShellQuote(*take_) + " -o " +
+                                   ShellQuote(mocap::testing::TempDir() / "x.jpg"));
   EXPECT_NE(jpeg.exit_code, 0);
   EXPECT_THAT(jpeg.stderr_text, HasSubstr(".png"));
 }

@@ -1,12 +1,12 @@
 // `mocap reconstruct`, `mocap evaluate reconstruction` and `mocap demo` as a
 // user runs them, and the errors a user can provoke.
-#include <filesystem>
-#include <fstream>
-#include <string>
-
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "mocap/testing/cli.h"
 
@@ -29,9 +29,10 @@ class ReconstructCli : public ::testing::Test {
   static void SetUpTestSuite() {
     dir_ = new fs::path(mocap::testing::ScratchDir("mocap_reconstruct_cli_test"));
     // The routine's first 2 s (standing, the arm swings begin), 0.1 px noise.
-    const CommandResult made =
-        Mocap("simulate --default-rig --scene performer --seconds 2 --no-frames --detections "
-              "--detection-noise-px 0.1 --out " + ShellQuote(*dir_ / "take"));
+    const CommandResult made = Mocap(
+        "simulate --default-rig --scene performer --seconds 2 --no-frames --detections "
+        "--detection-noise-px 0.1 --out " +
+        ShellQuote(*dir_ / "take"));
     ASSERT_EQ(made.exit_code, 0) << made.output;
   }
   static void TearDownTestSuite() {
@@ -47,12 +48,11 @@ TEST_F(ReconstructCli, ReconstructsAndEvaluatesASimulatedTake) {
   const fs::path take = *dir_ / "take";
   ASSERT_TRUE(fs::exists(take / "markerset.yaml"));
   const fs::path out = *dir_ / "result";
-  const CommandResult run = Mocap("reconstruct --take " + ShellQuote(take) + " --rig " +
-                                  ShellQuote(take / "rig.yaml") + " --markerset " +
-                                  ShellQuote(take / "markerset.yaml") + " -o " +
-                                  ShellQuote(out.string() + ".htr") + " --c3d " +
-                                  ShellQuote(out.string() + ".c3d") + " --trc " +
-                                  ShellQuote(out.string() + ".trc") + " --json");
+  const CommandResult run =
+      Mocap("reconstruct --take " + ShellQuote(take) + " --rig " + ShellQuote(take / "rig.yaml") +
+            " --markerset " + ShellQuote(take / "markerset.yaml") + " -o " +
+            ShellQuote(out.string() + ".htr") + " --c3d " + ShellQuote(out.string() + ".c3d") +
+            " --trc " + ShellQuote(out.string() + ".trc") + " --json");
   ASSERT_EQ(run.exit_code, 0) << run.output;
   const nlohmann::json summary = Json(run);
   EXPECT_GT(summary["labelled_points"].get<int>(), 39 * 200);
@@ -72,8 +72,9 @@ TEST_F(ReconstructCli, ReconstructsAndEvaluatesASimulatedTake) {
   EXPECT_EQ(e["joint_angles"].back()["segment"], "all");
 
   // The TRC gives the same evaluation as the C3D (same data, other format).
-  const CommandResult eval_trc = Mocap("evaluate reconstruction --take " + ShellQuote(take) +
-                                       " --result " + ShellQuote(out.string() + ".trc") + " --json");
+  const CommandResult eval_trc =
+      Mocap("evaluate reconstruction --take " + ShellQuote(take) + " --result " +
+            ShellQuote(out.string() + ".trc") + " --json");
   ASSERT_EQ(eval_trc.exit_code, 0) << eval_trc.output;
   EXPECT_NEAR(Json(eval_trc)["rms_error_mm"].get<double>(), e["rms_error_mm"].get<double>(), 0.01);
 
@@ -82,12 +83,18 @@ TEST_F(ReconstructCli, ReconstructsAndEvaluatesASimulatedTake) {
   // the file).
   const fs::path again = *dir_ / "again";
   ASSERT_EQ(Mocap("convert " + ShellQuote(out.string() + ".c3d") + " " +
-                  ShellQuote(again.string() + ".c3d")).exit_code, 0);
+                  ShellQuote(again.string() + ".c3d"))
+                .exit_code,
+            0);
   EXPECT_EQ(mocap::testing::ReadFileText(again.string() + ".c3d"),
             mocap::testing::ReadFileText(out.string() + ".c3d"));
   ASSERT_EQ(Mocap("convert " + ShellQuote(out.string() + ".trc") + " " +
-                  ShellQuote(again.string() + ".trc")).exit_code, 0);
-  const auto after_first_line = [](const std::string& text) { return text.substr(text.find('\n')); };
+                  ShellQuote(again.string() + ".trc"))
+                .exit_code,
+            0);
+  const auto after_first_line = [](const std::string& text) {
+    return text.substr(text.find('\n'));
+  };
   EXPECT_EQ(after_first_line(mocap::testing::ReadFileText(again.string() + ".trc")),
             after_first_line(mocap::testing::ReadFileText(out.string() + ".trc")));
 
@@ -112,8 +119,9 @@ TEST_F(ReconstructCli, ExplainsBadInput) {
   const fs::path bare = *dir_ / "bare";
   fs::create_directories(bare);
   fs::copy_file(take / "detections.csv", bare / "detections.csv");
-  CommandResult r = Mocap("reconstruct --take " + ShellQuote(bare) + " --markerset " +
-                          ShellQuote(take / "markerset.yaml") + " -o " + ShellQuote(*dir_ / "x.htr"));
+  CommandResult r =
+      Mocap("reconstruct --take " + ShellQuote(bare) + " --markerset " +
+            ShellQuote(take / "markerset.yaml") + " -o " + ShellQuote(*dir_ / "x.htr"));
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_THAT(r.stderr_text, HasSubstr("no calibration"));
   EXPECT_FALSE(fs::exists(*dir_ / "x.htr"));
@@ -124,8 +132,8 @@ TEST_F(ReconstructCli, ExplainsBadInput) {
     rig.replace(at, 5, "cam-x");
   }
   std::ofstream(*dir_ / "other_rig.yaml") << rig;
-  r = Mocap("reconstruct --take " + ShellQuote(take) + " --rig " + ShellQuote(*dir_ / "other_rig.yaml") +
-            " -o " + ShellQuote(*dir_ / "x.htr"));
+  r = Mocap("reconstruct --take " + ShellQuote(take) + " --rig " +
+            ShellQuote(*dir_ / "other_rig.yaml") + " -o " + ShellQuote(*dir_ / "x.htr"));
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_THAT(r.stderr_text, HasSubstr("sim-3"));
 
@@ -148,7 +156,8 @@ TEST_F(ReconstructCli, ExplainsBadInput) {
         << full.substr(0, at + 1)
         << "  - {name: EXTRA, segment: Head, offset_in_segment_mm: [0, 0, 400], diameter_mm: 14}\n";
     r = Mocap("reconstruct --take " + ShellQuote(take) + " --markerset " +
-              ShellQuote(*dir_ / "partial_set.yaml") + " --trc " + ShellQuote(*dir_ / "partial.trc"));
+              ShellQuote(*dir_ / "partial_set.yaml") + " --trc " +
+              ShellQuote(*dir_ / "partial.trc"));
     EXPECT_EQ(r.exit_code, 0) << r.output;
     EXPECT_THAT(r.stderr_text, HasSubstr("match no marker of"));
     EXPECT_THAT(r.stderr_text, HasSubstr("were never labelled: EXTRA"));
@@ -175,18 +184,20 @@ TEST_F(ReconstructCli, ExplainsBadInput) {
 // the set's instant; without them the error grows with the markers' speed.
 TEST_F(ReconstructCli, FreeRunningSkewIsCompensated) {
   const fs::path take = *dir_ / "free";
-  const CommandResult made =
-      Mocap("simulate --default-rig --scene performer --seconds 6 --no-frames --detections "
-            "--detection-noise-px 0.1 --sync free --out " + ShellQuote(take));
+  const CommandResult made = Mocap(
+      "simulate --default-rig --scene performer --seconds 6 --no-frames --detections "
+      "--detection-noise-px 0.1 --sync free --out " +
+      ShellQuote(take));
   ASSERT_EQ(made.exit_code, 0) << made.output;
   double rms_mm[2] = {0.0, 0.0};
   for (int compensate = 0; compensate < 2; ++compensate) {
     const fs::path out = *dir_ / (compensate ? "free_on.c3d" : "free_off.c3d");
-    const CommandResult run = Mocap("reconstruct --take " + ShellQuote(take) + " --no-skeleton --c3d " +
-                                    ShellQuote(out) + (compensate ? "" : " --no-skew-compensation"));
+    const CommandResult run =
+        Mocap("reconstruct --take " + ShellQuote(take) + " --no-skeleton --c3d " + ShellQuote(out) +
+              (compensate ? "" : " --no-skew-compensation"));
     ASSERT_EQ(run.exit_code, 0) << run.output;
-    const CommandResult eval =
-        Mocap("evaluate reconstruction --take " + ShellQuote(take) + " --result " + ShellQuote(out) + " --json");
+    const CommandResult eval = Mocap("evaluate reconstruction --take " + ShellQuote(take) +
+                                     " --result " + ShellQuote(out) + " --json");
     ASSERT_EQ(eval.exit_code, 0) << eval.output;
     const nlohmann::json e = Json(eval);
     EXPECT_EQ(e["ghosts"].get<int>(), 0) << e.dump(2);
@@ -200,8 +211,8 @@ TEST_F(ReconstructCli, FreeRunningSkewIsCompensated) {
 TEST(DemoCli, RunsTheWholeSessionAndReports) {
   const fs::path dir = mocap::testing::ScratchDir("mocap_demo_cli_test");
   const fs::path out = dir / "demo";
-  const CommandResult demo = Mocap("demo --seconds 3 --wand-seconds 12 --lframe-seconds 2 --out " +
-                                   ShellQuote(out));
+  const CommandResult demo =
+      Mocap("demo --seconds 3 --wand-seconds 12 --lframe-seconds 2 --out " + ShellQuote(out));
   ASSERT_EQ(demo.exit_code, 0) << demo.output;
   const std::string report = mocap::testing::ReadFileText(out / "report.md");
   EXPECT_THAT(report, HasSubstr("3-D marker error"));

@@ -3,16 +3,15 @@
 // inputs, exit statuses that were CLI11's, a FIFO that blocked, raw control
 // bytes on the terminal, damaged takes read without a word. Every input is
 // made here, small.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
-#include <string>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "mocap/testing/cli.h"
 
@@ -25,26 +24,35 @@ using mocap::testing::ShellQuote;
 using ::testing::HasSubstr;
 using ::testing::Not;
 
-void Write(const fs::path& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
+void Write(const fs::path& path, const std::string& text) {
+  std::ofstream(path, std::ios::binary) << text;
+}
 std::string Read(const fs::path& path) { return mocap::testing::ReadFileText(path); }
 
 // A two-joint BVH of `frames` frames; `joint` names the second joint.
 std::string Bvh(const std::string& joint, int frames) {
   std::string text =
-      "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xposition Yposition Zposition Zrotation "
-      "Xrotation Yrotation\n  JOINT " + joint + "\n  {\n    OFFSET 0 10 0\n    CHANNELS 3 Zrotation Xrotation "
+      "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xposition Yposition Zposition "
+      "Zrotation "
+      "Xrotation Yrotation\n  JOINT " +
+      joint +
+      "\n  {\n    OFFSET 0 10 0\n    CHANNELS 3 Zrotation Xrotation "
       "Yrotation\n    End Site\n    {\n      OFFSET 0 10 0\n    }\n  }\n}\nMOTION\nFrames: " +
       std::to_string(frames) + "\nFrame Time: 0.01\n";
-  for (int f = 0; f < frames; ++f) text += std::to_string(f) + " 90 0 0 " + std::to_string(f % 90) + " 0 5 0 0\n";
+  for (int f = 0; f < frames; ++f)
+    text += std::to_string(f) + " 90 0 0 " + std::to_string(f % 90) + " 0 5 0 0\n";
   return text;
 }
 
 // A two-marker TRC; `name` names the first marker.
 std::string Trc(const std::string& name) {
   return "PathFileType\t4\t(X/Y/Z)\tm.trc\n"
-         "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n"
+         "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOri"
+         "gNumFrames\n"
          "100\t100\t2\t2\tmm\t100\t1\t2\n"
-         "Frame#\tTime\t" + name + "\t\t\tRASI\t\t\n"
+         "Frame#\tTime\t" +
+         name +
+         "\t\t\tRASI\t\t\n"
          "\t\tX1\tY1\tZ1\tX2\tY2\tZ2\n"
          "1\t0\t1\t2\t3\t4\t5\t6\n"
          "2\t0.01\t1\t2\t3\t4\t5\t6\n";
@@ -53,8 +61,9 @@ std::string Trc(const std::string& name) {
 class ReliabilityCli : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = mocap::testing::ScratchDir(std::string("mocap_reliability_") +
-                                      ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir_ =
+        mocap::testing::ScratchDir(std::string("mocap_reliability_") +
+                                   ::testing::UnitTest::GetInstance()->current_test_info()->name());
   }
   void TearDown() override {
     std::error_code ec;
@@ -129,10 +138,9 @@ TEST_F(ReliabilityCli, ATakesFilesAreNeverWrittenOver) {
   Write(take / "markerset.yaml", "set");
   Write(take / "old.c3d", "earlier result");
   const std::string base = "reconstruct --take " + ShellQuote(take) + " --no-skeleton ";
-  for (const std::string& option : {"--c3d " + ShellQuote(take / "detections.bin"),
-                                    "--trc " + ShellQuote(take / "rig.yaml"),
-                                    "-o " + ShellQuote(take / "session.txt"),
-                                    "--c3d " + ShellQuote(take / "old.c3d")}) {
+  for (const std::string& option :
+       {"--c3d " + ShellQuote(take / "detections.bin"), "--trc " + ShellQuote(take / "rig.yaml"),
+        "-o " + ShellQuote(take / "session.txt"), "--c3d " + ShellQuote(take / "old.c3d")}) {
     SCOPED_TRACE(option);
     const CommandResult run = Mocap(base + option);
     EXPECT_EQ(run.exit_code, 1) << run.output;
@@ -220,7 +228,8 @@ TEST_F(ReliabilityCli, AFifoIsRefusedAtOnce) {
   const fs::path fifo = dir_ / "pipe.bvh";
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
   // `timeout` turns the old hang into exit 124 instead of a stuck suite.
-  const CommandResult run = mocap::testing::RunCommand("timeout 120 " + mocap::testing::MocapBinary(), "info " + ShellQuote(fifo));
+  const CommandResult run = mocap::testing::RunCommand(
+      "timeout 120 " + mocap::testing::MocapBinary(), "info " + ShellQuote(fifo));
   EXPECT_EQ(run.exit_code, 1) << run.output;
   EXPECT_THAT(run.stderr_text, HasSubstr("FIFO"));
 }
@@ -243,11 +252,12 @@ TEST_F(ReliabilityCli, ControlBytesAreNeverPrintedRaw) {
 
 TEST_F(ReliabilityCli, DamageInARecordingIsReported) {
   const fs::path take = dir_ / "take";
-  CommandResult run = Mocap("capture --default-rig --source sim --scene wand --duration 0.5 --fast --quiet --out " +
-                            ShellQuote(take));
+  CommandResult run =
+      Mocap("capture --default-rig --source sim --scene wand --duration 0.5 --fast --quiet --out " +
+            ShellQuote(take));
   ASSERT_EQ(run.exit_code, 0) << run.output;
-  const std::string calibrate = "calibrate wand --quiet --take " + ShellQuote(take) + " -o " +
-                                ShellQuote(dir_ / "rig.yaml");
+  const std::string calibrate =
+      "calibrate wand --quiet --take " + ShellQuote(take) + " -o " + ShellQuote(dir_ / "rig.yaml");
   run = Mocap(calibrate);
   EXPECT_THAT(run.stderr_text, Not(HasSubstr("warning: "))) << run.output;
 

@@ -1,4 +1,6 @@
 // Runs `mocap segment` as a user would, on the real CMU calisthenics files.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -6,15 +8,11 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-
 #include "mocap/testing/cli.h"
-#include <nlohmann/json.hpp>
-
 #include "mocap/testing/shared_data.h"
 
 namespace {

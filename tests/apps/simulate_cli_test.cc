@@ -1,15 +1,14 @@
 // Runs `mocap simulate` as a user would: every scene, determinism by seed,
 // and the errors a user can provoke.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 
 #include "mocap/core/analysis/labels.h"
 #include "mocap/core/motion_file.h"
@@ -21,8 +20,8 @@ namespace {
 namespace fs = std::filesystem;
 using mocap::testing::CommandResult;
 using mocap::testing::Mocap;
-using mocap::testing::TempDir;
 using mocap::testing::ShellQuote;
+using mocap::testing::TempDir;
 using ::testing::HasSubstr;
 
 std::string Slurp(const fs::path& path) {
@@ -32,7 +31,9 @@ std::string Slurp(const fs::path& path) {
   return text.str();
 }
 
-nlohmann::json TakeJson(const fs::path& dir) { return nlohmann::json::parse(Slurp(dir / "take.json")); }
+nlohmann::json TakeJson(const fs::path& dir) {
+  return nlohmann::json::parse(Slurp(dir / "take.json"));
+}
 
 // A small rig keeps the tests fast; the scenes are the real ones.
 const std::string kSmallRig = "--default-rig --cameras 3 --resolution 320x240 ";
@@ -142,7 +143,8 @@ TEST(SimulateCliTest, BadInputGetsAClearError) {
   EXPECT_NE(run.exit_code, 0);
   EXPECT_THAT(run.output, HasSubstr("performer only"));
 
-  run = Mocap("simulate --default-rig --resolution big --scene wand --out " + ShellQuote(dir / "x"));
+  run =
+      Mocap("simulate --default-rig --resolution big --scene wand --out " + ShellQuote(dir / "x"));
   EXPECT_NE(run.exit_code, 0);
   EXPECT_THAT(run.output, HasSubstr("--resolution"));
 
@@ -163,8 +165,8 @@ TEST(SimulateCliTest, BadInputGetsAClearError) {
 TEST(SimulateCliTest, ARigFileRoundTripsThroughATake) {
   const fs::path dir = TempDir() / "rig_round_trip";
   fs::remove_all(dir);
-  CommandResult run =
-      Mocap("simulate " + kSmallRig + "--scene lframe --seconds 0.02 --out " + ShellQuote(dir / "a"));
+  CommandResult run = Mocap("simulate " + kSmallRig + "--scene lframe --seconds 0.02 --out " +
+                            ShellQuote(dir / "a"));
   ASSERT_EQ(run.exit_code, 0) << run.output;
   run = Mocap("simulate --rig " + ShellQuote(dir / "a" / "rig.yaml") +
               " --scene lframe --seconds 0.02 --out " + ShellQuote(dir / "b"));

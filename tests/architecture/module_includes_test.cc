@@ -1,5 +1,8 @@
 // Checks the module table of STYLE.md: which module may include (and link)
 // which. A forbidden include or link fails this test, naming file:line.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -8,9 +11,6 @@
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 namespace {
 
@@ -58,7 +58,8 @@ std::vector<std::string> CheckSource(const std::string& module, const std::strin
         // A module's internal/ headers are its own (and its tests'), as
         // libcamera keeps its internal headers from applications.
         violations.push_back(path + ":" + std::to_string(number) + ": module '" + module +
-                             "' may not include '" + header + "', internal to module '" + used + "'");
+                             "' may not include '" + header + "', internal to module '" + used +
+                             "'");
       }
     }
     if (public_header) {

@@ -326,7 +326,8 @@ TEST(CalibrationReportTest, ACameraIdThatIsNotUtf8IsReplacedInTheJson) {
   const std::filesystem::path dir = FreshDir("utf8");
   ASSERT_TRUE(WriteCalibrationReport(s.result, s.observations, dir).ok());
   const auto json = nlohmann::json::parse(ReadFile(dir / "report.json"));
-  EXPECT_EQ(json.at("cameras").at(1).at("id"), "sim-\\xff");  // the byte written as \xNN (mocap/core/json_text.h)
+  EXPECT_EQ(json.at("cameras").at(1).at("id"),
+            "sim-\\xff");  // the byte written as \xNN (mocap/core/json_text.h)
   std::filesystem::remove_all(dir);
 }
 

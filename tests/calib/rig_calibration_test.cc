@@ -3,14 +3,14 @@
 // detection noise and outliers.
 #include "mocap/calib/rig_calibration.h"
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <iostream>
 #include <limits>
 #include <random>
 #include <string>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "mocap/calib/geometry.h"
 #include "mocap/simulators/props.h"
@@ -35,10 +35,10 @@ struct WandDataOptions {
   double duration_s = 20.0;
   double rate_hz = 60.0;
   double outlier_fraction = 0.0;
-  int sparse_camera = -1;          // keep only `sparse_fraction` of its frames
+  int sparse_camera = -1;  // keep only `sparse_fraction` of its frames
   double sparse_fraction = 1.0;
-  int blind_camera = -1;           // sees nothing
-  int single_marker = -1;          // >= 0: only this wand marker, as marker 0
+  int blind_camera = -1;   // sees nothing
+  int single_marker = -1;  // >= 0: only this wand marker, as marker 0
   std::uint32_t seed = 7;
 };
 
@@ -66,7 +66,8 @@ WandData MakeWandData(const WandDataOptions& o) {
       const RigCamera& camera = data.truth.cameras[static_cast<std::size_t>(c)];
       for (int m = 0; m < static_cast<int>(snapshot.marker_in_world_m.size()); ++m) {
         if (o.single_marker >= 0 && m != o.single_marker) continue;
-        const auto pixel = camera.model.Project(camera.cam_from_world * snapshot.marker_in_world_m[static_cast<std::size_t>(m)]);
+        const auto pixel = camera.model.Project(
+            camera.cam_from_world * snapshot.marker_in_world_m[static_cast<std::size_t>(m)]);
         if (!pixel || !camera.model.InImage(*pixel)) continue;
         Eigen::Vector2d observed = *pixel + Eigen::Vector2d(noise(rng), noise(rng));
         bool displaced = false;
@@ -116,7 +117,9 @@ RigError CompareRigs(const Rig& solved, const Rig& truth, bool with_scale) {
     const Eigen::Quaterniond solved_rotation =
         solved.cameras[c].cam_from_world.rotation() * align->rigid.rotation().conjugate();
     error.worst_angle_deg = std::max(
-        error.worst_angle_deg, testing::RotationAngleRad(solved_rotation, truth.cameras[c].cam_from_world.rotation()) * 180.0 / kPi);
+        error.worst_angle_deg,
+        testing::RotationAngleRad(solved_rotation, truth.cameras[c].cam_from_world.rotation()) *
+            180.0 / kPi);
   }
   return error;
 }
@@ -129,7 +132,8 @@ RigSolveOptions QuietOptions() {
 
 TEST(RigCalibration, SixCameraWandWaveMatchesTruth) {
   const WandData data = MakeWandData({});
-  auto result = CalibrateRigFromWand(Unposed(data.truth), data.observations, data.wand, QuietOptions());
+  auto result =
+      CalibrateRigFromWand(Unposed(data.truth), data.observations, data.wand, QuietOptions());
   ASSERT_TRUE(result.ok()) << result.status().ToString();
   const RigError error = CompareRigs(result->rig, data.truth, /*with_scale=*/false);
   EXPECT_LT(error.worst_centre_m, 0.001);
@@ -154,14 +158,16 @@ TEST(RigCalibration, SixCameraWandWaveMatchesTruth) {
   EXPECT_EQ(result->termination, Termination::kConverged);
   const std::string brief = result->BriefReport();
   EXPECT_THAT(brief, ::testing::HasSubstr("(converged)"));
-  EXPECT_THAT(brief, ::testing::HasSubstr("grade " + std::string(CalibrationGradeName(result->grade))));
+  EXPECT_THAT(brief,
+              ::testing::HasSubstr("grade " + std::string(CalibrationGradeName(result->grade))));
   EXPECT_EQ(brief.find('\n'), std::string::npos);
   EXPECT_TRUE(result->metric);
   EXPECT_GT(result->iterations, 0);
   ASSERT_EQ(result->cameras.size(), 6u);
   for (const auto& camera : result->cameras) {
     EXPECT_GT(camera.frames, 100) << camera.id.str();
-    EXPECT_NEAR(camera.rms_reprojection_px / std::sqrt(2.0), kNoisePx, 0.15 * kNoisePx) << camera.id.str();
+    EXPECT_NEAR(camera.rms_reprojection_px / std::sqrt(2.0), kNoisePx, 0.15 * kNoisePx)
+        << camera.id.str();
     EXPECT_GT(camera.coverage_fraction, 0.1) << camera.id.str();
   }
   EXPECT_EQ(result->rig.provenance.at("scale"), "wand");
@@ -176,7 +182,8 @@ TEST(RigCalibration, OutliersAndASparseCameraAreHandled) {
   options.sparse_camera = 3;
   options.sparse_fraction = 0.05;  // about 60 frames
   const WandData data = MakeWandData(options);
-  auto result = CalibrateRigFromWand(Unposed(data.truth), data.observations, data.wand, QuietOptions());
+  auto result =
+      CalibrateRigFromWand(Unposed(data.truth), data.observations, data.wand, QuietOptions());
   ASSERT_TRUE(result.ok()) << result.status().ToString();
   const RigError error = CompareRigs(result->rig, data.truth, /*with_scale=*/false);
   EXPECT_LT(error.worst_centre_m, 0.001);
@@ -220,7 +227,8 @@ TEST(RigCalibration, SingleMarkerModeMatchesTruthUpToSimilarity) {
   for (const auto& camera : result->cameras) inliers += camera.inliers;
   const double n = 2.0 * static_cast<double>(inliers);
   const double p = 3.0 * static_cast<double>(result->frames_used) + 6.0 * 5.0 - 1.0;
-  EXPECT_NEAR(result->rms_reprojection_px / std::sqrt(2.0), kNoisePx * std::sqrt((n - p) / n), 0.05 * kNoisePx);
+  EXPECT_NEAR(result->rms_reprojection_px / std::sqrt(2.0), kNoisePx * std::sqrt((n - p) / n),
+              0.05 * kNoisePx);
 }
 
 TEST(RigCalibration, SingleMarkerModeTakesScaleFromACameraDistance) {
@@ -249,7 +257,8 @@ TEST(RigCalibration, RefinesIntrinsicsFromAPerturbedStart) {
     k.fx_px *= 1.01;
     k.fy_px *= 0.99;
     k.cx_px += 4.0;
-    camera.model = CameraModel(camera.model.width_px(), camera.model.height_px(), k, camera.model.distortion());
+    camera.model = CameraModel(camera.model.width_px(), camera.model.height_px(), k,
+                               camera.model.distortion());
   }
   RigSolveOptions options = QuietOptions();
   options.refine_intrinsics = true;
@@ -271,7 +280,8 @@ TEST(RigCalibration, ACameraThatNeverSeesTheWandIsNamed) {
   options.blind_camera = 4;
   options.duration_s = 8.0;
   const WandData data = MakeWandData(options);
-  auto result = CalibrateRigFromWand(Unposed(data.truth), data.observations, data.wand, QuietOptions());
+  auto result =
+      CalibrateRigFromWand(Unposed(data.truth), data.observations, data.wand, QuietOptions());
   ASSERT_FALSE(result.ok());
   EXPECT_NE(result.status().message().find("camera sim-4: never saw the wand"), std::string::npos)
       << result.status().ToString();
@@ -283,9 +293,11 @@ TEST(RigCalibration, ACameraWithTooFewFramesIsNamed) {
   options.sparse_fraction = 0.01;
   options.duration_s = 8.0;
   const WandData data = MakeWandData(options);
-  auto result = CalibrateRigFromWand(Unposed(data.truth), data.observations, data.wand, QuietOptions());
+  auto result =
+      CalibrateRigFromWand(Unposed(data.truth), data.observations, data.wand, QuietOptions());
   ASSERT_FALSE(result.ok());
-  EXPECT_NE(result.status().message().find("camera sim-2:"), std::string::npos) << result.status().ToString();
+  EXPECT_NE(result.status().message().find("camera sim-2:"), std::string::npos)
+      << result.status().ToString();
   EXPECT_NE(result.status().message().find("at least 20 needed"), std::string::npos);
 }
 
@@ -294,7 +306,8 @@ TEST(RigCalibration, WrongWandLengthsAreReported) {
   options.duration_s = 8.0;
   WandData data = MakeWandData(options);
   data.wand.marker_positions_m = {0.0, 0.25, 0.55};  // the real wand: 0.20, 0.50
-  auto result = CalibrateRigFromWand(Unposed(data.truth), data.observations, data.wand, QuietOptions());
+  auto result =
+      CalibrateRigFromWand(Unposed(data.truth), data.observations, data.wand, QuietOptions());
   ASSERT_FALSE(result.ok());
   EXPECT_NE(result.status().message().find("does not fit the wand file"), std::string::npos)
       << result.status().ToString();
@@ -307,10 +320,13 @@ TEST(RigCalibration, ACameraOutOfSyncIsDetected) {
   for (MarkerObservation& o : data.observations) {
     if (o.camera == 2) o.frame += 1;  // camera 2 numbers its frames one late
   }
-  auto result = CalibrateRigFromWand(Unposed(data.truth), data.observations, data.wand, QuietOptions());
+  auto result =
+      CalibrateRigFromWand(Unposed(data.truth), data.observations, data.wand, QuietOptions());
   ASSERT_FALSE(result.ok());
-  EXPECT_NE(result.status().message().find("out of sync"), std::string::npos) << result.status().ToString();
-  EXPECT_NE(result.status().message().find("sim-2"), std::string::npos) << result.status().ToString();
+  EXPECT_NE(result.status().message().find("out of sync"), std::string::npos)
+      << result.status().ToString();
+  EXPECT_NE(result.status().message().find("sim-2"), std::string::npos)
+      << result.status().ToString();
 }
 
 TEST(RigCalibration, WrongIntrinsicsDoNotGiveARig) {
@@ -322,11 +338,13 @@ TEST(RigCalibration, WrongIntrinsicsDoNotGiveARig) {
     PinholeIntrinsics k = camera.model.intrinsics();
     k.fx_px *= 1.5;  // the wrong lens for every camera, and not refined
     k.fy_px *= 1.5;
-    camera.model = CameraModel(camera.model.width_px(), camera.model.height_px(), k, camera.model.distortion());
+    camera.model = CameraModel(camera.model.width_px(), camera.model.height_px(), k,
+                               camera.model.distortion());
   }
   auto result = CalibrateRigFromWand(cameras, data.observations, data.wand, QuietOptions());
   ASSERT_FALSE(result.ok());
-  EXPECT_NE(result.status().message().find("did not converge to a consistent rig"), std::string::npos)
+  EXPECT_NE(result.status().message().find("did not converge to a consistent rig"),
+            std::string::npos)
       << result.status().ToString();
 }
 
@@ -336,7 +354,8 @@ TEST(RigCalibration, BadInputIsRefused) {
   WandData data = MakeWandData(options);
   const std::vector<RigCamera> cameras = Unposed(data.truth);
   // One camera only.
-  EXPECT_FALSE(CalibrateRigFromWand(std::span(cameras).first(1), data.observations, data.wand).ok());
+  EXPECT_FALSE(
+      CalibrateRigFromWand(std::span(cameras).first(1), data.observations, data.wand).ok());
   // A camera index outside the rig.
   auto bad = data.observations;
   bad[5].camera = 9;
@@ -433,7 +452,8 @@ TEST(RigCalibrationDeathTest, PropFiguresRefuseUseFlagsOfAnotherLength) {
   options.duration_s = 1.0;
   const WandData data = MakeWandData(options);
   const bool use[2] = {true, true};  // read past its end before
-  EXPECT_DEATH(MeasurePropFigures(data.truth, data.observations, &data.wand, use), "2 use flags for");
+  EXPECT_DEATH(MeasurePropFigures(data.truth, data.observations, &data.wand, use),
+               "2 use flags for");
 }
 
 TEST(RigCalibration, GradeFollowsRayErrorAndWandSpread) {
@@ -449,7 +469,8 @@ TEST(RigCalibration, GradeFollowsRayErrorAndWandSpread) {
 TEST(RigCalibration, SingleMarkerObservationsKeepLoneBlobsOnly) {
   std::vector<BlobFrame> frames(2);
   frames[0].frame = 10;
-  frames[0].views = {{0, {Eigen::Vector2d(1, 2)}}, {1, {Eigen::Vector2d(3, 4), Eigen::Vector2d(5, 6)}}};
+  frames[0].views = {{0, {Eigen::Vector2d(1, 2)}},
+                     {1, {Eigen::Vector2d(3, 4), Eigen::Vector2d(5, 6)}}};
   frames[1].frame = 11;
   frames[1].views = {{1, {Eigen::Vector2d(7, 8)}}, {2, {}}};
   const auto observations = SingleMarkerObservations(frames);
@@ -466,23 +487,38 @@ TEST(RigCalibration, SingleMarkerObservationsKeepLoneBlobsOnly) {
 TEST(RigCalibration, ValidateRigSolveOptionsNamesTheInvalidField) {
   using Spoil = testing::SpoiledField<RigSolveOptions>;
   static constexpr int kCameras = 3;
-  const auto validate = [](const RigSolveOptions& o) { return ValidateRigSolveOptions(o, kCameras); };
+  const auto validate = [](const RigSolveOptions& o) {
+    return ValidateRigSolveOptions(o, kCameras);
+  };
   RigSolveOptions scaled;
   scaled.scale_cameras = std::make_pair(0, 2);
   scaled.scale_distance_m = 1.5;
-  testing::ExpectErrorsNameFields(scaled, validate, {
-      Spoil{"lens_groups", [](RigSolveOptions& o) { o.lens_groups = {0, 1}; }},
-      Spoil{"outlier thresholds", [](RigSolveOptions& o) { o.round_thresholds_px = {4.0, 0.0}; }},
-      Spoil{"outlier thresholds", [](RigSolveOptions& o) { o.round_thresholds_px = {std::numeric_limits<double>::quiet_NaN()}; }},
-      Spoil{"outlier_sigmas", [](RigSolveOptions& o) { o.outlier_sigmas = 0.0; }},
-      Spoil{"robust_loss_px", [](RigSolveOptions& o) { o.robust_loss_px = -1.0; }},
-      Spoil{"max_inlier_rms_px", [](RigSolveOptions& o) { o.max_inlier_rms_px = 0.0; }},
-      Spoil{"max_iterations", [](RigSolveOptions& o) { o.max_iterations = 0; }},
-      Spoil{"min_frames_per_camera", [](RigSolveOptions& o) { o.min_frames_per_camera = 0; }},
-      Spoil{"scale cameras", [](RigSolveOptions& o) { o.scale_cameras = std::make_pair(1, 1); }},
-      Spoil{"scale cameras", [](RigSolveOptions& o) { o.scale_cameras = std::make_pair(0, kCameras); }},
-      Spoil{"scale distance", [](RigSolveOptions& o) { o.scale_distance_m = 0.0; }},
-  });
+  testing::ExpectErrorsNameFields(
+      scaled, validate,
+      {
+          Spoil{"lens_groups",
+                [](RigSolveOptions& o) {
+                  o.lens_groups = {0, 1};
+                }},
+          Spoil{"outlier thresholds",
+                [](RigSolveOptions& o) {
+                  o.round_thresholds_px = {4.0, 0.0};
+                }},
+          Spoil{"outlier thresholds",
+                [](RigSolveOptions& o) {
+                  o.round_thresholds_px = {std::numeric_limits<double>::quiet_NaN()};
+                }},
+          Spoil{"outlier_sigmas", [](RigSolveOptions& o) { o.outlier_sigmas = 0.0; }},
+          Spoil{"robust_loss_px", [](RigSolveOptions& o) { o.robust_loss_px = -1.0; }},
+          Spoil{"max_inlier_rms_px", [](RigSolveOptions& o) { o.max_inlier_rms_px = 0.0; }},
+          Spoil{"max_iterations", [](RigSolveOptions& o) { o.max_iterations = 0; }},
+          Spoil{"min_frames_per_camera", [](RigSolveOptions& o) { o.min_frames_per_camera = 0; }},
+          Spoil{"scale cameras",
+                [](RigSolveOptions& o) { o.scale_cameras = std::make_pair(1, 1); }},
+          Spoil{"scale cameras",
+                [](RigSolveOptions& o) { o.scale_cameras = std::make_pair(0, kCameras); }},
+          Spoil{"scale distance", [](RigSolveOptions& o) { o.scale_distance_m = 0.0; }},
+      });
 }
 
 }  // namespace

@@ -1,11 +1,11 @@
 #include "mocap/calib/rig.h"
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <filesystem>
 #include <random>
 #include <string>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "mocap/testing/random_motion.h"
 #include "mocap/testing/validation.h"
@@ -32,8 +32,10 @@ Rig SampleRig(std::uint32_t seed) {
     d.p2 = 0.001 * u(rng);
     d.k3 = 0.001 * u(rng);
     if (i % 2) d.k4 = 0.01 * u(rng);
-    c.model = CameraModel(1280, 1024, {900 + 10 * u(rng), 901 + 10 * u(rng), 640 + u(rng), 512 + u(rng)}, d);
-    c.cam_from_world = RigidTransform(testing::RandomRotation(rng), Eigen::Vector3d(u(rng), u(rng), 3 + u(rng)));
+    c.model = CameraModel(1280, 1024,
+                          {900 + 10 * u(rng), 901 + 10 * u(rng), 640 + u(rng), 512 + u(rng)}, d);
+    c.cam_from_world =
+        RigidTransform(testing::RandomRotation(rng), Eigen::Vector3d(u(rng), u(rng), 3 + u(rng)));
     rig.cameras.push_back(c);
   }
   return rig;
@@ -99,8 +101,10 @@ TEST(RigTest, WriteAndReadFile) {
 
 std::string Replace(std::string text, const std::string& from, const std::string& to) {
   const auto at = text.find(from);
-  if (at == std::string::npos) ADD_FAILURE() << "missing " << from;
-  else text.replace(at, from.size(), to);
+  if (at == std::string::npos)
+    ADD_FAILURE() << "missing " << from;
+  else
+    text.replace(at, from.size(), to);
   return text;
 }
 
@@ -130,20 +134,26 @@ TEST(RigTest, BadFilesGiveClearErrors) {
   }
   // A missing key is reported at its camera's line.
   auto missing = ParseRig(Replace(good, "fx_px:", "fx:"), "rig.yaml");
-  EXPECT_THAT(missing.status().message(), ::testing::ContainsRegex("rig.yaml:[0-9]+: camera 'usb-1.2.0'"));
+  EXPECT_THAT(missing.status().message(),
+              ::testing::ContainsRegex("rig.yaml:[0-9]+: camera 'usb-1.2.0'"));
 }
 
 TEST(RigTest, ValidateRigNamesTheInvalidCamera) {
   using Spoil = testing::SpoiledField<Rig>;
-  testing::ExpectErrorsNameFields(SampleRig(3), ValidateRig, {
-      Spoil{"empty id", [](Rig& r) { r.cameras[2].id = CameraId(""); }},
-      Spoil{"control characters", [](Rig& r) { r.cameras[2].id = CameraId("usb\n1"); }},
-      Spoil{"camera id 'usb-1.2.0' appears twice", [](Rig& r) { r.cameras[4].id = r.cameras[0].id; }},
-      Spoil{"camera 'usb-1.2.5': camera model: fx_px", [](Rig& r) {
-              const CameraModel& m = r.cameras[5].model;
-              r.cameras[5].model = CameraModel(m.width_px(), m.height_px(), {0.0, 900.0, 640.0, 512.0}, m.distortion());
-            }},
-  });
+  testing::ExpectErrorsNameFields(
+      SampleRig(3), ValidateRig,
+      {
+          Spoil{"empty id", [](Rig& r) { r.cameras[2].id = CameraId(""); }},
+          Spoil{"control characters", [](Rig& r) { r.cameras[2].id = CameraId("usb\n1"); }},
+          Spoil{"camera id 'usb-1.2.0' appears twice",
+                [](Rig& r) { r.cameras[4].id = r.cameras[0].id; }},
+          Spoil{"camera 'usb-1.2.5': camera model: fx_px",
+                [](Rig& r) {
+                  const CameraModel& m = r.cameras[5].model;
+                  r.cameras[5].model = CameraModel(m.width_px(), m.height_px(),
+                                                   {0.0, 900.0, 640.0, 512.0}, m.distortion());
+                }},
+      });
 }
 
 }  // namespace

@@ -12,7 +12,8 @@ using ::testing::HasSubstr;
 TEST(CameraFactoryTest, OpenCameraSaysWhyACameraCannotBeDriven) {
   DiscoveryResult connected;
   connected.cameras.push_back({"v4l2:serial:A1", "v4l2", "/dev/video4", "IR cam", "usb-1-2", "A1"});
-  connected.cameras.push_back({"ps3eye:path:usb-1-3", "ps3eye", "001:007", "PS3 Eye", "usb-1-3", ""});
+  connected.cameras.push_back(
+      {"ps3eye:path:usb-1-3", "ps3eye", "001:007", "PS3 Eye", "usb-1-3", ""});
 
   auto not_an_id = OpenCamera(CameraId("sim-0"), 0, {}, connected);
   EXPECT_THAT(not_an_id.status().message(), HasSubstr("is not a camera id"));

@@ -2,14 +2,13 @@
 // records, the consumers it feeds and the cameras.json it writes.
 #include "mocap/capture/capture_session.h"
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <atomic>
 #include <filesystem>
 #include <fstream>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include "mocap/capture/camera_factory.h"
@@ -26,8 +25,9 @@ using ::testing::HasSubstr;
 class CaptureSessionTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("mocap_capture_session_" + std::to_string(::getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir_ = fs::temp_directory_path() /
+           ("mocap_capture_session_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(dir_);
     simulators::VirtualRigOptions rig_options;
     rig_options.num_cameras = 3;
@@ -80,10 +80,12 @@ TEST_F(CaptureSessionTest, RecordsEverySetFeedsConsumersAndReportsTheCameras) {
   EXPECT_EQ(session.state(), SessionState::kConfigured);
   std::atomic<int> seen{0};
   std::atomic<int> complete{0};
-  ASSERT_TRUE(session.AddConsumer([&](const FrameSet& set) {
-    ++seen;
-    complete += set.partial() ? 0 : 1;
-  }).ok());
+  ASSERT_TRUE(session
+                  .AddConsumer([&](const FrameSet& set) {
+                    ++seen;
+                    complete += set.partial() ? 0 : 1;
+                  })
+                  .ok());
   ASSERT_TRUE(session.Start().ok());
   EXPECT_EQ(session.state(), SessionState::kRunning);
   WaitToEnd(session);
@@ -152,7 +154,8 @@ TEST_F(CaptureSessionTest, ConfigurationThatDisagreesWithTheCamerasIsRefused) {
 
 TEST_F(CaptureSessionTest, ACameraThatCannotOpenIsNamedInCamerasJson) {
   auto cameras = Cameras();
-  cameras[1] = MakeUnavailableCamera(cameras[1]->id(), NotFoundError("camera unplugged before the take"));
+  cameras[1] =
+      MakeUnavailableCamera(cameras[1]->id(), NotFoundError("camera unplugged before the take"));
   CaptureSession strict(std::move(cameras));
   const Status configured = strict.Configure(Config());
   ASSERT_FALSE(configured.ok());

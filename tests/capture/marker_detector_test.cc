@@ -109,7 +109,8 @@ std::vector<double> Errors(const CameraFrameTruth& truth, const std::vector<Blob
   std::vector<double> errors;
   for (const auto& marker : truth.markers) {
     double best = 1e9;
-    for (const Blob& blob : blobs) best = std::min(best, (blob.centroid_px - marker.centre_px).norm());
+    for (const Blob& blob : blobs)
+      best = std::min(best, (blob.centroid_px - marker.centre_px).norm());
     errors.push_back(best);
   }
   return errors;
@@ -255,7 +256,7 @@ TEST(MarkerDetectorTest, FixedAndAutomaticThresholds) {
   std::mt19937 rng(5);
   std::normal_distribution<double> noise(0.0, 1.0);
   for (auto& v : canvas.data) v = static_cast<std::uint8_t>(std::lround(30 + noise(rng)));
-  canvas.Spot(60.2, 60.7, 1.2, 40.0, 30);   // peak ~70
+  canvas.Spot(60.2, 60.7, 1.2, 40.0, 30);    // peak ~70
   canvas.Spot(180.6, 50.1, 1.2, 150.0, 30);  // peak ~180
 
   DetectorOptions fixed;
@@ -342,8 +343,8 @@ TEST(MarkerDetectorTest, StaticMaskLearnedFromEmptyFramesRemovesReflections) {
   auto mask = learner->Finish();
   ASSERT_TRUE(mask.ok()) << mask.status();
   for (const Eigen::Vector2d& r : reflections) {
-    EXPECT_TRUE(mask->IsMasked(static_cast<int>(std::lround(r.x())),
-                               static_cast<int>(std::lround(r.y()))));
+    EXPECT_TRUE(
+        mask->IsMasked(static_cast<int>(std::lround(r.x())), static_cast<int>(std::lround(r.y()))));
   }
   EXPECT_LT(mask->masked_count(), 320 * 240 / 20);
 
@@ -541,8 +542,7 @@ TEST(MarkerDetectorTest, ComponentsAgreeWithFloodFill) {
       options.max_area_px = 1e9;
       options.min_roundness = 0.0;
       options.centroid_margin_px = 0;
-      MarkerDetector detector =
-          MakeDetector({width, height, format, width * bytes}, options);
+      MarkerDetector detector = MakeDetector({width, height, format, width * bytes}, options);
       std::vector<Blob> blobs;
       ASSERT_TRUE(detector.Detect(data, blobs).ok());
       ASSERT_EQ(blobs.size(), expected.size()) << "width " << width;
@@ -639,7 +639,8 @@ TEST(MarkerDetectorTest, TooManyBlobsIsAnError) {
 }
 
 TEST(MarkerDetectorTest, NoAllocationInSteadyState) {
-  if (!testing::AllocationCountingAvailable()) GTEST_SKIP() << "allocations are not counted under sanitizers";
+  if (!testing::AllocationCountingAvailable())
+    GTEST_SKIP() << "allocations are not counted under sanitizers";
   const calib::Rig rig = OneCameraRig(320, 240);
   std::mt19937 rng(21);
   RenderOptions options = ExactOptions();

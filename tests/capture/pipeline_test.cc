@@ -1,11 +1,11 @@
 // The whole capture pipeline on simulated cameras.
 #include "mocap/capture/pipeline.h"
 
-#include <mutex>
-#include <thread>
-
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include <mutex>
+#include <thread>
 
 #include "mocap/simulators/props.h"
 #include "mocap/simulators/simulated_camera.h"
@@ -191,7 +191,9 @@ class AbsentCamera : public FrameSource {
   explicit AbsentCamera(CameraId id) : FrameSource(std::move(id)) {}
 
  private:
-  Status DoOpen() override { return Status(ErrorCode::kNotFound, "camera " + id().str() + " not connected"); }
+  Status DoOpen() override {
+    return Status(ErrorCode::kNotFound, "camera " + id().str() + " not connected");
+  }
   Status DoConfigure(StreamConfig&) override { return Status::Ok(); }
   Status DoStart() override { return Status::Ok(); }
   Result<Frame> DoNext(std::chrono::nanoseconds) override { return NotFoundError("no frames"); }
@@ -242,9 +244,8 @@ TEST(CapturePipelineTest, ACameraFailingAtStartIsLeftOutOnlyWhenAsked) {
 
 TEST(CapturePipelineTest, SinkErrorsAreCountedNotFatal) {
   auto take = WandTake(2, 0.1);
-  auto pipeline = CapturePipeline::Create(Cameras(take), Options(), [](const FrameSet&) {
-    return IoError("disk full");
-  });
+  auto pipeline = CapturePipeline::Create(Cameras(take), Options(),
+                                          [](const FrameSet&) { return IoError("disk full"); });
   ASSERT_TRUE(pipeline.ok());
   RunToEnd(**pipeline);
   const PipelineStats stats = (*pipeline)->Stats();
@@ -256,20 +257,25 @@ TEST(CapturePipelineTest, SinkErrorsAreCountedNotFatal) {
 TEST(CapturePipelineTest, RejectsBadOptions) {
   PipelineOptions options = Options();
   options.buffers_per_camera = 2;
-  EXPECT_THAT(CapturePipeline::Create(Cameras(WandTake(1, 0.1)), options, nullptr).status().message(),
-              HasSubstr("buffers_per_camera"));
+  EXPECT_THAT(
+      CapturePipeline::Create(Cameras(WandTake(1, 0.1)), options, nullptr).status().message(),
+      HasSubstr("buffers_per_camera"));
   EXPECT_FALSE(CapturePipeline::Create({}, Options(), nullptr).ok());
 }
 
 TEST(CapturePipelineTest, ValidatePipelineOptionsNamesTheInvalidField) {
   using Spoil = testing::SpoiledField<PipelineOptions>;
-  testing::ExpectErrorsNameFields(PipelineOptions{}, ValidatePipelineOptions, {
-      Spoil{"detection_threads", [](PipelineOptions& o) { o.detection_threads = 65; }},
-      Spoil{"frame_queue_capacity", [](PipelineOptions& o) { o.frame_queue_capacity = 0; }},
-      Spoil{"buffers_per_camera", [](PipelineOptions& o) { o.buffers_per_camera = o.frame_queue_capacity + 1; }},
-      Spoil{"buffers_per_camera", [](PipelineOptions& o) { o.buffers_per_camera = 65; }},
-      Spoil{"frame_timeout", [](PipelineOptions& o) { o.frame_timeout = std::chrono::milliseconds(0); }},
-  });
+  testing::ExpectErrorsNameFields(
+      PipelineOptions{}, ValidatePipelineOptions,
+      {
+          Spoil{"detection_threads", [](PipelineOptions& o) { o.detection_threads = 65; }},
+          Spoil{"frame_queue_capacity", [](PipelineOptions& o) { o.frame_queue_capacity = 0; }},
+          Spoil{"buffers_per_camera",
+                [](PipelineOptions& o) { o.buffers_per_camera = o.frame_queue_capacity + 1; }},
+          Spoil{"buffers_per_camera", [](PipelineOptions& o) { o.buffers_per_camera = 65; }},
+          Spoil{"frame_timeout",
+                [](PipelineOptions& o) { o.frame_timeout = std::chrono::milliseconds(0); }},
+      });
 }
 
 }  // namespace

@@ -1,12 +1,12 @@
 // Pixel conversions against hand-computed values and a slow obvious version.
 #include "mocap/capture/internal/pixel_conversion.h"
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <cstdint>
 #include <random>
 #include <vector>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 namespace mocap::capture {
 namespace {
@@ -22,7 +22,7 @@ MutablePlane Out(std::vector<std::uint8_t>& bytes, int w, int h, int stride) {
 
 TEST(YuyvToGreyTest, TakesLumaWithStrides) {
   // 2x2 pixels, source stride 6 (4 bytes used + 2 padding), target stride 3.
-  const std::vector<std::uint8_t> yuyv = {10, 200, 20, 201, 99, 99,   //
+  const std::vector<std::uint8_t> yuyv = {10, 200, 20, 201, 99, 99,  //
                                           30, 202, 40, 203, 99, 99};
   std::vector<std::uint8_t> grey(6, 0xEE);
   ASSERT_TRUE(YuyvToGrey(In(yuyv, 2, 2, 6), Out(grey, 2, 2, 3)).ok());
@@ -55,23 +55,24 @@ TEST(BayerTest, ColorAtMatchesPatternNames) {
 // (R + 2G + B) / 4 whatever the pattern, borders included.
 TEST(BayerTest, FlatColourGivesLuminanceForEveryPattern) {
   const int w = 6, h = 4;
-  for (auto pattern : {BayerPattern::kGrbg, BayerPattern::kRggb, BayerPattern::kBggr,
-                       BayerPattern::kGbrg}) {
+  for (auto pattern :
+       {BayerPattern::kGrbg, BayerPattern::kRggb, BayerPattern::kBggr, BayerPattern::kGbrg}) {
     std::vector<std::uint8_t> mosaic(static_cast<std::size_t>(w * h));
     for (int y = 0; y < h; ++y) {
       for (int x = 0; x < w; ++x) {
         const BayerColor c = BayerColorAt(pattern, x, y);
-        mosaic[static_cast<std::size_t>(y * w + x)] =
-            c == BayerColor::kRed ? 100 : c == BayerColor::kGreen ? 60 : 20;
+        mosaic[static_cast<std::size_t>(y * w + x)] = c == BayerColor::kRed     ? 100
+                                                      : c == BayerColor::kGreen ? 60
+                                                                                : 20;
       }
     }
     std::vector<std::uint8_t> grey(static_cast<std::size_t>(w * h));
     ASSERT_TRUE(BayerToGrey(In(mosaic, w, h, w), pattern, Out(grey, w, h, w)).ok());
     for (auto v : grey) EXPECT_EQ(v, (100 + 2 * 60 + 20) / 4);
     // Gains that equalise the channels: red 0.6, blue 3 -> all 60.
-    ASSERT_TRUE(BayerToGrey(In(mosaic, w, h, w), pattern, Out(grey, w, h, w),
-                            BayerGains{0.6, 1.0, 3.0})
-                    .ok());
+    ASSERT_TRUE(
+        BayerToGrey(In(mosaic, w, h, w), pattern, Out(grey, w, h, w), BayerGains{0.6, 1.0, 3.0})
+            .ok());
     for (auto v : grey) EXPECT_EQ(v, 60);
   }
 }
@@ -121,8 +122,9 @@ TEST(BayerTest, MatchesSlowVersionWithStridesAndMirroredBorders) {
         for (int dx = -1; dx <= 1; ++dx) {
           const int xx = mirror(x + dx, w), yy = mirror(y + dy, h);
           const BayerColor c = BayerColorAt(BayerPattern::kBggr, xx, yy);
-          const double g = c == BayerColor::kRed ? gains.red
-                           : c == BayerColor::kGreen ? gains.green : gains.blue;
+          const double g = c == BayerColor::kRed     ? gains.red
+                           : c == BayerColor::kGreen ? gains.green
+                                                     : gains.blue;
           sum += (2 - std::abs(dx)) * (2 - std::abs(dy)) * g *
                  mosaic[static_cast<std::size_t>(yy * in_stride + xx)];
         }
@@ -140,9 +142,9 @@ TEST(BayerTest, RejectsOddSizesAndBadGains) {
   EXPECT_THAT(BayerToGrey(In(a, 5, 3, 5), BayerPattern::kGrbg, Out(b, 5, 3, 5)).message(),
               HasSubstr("must be even"));
   std::vector<std::uint8_t> c(16), d(16);
-  EXPECT_THAT(BayerToGrey(In(c, 4, 4, 4), BayerPattern::kGrbg, Out(d, 4, 4, 4), {5.0, 1, 1})
-                  .message(),
-              HasSubstr("gains must be 0 to 4"));
+  EXPECT_THAT(
+      BayerToGrey(In(c, 4, 4, 4), BayerPattern::kGrbg, Out(d, 4, 4, 4), {5.0, 1, 1}).message(),
+      HasSubstr("gains must be 0 to 4"));
 }
 
 TEST(PassthroughTest, CopyPlaneAndY16ToGrey) {

@@ -4,14 +4,14 @@
 // PTS clock on synthetic arrivals with one-sided jitter.
 #include "mocap/capture/internal/ps3eye_protocol.h"
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cstdint>
 #include <map>
 #include <random>
 #include <vector>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 namespace mocap::capture::ps3eye {
 namespace {
@@ -60,10 +60,10 @@ TEST(Ps3EyeSequence, Com7PerModeAndFormat) {
     OutputFormat format;
     std::uint8_t com7;
   };
-  for (const Case& c : {Case{640, 480, OutputFormat::kYuyv, 0x00},
-                        Case{320, 240, OutputFormat::kYuyv, 0x40},
-                        Case{640, 480, OutputFormat::kRawBayer, 0x01},
-                        Case{320, 240, OutputFormat::kRawBayer, 0x41}}) {
+  for (const Case& c :
+       {Case{640, 480, OutputFormat::kYuyv, 0x00}, Case{320, 240, OutputFormat::kYuyv, 0x40},
+        Case{640, 480, OutputFormat::kRawBayer, 0x01},
+        Case{320, 240, OutputFormat::kRawBayer, 0x41}}) {
     auto seq = ModeSequence(Mode{c.w, c.h, 30, c.format});
     ASSERT_TRUE(seq.ok()) << seq.status();
     const int com7 = Find(*seq, Op::kWrite, Target::kSensor, 0x12);
@@ -74,9 +74,8 @@ TEST(Ps3EyeSequence, Com7PerModeAndFormat) {
 
 TEST(Ps3EyeSequence, FrameSizeRegistersCountWordsOfTheImage) {
   // 640x480 raw: 307200 bytes = 0x012C00 words of 4; YUYV 0x025800 (as gspca).
-  for (auto [format, b0, b1, b2] :
-       {std::tuple{OutputFormat::kRawBayer, 0x01, 0x2C, 0x00},
-        std::tuple{OutputFormat::kYuyv, 0x02, 0x58, 0x00}}) {
+  for (auto [format, b0, b1, b2] : {std::tuple{OutputFormat::kRawBayer, 0x01, 0x2C, 0x00},
+                                    std::tuple{OutputFormat::kYuyv, 0x02, 0x58, 0x00}}) {
     auto seq = ModeSequence(Mode{640, 480, 60, format});
     ASSERT_TRUE(seq.ok());
     const int start = Find(*seq, Op::kWrite, Target::kBridge, 0x1C, 0x00);
@@ -502,9 +501,8 @@ TEST(PtsClockTest, LowerEnvelopeFollowsDriftDespiteOneSidedJitter) {
     const auto pts = static_cast<std::uint32_t>(
         pts0 + static_cast<std::uint64_t>(std::llround(host_s * (1.0 + drift) * nominal)));
     const double jitter = jitter_s(rng);
-    const HostTime arrival =
-        t0 + std::chrono::duration_cast<HostClock::duration>(
-                 std::chrono::duration<double>(host_s + latency_s + jitter));
+    const HostTime arrival = t0 + std::chrono::duration_cast<HostClock::duration>(
+                                      std::chrono::duration<double>(host_s + latency_s + jitter));
     const HostTime mapped = clock->Add(pts, arrival);
     if (i >= 300) {
       // The fit should land at exposure + minimum latency.

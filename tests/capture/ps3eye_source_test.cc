@@ -3,12 +3,12 @@
 // code paths, six cameras at once, and every fault the bus can throw.
 #include "mocap/capture/ps3eye_source.h"
 
+#include <gtest/gtest.h>
+
 #include <cerrno>
 #include <chrono>
 #include <memory>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "mocap/capture/internal/pixel_conversion.h"
 #include "mocap/testing/emulated_ps3eye.h"
@@ -40,10 +40,11 @@ StreamConfig Rate(double fps) {
 
 // What the driver must deliver for frame `k`: the emulator's bytes through
 // the same conversion a real camera's would take.
-std::vector<std::uint8_t> ExpectedGrey(const testing::FrameContent& content, std::int64_t k, int width,
-                                       int height, bool yuyv) {
+std::vector<std::uint8_t> ExpectedGrey(const testing::FrameContent& content, std::int64_t k,
+                                       int width, int height, bool yuyv) {
   const std::vector<std::uint8_t> raw = EmulatedPs3Eyes::RawImage(content, k, width, height, yuyv);
-  std::vector<std::uint8_t> grey(static_cast<std::size_t>(width) * static_cast<std::size_t>(height));
+  std::vector<std::uint8_t> grey(static_cast<std::size_t>(width) *
+                                 static_cast<std::size_t>(height));
   const ConstPlane in{raw, width, height, width * (yuyv ? 2 : 1)};
   const MutablePlane out{grey, width, height, width};
   const Status converted = yuyv ? YuyvToGrey(in, out) : BayerToGrey(in, BayerPattern::kGrbg, out);
@@ -72,11 +73,13 @@ void ExpectFrame(Ps3EyeSource& source, const Frame& frame, const testing::FrameC
 // Every write of the protocol's start sequence, in order, as the emulated
 // bridge and sensor received them (reads and waits leave no write; an update
 // writes the bits it sets and keeps the others).
-void ExpectStartWrites(const EmulatedPs3Eyes::State& state, const ps3eye::RegisterSequence& sequence) {
+void ExpectStartWrites(const EmulatedPs3Eyes::State& state,
+                       const ps3eye::RegisterSequence& sequence) {
   std::size_t w = 0;
   for (std::size_t i = 0; i < sequence.size(); ++i) {
     const ps3eye::RegisterWrite& step = sequence[i];
-    if (step.op == ps3eye::RegisterWrite::Op::kRead || step.op == ps3eye::RegisterWrite::Op::kWait) continue;
+    if (step.op == ps3eye::RegisterWrite::Op::kRead || step.op == ps3eye::RegisterWrite::Op::kWait)
+      continue;
     ASSERT_LT(w, state.writes.size()) << "write " << i << " of the sequence never arrived";
     const auto& got = state.writes[w++];
     const bool sensor = step.target == ps3eye::Target::kSensor;
@@ -147,7 +150,8 @@ TEST_P(Ps3EyeBulkPath, FramesArriveBitExactAcrossThePtsWrap) {
   }
   for (std::size_t k = 1; k < frames.size(); ++k) {
     const double step_s =
-        std::chrono::duration<double>(frames[k].exposure_start - frames[k - 1].exposure_start).count();
+        std::chrono::duration<double>(frames[k].exposure_start - frames[k - 1].exposure_start)
+            .count();
     EXPECT_NEAR(step_s, 1.0 / 60.0, 2e-6) << "frame " << k;
   }
   EXPECT_EQ(source.stats().payloads.frames_dropped(), 0u);
@@ -169,18 +173,21 @@ TEST_P(Ps3EyeBulkPath, FramesArriveBitExactAcrossThePtsWrap) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Capabilities, Ps3EyeBulkPath,
-                         ::testing::Values(testing::kUsbCapsScatterGather, testing::kUsbCapsContinuation,
-                                           std::uint32_t{0}),
+                         ::testing::Values(testing::kUsbCapsScatterGather,
+                                           testing::kUsbCapsContinuation, std::uint32_t{0}),
                          [](const ::testing::TestParamInfo<std::uint32_t>& caps) {
-                           return caps.param == testing::kUsbCapsScatterGather  ? std::string("ScatterGather")
-                                  : caps.param == testing::kUsbCapsContinuation ? std::string("Continuation")
-                                                                                : std::string("NoCapabilities");
+                           return caps.param == testing::kUsbCapsScatterGather
+                                      ? std::string("ScatterGather")
+                                  : caps.param == testing::kUsbCapsContinuation
+                                      ? std::string("Continuation")
+                                      : std::string("NoCapabilities");
                          });
 
 TEST(Ps3EyeSource, QvgaYuyvAt187FpsIsTheSensorsLumaExactly) {
   EmulatedPs3Eyes bus;
   const int cam = bus.Add({});
-  Ps3EyeSource source(bus.UsbDevice(cam), CameraId("eye"), 0, Options(320, 240, ps3eye::OutputFormat::kYuyv));
+  Ps3EyeSource source(bus.UsbDevice(cam), CameraId("eye"), 0,
+                      Options(320, 240, ps3eye::OutputFormat::kYuyv));
   StreamConfig rate = Rate(187);
   ASSERT_TRUE(source.Open().ok());
   ASSERT_TRUE(source.Configure(rate).ok());
@@ -207,15 +214,16 @@ TEST(Ps3EyeSource, SixCamerasStreamAtOnce) {
     EmulatedPs3EyeConfig config;
     config.port = "1-" + std::to_string(c + 1);
     config.devnum = 2 + c;
-    config.capabilities = c % 2 == 0 ? testing::kUsbCapsScatterGather : testing::kUsbCapsContinuation;
+    config.capabilities =
+        c % 2 == 0 ? testing::kUsbCapsScatterGather : testing::kUsbCapsContinuation;
     config.content = [c](std::int64_t k, int w, int h, std::vector<std::uint8_t>& grey) {
       EmulatedPs3Eyes::Pattern(k + 100 * c, w, h, grey);
     };
     contents.push_back(config.content);
     const int cam = bus.Add(config);
-    sources.push_back(std::make_unique<Ps3EyeSource>(bus.UsbDevice(cam),
-                                                     CameraId("eye" + std::to_string(c)), c,
-                                                     Options(320, 240, ps3eye::OutputFormat::kRawBayer)));
+    sources.push_back(
+        std::make_unique<Ps3EyeSource>(bus.UsbDevice(cam), CameraId("eye" + std::to_string(c)), c,
+                                       Options(320, 240, ps3eye::OutputFormat::kRawBayer)));
     StreamConfig rate = Rate(120);
     ASSERT_TRUE(sources.back()->Open().ok());
     ASSERT_TRUE(sources.back()->Configure(rate).ok());
@@ -225,7 +233,8 @@ TEST(Ps3EyeSource, SixCamerasStreamAtOnce) {
   for (int k = 0; k < 3; ++k) {
     for (int c = 0; c < 6; ++c) {
       const Frame frame = NextFrame(*sources[static_cast<std::size_t>(c)]);
-      ExpectFrame(*sources[static_cast<std::size_t>(c)], frame, contents[static_cast<std::size_t>(c)], k, false);
+      ExpectFrame(*sources[static_cast<std::size_t>(c)], frame,
+                  contents[static_cast<std::size_t>(c)], k, false);
       EXPECT_EQ(frame.camera, c);
       sources[static_cast<std::size_t>(c)]->Release(frame);
     }
@@ -365,7 +374,8 @@ TEST(Ps3EyeSource, RefusesBadAddressesWithTheCameraNamed) {
 TEST(Ps3EyeSource, RatesOutsideTheTableAreRefusedOrRoundedDown) {
   EmulatedPs3Eyes bus;
   const int cam = bus.Add({});
-  Ps3EyeSource source(bus.UsbDevice(cam), CameraId("eye"), 0, Options(640, 480, ps3eye::OutputFormat::kRawBayer));
+  Ps3EyeSource source(bus.UsbDevice(cam), CameraId("eye"), 0,
+                      Options(640, 480, ps3eye::OutputFormat::kRawBayer));
   ASSERT_TRUE(source.Open().ok());
   StreamConfig too_fast = Rate(120);  // VGA stops at 75
   const Status refused = source.Configure(too_fast);

@@ -689,15 +689,19 @@ TEST(SessionTextTest, RejectsRepeatedKeysAndBadValuesWithLines) {
 // Messages name the camera, its id or the rate in words.
 TEST(SessionInfoTest, ValidateNamesTheInvalidField) {
   using Spoil = testing::SpoiledField<SessionInfo>;
-  testing::ExpectErrorsNameFields(MakeSession(2), ValidateSessionInfo, {
-      Spoil{"cameras, got 0", [](SessionInfo& s) { s.cameras.clear(); }},
-      Spoil{"camera 1 id", [](SessionInfo& s) { s.cameras[1].id = CameraId("a,b"); }},
-      Spoil{"appears twice", [](SessionInfo& s) { s.cameras[1].id = s.cameras[0].id; }},
-      Spoil{"frame size", [](SessionInfo& s) { s.cameras[0].format.width_px = 0; }},
-      Spoil{"frame stride", [](SessionInfo& s) { s.cameras[1].format.stride_bytes = 1; }},
-      Spoil{"nominal rate", [](SessionInfo& s) { s.nominal_rate_hz = 0.0; }},
-      Spoil{"nominal rate", [](SessionInfo& s) { s.nominal_rate_hz = std::numeric_limits<double>::quiet_NaN(); }},
-  });
+  testing::ExpectErrorsNameFields(
+      MakeSession(2), ValidateSessionInfo,
+      {
+          Spoil{"cameras, got 0", [](SessionInfo& s) { s.cameras.clear(); }},
+          Spoil{"camera 1 id", [](SessionInfo& s) { s.cameras[1].id = CameraId("a,b"); }},
+          Spoil{"appears twice", [](SessionInfo& s) { s.cameras[1].id = s.cameras[0].id; }},
+          Spoil{"frame size", [](SessionInfo& s) { s.cameras[0].format.width_px = 0; }},
+          Spoil{"frame stride", [](SessionInfo& s) { s.cameras[1].format.stride_bytes = 1; }},
+          Spoil{"nominal rate", [](SessionInfo& s) { s.nominal_rate_hz = 0.0; }},
+          Spoil{
+              "nominal rate",
+              [](SessionInfo& s) { s.nominal_rate_hz = std::numeric_limits<double>::quiet_NaN(); }},
+      });
 }
 
 }  // namespace

@@ -1,9 +1,9 @@
 #include "mocap/capture/internal/spsc_queue.h"
 
+#include <gtest/gtest.h>
+
 #include <thread>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 namespace mocap::capture {
 namespace {

@@ -3,6 +3,7 @@
 // binary) and with USERPTR buffers.
 #include "mocap/capture/v4l2_source.h"
 
+#include <gtest/gtest.h>
 #include <linux/videodev2.h>
 
 #include <algorithm>
@@ -12,8 +13,6 @@
 #include <cstring>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "mocap/capture/internal/pixel_conversion.h"
 #include "mocap/testing/emulated_v4l2.h"
@@ -39,9 +38,9 @@ std::uint32_t Memory(V4l2IoMethod io_method) {
 }
 
 // Prints the status when it is not ok.
-#define ASSERT_OK(expr)                      \
-  do {                                       \
-    const Status assert_ok_status = (expr);  \
+#define ASSERT_OK(expr)                                     \
+  do {                                                      \
+    const Status assert_ok_status = (expr);                 \
     ASSERT_TRUE(assert_ok_status.ok()) << assert_ok_status; \
   } while (false)
 
@@ -129,8 +128,10 @@ TEST(V4l2Source, PrefersGreyThenY16ThenY10ThenBayerThenYuyv) {
   const std::uint32_t yuyv = V4L2_PIX_FMT_YUYV, mjpg = V4L2_PIX_FMT_MJPEG;
   const std::vector<Case> cases = {
       {{yuyv, V4L2_PIX_FMT_SGRBG8, V4L2_PIX_FMT_Y10, V4L2_PIX_FMT_Y16, V4L2_PIX_FMT_GREY},
-       V4L2_PIX_FMT_GREY, PixelFormat::kGrey8},
-      {{yuyv, V4L2_PIX_FMT_SRGGB8, V4L2_PIX_FMT_Y10, V4L2_PIX_FMT_Y16}, V4L2_PIX_FMT_Y16,
+       V4L2_PIX_FMT_GREY,
+       PixelFormat::kGrey8},
+      {{yuyv, V4L2_PIX_FMT_SRGGB8, V4L2_PIX_FMT_Y10, V4L2_PIX_FMT_Y16},
+       V4L2_PIX_FMT_Y16,
        PixelFormat::kY16},
       {{yuyv, V4L2_PIX_FMT_SBGGR8, V4L2_PIX_FMT_Y10}, V4L2_PIX_FMT_Y10, PixelFormat::kY10},
       {{mjpg, yuyv, V4L2_PIX_FMT_SGBRG8}, V4L2_PIX_FMT_SGBRG8, PixelFormat::kGrey8},
@@ -245,9 +246,9 @@ TEST(V4l2Source, MissingGainIsAWarning) {
 
 // Checks `frame` against the emulator's pattern for its sequence.
 void ExpectPattern(const EmulatedV4l2& device, const Frame& frame, std::uint32_t fourcc) {
-  const auto expected = EmulatedV4l2::Pattern(fourcc, frame.format.width_px,
-                                              frame.format.height_px, frame.format.stride_bytes,
-                                              static_cast<std::uint32_t>(frame.sequence));
+  const auto expected =
+      EmulatedV4l2::Pattern(fourcc, frame.format.width_px, frame.format.height_px,
+                            frame.format.stride_bytes, static_cast<std::uint32_t>(frame.sequence));
   ASSERT_EQ(frame.pixels.size(), expected.size());
   EXPECT_TRUE(std::equal(expected.begin(), expected.end(), frame.pixels.begin()))
       << ::testing::Message() << "frame " << frame.sequence << " differs";
@@ -375,9 +376,9 @@ TEST_P(V4l2Streaming, ConvertsYuyvToGreyExactly) {
     const auto yuyv = EmulatedV4l2::Pattern(V4L2_PIX_FMT_YUYV, 96, 30, camera_stride,
                                             static_cast<std::uint32_t>(frame->sequence));
     std::vector<std::uint8_t> expected(96 * 30);
-    ASSERT_TRUE(YuyvToGrey(ConstPlane{yuyv, 96, 30, camera_stride},
-                           MutablePlane{expected, 96, 30, 96})
-                    .ok());
+    ASSERT_TRUE(
+        YuyvToGrey(ConstPlane{yuyv, 96, 30, camera_stride}, MutablePlane{expected, 96, 30, 96})
+            .ok());
     ASSERT_EQ(frame->pixels.size(), expected.size());
     EXPECT_TRUE(std::equal(expected.begin(), expected.end(), frame->pixels.begin()))
         << ::testing::Message() << "frame " << frame->sequence << " differs";
@@ -441,8 +442,10 @@ TEST_P(V4l2Bayer, ConvertsToGreyExactly) {
                                               static_cast<std::uint32_t>(frame->sequence));
     std::vector<std::uint8_t> expected(96 * 60), wrong(96 * 60);
     const ConstPlane in{mosaic, 96, 60, camera_stride};
-    ASSERT_TRUE(BayerToGrey(in, c.pattern, MutablePlane{expected, 96, 60, 96}, options.bayer_gains).ok());
-    ASSERT_TRUE(BayerToGrey(in, c.other, MutablePlane{wrong, 96, 60, 96}, options.bayer_gains).ok());
+    ASSERT_TRUE(
+        BayerToGrey(in, c.pattern, MutablePlane{expected, 96, 60, 96}, options.bayer_gains).ok());
+    ASSERT_TRUE(
+        BayerToGrey(in, c.other, MutablePlane{wrong, 96, 60, 96}, options.bayer_gains).ok());
     ASSERT_NE(expected, wrong);  // the test can tell the patterns apart
     ASSERT_EQ(frame->pixels.size(), expected.size());
     EXPECT_TRUE(std::equal(expected.begin(), expected.end(), frame->pixels.begin()))
@@ -473,8 +476,8 @@ TEST_P(EmulatedV4l2Client, StreamsToV4l2Ctl) {
   const std::string out = device.root_dir() + "/stream.raw";
   // The shim finds the node and its backing file in the environment the
   // emulator set (inherited by the child).
-  const std::string preload = mmap ? "libumockdev-preload.so.0 " MOCAP_V4L2_MMAP_SHIM_PATH
-                                   : "libumockdev-preload.so.0";
+  const std::string preload =
+      mmap ? "libumockdev-preload.so.0 " MOCAP_V4L2_MMAP_SHIM_PATH : "libumockdev-preload.so.0";
   const std::string command =
       "LD_PRELOAD='" + preload + "' UMOCKDEV_DIR='" + device.root_dir() +
       "' v4l2-ctl --device /dev/video0 --set-fmt-video=width=64,height=8,pixelformat=GREY" +

@@ -28,8 +28,7 @@ using ::testing::StartsWith;
 constexpr double kTol = 1e-9;
 
 Eigen::Quaterniond Rot(int axis, double deg) {
-  return Eigen::Quaterniond(
-      Eigen::AngleAxisd(DegToRad(deg), Eigen::Vector3d::Unit(axis)));
+  return Eigen::Quaterniond(Eigen::AngleAxisd(DegToRad(deg), Eigen::Vector3d::Unit(axis)));
 }
 constexpr int kX = 0;
 constexpr int kY = 1;
@@ -51,19 +50,16 @@ SegmentIndex Find(const Motion& motion, const std::string& name) {
   return index.value_or(SegmentIndex(0));
 }
 
-Eigen::Vector3d WorldPosition(const Motion& motion, int frame,
-                              const std::string& name) {
+Eigen::Vector3d WorldPosition(const Motion& motion, int frame, const std::string& name) {
   const auto world = ComputeWorldFromSegment(motion, FrameIndex(frame));
   const SegmentIndex index = Find(motion, name);
   EXPECT_TRUE(world[index.value()].has_value());
   return world[index.value()].value_or(RigidTransform()).translation_m();
 }
 
-void ExpectNear(const Eigen::Vector3d& actual, const Eigen::Vector3d& expected,
-                double tol = kTol) {
+void ExpectNear(const Eigen::Vector3d& actual, const Eigen::Vector3d& expected, double tol = kTol) {
   EXPECT_LT((actual - expected).norm(), tol)
-      << "actual " << actual.transpose() << ", expected "
-      << expected.transpose();
+      << "actual " << actual.transpose() << ", expected " << expected.transpose();
 }
 
 // A root with six channels, a chain of two joints and an End Site, in cm.
@@ -128,7 +124,8 @@ TEST(BvhTest, BasePoseIsOffsetsInMetres) {
   const Segment& spine = skeleton.segment(Find(loaded.motion, "Spine"));
   EXPECT_EQ(spine.parent, Find(loaded.motion, "Hips"));
   ExpectNear(spine.parent_from_segment_base.translation_m(), {0.0, 0.1, 0.0});
-  EXPECT_THAT(spine.parent_from_segment_base.rotation(), RotationNear(Eigen::Quaterniond::Identity(), 1e-9));
+  EXPECT_THAT(spine.parent_from_segment_base.rotation(),
+              RotationNear(Eigen::Quaterniond::Identity(), 1e-9));
   EXPECT_FALSE(skeleton.segment(Find(loaded.motion, "Hips")).parent.valid());
 }
 
@@ -164,11 +161,17 @@ TEST(BvhTest, EveryJointUsesItsOwnChannelOrder) {
   const Eigen::Quaterniond c = Rot(kY, 30) * Rot(kZ, 40) * Rot(kX, 50);
   // The orders really disagree for these angles.
   ASSERT_GT(a.angularDistance(b), 0.1);
-  EXPECT_THAT(motion.parent_from_segment(FrameIndex(0), Find(motion, "A")).rotation(), RotationNear(a, 1e-9));
-  EXPECT_THAT(motion.parent_from_segment(FrameIndex(0), Find(motion, "B")).rotation(), RotationNear(b, 1e-9));
-  EXPECT_THAT(motion.parent_from_segment(FrameIndex(0), Find(motion, "C")).rotation(), RotationNear(c, 1e-9));
+  EXPECT_THAT(motion.parent_from_segment(FrameIndex(0), Find(motion, "A")).rotation(),
+              RotationNear(a, 1e-9));
+  EXPECT_THAT(motion.parent_from_segment(FrameIndex(0), Find(motion, "B")).rotation(),
+              RotationNear(b, 1e-9));
+  EXPECT_THAT(motion.parent_from_segment(FrameIndex(0), Find(motion, "C")).rotation(),
+              RotationNear(c, 1e-9));
   // Same through the library's Euler helper: ZXY means Rz * Rx * Ry.
-  EXPECT_THAT(motion.parent_from_segment(FrameIndex(0), Find(motion, "A")).rotation(), RotationNear(RotationFromEuler(EulerOrder::kZXY, {DegToRad(30), DegToRad(40), DegToRad(50)}), 1e-9));
+  EXPECT_THAT(
+      motion.parent_from_segment(FrameIndex(0), Find(motion, "A")).rotation(),
+      RotationNear(RotationFromEuler(EulerOrder::kZXY, {DegToRad(30), DegToRad(40), DegToRad(50)}),
+                   1e-9));
 }
 
 TEST(BvhTest, SixChannelChildAddsPositionsToOffsetInAnyOrder) {
@@ -191,12 +194,10 @@ TEST(BvhTest, SixChannelChildAddsPositionsToOffsetInAnyOrder) {
       "100 200 300 15 1 25 2 35 3\n";
   const LoadedMotion loaded = ParseOk(text);
   const Motion& motion = loaded.motion;
-  const RigidTransform& root =
-      motion.parent_from_segment(FrameIndex(0), Find(motion, "Root"));
+  const RigidTransform& root = motion.parent_from_segment(FrameIndex(0), Find(motion, "Root"));
   ExpectNear(root.translation_m(), {1.01, 2.02, 3.03});
   EXPECT_THAT(root.rotation(), RotationNear(Eigen::Quaterniond::Identity(), 1e-9));
-  const RigidTransform& child =
-      motion.parent_from_segment(FrameIndex(0), Find(motion, "Child"));
+  const RigidTransform& child = motion.parent_from_segment(FrameIndex(0), Find(motion, "Child"));
   ExpectNear(child.translation_m(), {0.11, 0.22, 0.33});
   EXPECT_THAT(child.rotation(), RotationNear(Rot(kZ, 15) * Rot(kY, 25) * Rot(kX, 35), 1e-9));
 }
@@ -225,12 +226,13 @@ TEST(BvhTest, JointsWithFewOrNoChannels) {
       "90 20 30\n";
   const LoadedMotion loaded = ParseOk(text);
   const Motion& motion = loaded.motion;
-  EXPECT_THAT(motion.parent_from_segment(FrameIndex(0), Find(motion, "Root")).rotation(), RotationNear(Rot(kY, 90), 1e-9));
-  const RigidTransform& fixed =
-      motion.parent_from_segment(FrameIndex(0), Find(motion, "Fixed"));
+  EXPECT_THAT(motion.parent_from_segment(FrameIndex(0), Find(motion, "Root")).rotation(),
+              RotationNear(Rot(kY, 90), 1e-9));
+  const RigidTransform& fixed = motion.parent_from_segment(FrameIndex(0), Find(motion, "Fixed"));
   ExpectNear(fixed.translation_m(), {0.0, 0.1, 0.0});
   EXPECT_THAT(fixed.rotation(), RotationNear(Eigen::Quaterniond::Identity(), 1e-9));
-  EXPECT_THAT(motion.parent_from_segment(FrameIndex(0), Find(motion, "Bare")).rotation(), RotationNear(Rot(kX, 20) * Rot(kZ, 30), 1e-9));
+  EXPECT_THAT(motion.parent_from_segment(FrameIndex(0), Find(motion, "Bare")).rotation(),
+              RotationNear(Rot(kX, 20) * Rot(kZ, 30), 1e-9));
 }
 
 TEST(BvhTest, EndSitesAreNamedAfterTheirParent) {
@@ -267,16 +269,13 @@ TEST(BvhTest, EndSitesAreNamedAfterTheirParent) {
   EXPECT_FALSE(motion.skeleton().segment(Find(motion, "Root")).end_site);
   // End Sites keep their base pose at every frame and move with the parent.
   for (int f = 0; f < 3; ++f) {
-    ExpectNear(
-        motion.parent_from_segment(FrameIndex(f), Find(motion, "Root_end"))
-            .translation_m(),
-        {0.01, 0.0, 0.0});
+    ExpectNear(motion.parent_from_segment(FrameIndex(f), Find(motion, "Root_end")).translation_m(),
+               {0.01, 0.0, 0.0});
   }
   ExpectNear(WorldPosition(motion, 2, "Root_end"), {0.0, 0.0, -0.01});
 }
 
-std::string ReplaceAll(std::string text, const std::string& from,
-                       const std::string& to) {
+std::string ReplaceAll(std::string text, const std::string& from, const std::string& to) {
   std::size_t pos = 0;
   while ((pos = text.find(from, pos)) != std::string::npos) {
     text.replace(pos, from.size(), to);
@@ -292,10 +291,8 @@ void ExpectSameMotion(const Motion& a, const Motion& b) {
   for (int s = 0; s < a.num_segments(); ++s) {
     EXPECT_EQ(a.skeleton().segments()[s].name, b.skeleton().segments()[s].name);
     for (int f = 0; f < a.num_frames(); ++f) {
-      const RigidTransform& ta =
-          a.parent_from_segment(FrameIndex(f), SegmentIndex(s));
-      const RigidTransform& tb =
-          b.parent_from_segment(FrameIndex(f), SegmentIndex(s));
+      const RigidTransform& ta = a.parent_from_segment(FrameIndex(f), SegmentIndex(s));
+      const RigidTransform& tb = b.parent_from_segment(FrameIndex(f), SegmentIndex(s));
       ExpectNear(ta.translation_m(), tb.translation_m());
       EXPECT_THAT(ta.rotation(), RotationNear(tb.rotation(), 1e-9));
     }
@@ -309,8 +306,7 @@ TEST(BvhTest, CrlfAndMixedLineEndingsReadTheSame) {
   // As in the CMU sample: CRLF in the hierarchy, LF in the motion section.
   std::string mixed = kChain;
   const std::size_t motion_at = mixed.find("MOTION");
-  mixed = ReplaceAll(mixed.substr(0, motion_at), "\n", "\r\n") +
-          mixed.substr(motion_at);
+  mixed = ReplaceAll(mixed.substr(0, motion_at), "\n", "\r\n") + mixed.substr(motion_at);
   ExpectSameMotion(ParseOk(mixed).motion, lf.motion);
   // Lone CR line ends (old Mac writers).
   ExpectSameMotion(ParseOk(ReplaceAll(kChain, "\n", "\r")).motion, lf.motion);
@@ -359,8 +355,7 @@ TEST(BvhTest, SeveralRoots) {
 
 TEST(BvhTest, NoFramesIsASkeletonOnly) {
   std::string text = kChain;
-  text =
-      text.substr(0, text.find("Frames: 2")) + "Frames: 0\nFrame Time: 0.01\n";
+  text = text.substr(0, text.find("Frames: 2")) + "Frames: 0\nFrame Time: 0.01\n";
   const LoadedMotion loaded = ParseOk(text);
   EXPECT_EQ(loaded.motion.num_frames(), 0);
   EXPECT_EQ(loaded.motion.num_segments(), 4);
@@ -373,8 +368,7 @@ TEST(BvhTest, ExplicitUnitScalesOffsetsAndPositions) {
   ExpectNear(WorldPosition(mm.motion, 0, "Head_end"), {0.085, 0.21, 0.3});
   const LoadedMotion cmu = ParseOk(kChain, LengthUnit::kCmuAsf);
   EXPECT_EQ(cmu.length_unit, "cmu");
-  ExpectNear(WorldPosition(cmu.motion, 0, "Spine"),
-             Eigen::Vector3d(100, 210, 300) * 0.0254 / 0.45);
+  ExpectNear(WorldPosition(cmu.motion, 0, "Spine"), Eigen::Vector3d(100, 210, 300) * 0.0254 / 0.45);
 }
 
 // kChain with its two bones of 10 file units replaced by `bone_length`, so
@@ -390,8 +384,7 @@ TEST(BvhTest, GuessesUnitFromHeightAndWarns) {
   ASSERT_EQ(cmu.warnings.size(), 1u);
   EXPECT_THAT(cmu.warnings[0], HasSubstr("guessed 'cmu'"));
   EXPECT_THAT(cmu.warnings[0], HasSubstr("BvhReadOptions::length_unit"));
-  ExpectNear(WorldPosition(cmu.motion, 0, "Spine"),
-             Eigen::Vector3d(100, 210, 300) * 0.0254 / 0.45);
+  ExpectNear(WorldPosition(cmu.motion, 0, "Spine"), Eigen::Vector3d(100, 210, 300) * 0.0254 / 0.45);
 
   // 70 + 70 + 5 = 145: centimetres.
   const LoadedMotion cm = ParseOk(ScaledChain("70"), std::nullopt);
@@ -429,8 +422,8 @@ TEST(BvhTest, GuessLengthUnitFromHeightRanges) {
 
 TEST(BvhTest, FrameRateRoundsToAWholeNumberOnlyWhenClose) {
   auto rate = [](const std::string& frame_time) {
-    const std::string text = ReplaceAll(kChain, "Frame Time: 0.0333333",
-                                        "Frame Time: " + frame_time);
+    const std::string text =
+        ReplaceAll(kChain, "Frame Time: 0.0333333", "Frame Time: " + frame_time);
     return ParseOk(text).motion.frame_rate_hz();
   };
   EXPECT_EQ(rate(".0083333"), 120.0);
@@ -445,8 +438,7 @@ TEST(BvhTest, FrameRateRoundsToAWholeNumberOnlyWhenClose) {
 // ---- The real CMU sample ----
 
 // Fields of line `line_number` (1-based) of a file.
-std::vector<double> NumbersOnLine(const std::filesystem::path& path,
-                                  int line_number) {
+std::vector<double> NumbersOnLine(const std::filesystem::path& path, int line_number) {
   std::ifstream in(path, std::ios::binary);
   std::string line;
   for (int i = 0; i < line_number; ++i) std::getline(in, line);
@@ -457,15 +449,13 @@ std::vector<double> NumbersOnLine(const std::filesystem::path& path,
   return values;
 }
 
-int CountOccurrences(const std::filesystem::path& path,
-                     const std::string& word) {
+int CountOccurrences(const std::filesystem::path& path, const std::string& word) {
   std::ifstream in(path, std::ios::binary);
   std::ostringstream text;
   text << in.rdbuf();
   const std::string s = text.str();
   int count = 0;
-  for (std::size_t pos = s.find(word); pos != std::string::npos;
-       pos = s.find(word, pos + 1)) {
+  for (std::size_t pos = s.find(word); pos != std::string::npos; pos = s.find(word, pos + 1)) {
     ++count;
   }
   return count;
@@ -506,7 +496,8 @@ TEST(BvhTest, ReadsCmuSample) {
   // joint three, in skeleton order; LeftShoulder and its arm are ZXY.
   const std::vector<double> row = NumbersOnLine(path, 188);
   ASSERT_EQ(row.size(), 6u + 3u * 30u);
-  EXPECT_THAT(motion.parent_from_segment(FrameIndex(0), hips).rotation(), RotationNear(Rot(kZ, row[3]) * Rot(kY, row[4]) * Rot(kX, row[5]), 1e-9));
+  EXPECT_THAT(motion.parent_from_segment(FrameIndex(0), hips).rotation(),
+              RotationNear(Rot(kZ, row[3]) * Rot(kY, row[4]) * Rot(kX, row[5]), 1e-9));
   auto column = [&](const std::string& name) {
     int ordinal = 0;  // among joints with channels, skeleton order
     for (const Segment& segment : motion.skeleton().segments()) {
@@ -517,13 +508,10 @@ TEST(BvhTest, ReadsCmuSample) {
   };
   for (const std::string name : {"LeftShoulder", "RightElbow", "lhand"}) {
     const int c = column(name);
-    const Eigen::Quaterniond zxy =
-        Rot(kZ, row[c]) * Rot(kX, row[c + 1]) * Rot(kY, row[c + 2]);
-    const Eigen::Quaterniond zyx =
-        Rot(kZ, row[c]) * Rot(kY, row[c + 1]) * Rot(kX, row[c + 2]);
+    const Eigen::Quaterniond zxy = Rot(kZ, row[c]) * Rot(kX, row[c + 1]) * Rot(kY, row[c + 2]);
+    const Eigen::Quaterniond zyx = Rot(kZ, row[c]) * Rot(kY, row[c + 1]) * Rot(kX, row[c + 2]);
     const Eigen::Quaterniond actual =
-        motion.parent_from_segment(FrameIndex(0), Find(motion, name))
-            .rotation();
+        motion.parent_from_segment(FrameIndex(0), Find(motion, name)).rotation();
     EXPECT_THAT(actual, RotationNear(zxy, 1e-9));
     if (zxy.angularDistance(zyx) > 1e-6) {
       EXPECT_GT(actual.angularDistance(zyx), 1e-6) << name;
@@ -531,15 +519,14 @@ TEST(BvhTest, ReadsCmuSample) {
   }
   for (const std::string name : {"LeftHip", "LeftKnee", "Chest"}) {
     const int c = column(name);
-    EXPECT_THAT(motion.parent_from_segment(FrameIndex(0), Find(motion, name)).rotation(), RotationNear(Rot(kZ, row[c]) * Rot(kY, row[c + 1]) * Rot(kX, row[c + 2]), 1e-9));
+    EXPECT_THAT(motion.parent_from_segment(FrameIndex(0), Find(motion, name)).rotation(),
+                RotationNear(Rot(kZ, row[c]) * Rot(kY, row[c + 1]) * Rot(kX, row[c + 2]), 1e-9));
   }
   // In CMU units the subject stands plausibly at frame 0: toes at the floor,
   // the head's End Site (mid-head, not the crown) at about 1.45 m.
   const auto world = ComputeWorldFromSegment(motion, FrameIndex(0));
-  const double head_y =
-      world[Find(motion, "Head_end").value()]->translation_m().y();
-  const double toe_y =
-      world[Find(motion, "LeftToe_end").value()]->translation_m().y();
+  const double head_y = world[Find(motion, "Head_end").value()]->translation_m().y();
+  const double toe_y = world[Find(motion, "LeftToe_end").value()]->translation_m().y();
   EXPECT_GT(toe_y, -0.05);
   EXPECT_LT(toe_y, 0.15);
   EXPECT_GT(head_y, 1.3);
@@ -600,8 +587,7 @@ std::string WithLine(int line_number, const std::string& replacement) {
 
 // The first `count` lines of the base file.
 std::string FirstLines(int count) {
-  return Join(
-      std::vector<std::string>(kBaseLines.begin(), kBaseLines.begin() + count));
+  return Join(std::vector<std::string>(kBaseLines.begin(), kBaseLines.begin() + count));
 }
 
 // 1-based line of the "Frames:" header.
@@ -611,13 +597,11 @@ int LineOfFrames(const std::string& text) {
          static_cast<int>(std::count(text.begin(), text.begin() + static_cast<long>(pos), '\n'));
 }
 
-void ExpectParseError(const std::string& text, int line,
-                      const std::string& what) {
+void ExpectParseError(const std::string& text, int line, const std::string& what) {
   const Result<LoadedMotion> loaded = ParseBvh(text, "bad.bvh");
   ASSERT_FALSE(loaded.ok()) << "parsed:\n" << text;
   EXPECT_EQ(loaded.status().code(), ErrorCode::kParseError);
-  EXPECT_THAT(loaded.status().message(),
-              StartsWith("bad.bvh:" + std::to_string(line) + ": "));
+  EXPECT_THAT(loaded.status().message(), StartsWith("bad.bvh:" + std::to_string(line) + ": "));
   EXPECT_THAT(loaded.status().message(), HasSubstr(what));
 }
 
@@ -641,13 +625,11 @@ TEST(BvhErrorTest, MissingBraceAfterName) {
 
 TEST(BvhErrorTest, MissingOffset) {
   ExpectParseError(WithLine(8, ""), 10, "expected OFFSET in JOINT 'Spine'");
-  ExpectParseError(WithLine(12, "  CHANNELS 0"), 12,
-                   "expected OFFSET in End Site");
+  ExpectParseError(WithLine(12, "  CHANNELS 0"), 12, "expected OFFSET in End Site");
 }
 
 TEST(BvhErrorTest, NonNumericOffset) {
-  ExpectParseError(WithLine(8, "OFFSET 0 ten 0"), 8,
-                   "expected the OFFSET y value, got 'ten'");
+  ExpectParseError(WithLine(8, "OFFSET 0 ten 0"), 8, "expected the OFFSET y value, got 'ten'");
   ExpectParseError(WithLine(4, "OFFSET 0 0 nan"), 4, "OFFSET z value");
 }
 
@@ -663,18 +645,14 @@ TEST(BvhErrorTest, ChannelCountMismatch) {
   // More names than declared.
   ExpectParseError(WithLine(9, "CHANNELS 2 Zrotation Xrotation Yrotation"), 9,
                    "more channel names than CHANNELS declared for 'Spine'");
-  ExpectParseError(WithLine(9, "CHANNELS 7 Zrotation Xrotation Yrotation"), 9,
-                   "expected 0 to 6");
+  ExpectParseError(WithLine(9, "CHANNELS 7 Zrotation Xrotation Yrotation"), 9, "expected 0 to 6");
   ExpectParseError(WithLine(9, "CHANNELS -1"), 9, "expected 0 to 6");
-  ExpectParseError(WithLine(9, "CHANNELS three Zrotation"), 9,
-                   "expected a channel count");
-  ExpectParseError(WithLine(9, "CHANNELS 3 Zrotation Xrotation Zrotation"), 9,
-                   "listed twice");
+  ExpectParseError(WithLine(9, "CHANNELS three Zrotation"), 9, "expected a channel count");
+  ExpectParseError(WithLine(9, "CHANNELS 3 Zrotation Xrotation Zrotation"), 9, "listed twice");
 }
 
 TEST(BvhErrorTest, DuplicateJointName) {
-  ExpectParseError(WithLine(6, "JOINT Hips"), 6,
-                   "duplicate segment name 'Hips'");
+  ExpectParseError(WithLine(6, "JOINT Hips"), 6, "duplicate segment name 'Hips'");
 }
 
 TEST(BvhErrorTest, BadEndSite) {
@@ -687,14 +665,10 @@ TEST(BvhErrorTest, UnexpectedEndOfFileInHierarchy) {
   ExpectParseError(FirstLines(13), 13,
                    "unexpected end of file, expected JOINT, End Site or '}' "
                    "closing 'Spine' (opened at line 6)");
-  ExpectParseError(FirstLines(15), 15,
-                   "unexpected end of file, expected ROOT or MOTION");
-  ExpectParseError(FirstLines(16), 16,
-                   "unexpected end of file, expected 'Frames:'");
-  ExpectParseError(FirstLines(17), 17,
-                   "unexpected end of file, expected Frame");
-  ExpectParseError(FirstLines(11), 11,
-                   "unexpected end of file, expected OFFSET");
+  ExpectParseError(FirstLines(15), 15, "unexpected end of file, expected ROOT or MOTION");
+  ExpectParseError(FirstLines(16), 16, "unexpected end of file, expected 'Frames:'");
+  ExpectParseError(FirstLines(17), 17, "unexpected end of file, expected Frame");
+  ExpectParseError(FirstLines(11), 11, "unexpected end of file, expected OFFSET");
   ExpectParseError(FirstLines(3), 3, "unexpected end of file, expected OFFSET");
 }
 
@@ -708,26 +682,19 @@ TEST(BvhErrorTest, UnclosedBlockBeforeMotion) {
 
 TEST(BvhErrorTest, BadFramesHeader) {
   ExpectParseError(WithLine(17, "Frames: -2"), 17, "negative");
-  ExpectParseError(WithLine(17, "Frames: two"), 17,
-                   "expected a whole frame count");
-  ExpectParseError(WithLine(17, "Frames: 2.5"), 17,
-                   "expected a whole frame count");
-  ExpectParseError(WithLine(17, "Frame: 2"), 17,
-                   "expected 'Frames:' after MOTION");
+  ExpectParseError(WithLine(17, "Frames: two"), 17, "expected a whole frame count");
+  ExpectParseError(WithLine(17, "Frames: 2.5"), 17, "expected a whole frame count");
+  ExpectParseError(WithLine(17, "Frame: 2"), 17, "expected 'Frames:' after MOTION");
 }
 
 TEST(BvhErrorTest, BadFrameTime) {
   ExpectParseError(WithLine(18, "Frame Time: 0"), 18, "not a positive time");
-  ExpectParseError(WithLine(18, "Frame Time: -0.01"), 18,
-                   "not a positive time");
+  ExpectParseError(WithLine(18, "Frame Time: -0.01"), 18, "not a positive time");
   // Underflows to a subnormal or zero: rejected one way or the other.
   ExpectParseError(WithLine(18, "Frame Time: 1e-320"), 18, "'1e-320'");
-  ExpectParseError(WithLine(18, "Frame Time: fast"), 18,
-                   "expected the frame time in seconds");
-  ExpectParseError(WithLine(18, "Frame Time: inf"), 18,
-                   "expected the frame time in seconds");
-  ExpectParseError(WithLine(18, "Frame Rate: 0.04"), 18,
-                   "expected 'Frame Time:'");
+  ExpectParseError(WithLine(18, "Frame Time: fast"), 18, "expected the frame time in seconds");
+  ExpectParseError(WithLine(18, "Frame Time: inf"), 18, "expected the frame time in seconds");
+  ExpectParseError(WithLine(18, "Frame Rate: 0.04"), 18, "expected 'Frame Time:'");
   ExpectParseError(WithLine(18, "Frame Time: 0.04 1 2"), 18,
                    "expected the end of the Frame Time: line, got '1'");
 }
@@ -743,8 +710,7 @@ TEST(BvhErrorTest, NonNumericValueInRow) {
   ExpectParseError(WithLine(20, "1 2 x 4 5 6 7 8 9"), 20,
                    "expected a number as value 3 of frame 1, got 'x'");
   ExpectParseError(WithLine(19, "1 2 3 4 5 6 7 8 nan"), 19, "got 'nan'");
-  ExpectParseError(WithLine(19, std::string("1 2 3 4 5 6 7 8 \x01")), 19,
-                   "got '\\x01'");
+  ExpectParseError(WithLine(19, std::string("1 2 3 4 5 6 7 8 \x01")), 19, "got '\\x01'");
 }
 
 TEST(BvhErrorTest, TruncatedRows) {
@@ -758,8 +724,7 @@ TEST(BvhErrorTest, TruncatedRows) {
 }
 
 TEST(BvhErrorTest, MoreRowsThanDeclared) {
-  ExpectParseError(WithLine(17, "Frames: 1"), 20,
-                   "more frame rows than Frames: 1");
+  ExpectParseError(WithLine(17, "Frames: 1"), 20, "more frame rows than Frames: 1");
   // Blank lines after the last row are not rows.
   ParseOk(Join(kBaseLines) + "\n  \n\r\n");
 }
@@ -866,8 +831,8 @@ TEST(BvhErrorTest, MotionSizeIsBoundedByTheFileSize) {
 // Every prefix of a valid file either parses or fails with a located parse
 // error; none may crash or read out of bounds (run under ASan to see).
 TEST(BvhErrorTest, EveryTruncationFailsCleanly) {
-  for (const std::string& full : {Join(kBaseLines), std::string(kChain),
-                                  ReplaceAll(kChain, "\n", "\r\n")}) {
+  for (const std::string& full :
+       {Join(kBaseLines), std::string(kChain), ReplaceAll(kChain, "\n", "\r\n")}) {
     int ok = 0;
     for (std::size_t size = 0; size <= full.size(); ++size) {
       const Result<LoadedMotion> loaded =

@@ -46,7 +46,8 @@ TEST(CsvReaderTest, ErrorsNameFileLineAndColumn) {
   ASSERT_TRUE(csv->Next());
   EXPECT_THAT(csv->Field(1).status().message(),
               HasSubstr("take/markers.csv:5: no field for column 'x_m' (the row has 1 fields)"));
-  EXPECT_THAT(csv->Error("frames must increase").message(), HasSubstr("take/markers.csv:5: frames must"));
+  EXPECT_THAT(csv->Error("frames must increase").message(),
+              HasSubstr("take/markers.csv:5: frames must"));
 }
 
 TEST(CsvReaderTest, RefusesPartialNumbersAndEmptyFiles) {
@@ -64,7 +65,8 @@ TEST(CsvReaderTest, RefusesPartialNumbersAndEmptyFiles) {
 }
 
 TEST(CsvReaderTest, ViewsStayValidAfterTheReaderMoves) {
-  auto csv = CsvReader::FromText("name\nshort\n", "m.csv");  // small enough for the string's own buffer
+  auto csv =
+      CsvReader::FromText("name\nshort\n", "m.csv");  // small enough for the string's own buffer
   ASSERT_TRUE(csv.ok());
   CsvReader moved = std::move(csv).value();
   ASSERT_TRUE(moved.Next());

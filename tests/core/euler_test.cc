@@ -1,21 +1,20 @@
 #include "mocap/core/euler.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <random>
 #include <set>
 #include <string>
 #include <vector>
 
-#include <gtest/gtest.h>
-
 #include "mocap/testing/matchers.h"
 
 namespace mocap {
 namespace {
 
-const std::vector<EulerOrder> kAllOrders = {EulerOrder::kXYZ, EulerOrder::kXZY,
-                                            EulerOrder::kYXZ, EulerOrder::kYZX,
-                                            EulerOrder::kZXY, EulerOrder::kZYX};
+const std::vector<EulerOrder> kAllOrders = {EulerOrder::kXYZ, EulerOrder::kXZY, EulerOrder::kYXZ,
+                                            EulerOrder::kYZX, EulerOrder::kZXY, EulerOrder::kZYX};
 
 // Elementary rotations written out by hand (right-handed, active), so the
 // convention is checked independently of Eigen::AngleAxis.
@@ -24,17 +23,21 @@ Eigen::Matrix3d ElementaryRotation(int axis, double angle) {
   const double s = std::sin(angle);
   Eigen::Matrix3d r;
   switch (axis) {
-    case 0: r << 1, 0, 0, 0, c, -s, 0, s, c; break;
-    case 1: r << c, 0, s, 0, 1, 0, -s, 0, c; break;
-    default: r << c, -s, 0, s, c, 0, 0, 0, 1; break;
+    case 0:
+      r << 1, 0, 0, 0, c, -s, 0, s, c;
+      break;
+    case 1:
+      r << c, 0, s, 0, 1, 0, -s, 0, c;
+      break;
+    default:
+      r << c, -s, 0, s, c, 0, 0, 0, 1;
+      break;
   }
   return r;
 }
 
 // Difference of two angles, wrapped to [-pi, pi].
-double AngleDiff(double a, double b) {
-  return std::remainder(a - b, 2.0 * kPi);
-}
+double AngleDiff(double a, double b) { return std::remainder(a - b, 2.0 * kPi); }
 
 std::string Name(EulerOrder order) { return std::string(EulerOrderName(order)); }
 
@@ -71,8 +74,8 @@ TEST(EulerOrderTest, ParseRoundTripsAndIgnoresCase) {
 }
 
 TEST(EulerOrderTest, ParseRejectsNonOrders) {
-  for (const char* text : {"XYQ", "XXY", "", "XYZW", "XY", "xyzx", " XYZ", "XYZ ",
-                           "ZZZ", "123", "X Y"}) {
+  for (const char* text :
+       {"XYQ", "XXY", "", "XYZW", "XY", "xyzx", " XYZ", "XYZ ", "ZZZ", "123", "X Y"}) {
     EXPECT_EQ(ParseEulerOrder(text), std::nullopt) << "'" << text << "'";
   }
 }
@@ -104,10 +107,9 @@ TEST(RotationFromEulerTest, MatchesProductInDocumentedOrder) {
       ASSERT_LT((actual - expected).cwiseAbs().maxCoeff(), 1e-12)
           << Name(order) << " angles " << a.transpose();
       // Same thing with Eigen's AngleAxis.
-      const Eigen::Quaterniond aa =
-          Eigen::AngleAxisd(a[0], Eigen::Vector3d::Unit(axes[0])) *
-          Eigen::AngleAxisd(a[1], Eigen::Vector3d::Unit(axes[1])) *
-          Eigen::AngleAxisd(a[2], Eigen::Vector3d::Unit(axes[2]));
+      const Eigen::Quaterniond aa = Eigen::AngleAxisd(a[0], Eigen::Vector3d::Unit(axes[0])) *
+                                    Eigen::AngleAxisd(a[1], Eigen::Vector3d::Unit(axes[1])) *
+                                    Eigen::AngleAxisd(a[2], Eigen::Vector3d::Unit(axes[2]));
       ASSERT_THAT(RotationFromEuler(order, a), testing::RotationNear(aa, 1e-12));
     }
   }
@@ -150,15 +152,14 @@ TEST(EulerFromRotationTest, ReproducesRotationInGimbalLock) {
   std::mt19937 rng(303);
   std::uniform_real_distribution<double> angle(-kPi, kPi);
   for (EulerOrder order : kAllOrders) {
-    for (double middle : {kPi / 2, -kPi / 2, DegToRad(90.0), DegToRad(-90.0),
-                          DegToRad(270.0), DegToRad(-270.0)}) {
+    for (double middle :
+         {kPi / 2, -kPi / 2, DegToRad(90.0), DegToRad(-90.0), DegToRad(270.0), DegToRad(-270.0)}) {
       for (int trial = 0; trial < 200; ++trial) {
         const Eigen::Vector3d a(angle(rng), middle, angle(rng));
         const Eigen::Quaterniond q = RotationFromEuler(order, a);
         const Eigen::Vector3d b = EulerFromRotation(order, q);
         ASSERT_THAT(RotationFromEuler(order, b), testing::RotationNear(q, 1e-9))
-            << Name(order) << " angles " << a.transpose() << " -> "
-            << b.transpose();
+            << Name(order) << " angles " << a.transpose() << " -> " << b.transpose();
         ASSERT_LE(std::abs(b[1]), kPi / 2) << Name(order);
         // In gimbal lock the middle angle is +-90 degrees.
         ASSERT_NEAR(std::abs(b[1]), kPi / 2, 1e-7) << Name(order);
@@ -178,8 +179,8 @@ TEST(EulerFromRotationTest, ReproducesRotationNearGimbalLock) {
           const Eigen::Quaterniond q = RotationFromEuler(order, a);
           const Eigen::Vector3d b = EulerFromRotation(order, q);
           ASSERT_THAT(RotationFromEuler(order, b), testing::RotationNear(q, 1e-9))
-              << Name(order) << " offset " << offset << " angles " << a.transpose()
-              << " -> " << b.transpose();
+              << Name(order) << " offset " << offset << " angles " << a.transpose() << " -> "
+              << b.transpose();
         }
       }
     }
@@ -198,8 +199,7 @@ TEST(EulerFromRotationTest, AnglesRoundTripInsidePrincipalRange) {
       for (int i = 0; i < 3; ++i) {
         // Compare modulo 2 pi: -pi and pi are the same angle.
         ASSERT_NEAR(AngleDiff(b[i], a[i]), 0.0, 1e-9)
-            << Name(order) << " angles " << a.transpose() << " -> "
-            << b.transpose();
+            << Name(order) << " angles " << a.transpose() << " -> " << b.transpose();
       }
       ASSERT_NEAR(b[1], a[1], 1e-9);
     }

@@ -1,10 +1,10 @@
 #include "mocap/core/htr.h"
 
-#include <cmath>
-#include <string>
-
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
 
 #include "mocap/core/kinematics.h"
 #include "mocap/testing/random_motion.h"
@@ -99,8 +99,8 @@ TEST(HtrTest, ReadingsDifferOnlyWhenBaseRotationMeetsFrameTranslation) {
 }
 
 TEST(HtrTest, AllEulerOrdersAndUnits) {
-  for (EulerOrder order : {EulerOrder::kXYZ, EulerOrder::kXZY, EulerOrder::kYXZ,
-                           EulerOrder::kYZX, EulerOrder::kZXY, EulerOrder::kZYX}) {
+  for (EulerOrder order : {EulerOrder::kXYZ, EulerOrder::kXZY, EulerOrder::kYXZ, EulerOrder::kYZX,
+                           EulerOrder::kZXY, EulerOrder::kZYX}) {
     std::string text = kSmallHtr;
     text.replace(text.find("EulerRotationOrder XYZ"), 22,
                  "EulerRotationOrder " + std::string(EulerOrderName(order)));
@@ -110,10 +110,9 @@ TEST(HtrTest, AllEulerOrdersAndUnits) {
     // Angles are in Rx Ry Rz columns; the order says how they multiply.
     const auto axes = EulerAxes(order);
     const double by_axis[3] = {10, 20, 30};
-    const Eigen::Quaterniond expected =
-        RotationFromEuler(order, Eigen::Vector3d(DegToRad(by_axis[axes[0]]),
-                                                 DegToRad(by_axis[axes[1]]),
-                                                 DegToRad(by_axis[axes[2]])));
+    const Eigen::Quaterniond expected = RotationFromEuler(
+        order, Eigen::Vector3d(DegToRad(by_axis[axes[0]]), DegToRad(by_axis[axes[1]]),
+                               DegToRad(by_axis[axes[2]])));
     const auto& base = loaded->motion.skeleton().segments()[0].parent_from_segment_base;
     EXPECT_LT(expected.angularDistance(base.rotation()), 1e-12) << EulerOrderName(order);
   }
@@ -122,8 +121,8 @@ TEST(HtrTest, AllEulerOrdersAndUnits) {
   metres.replace(metres.find("RotationUnits Degrees"), 21, "RotationUnits Radians");
   auto loaded = Parse(metres);
   ASSERT_TRUE(loaded.ok()) << loaded.status();
-  EXPECT_DOUBLE_EQ(loaded->motion.skeleton().segments()[0].parent_from_segment_base.translation_m().z(),
-                   1000.0);
+  EXPECT_DOUBLE_EQ(
+      loaded->motion.skeleton().segments()[0].parent_from_segment_base.translation_m().z(), 1000.0);
   EXPECT_EQ(loaded->angle_unit, "radians");
 }
 
@@ -172,8 +171,7 @@ TEST(HtrTest, RealMotionAnalysisFile) {
   EXPECT_EQ(m.up_axis(), Axis::kY);
   EXPECT_EQ(m.skeleton().bone_axis(), Axis::kY);
   EXPECT_EQ(loaded->length_unit, "mm");
-  EXPECT_TRUE(loaded->warnings.empty())
-      << ::testing::PrintToString(loaded->warnings);
+  EXPECT_TRUE(loaded->warnings.empty()) << ::testing::PrintToString(loaded->warnings);
   const Skeleton& s = m.skeleton();
   ASSERT_EQ(s.Roots().size(), 1u);
   EXPECT_EQ(s.segments()[0].name, "main");
@@ -267,8 +265,8 @@ INSTANTIATE_TEST_SUITE_P(
                    "unknown EulerRotationOrder 'XYQ'", 9},
         BadHtrCase{"non_numeric", "1	20 0 0 90 0 0 1", "1	20 0 zero 90 0 0 1",
                    "expected a number, got 'zero'", 25},
-        BadHtrCase{"short_row", "1	20 0 0 90 0 0 1", "1	20 0 0 90 0 0",
-                   "expected 8 fields", 25},
+        BadHtrCase{"short_row", "1	20 0 0 90 0 0 1", "1	20 0 0 90 0 0", "expected 8 fields",
+                   25},
         BadHtrCase{"truncated", "1	0 0 0 0 0 0 1\n[EndOfFile]\n", "",
                    "has 1 frame rows, expected 2", 29},
         BadHtrCase{"missing_block", "[prop]\n0	0 0 0 0 0 0 1\n1	0 0 0 0 0 0 1\n", "",
@@ -282,8 +280,8 @@ INSTANTIATE_TEST_SUITE_P(
         BadHtrCase{"cycle", "hip	GLOBAL", "hip	knee", "cycle", 17},
         BadHtrCase{"second_parent", "prop	GLOBAL", "prop	GLOBAL\nprop	hip",
                    "second parent", 19},
-        BadHtrCase{"bad_frame_number", "1	20 0 0", "x	20 0 0",
-                   "expected a frame number", 25},
+        BadHtrCase{"bad_frame_number", "1	20 0 0", "x	20 0 0", "expected a frame number",
+                   25},
         BadHtrCase{"no_rate", "DataFrameRate 60\n", "", "no DataFrameRate", 0},
         BadHtrCase{"zero_rate", "DataFrameRate 60", "DataFrameRate 0",
                    "DataFrameRate must be positive", 8},

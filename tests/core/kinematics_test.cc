@@ -1,5 +1,7 @@
 #include "mocap/core/kinematics.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -7,8 +9,6 @@
 #include <random>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "mocap/core/motion.h"
 #include "mocap/core/skeleton.h"
@@ -86,8 +86,7 @@ TEST(SkeletonTest, AddSegmentRejectsDuplicateName) {
   auto dup = skeleton.AddSegment(MakeSegment("hips", SegmentIndex(1)));
   ASSERT_FALSE(dup.ok());
   EXPECT_EQ(dup.status().code(), ErrorCode::kInvalidArgument);
-  EXPECT_NE(dup.status().message().find("'hips'"), std::string::npos)
-      << dup.status();
+  EXPECT_NE(dup.status().message().find("'hips'"), std::string::npos) << dup.status();
   EXPECT_EQ(skeleton.size(), 2);
   // The original keeps its index and parent.
   EXPECT_EQ(skeleton.Find("hips"), SegmentIndex(0));
@@ -200,8 +199,7 @@ TEST(MotionDeathTest, OutOfRangeSampleAborts) {
 // --- Forward kinematics ------------------------------------------------------
 
 // Slow, obvious forward kinematics: walk up the parents recursively.
-std::optional<RigidTransform> SlowWorldFromSegment(const Motion& motion,
-                                                   FrameIndex frame, int s) {
+std::optional<RigidTransform> SlowWorldFromSegment(const Motion& motion, FrameIndex frame, int s) {
   if (!motion.present(frame, SegmentIndex(s))) return std::nullopt;
   const RigidTransform& local = motion.parent_from_segment(frame, SegmentIndex(s));
   const SegmentIndex parent = motion.skeleton().segments()[s].parent;
@@ -224,9 +222,8 @@ struct MotionCase {
   int num_roots;
   bool translating_children;
 };
-const std::vector<MotionCase> kCases = {
-    {1, 1, false}, {2, 1, true}, {3, 2, false}, {4, 3, true}, {5, 1, false},
-    {6, 2, true},  {7, 4, false}, {8, 1, true}};
+const std::vector<MotionCase> kCases = {{1, 1, false}, {2, 1, true}, {3, 2, false}, {4, 3, true},
+                                        {5, 1, false}, {6, 2, true}, {7, 4, false}, {8, 1, true}};
 
 Motion CaseMotion(const MotionCase& c, bool with_missing) {
   RandomMotionOptions options;
@@ -329,9 +326,8 @@ Motion MoveWorld(const Motion& motion, const RigidTransform& world_motion) {
   Motion moved = motion;
   for (int f = 0; f < motion.num_frames(); ++f) {
     for (SegmentIndex root : motion.skeleton().Roots()) {
-      moved.set_parent_from_segment(
-          FrameIndex(f), root,
-          world_motion * motion.parent_from_segment(FrameIndex(f), root));
+      moved.set_parent_from_segment(FrameIndex(f), root,
+                                    world_motion * motion.parent_from_segment(FrameIndex(f), root));
     }
   }
   return moved;
@@ -362,8 +358,7 @@ TEST(JointTrajectoriesTest, BodyFramesInvariantToHeadingAndTranslation) {
         const JointTrajectories a = MustCompute(motion, frame);
         const JointTrajectories b = MustCompute(moved, frame);
         EXPECT_LT(MaxDiffNaNAware(a.positions_m, b.positions_m), 1e-9)
-            << "up " << AxisName(up) << " seed " << c.seed << " "
-            << TrajectoryFrameName(frame);
+            << "up " << AxisName(up) << " seed " << c.seed << " " << TrajectoryFrameName(frame);
       }
       // The world trajectories do change.
       const JointTrajectories wa = MustCompute(motion, TrajectoryFrame::kWorld);
@@ -381,8 +376,7 @@ TEST(JointTrajectoriesTest, BodyFrameDependsOnWhichAxisIsUp) {
       Motion motion = CaseMotion(c, /*with_missing=*/false);
       motion.set_up_axis(up);
       const Axis other = up == Axis::kY ? Axis::kZ : Axis::kY;
-      const Motion tilted =
-          MoveWorld(motion, RigidTransform::FromRotation(AboutAxis(other, 0.7)));
+      const Motion tilted = MoveWorld(motion, RigidTransform::FromRotation(AboutAxis(other, 0.7)));
       const JointTrajectories a = MustCompute(motion, TrajectoryFrame::kRoot);
       const JointTrajectories b = MustCompute(tilted, TrajectoryFrame::kRoot);
       EXPECT_GT(MaxDiffNaNAware(a.positions_m, b.positions_m), 1e-3)
@@ -444,8 +438,7 @@ TEST(JointTrajectoriesTest, RootFrameForPureHeadingRootIsRootLocal) {
       Motion motion = CaseMotion(c, /*with_missing=*/false);
       motion.set_up_axis(up);
       for (int f = 0; f < motion.num_frames(); ++f) {
-        const RigidTransform& old =
-            motion.parent_from_segment(FrameIndex(f), SegmentIndex(0));
+        const RigidTransform& old = motion.parent_from_segment(FrameIndex(f), SegmentIndex(0));
         motion.set_parent_from_segment(
             FrameIndex(f), SegmentIndex(0),
             RigidTransform(AboutAxis(up, yaw(rng)), old.translation_m()));
@@ -494,8 +487,7 @@ TEST(JointTrajectoriesTest, ParentIsJointMinusParentJointInBodyFrame) {
             continue;
           }
           EXPECT_NEAR(p.norm(), (joint_w - parent_w).norm(), 1e-12);
-          EXPECT_LT((p - (body.Position(f, s) - body.Position(f, parent.value()))).norm(),
-                    1e-12);
+          EXPECT_LT((p - (body.Position(f, s) - body.Position(f, parent.value()))).norm(), 1e-12);
         }
       }
     }
@@ -531,8 +523,8 @@ TEST(JointTrajectoriesTest, Errors) {
   const Motion motion = CaseMotion({12, 1, false}, /*with_missing=*/false);
   const SegmentIndex child(motion.num_segments() - 1);
   ASSERT_TRUE(motion.skeleton().segment(child).parent.valid());
-  for (SegmentIndex bad : {child, SegmentIndex(motion.num_segments()), SegmentIndex(-1),
-                           SegmentIndex(1000)}) {
+  for (SegmentIndex bad :
+       {child, SegmentIndex(motion.num_segments()), SegmentIndex(-1), SegmentIndex(1000)}) {
     auto traj = ComputeJointTrajectories(motion, TrajectoryFrame::kRoot, bad);
     ASSERT_FALSE(traj.ok()) << bad;
     EXPECT_EQ(traj.status().code(), ErrorCode::kInvalidArgument);

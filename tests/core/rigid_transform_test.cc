@@ -1,10 +1,10 @@
 #include "mocap/core/rigid_transform.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <numbers>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "mocap/testing/matchers.h"
 #include "mocap/testing/random_motion.h"
@@ -41,8 +41,7 @@ TEST(RigidTransformTest, FromTranslationAndFromRotation) {
   EXPECT_TRUE((RigidTransform::FromTranslation(t) * p).isApprox(p + t, kTol));
   // 90 degrees about z takes x to y.
   const Eigen::Quaterniond rz(Eigen::AngleAxisd(kPi / 2, Eigen::Vector3d::UnitZ()));
-  EXPECT_LT((RigidTransform::FromRotation(rz) * p - Eigen::Vector3d::UnitY()).norm(),
-            kTol);
+  EXPECT_LT((RigidTransform::FromRotation(rz) * p - Eigen::Vector3d::UnitY()).norm(), kTol);
 }
 
 TEST(RigidTransformTest, ConstructorNormalisesQuaternion) {
@@ -61,7 +60,8 @@ TEST(RigidTransformTest, MatrixConstructorAgreesWithQuaternion) {
   for (int i = 0; i < 100; ++i) {
     const Eigen::Quaterniond q = RandomRotation(rng);
     const Eigen::Vector3d t = RandomVector(rng);
-    EXPECT_THAT(RigidTransform(q.toRotationMatrix(), t), testing::RigidTransformNear(RigidTransform(q, t), kTol, kTol));
+    EXPECT_THAT(RigidTransform(q.toRotationMatrix(), t),
+                testing::RigidTransformNear(RigidTransform(q, t), kTol, kTol));
   }
 }
 
@@ -69,8 +69,10 @@ TEST(RigidTransformTest, InverseTimesSelfIsIdentity) {
   std::mt19937 rng(3);
   for (int i = 0; i < kTrials; ++i) {
     const RigidTransform b_from_a = RandomTransform(rng);
-    EXPECT_THAT(b_from_a.Inverse() * b_from_a, testing::RigidTransformNear(RigidTransform(), kTol, kTol));
-    EXPECT_THAT(b_from_a * b_from_a.Inverse(), testing::RigidTransformNear(RigidTransform(), kTol, kTol));
+    EXPECT_THAT(b_from_a.Inverse() * b_from_a,
+                testing::RigidTransformNear(RigidTransform(), kTol, kTol));
+    EXPECT_THAT(b_from_a * b_from_a.Inverse(),
+                testing::RigidTransformNear(RigidTransform(), kTol, kTol));
     // Inverse undoes application.
     const Eigen::Vector3d p_in_a = RandomVector(rng);
     EXPECT_LT((b_from_a.Inverse() * (b_from_a * p_in_a) - p_in_a).norm(), kTol);
@@ -83,8 +85,7 @@ TEST(RigidTransformTest, InverseMatchesMatrixInverse) {
   std::mt19937 rng(4);
   for (int i = 0; i < kTrials; ++i) {
     const RigidTransform t = RandomTransform(rng);
-    EXPECT_LT((t.Inverse().ToMatrix() - t.ToMatrix().inverse()).cwiseAbs().maxCoeff(),
-              1e-11);
+    EXPECT_LT((t.Inverse().ToMatrix() - t.ToMatrix().inverse()).cwiseAbs().maxCoeff(), 1e-11);
   }
 }
 
@@ -94,7 +95,8 @@ TEST(RigidTransformTest, CompositionIsAssociative) {
     const RigidTransform d_from_c = RandomTransform(rng);
     const RigidTransform c_from_b = RandomTransform(rng);
     const RigidTransform b_from_a = RandomTransform(rng);
-    EXPECT_THAT((d_from_c * c_from_b) * b_from_a, testing::RigidTransformNear(d_from_c * (c_from_b * b_from_a), kTol, kTol));
+    EXPECT_THAT((d_from_c * c_from_b) * b_from_a,
+                testing::RigidTransformNear(d_from_c * (c_from_b * b_from_a), kTol, kTol));
   }
 }
 
@@ -115,8 +117,7 @@ TEST(RigidTransformTest, CompositionIsNotCommutative) {
   // these two transforms the orders differ.
   const RigidTransform rot = RigidTransform::FromRotation(
       Eigen::Quaterniond(Eigen::AngleAxisd(kPi / 2, Eigen::Vector3d::UnitZ())));
-  const RigidTransform shift =
-      RigidTransform::FromTranslation(Eigen::Vector3d(1.0, 0.0, 0.0));
+  const RigidTransform shift = RigidTransform::FromTranslation(Eigen::Vector3d(1.0, 0.0, 0.0));
   const Eigen::Vector3d origin = Eigen::Vector3d::Zero();
   // rot * shift: shift first, then rotate: (1,0,0) -> (0,1,0).
   EXPECT_LT(((rot * shift) * origin - Eigen::Vector3d(0.0, 1.0, 0.0)).norm(), kTol);
@@ -168,8 +169,8 @@ TEST(RotationDistanceTest, RecoversKnownAngle) {
     const RigidTransform a(RandomRotation(rng), RandomVector(rng));
     const Eigen::Vector3d axis = RandomVector(rng).normalized();
     const double angle = angle_dist(rng);
-    const RigidTransform delta = RigidTransform::FromRotation(
-        Eigen::Quaterniond(Eigen::AngleAxisd(angle, axis)));
+    const RigidTransform delta =
+        RigidTransform::FromRotation(Eigen::Quaterniond(Eigen::AngleAxisd(angle, axis)));
     // Relative rotation on either side, and symmetric in its arguments.
     EXPECT_NEAR(RotationDistanceRad(a, a * delta), angle, 1e-9);
     EXPECT_NEAR(RotationDistanceRad(a, delta * a), angle, 1e-9);
@@ -180,8 +181,8 @@ TEST(RotationDistanceTest, RecoversKnownAngle) {
 TEST(RotationDistanceTest, AnglesNearPiStayInRange) {
   const Eigen::Vector3d axis = Eigen::Vector3d(1, 2, 3).normalized();
   for (double angle : {kPi - 1e-6, kPi, kPi + 1e-6, 1.5 * kPi}) {
-    const RigidTransform delta = RigidTransform::FromRotation(
-        Eigen::Quaterniond(Eigen::AngleAxisd(angle, axis)));
+    const RigidTransform delta =
+        RigidTransform::FromRotation(Eigen::Quaterniond(Eigen::AngleAxisd(angle, axis)));
     const double d = RotationDistanceRad(RigidTransform(), delta);
     EXPECT_GE(d, 0.0);
     EXPECT_LE(d, kPi);
@@ -199,10 +200,8 @@ TEST(RotationDistanceTest, ResolvesTinyAngles) {
       const RigidTransform a(RandomRotation(rng), Eigen::Vector3d::Zero());
       const Eigen::Vector3d axis = RandomVector(rng).normalized();
       const RigidTransform b =
-          a * RigidTransform::FromRotation(
-                  Eigen::Quaterniond(Eigen::AngleAxisd(angle, axis)));
-      EXPECT_NEAR(RotationDistanceRad(a, b), angle, 1e-14 + 1e-3 * angle)
-          << "angle " << angle;
+          a * RigidTransform::FromRotation(Eigen::Quaterniond(Eigen::AngleAxisd(angle, axis)));
+      EXPECT_NEAR(RotationDistanceRad(a, b), angle, 1e-14 + 1e-3 * angle) << "angle " << angle;
     }
   }
 }

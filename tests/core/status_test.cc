@@ -1,11 +1,11 @@
 #include "mocap/core/status.h"
 
+#include <gtest/gtest.h>
+
 #include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 namespace mocap {
 namespace {
@@ -37,8 +37,7 @@ TEST(StatusTest, HelpersSetTheirCode) {
       {InvalidArgumentError("m"), ErrorCode::kInvalidArgument, "InvalidArgument"},
       {NotFoundError("m"), ErrorCode::kNotFound, "NotFound"},
       {IoError("m"), ErrorCode::kIoError, "IoError"},
-      {FailedPreconditionError("m"), ErrorCode::kFailedPrecondition,
-       "FailedPrecondition"},
+      {FailedPreconditionError("m"), ErrorCode::kFailedPrecondition, "FailedPrecondition"},
       {UnsupportedError("m"), ErrorCode::kUnsupported, "Unsupported"},
       {InternalError("m"), ErrorCode::kInternal, "Internal"},
   };
@@ -53,12 +52,10 @@ TEST(StatusTest, HelpersSetTheirCode) {
 
 TEST(StatusTest, ErrorCodeNamesAreDistinct) {
   const std::vector<ErrorCode> codes = {
-      ErrorCode::kOk,          ErrorCode::kInvalidArgument,
-      ErrorCode::kParseError,  ErrorCode::kNotFound,
-      ErrorCode::kIoError,     ErrorCode::kFailedPrecondition,
-      ErrorCode::kUnavailable, ErrorCode::kTimeout,
-      ErrorCode::kNotConverged, ErrorCode::kUnsupported,
-      ErrorCode::kInternal};
+      ErrorCode::kOk,          ErrorCode::kInvalidArgument, ErrorCode::kParseError,
+      ErrorCode::kNotFound,    ErrorCode::kIoError,         ErrorCode::kFailedPrecondition,
+      ErrorCode::kUnavailable, ErrorCode::kTimeout,         ErrorCode::kNotConverged,
+      ErrorCode::kUnsupported, ErrorCode::kInternal};
   for (std::size_t i = 0; i < codes.size(); ++i) {
     EXPECT_NE(ErrorCodeName(codes[i]), "Unknown");
     for (std::size_t j = i + 1; j < codes.size(); ++j) {
@@ -87,8 +84,7 @@ TEST(StatusTest, WithContextPrependsAndKeepsCode) {
   // The original is unchanged.
   EXPECT_EQ(inner.message(), "a.htr:3: bad number");
   // Contexts nest outermost first.
-  EXPECT_EQ(outer.WithContext("batch").message(),
-            "batch: loading take 7: a.htr:3: bad number");
+  EXPECT_EQ(outer.WithContext("batch").message(), "batch: loading take 7: a.htr:3: bad number");
 }
 
 TEST(StatusTest, WithContextOnOkStaysOk) {

@@ -1,15 +1,15 @@
 #include "mocap/core/text.h"
 
+#include <gtest/gtest.h>
+#include <unistd.h>
+
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <limits>
 #include <string>
 #include <string_view>
-#include <unistd.h>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 namespace mocap::text {
 namespace {
@@ -119,9 +119,18 @@ TEST(SplitFieldsTest, SpacesTabsAndStrayCr) {
 
 TEST(ParseDoubleTest, AcceptsNumbers) {
   const std::vector<std::pair<std::string_view, double>> cases = {
-      {"1", 1.0},         {"-2.5", -2.5},     {"+3", 3.0},      {".0083333", 0.0083333},
-      {"1e-3", 1e-3},     {"1E+3", 1000.0},   {"-.5", -0.5},    {"0", 0.0},
-      {"1.5e3", 1500.0},  {"9999999", 9999999.0}, {"-0", 0.0},  {"5.", 5.0},
+      {"1", 1.0},
+      {"-2.5", -2.5},
+      {"+3", 3.0},
+      {".0083333", 0.0083333},
+      {"1e-3", 1e-3},
+      {"1E+3", 1000.0},
+      {"-.5", -0.5},
+      {"0", 0.0},
+      {"1.5e3", 1500.0},
+      {"9999999", 9999999.0},
+      {"-0", 0.0},
+      {"5.", 5.0},
       {"123.456789012345", 123.456789012345}};
   for (const auto& [text, expected] : cases) {
     double value = -12345.0;
@@ -132,9 +141,8 @@ TEST(ParseDoubleTest, AcceptsNumbers) {
 
 TEST(ParseDoubleTest, RejectsNonNumbers) {
   for (std::string_view text :
-       {"", "1.2.3", "abc", "1x", "nan", "NaN", "inf", "-inf", "+inf", "infinity",
-        " 1", "1 ", "+", "-", "++3", "+-3", "-+3", "0x10", "1e", "e3", ".", "1,5",
-        "1e999"}) {
+       {"",  "1.2.3", "abc", "1x",  "nan", "NaN",  "inf", "-inf", "+inf", "infinity", " 1",   "1 ",
+        "+", "-",     "++3", "+-3", "-+3", "0x10", "1e",  "e3",   ".",    "1,5",      "1e999"}) {
     double value = 0.0;
     EXPECT_FALSE(ParseDouble(text, &value)) << "'" << text << "'";
   }
@@ -151,8 +159,8 @@ TEST(ParseIntTest, AcceptsAndRejects) {
   long long min_value = 0;
   EXPECT_TRUE(ParseInt("-9223372036854775808", &min_value));
   EXPECT_EQ(min_value, std::numeric_limits<long long>::min());
-  for (std::string_view text : {"", "1.0", "1e3", "abc", "12a", " 1", "1 ", "+", "-",
-                                "++1", "+-1", "9223372036854775808", "0x1f"}) {
+  for (std::string_view text : {"", "1.0", "1e3", "abc", "12a", " 1", "1 ", "+", "-", "++1", "+-1",
+                                "9223372036854775808", "0x1f"}) {
     long long value = 0;
     EXPECT_FALSE(ParseInt(text, &value)) << "'" << text << "'";
   }
@@ -206,8 +214,8 @@ TEST(QuoteTest, TruncatesLongFields) {
 class ReadFileBytesTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() /
-           ("mocap_text_test_" + std::to_string(::getpid()));
+    dir_ =
+        std::filesystem::temp_directory_path() / ("mocap_text_test_" + std::to_string(::getpid()));
     std::filesystem::create_directories(dir_);
   }
   void TearDown() override {

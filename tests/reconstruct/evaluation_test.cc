@@ -3,12 +3,12 @@
 // samples, a whole-frame and a sub-frame offset.
 #include "mocap/reconstruct/evaluation.h"
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <limits>
 #include <random>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 namespace mocap::reconstruct {
 namespace {

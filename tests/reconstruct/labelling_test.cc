@@ -22,7 +22,9 @@ using mocap::testing::PerformerScene;
 
 // Scenes are costly to simulate (from the routine's start): one 4 s scene
 // per stretch, shared; streams take the frames they need.
-const PerformerScene& Scene(double start_s) { return mocap::testing::SharedPerformerScene(start_s, 4.0); }
+const PerformerScene& Scene(double start_s) {
+  return mocap::testing::SharedPerformerScene(start_s, 4.0);
+}
 
 // A tracker's output built from the scene's truth (the tracker itself is
 // not under test): a marker is tracked while at least two cameras see it,
@@ -45,7 +47,7 @@ struct StreamOptions {
 
 struct Swap {
   int frame;
-  int a, b;  // markers
+  int a, b;                       // markers
   std::int64_t track_a, track_b;  // the tracks: after the swap, track_a shows b
 };
 
@@ -60,7 +62,8 @@ Stream MakeStream(const PerformerScene& scene, const StreamOptions& o) {
   Stream stream;
   stream.set = scene.marker_set;
   const int n = scene.marker_set.num_markers();
-  const int frames = o.frames < 0 ? scene.truth.num_frames : std::min(o.frames, scene.truth.num_frames);
+  const int frames =
+      o.frames < 0 ? scene.truth.num_frames : std::min(o.frames, scene.truth.num_frames);
   std::mt19937 rng(o.seed);
   std::normal_distribution<double> noise(0.0, o.noise_m);
   std::uniform_int_distribution<int> pick_frame(0, frames - 1);
@@ -111,9 +114,9 @@ Stream MakeStream(const PerformerScene& scene, const StreamOptions& o) {
     // A reflection 2.5 m out from the volume centre (the performer stays
     // within a metre of it), lasting a quarter to half a second.
     const double angle = 3.14159 * uni(rng);
-    spurious.push_back({start, std::min(frames, start + 30 + (start % 30)),
-                        Eigen::Vector3d(2.5 * std::cos(angle), 2.5 * std::sin(angle), 1.0 + uni(rng)),
-                        -1});
+    spurious.push_back(
+        {start, std::min(frames, start + 30 + (start % 30)),
+         Eigen::Vector3d(2.5 * std::cos(angle), 2.5 * std::sin(angle), 1.0 + uni(rng)), -1});
   }
   std::vector<std::int64_t> track(static_cast<std::size_t>(n), -1);
   std::int64_t next_id = 0;
@@ -183,7 +186,7 @@ struct Score {
   std::int64_t points_unswapped = 0;
   std::int64_t correct_offline_unswapped = 0;
   double mean_update_ms = 0.0;
-  double initial_ms = 0.0;  // the Update that did the first labelling
+  double initial_ms = 0.0;               // the Update that did the first labelling
   std::vector<std::vector<int>> labels;  // per frame and point
   LabellingStats stats;
   std::map<std::int64_t, int> swapped_track_label;  // TrackLabel of swapped tracks
@@ -242,7 +245,8 @@ Score Label(const Stream& stream, const LabellingOptions& options = {}) {
   score.stats = labeller->stats();
   std::set<std::int64_t> swapped;
   for (const Swap& s : stream.swaps) swapped.insert({s.track_a, s.track_b});
-  for (const std::int64_t track : swapped) score.swapped_track_label[track] = labeller->TrackLabel(track);
+  for (const std::int64_t track : swapped)
+    score.swapped_track_label[track] = labeller->TrackLabel(track);
   for (std::size_t f = 0; f < stream.frames.size(); ++f) {
     if (score.initial_frame < 0 || static_cast<std::int64_t>(f) <= score.initial_frame) continue;
     std::set<int> used(score.labels[f].begin(), score.labels[f].end());
@@ -274,9 +278,9 @@ void Report(const std::string& what, const Score& s) {
       "labelled correctly %.3f%% online, %.3f%% offline (%.3f%% outside swapped tracks); %lld "
       "wrong; %lld labels given, %lld withdrawn; Update mean %.4f ms\n",
       what.c_str(), static_cast<long long>(s.initial_frame), s.initial_ms,
-      static_cast<long long>(s.points),
-      100.0 * s.Online(), 100.0 * s.Offline(), 100.0 * s.OfflineUnswapped(),
-      static_cast<long long>(s.wrong), static_cast<long long>(s.stats.labels_given),
+      static_cast<long long>(s.points), 100.0 * s.Online(), 100.0 * s.Offline(),
+      100.0 * s.OfflineUnswapped(), static_cast<long long>(s.wrong),
+      static_cast<long long>(s.stats.labels_given),
       static_cast<long long>(s.stats.labels_withdrawn), s.mean_update_ms);
 }
 
@@ -356,7 +360,8 @@ TEST_P(LabellingStretch, LabelsAlmostEverythingAndNeverWrongly) {
     for (const std::int64_t track : {s.track_a, s.track_b}) {
       const std::size_t later = static_cast<std::size_t>(s.frame + 30);
       int label = -1;
-      const int truth = later < stream.frames.size() ? TrueMarker(stream, later, track, &label, score) : -1;
+      const int truth =
+          later < stream.frames.size() ? TrueMarker(stream, later, track, &label, score) : -1;
       if (truth >= 0) {
         EXPECT_EQ(label, truth) << "track " << track;
       }
@@ -448,7 +453,8 @@ TEST(Labelling, OddInputIsSurvived) {
     }
     for (TrackedPoint& p : points) p.track_id += 1'000'000'000'000LL;  // sparse ids
     if (f % 10 == 3 && !points.empty()) {
-      points[rng() % points.size()].position_in_world_m.x() = std::numeric_limits<double>::quiet_NaN();
+      points[rng() % points.size()].position_in_world_m.x() =
+          std::numeric_limits<double>::quiet_NaN();
     }
     if (f % 13 == 5 && points.size() > 1) {
       TrackedPoint copy = points[0];

@@ -2,11 +2,11 @@
 // trajectories and a solved skeleton, against the simulator's truth.
 #include "mocap/reconstruct/reconstruction.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <limits>
 #include <set>
-
-#include <gtest/gtest.h>
 
 #include "mocap/testing/performer_scene.h"
 #include "mocap/testing/validation.h"
@@ -30,7 +30,8 @@ Figures Measure(const testing::PerformerScene& scene, const MarkerTrajectories& 
   std::int64_t n = 0, visible = 0, reconstructed = 0, wrong = 0, labelled = 0;
   for (int f = 0; f < result.num_frames; ++f) {
     for (int m = 0; m < result.num_markers(); ++m) {
-      const bool seen = scene.cameras_seeing[static_cast<std::size_t>(f)][static_cast<std::size_t>(m)] >= 2;
+      const bool seen =
+          scene.cameras_seeing[static_cast<std::size_t>(f)][static_cast<std::size_t>(m)] >= 2;
       visible += seen;
       if (!result.Present(f, m)) continue;
       const SampleSource source = result.source[result.Offset(f, m)];
@@ -76,14 +77,15 @@ TEST(ReconstructTake, MeetsTheAccuracyTargetsOnTheRoutine) {
     const testing::PerformerScene scene = MakeScene(start_s, 2.5);
     ReconstructionOptions options;
     options.solve_skeleton = false;
-    auto result = ReconstructTake(scene.rig, scene.marker_set, scene.frames, scene.times_s, 120.0, options);
+    auto result =
+        ReconstructTake(scene.rig, scene.marker_set, scene.frames, scene.times_s, 120.0, options);
     ASSERT_TRUE(result.ok()) << result.status();
     const Figures figures = Measure(scene, result.value().trajectories);
-    SCOPED_TRACE(::testing::Message() << "start " << start_s << " s: RMS " << figures.rms_mm
-                                    << " mm, max " << figures.max_mm << " mm, reconstructed "
-                                    << 100 * figures.reconstructed_fraction << "%, wrong "
-                                    << 100 * figures.wrong_fraction << "%\n"
-                                    << result.value().summary.Report());
+    SCOPED_TRACE(::testing::Message()
+                 << "start " << start_s << " s: RMS " << figures.rms_mm << " mm, max "
+                 << figures.max_mm << " mm, reconstructed " << 100 * figures.reconstructed_fraction
+                 << "%, wrong " << 100 * figures.wrong_fraction << "%\n"
+                 << result.value().summary.Report());
     EXPECT_LT(figures.rms_mm, 0.5);
     EXPECT_LT(figures.max_mm, 5.0);
     EXPECT_GE(figures.reconstructed_fraction, 0.995);
@@ -100,9 +102,11 @@ TEST(ReconstructTake, LowPassHalvesTheTriangulationNoise) {
   ReconstructionOptions options;
   options.solve_skeleton = false;
   options.lowpass_cutoff_hz = 0.0;
-  auto raw = ReconstructTake(scene.rig, scene.marker_set, scene.frames, scene.times_s, 120.0, options);
+  auto raw =
+      ReconstructTake(scene.rig, scene.marker_set, scene.frames, scene.times_s, 120.0, options);
   options.lowpass_cutoff_hz = 10.0;
-  auto smooth = ReconstructTake(scene.rig, scene.marker_set, scene.frames, scene.times_s, 120.0, options);
+  auto smooth =
+      ReconstructTake(scene.rig, scene.marker_set, scene.frames, scene.times_s, 120.0, options);
   ASSERT_TRUE(raw.ok() && smooth.ok());
   const double raw_mm = Measure(scene, raw.value().trajectories).rms_mm;
   const double smooth_mm = Measure(scene, smooth.value().trajectories).rms_mm;
@@ -114,7 +118,8 @@ TEST(ReconstructTake, LowPassHalvesTheTriangulationNoise) {
 
 TEST(ReconstructTake, SolvesTheSkeleton) {
   const testing::PerformerScene scene = MakeScene(2.0, 1.5);
-  auto result = ReconstructTake(scene.rig, scene.marker_set, scene.frames, scene.times_s, 120.0, {});
+  auto result =
+      ReconstructTake(scene.rig, scene.marker_set, scene.frames, scene.times_s, 120.0, {});
   ASSERT_TRUE(result.ok()) << result.status();
   ASSERT_TRUE(result.value().motion.has_value());
   const Motion& motion = *result.value().motion;
@@ -130,7 +135,8 @@ TEST(ReconstructTake, FreeRunningCamerasAreCompensated) {
   const testing::PerformerScene scene = MakeScene(47.0, 1.5, /*free_running=*/true);
   ReconstructionOptions options;
   options.solve_skeleton = false;
-  auto result = ReconstructTake(scene.rig, scene.marker_set, scene.frames, scene.times_s, 120.0, options);
+  auto result =
+      ReconstructTake(scene.rig, scene.marker_set, scene.frames, scene.times_s, 120.0, options);
   ASSERT_TRUE(result.ok()) << result.status();
   const Figures figures = Measure(scene, result.value().trajectories);
   std::cout << "free-running: RMS " << figures.rms_mm << " mm, reconstructed "
@@ -199,12 +205,19 @@ TEST(ReconstructTake, AMarkerSetThatDoesNotFitLabelsNothingWrongly) {
 
 TEST(ReconstructionTest, ValidateReconstructionOptionsNamesTheInvalidField) {
   using Spoil = testing::SpoiledField<ReconstructionOptions>;
-  testing::ExpectErrorsNameFields(ReconstructionOptions{}, ValidateReconstructionOptions, {
-      Spoil{"lowpass_cutoff_hz", [](ReconstructionOptions& o) { o.lowpass_cutoff_hz = -1.0; }},
-      Spoil{"lowpass_cutoff_hz", [](ReconstructionOptions& o) { o.lowpass_cutoff_hz = std::numeric_limits<double>::quiet_NaN(); }},
-      Spoil{"gate_fraction_of_spacing", [](ReconstructionOptions& o) { o.gate_fraction_of_spacing = 0.0; }},
-      Spoil{"gate_fraction_of_spacing", [](ReconstructionOptions& o) { o.gate_fraction_of_spacing = 0.6; }},
-  });
+  testing::ExpectErrorsNameFields(
+      ReconstructionOptions{}, ValidateReconstructionOptions,
+      {
+          Spoil{"lowpass_cutoff_hz", [](ReconstructionOptions& o) { o.lowpass_cutoff_hz = -1.0; }},
+          Spoil{"lowpass_cutoff_hz",
+                [](ReconstructionOptions& o) {
+                  o.lowpass_cutoff_hz = std::numeric_limits<double>::quiet_NaN();
+                }},
+          Spoil{"gate_fraction_of_spacing",
+                [](ReconstructionOptions& o) { o.gate_fraction_of_spacing = 0.0; }},
+          Spoil{"gate_fraction_of_spacing",
+                [](ReconstructionOptions& o) { o.gate_fraction_of_spacing = 0.6; }},
+      });
 }
 
 }  // namespace

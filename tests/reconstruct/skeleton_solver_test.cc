@@ -498,7 +498,8 @@ TEST(SkeletonSolver, FramesAtTheIterationLimitAreReported) {
   EXPECT_EQ(summary.termination, Termination::kIterationLimit);
   ASSERT_FALSE(summary.frames_not_converged.empty());
   EXPECT_LE(static_cast<int>(summary.frames_not_converged.size()), summary.frames_solved);
-  EXPECT_TRUE(std::is_sorted(summary.frames_not_converged.begin(), summary.frames_not_converged.end()));
+  EXPECT_TRUE(
+      std::is_sorted(summary.frames_not_converged.begin(), summary.frames_not_converged.end()));
   EXPECT_GE(summary.frames_not_converged.front(), 0);
   EXPECT_LT(summary.frames_not_converged.back(), scene.truth.num_frames);
   EXPECT_THAT(summary.BriefReport(), ::testing::HasSubstr("iteration limit"));
@@ -511,7 +512,8 @@ TEST(SkeletonSolver, FramesAtTheIterationLimitAreReported) {
 double MarkerCostM2(const MarkerSet& set, const Motion& motion, const MarkerTrajectories& measured,
                     double outlier_distance_m) {
   const double scale_sq_m2 = std::pow(0.5 * outlier_distance_m, 2);
-  const std::vector<std::optional<RigidTransform>> world = ComputeWorldFromSegment(motion, FrameIndex(0));
+  const std::vector<std::optional<RigidTransform>> world =
+      ComputeWorldFromSegment(motion, FrameIndex(0));
   double cost_m2 = 0.0;
   for (int m = 0; m < measured.num_markers(); ++m) {
     const int k = set.FindMarker(measured.marker_names[static_cast<std::size_t>(m)]);
@@ -520,7 +522,8 @@ double MarkerCostM2(const MarkerSet& set, const Motion& motion, const MarkerTraj
     const std::optional<RigidTransform>& world_from_segment =
         world[static_cast<std::size_t>(model.segment.value())];
     if (!world_from_segment) continue;
-    const Eigen::Vector3d error_m = *world_from_segment * model.offset_in_segment_m - measured.At(0, m);
+    const Eigen::Vector3d error_m =
+        *world_from_segment * model.offset_in_segment_m - measured.At(0, m);
     cost_m2 += scale_sq_m2 * std::log1p(error_m.squaredNorm() / scale_sq_m2);
   }
   return cost_m2;
@@ -544,8 +547,8 @@ Eigen::VectorXd NumericalGradient(const MarkerSet& set, const Motion& motion,
       for (int side = 0; side < 2; ++side) {
         const double h = side == 0 ? kStep : -kStep;
         const RigidTransform changed =
-            axis < 3 ? RigidTransform(local.rotation() *
-                                          Eigen::Quaterniond(Eigen::AngleAxisd(h, Eigen::Vector3d::Unit(axis))),
+            axis < 3 ? RigidTransform(local.rotation() * Eigen::Quaterniond(Eigen::AngleAxisd(
+                                                             h, Eigen::Vector3d::Unit(axis))),
                                       local.translation_m())
                      : RigidTransform(local.rotation(),
                                       local.translation_m() + h * Eigen::Vector3d::Unit(axis - 3));
@@ -553,7 +556,8 @@ Eigen::VectorXd NumericalGradient(const MarkerSet& set, const Motion& motion,
         cost_m2[side] = MarkerCostM2(set, moved, measured, outlier_distance_m);
       }
       moved.set_parent_from_segment(FrameIndex(0), segment, local);
-      gradient[axis < 3 ? 3 * s + axis : 3 * segments + axis - 3] = (cost_m2[0] - cost_m2[1]) / (2.0 * kStep);
+      gradient[axis < 3 ? 3 * s + axis : 3 * segments + axis - 3] =
+          (cost_m2[0] - cost_m2[1]) / (2.0 * kStep);
     }
   }
   return gradient;
@@ -577,10 +581,12 @@ TEST(SkeletonSolver, SolutionIsAStationaryPointOfTheCostByCentralDifferences) {
   std::normal_distribution<double> turn_rad(0.0, 0.01);
   for (int trial = 0; trial < 4; ++trial) {
     const int frame = pick(rng);
-    MarkerTrajectories measured = MakeEmptyTrajectories(take.truth.marker_names, take.truth.frame_rate_hz, 1);
+    MarkerTrajectories measured =
+        MakeEmptyTrajectories(take.truth.marker_names, take.truth.frame_rate_hz, 1);
     measured.up_axis = take.truth.up_axis;
     for (int m = 0; m < measured.num_markers(); ++m) {
-      measured.At(0, m) = take.truth.At(frame, m) + Eigen::Vector3d(noise_m(rng), noise_m(rng), noise_m(rng));
+      measured.At(0, m) =
+          take.truth.At(frame, m) + Eigen::Vector3d(noise_m(rng), noise_m(rng), noise_m(rng));
     }
     auto solved = SolveSkeleton(take.marker_set, measured, options);
     ASSERT_TRUE(solved.ok()) << solved.status();
@@ -593,10 +599,12 @@ TEST(SkeletonSolver, SolutionIsAStationaryPointOfTheCostByCentralDifferences) {
       const Eigen::Vector3d turn(turn_rad(rng), turn_rad(rng), turn_rad(rng));
       turned.set_parent_from_segment(
           FrameIndex(0), SegmentIndex(s),
-          RigidTransform(local.rotation() * Eigen::Quaterniond(Eigen::AngleAxisd(turn.norm(), turn.normalized())),
+          RigidTransform(local.rotation() *
+                             Eigen::Quaterniond(Eigen::AngleAxisd(turn.norm(), turn.normalized())),
                          local.translation_m()));
     }
-    const Eigen::VectorXd away = NumericalGradient(take.marker_set, turned, measured, options.outlier_distance_m);
+    const Eigen::VectorXd away =
+        NumericalGradient(take.marker_set, turned, measured, options.outlier_distance_m);
     ASSERT_GT(away.norm(), 1e-3) << "frame " << frame;
     EXPECT_LT(at_solution.norm(), 1e-3 * away.norm())
         << "frame " << frame << ": gradient at the solution " << at_solution.transpose();

@@ -48,7 +48,8 @@ void HideMarker(testing::PerformerScene& scene, std::size_t f, int m, int keep) 
       if (markers[b] != m) continue;
       if (kept++ < keep) break;
       markers.erase(markers.begin() + static_cast<std::ptrdiff_t>(b));
-      frame.views[v].blobs_px.erase(frame.views[v].blobs_px.begin() + static_cast<std::ptrdiff_t>(b));
+      frame.views[v].blobs_px.erase(frame.views[v].blobs_px.begin() +
+                                    static_cast<std::ptrdiff_t>(b));
       --scene.cameras_seeing[f][static_cast<std::size_t>(m)];
       break;
     }
@@ -59,8 +60,8 @@ void HideMarker(testing::PerformerScene& scene, std::size_t f, int m, int keep) 
 // matched to the nearest true marker of its frame.
 struct RunFigures {
   std::int64_t frames = 0;
-  std::int64_t seen_by_two = 0;      // marker samples with >= 2 cameras
-  std::int64_t reconstructed = 0;    // of those, with a measured point
+  std::int64_t seen_by_two = 0;    // marker samples with >= 2 cameras
+  std::int64_t reconstructed = 0;  // of those, with a measured point
   std::int64_t measured_points = 0;
   std::int64_t single_ray_points = 0;
   // Measured points more than 10 mm from every marker: not a marker (the
@@ -74,15 +75,19 @@ struct RunFigures {
   std::int64_t tracks = 0;            // tracks started (first points seen)
   std::int64_t necessary_tracks = 0;  // see TrackScene
   std::int64_t ids_not_increasing = 0;
-  double sum2_m2 = 0.0;               // measured points' squared 3-D error
+  double sum2_m2 = 0.0;  // measured points' squared 3-D error
   double single_sum2_m2 = 0.0;
-  double velocity_sum2 = 0.0;         // (m/s)^2, against the truth's central difference
+  double velocity_sum2 = 0.0;  // (m/s)^2, against the truth's central difference
   std::int64_t velocity_samples = 0;
   double seconds_per_frame = 0.0;
 
-  double rate() const { return static_cast<double>(reconstructed) / static_cast<double>(seen_by_two); }
+  double rate() const {
+    return static_cast<double>(reconstructed) / static_cast<double>(seen_by_two);
+  }
   double rms_mm() const { return 1e3 * std::sqrt(sum2_m2 / static_cast<double>(measured_points)); }
-  double velocity_rms() const { return std::sqrt(velocity_sum2 / static_cast<double>(velocity_samples)); }
+  double velocity_rms() const {
+    return std::sqrt(velocity_sum2 / static_cast<double>(velocity_samples));
+  }
 };
 
 RunFigures TrackScene(const testing::PerformerScene& scene, MarkerTracker& tracker) {
@@ -183,7 +188,9 @@ void Print(const char* what, const RunFigures& f) {
       static_cast<long long>(f.over_5mm), static_cast<long long>(f.duplicates),
       static_cast<long long>(f.tracks), static_cast<long long>(f.necessary_tracks),
       static_cast<long long>(f.switched_tracks), static_cast<long long>(f.single_ray_points),
-      f.single_ray_points > 0 ? 1e3 * std::sqrt(f.single_sum2_m2 / static_cast<double>(f.single_ray_points)) : 0.0,
+      f.single_ray_points > 0
+          ? 1e3 * std::sqrt(f.single_sum2_m2 / static_cast<double>(f.single_ray_points))
+          : 0.0,
       f.velocity_rms(), 1e6 * f.seconds_per_frame);
 }
 
@@ -310,7 +317,8 @@ TEST(TrackerTest, SingleRayContinuation) {
   int marker = -1;
   for (int m = 0; m < scene.truth.num_markers() && marker < 0; ++m) {
     bool all = true;
-    for (std::size_t f = 0; f < 80 && all; ++f) all = scene.cameras_seeing[f][static_cast<std::size_t>(m)] >= 4;
+    for (std::size_t f = 0; f < 80 && all; ++f)
+      all = scene.cameras_seeing[f][static_cast<std::size_t>(m)] >= 4;
     if (all) marker = m;
   }
   ASSERT_GE(marker, 0);
@@ -407,7 +415,8 @@ TEST(TrackerTest, DISABLED_WholeRoutine) {
 }
 
 TEST(TrackerTest, NoAllocationInSteadyState) {
-  if (!testing::AllocationCountingAvailable()) GTEST_SKIP() << "allocations are not counted under sanitizers";
+  if (!testing::AllocationCountingAvailable())
+    GTEST_SKIP() << "allocations are not counted under sanitizers";
   const testing::PerformerScene scene = MakeScene(0.0, 1.0);
   MarkerTracker tracker = MakeTracker(scene.rig);
   std::vector<TrackedPoint> points;

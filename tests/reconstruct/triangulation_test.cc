@@ -1,5 +1,4 @@
 #include "mocap/reconstruct/triangulation.h"
-#include "mocap/reconstruct/internal/correspondence_scratch.h"
 
 #include <gtest/gtest.h>
 
@@ -11,6 +10,7 @@
 #include <set>
 #include <vector>
 
+#include "mocap/reconstruct/internal/correspondence_scratch.h"
 #include "mocap/simulators/virtual_rig.h"
 #include "mocap/testing/performer_scene.h"
 
@@ -155,7 +155,8 @@ TEST(TriangulateRaysTest, ExactOnNoiselessRays) {
     std::uint32_t mask = 0;
     for (const RayObservation& r : rays) mask |= 1u << r.camera;
     EXPECT_EQ(result->camera_mask, mask);
-    for (int i = 0; i < result->ray_count; ++i) EXPECT_EQ(result->rays[static_cast<std::size_t>(i)], i);
+    for (int i = 0; i < result->ray_count; ++i)
+      EXPECT_EQ(result->rays[static_cast<std::size_t>(i)], i);
   }
 }
 
@@ -227,10 +228,13 @@ TEST(TriangulateRaysTest, ErrorShrinksWithMoreRays) {
   }
   std::vector<double> rms(7, 0.0);
   for (int k = 2; k <= 6; ++k) {
-    rms[static_cast<std::size_t>(k)] = std::sqrt(sum2[static_cast<std::size_t>(k)] / n[static_cast<std::size_t>(k)]);
-    std::printf("  %d rays: RMS error %.3f mm at 0.5 px noise\n", k, 1e3 * rms[static_cast<std::size_t>(k)]);
+    rms[static_cast<std::size_t>(k)] =
+        std::sqrt(sum2[static_cast<std::size_t>(k)] / n[static_cast<std::size_t>(k)]);
+    std::printf("  %d rays: RMS error %.3f mm at 0.5 px noise\n", k,
+                1e3 * rms[static_cast<std::size_t>(k)]);
   }
-  for (int k = 3; k <= 6; ++k) EXPECT_LT(rms[static_cast<std::size_t>(k)], rms[static_cast<std::size_t>(k) - 1]);
+  for (int k = 3; k <= 6; ++k)
+    EXPECT_LT(rms[static_cast<std::size_t>(k)], rms[static_cast<std::size_t>(k) - 1]);
   // Averaging: roughly 1/sqrt(rays) (the geometry changes too).
   EXPECT_LT(rms[6], 0.75 * rms[2]);
 }
@@ -348,22 +352,23 @@ class FindMarkersTest : public ::testing::Test {
     const calib::BlobFrame& frame = scene_->frames[static_cast<std::size_t>(f)];
     for (std::size_t v = 0; v < frame.views.size(); ++v) {
       if (frame.views[v].camera == ray.camera) {
-        return scene_->blob_marker[static_cast<std::size_t>(f)][v][static_cast<std::size_t>(ray.blob)];
+        return scene_
+            ->blob_marker[static_cast<std::size_t>(f)][v][static_cast<std::size_t>(ray.blob)];
       }
     }
     return -1;
   }
 
   struct FrameCheck {
-    int seen_by_two = 0;       // markers with >= 2 cameras
-    int found = 0;             // of those, reconstructed
-    int mixed = 0;             // points whose rays belong to several markers
+    int seen_by_two = 0;  // markers with >= 2 cameras
+    int found = 0;        // of those, reconstructed
+    int mixed = 0;        // points whose rays belong to several markers
     // Of those, two-ray points whose rays are each their marker's only ray
     // in the frame set: a crossing no single frame can tell from a marker.
     int lone_crossings = 0;
-    int duplicates = 0;        // markers reconstructed twice
-    int far = 0;               // points > 5 mm from their marker
-    double sum2 = 0.0;         // squared 3-D error of the points
+    int duplicates = 0;  // markers reconstructed twice
+    int far = 0;         // points > 5 mm from their marker
+    double sum2 = 0.0;   // squared 3-D error of the points
     int points = 0;
   };
 
@@ -377,12 +382,13 @@ class FindMarkersTest : public ::testing::Test {
     for (const TriangulatedPoint& p : points) {
       std::set<int> markers;
       for (int i = 0; i < p.ray_count; ++i) {
-        markers.insert(TrueMarker(f, rays[static_cast<std::size_t>(p.rays[static_cast<std::size_t>(i)])]));
+        markers.insert(
+            TrueMarker(f, rays[static_cast<std::size_t>(p.rays[static_cast<std::size_t>(i)])]));
       }
       if (markers.size() != 1) {
         ++check.mixed;
-        if (p.ray_count == 2 &&
-            std::all_of(markers.begin(), markers.end(), [&](int m) { return rays_of_marker[m] == 1; })) {
+        if (p.ray_count == 2 && std::all_of(markers.begin(), markers.end(),
+                                            [&](int m) { return rays_of_marker[m] == 1; })) {
           ++check.lone_crossings;
         }
         continue;
@@ -426,7 +432,8 @@ TEST_F(FindMarkersTest, OneFrameGroupsRaysExactly) {
   // Every ray of a point is marked used, and no other.
   std::vector<std::uint8_t> expected(rays.size(), 0);
   for (const TriangulatedPoint& p : points) {
-    for (int i = 0; i < p.ray_count; ++i) expected[static_cast<std::size_t>(p.rays[static_cast<std::size_t>(i)])] = 1;
+    for (int i = 0; i < p.ray_count; ++i)
+      expected[static_cast<std::size_t>(p.rays[static_cast<std::size_t>(i)])] = 1;
   }
   EXPECT_EQ(used, expected);
 }
@@ -491,12 +498,13 @@ TEST_F(FindMarkersTest, PropertyOverManyFrames) {
   }
   const double rate = static_cast<double>(total.found) / total.seen_by_two;
   const double rms_mm = 1e3 * std::sqrt(total.sum2 / total.points);
-  std::printf("  %zu frames: found %.2f%% of %d marker samples seen twice, RMS %.3f mm, "
-              "%d mixed (%d lone crossings), %d duplicates; without ghost suppression %.2f%% "
-              "found, %d mixed\n",
-              scene_->frames.size(), 100.0 * rate, total.seen_by_two, rms_mm, total.mixed,
-              total.lone_crossings, total.duplicates,
-              100.0 * found_without_suppression / total.seen_by_two, mixed_without_suppression);
+  std::printf(
+      "  %zu frames: found %.2f%% of %d marker samples seen twice, RMS %.3f mm, "
+      "%d mixed (%d lone crossings), %d duplicates; without ghost suppression %.2f%% "
+      "found, %d mixed\n",
+      scene_->frames.size(), 100.0 * rate, total.seen_by_two, rms_mm, total.mixed,
+      total.lone_crossings, total.duplicates, 100.0 * found_without_suppression / total.seen_by_two,
+      mixed_without_suppression);
   // Lone crossings (two markers each seen by one camera, their rays within
   // the gate) cannot be told from a marker in one frame: rare, and left to
   // the tracker's two-ray confirmation (see MissingCameraMakesNoGhosts).
@@ -548,9 +556,10 @@ TEST_F(FindMarkersTest, MissingCameraMakesNoGhosts) {
     EXPECT_EQ(check.far, 0);
     EXPECT_EQ(check.duplicates, 0);
   }
-  std::printf("  one camera missing: found %.2f%% of %d marker samples seen twice, %d mixed "
-              "(%d of them lone crossings)\n",
-              100.0 * found / seen_by_two, seen_by_two, mixed, lone_crossings);
+  std::printf(
+      "  one camera missing: found %.2f%% of %d marker samples seen twice, %d mixed "
+      "(%d of them lone crossings)\n",
+      100.0 * found / seen_by_two, seen_by_two, mixed, lone_crossings);
   // Ghosts a frame can expose are refused. Two rays that are each the only
   // ray of their marker (its other views in the dropped camera) and cross
   // within the gate look exactly like a two-ray marker; they are left rare

@@ -1,9 +1,9 @@
 #include "mocap/simulators/props.h"
 
+#include <gtest/gtest.h>
+
 #include <limits>
 #include <set>
-
-#include <gtest/gtest.h>
 
 #include "mocap/testing/validation.h"
 
@@ -70,7 +70,8 @@ TEST(WandTest, DeterministicBySeed) {
 TEST(WandTest, RejectsBadOptions) {
   WandOptions options;
   options.marker_positions_m = {0.0};
-  EXPECT_NE(MakeWandTrack(options).status().message().find("marker_positions_m"), std::string::npos);
+  EXPECT_NE(MakeWandTrack(options).status().message().find("marker_positions_m"),
+            std::string::npos);
   options = WandOptions{};
   options.marker_positions_m = {0.0, 0.3, 0.2};
   EXPECT_FALSE(MakeWandTrack(options).ok());
@@ -107,33 +108,49 @@ TEST(LFrameTest, RejectsOverlappingOrTooFewMarkers) {
 
 TEST(WandTest, ValidateWandOptionsNamesTheInvalidField) {
   using Spoil = testing::SpoiledField<WandOptions>;
-  testing::ExpectErrorsNameFields(WandOptions{}, ValidateWandOptions, {
-      Spoil{"marker_positions_m needs", [](WandOptions& o) { o.marker_positions_m = {0.0}; }},
-      Spoil{"marker_positions_m[1]", [](WandOptions& o) { o.marker_positions_m[1] = std::numeric_limits<double>::quiet_NaN(); }},
-      Spoil{"marker_positions_m must increase", [](WandOptions& o) { o.marker_positions_m[2] = 0.2; }},
-      Spoil{"marker_diameter_m", [](WandOptions& o) { o.marker_diameter_m = 0.0; }},
-      Spoil{"duration_s", [](WandOptions& o) { o.duration_s = -1.0; }},
-      Spoil{"sweep_size_m", [](WandOptions& o) { o.sweep_size_m.y() = 0.0; }},
-      Spoil{"sweep_floor_m", [](WandOptions& o) { o.sweep_floor_m = -0.1; }},
-      Spoil{"speed_m_per_s", [](WandOptions& o) { o.speed_m_per_s = 11.0; }},
-      Spoil{"sample_rate_hz", [](WandOptions& o) { o.sample_rate_hz = 0.5; }},
-  });
+  testing::ExpectErrorsNameFields(
+      WandOptions{}, ValidateWandOptions,
+      {
+          Spoil{"marker_positions_m needs", [](WandOptions& o) { o.marker_positions_m = {0.0}; }},
+          Spoil{"marker_positions_m[1]",
+                [](WandOptions& o) {
+                  o.marker_positions_m[1] = std::numeric_limits<double>::quiet_NaN();
+                }},
+          Spoil{"marker_positions_m must increase",
+                [](WandOptions& o) { o.marker_positions_m[2] = 0.2; }},
+          Spoil{"marker_diameter_m", [](WandOptions& o) { o.marker_diameter_m = 0.0; }},
+          Spoil{"duration_s", [](WandOptions& o) { o.duration_s = -1.0; }},
+          Spoil{"sweep_size_m", [](WandOptions& o) { o.sweep_size_m.y() = 0.0; }},
+          Spoil{"sweep_floor_m", [](WandOptions& o) { o.sweep_floor_m = -0.1; }},
+          Spoil{"speed_m_per_s", [](WandOptions& o) { o.speed_m_per_s = 11.0; }},
+          Spoil{"sample_rate_hz", [](WandOptions& o) { o.sample_rate_hz = 0.5; }},
+      });
 }
 
 TEST(LFrameTest, ValidateLFrameOptionsNamesTheInvalidField) {
   using Spoil = testing::SpoiledField<LFrameOptions>;
-  testing::ExpectErrorsNameFields(LFrameOptions{}, ValidateLFrameOptions, {
-      Spoil{"markers_in_lframe_m needs", [](LFrameOptions& o) { o.markers_in_lframe_m.resize(2); }},
-      Spoil{"markers_in_lframe_m[3]", [](LFrameOptions& o) { o.markers_in_lframe_m[3].z() = std::numeric_limits<double>::quiet_NaN(); }},
-      Spoil{"markers 0 and 1 overlap",
-             [](LFrameOptions& o) { o.markers_in_lframe_m[1] = {0.005, 0.0, 0.0}; }},
-      Spoil{"marker_diameter_m", [](LFrameOptions& o) { o.marker_diameter_m = 0.0; }},
-      Spoil{"frame_thickness_m", [](LFrameOptions& o) { o.frame_thickness_m = -0.01; }},
-      Spoil{"duration_s", [](LFrameOptions& o) { o.duration_s = 0.0; }},
-      Spoil{"world_from_lframe", [](LFrameOptions& o) {
-               o.world_from_lframe = RigidTransform::FromTranslation({std::numeric_limits<double>::quiet_NaN(), 0.0, 0.0});
-             }},
-  });
+  testing::ExpectErrorsNameFields(
+      LFrameOptions{}, ValidateLFrameOptions,
+      {
+          Spoil{"markers_in_lframe_m needs",
+                [](LFrameOptions& o) { o.markers_in_lframe_m.resize(2); }},
+          Spoil{"markers_in_lframe_m[3]",
+                [](LFrameOptions& o) {
+                  o.markers_in_lframe_m[3].z() = std::numeric_limits<double>::quiet_NaN();
+                }},
+          Spoil{"markers 0 and 1 overlap",
+                [](LFrameOptions& o) {
+                  o.markers_in_lframe_m[1] = {0.005, 0.0, 0.0};
+                }},
+          Spoil{"marker_diameter_m", [](LFrameOptions& o) { o.marker_diameter_m = 0.0; }},
+          Spoil{"frame_thickness_m", [](LFrameOptions& o) { o.frame_thickness_m = -0.01; }},
+          Spoil{"duration_s", [](LFrameOptions& o) { o.duration_s = 0.0; }},
+          Spoil{"world_from_lframe",
+                [](LFrameOptions& o) {
+                  o.world_from_lframe = RigidTransform::FromTranslation(
+                      {std::numeric_limits<double>::quiet_NaN(), 0.0, 0.0});
+                }},
+      });
 }
 
 }  // namespace

@@ -2,11 +2,11 @@
 // malformed files are errors naming file:line.
 #include "mocap/simulators/take_reader.h"
 
-#include <filesystem>
-#include <fstream>
-
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
 
 #include "mocap/capture/frame_files.h"
 #include "mocap/simulators/detection_truth.h"
@@ -27,7 +27,9 @@ fs::path FreshDir(const std::string& name) {
   return dir;
 }
 
-void Write(const fs::path& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
+void Write(const fs::path& path, const std::string& text) {
+  std::ofstream(path, std::ios::binary) << text;
+}
 
 // 0.05 s of L-frame at 100 Hz on two triggered cameras.
 fs::path LFrameTake(const std::string& name) {
@@ -39,7 +41,8 @@ fs::path LFrameTake(const std::string& name) {
   SimulationOptions options;
   options.timing.frame_rate_hz = 100.0;
   options.duration_s = 0.05;
-  auto source = SimulatedFrameSource::Create(MakeVirtualRig(rig_options).value(), MakeLFrameTrack().value(), options);
+  auto source = SimulatedFrameSource::Create(MakeVirtualRig(rig_options).value(),
+                                             MakeLFrameTrack().value(), options);
   EXPECT_TRUE(source.ok()) << source.status();
   SceneTruth truth;
   truth.description = "test";
@@ -65,7 +68,8 @@ TEST(TakeReaderTest, ReadsWhatTheTakeWriterWrote) {
   EXPECT_EQ(markers->positions_m.size(), 20u);
   for (int f = 0; f < 5; ++f) {
     // Frame f's instant is its mid-exposure.
-    EXPECT_NEAR(markers->frame_times_s[static_cast<std::size_t>(f)], f / 100.0 + 0.5 * timing->exposure_s, 1e-6);
+    EXPECT_NEAR(markers->frame_times_s[static_cast<std::size_t>(f)],
+                f / 100.0 + 0.5 * timing->exposure_s, 1e-6);
   }
   for (const Eigen::Vector3d& p : markers->positions_m) EXPECT_TRUE(p.allFinite());
 
@@ -110,7 +114,8 @@ TEST(TakeReaderTest, ATakeWithoutTakeJsonHasTheDefaults) {
   EXPECT_DOUBLE_EQ(timing->frame_rate_hz, 120.0);
   EXPECT_EQ(timing->sync, capture::SyncMode::kHardwareTrigger);
   EXPECT_EQ(timing->exposure_s, 0.0);
-  Write(dir / "take.json", R"({"timing": {"sync": "free", "frame_rate_hz": 240, "exposure_us": 500}})");
+  Write(dir / "take.json",
+        R"({"timing": {"sync": "free", "frame_rate_hz": 240, "exposure_us": 500}})");
   timing = ReadTakeTiming(dir);
   ASSERT_TRUE(timing.ok()) << timing.status();
   EXPECT_EQ(timing->sync, capture::SyncMode::kFreeRunning);
@@ -119,7 +124,8 @@ TEST(TakeReaderTest, ATakeWithoutTakeJsonHasTheDefaults) {
   Write(dir / "take.json", "{not json");
   EXPECT_THAT(ReadTakeTiming(dir).status().message(), HasSubstr("take.json: not a JSON object"));
   Write(dir / "take.json", R"({"timing": {"frame_rate_hz": -5}})");
-  EXPECT_THAT(ReadTakeTiming(dir).status().message(), HasSubstr("frame_rate_hz must be a positive number"));
+  EXPECT_THAT(ReadTakeTiming(dir).status().message(),
+              HasSubstr("frame_rate_hz must be a positive number"));
   EXPECT_EQ(ReadTruthMarkers(dir).status().code(), ErrorCode::kNotFound);
   EXPECT_EQ(ReadTruthImagePoints(dir).status().code(), ErrorCode::kNotFound);
 }
@@ -130,7 +136,8 @@ TEST(TakeReaderTest, MalformedTruthNamesFileLineAndColumn) {
   EXPECT_THAT(ReadTruthMarkers(dir).status().message(),
               HasSubstr("markers.csv:3: column 'y_m': 'two' is not a number"));
   Write(dir / "markers.csv", "frame,marker,x_m,y_m,z_m\n0,a,1,2,3\n");
-  EXPECT_THAT(ReadTruthMarkers(dir).status().message(), HasSubstr("markers.csv:1: the header has no column 'time_s'"));
+  EXPECT_THAT(ReadTruthMarkers(dir).status().message(),
+              HasSubstr("markers.csv:1: the header has no column 'time_s'"));
   Write(dir / "markers.csv", "frame,time_s,marker,x_m,y_m,z_m\n3,0.0,a,1,2,3\n");
   EXPECT_THAT(ReadTruthMarkers(dir).status().message(), HasSubstr("frames must run from 0"));
   // Columns by name: another order reads the same; a frame with no row
@@ -145,12 +152,14 @@ TEST(TakeReaderTest, MalformedTruthNamesFileLineAndColumn) {
   EXPECT_EQ(markers->positions_m[2], Eigen::Vector3d(4, 5, 6));
 
   Write(dir / "truth_2d.csv",
-        "camera,sequence,mid_exposure_host_s,marker,x_px,y_px,radius_px,depth_m\nc0,1.5,0.0,b,1,2,3,4\n");
+        "camera,sequence,mid_exposure_host_s,marker,x_px,y_px,radius_px,depth_m\nc0,1.5,0.0,b,1,2,"
+        "3,4\n");
   EXPECT_THAT(ReadTruthImagePoints(dir).status().message(),
               HasSubstr("truth_2d.csv:2: column 'sequence': '1.5' is not a whole number"));
   Write(dir / "truth_2d.csv",
         "camera,sequence,mid_exposure_host_s,marker,x_px,y_px,radius_px,depth_m\n"
-        "c0,0,0.0,b,1,2,3,4\nc1,0,0.0005,b,1,2,3,4\nc0,2,0.02,b,1,2,3,4\nc0,9,9.0,b,1,2,3,4\nc0,0,0.0,zz,1,2,3,4\n");
+        "c0,0,0.0,b,1,2,3,4\nc1,0,0.0005,b,1,2,3,4\nc0,2,0.02,b,1,2,3,4\nc0,9,9.0,b,1,2,3,4\nc0,0,"
+        "0.0,zz,1,2,3,4\n");
   auto points = ReadTruthImagePoints(dir);
   ASSERT_TRUE(points.ok()) << points.status();
   // Frame 0 seen twice, frame 2 once; a point past the end or of an unknown

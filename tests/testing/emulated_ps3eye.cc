@@ -40,8 +40,10 @@ constexpr std::uint8_t kBulkEndpoint = 0x81;
 constexpr char kDescriptorsHex[] =
     "12010002000000401514002000010102"
     "0001"
-    "09021900010100" "80fa"
-    "090400000" "1ff000000"
+    "09021900010100"
+    "80fa"
+    "090400000"
+    "1ff000000"
     "07058102000200";
 
 struct Urb {
@@ -71,9 +73,9 @@ struct Camera {
   int fail_error = 0;
   bool short_next = false;
   bool error_next = false;
-  std::int64_t budget = 0;      // produced frames not yet on the bus
-  std::int64_t next_frame = 0;  // index of the next frame to put on the bus
-  std::vector<std::uint8_t> stream;  // payloads of the frame on the bus
+  std::int64_t budget = 0;               // produced frames not yet on the bus
+  std::int64_t next_frame = 0;           // index of the next frame to put on the bus
+  std::vector<std::uint8_t> stream;      // payloads of the frame on the bus
   std::vector<std::size_t> packet_ends;  // offsets in `stream` where a short packet ends
   std::size_t position = 0;
   EmulatedPs3Eyes::State state;
@@ -84,7 +86,6 @@ struct Camera {
     sensor[ps3::kSensorIdLow] = 0x21;
   }
 };
-
 
 }  // namespace
 
@@ -97,7 +98,8 @@ struct EmulatedPs3Eyes::Impl {
   std::map<std::string, Camera*> by_devnode;
 
   Camera& At(int camera) const {
-    if (camera < 0 || camera >= static_cast<int>(cameras.size())) Fail("no camera " + std::to_string(camera));
+    if (camera < 0 || camera >= static_cast<int>(cameras.size()))
+      Fail("no camera " + std::to_string(camera));
     return *cameras[static_cast<std::size_t>(camera)];
   }
 
@@ -114,13 +116,15 @@ struct EmulatedPs3Eyes::Impl {
     for (int f = ps3::kMinFps; f <= max_fps; ++f) {
       mode.fps = f;
       auto rate = ps3::FrameRateFor(mode);
-      if (rate.ok() && rate.value().fps == f && rate.value().clkrc == cam.sensor[ps3::kSensorClock] &&
+      if (rate.ok() && rate.value().fps == f &&
+          rate.value().clkrc == cam.sensor[ps3::kSensorClock] &&
           rate.value().com4 == cam.sensor[ps3::kSensorCom4] &&
           rate.value().bridge_clock == cam.bridge[ps3::kBridgeCameraClock]) {
         fps = f;
       }
     }
-    if (fps == 0) cam.state.errors.push_back("stream started with rate registers that match no table entry");
+    if (fps == 0)
+      cam.state.errors.push_back("stream started with rate registers that match no table entry");
     cam.state.width_px = mode.width_px;
     cam.state.height_px = mode.height_px;
     cam.state.yuyv = mode.format == ps3::OutputFormat::kYuyv;
@@ -130,7 +134,8 @@ struct EmulatedPs3Eyes::Impl {
 
   void WriteBridge(Camera& cam, std::uint8_t reg, std::uint8_t value) {
     cam.bridge[reg] = value;
-    if (reg == ps3::kSccbSubAddress || reg == ps3::kSccbWriteData) return;  // port, logged as sensor writes
+    if (reg == ps3::kSccbSubAddress || reg == ps3::kSccbWriteData)
+      return;  // port, logged as sensor writes
     if (reg != ps3::kSccbOperation) {
       cam.state.writes.push_back({false, reg, value});
       if (reg == ps3::kBridgeReset) {
@@ -180,9 +185,9 @@ struct EmulatedPs3Eyes::Impl {
     u->status = 0;
     if (request != ps3::kBridgeRequest || length != 1 || index > 0xFF || u->buffer_length < 9 ||
         (request_type != ps3::kRequestTypeWrite && request_type != ps3::kRequestTypeRead)) {
-      cam.state.errors.push_back("unsupported control request type " + std::to_string(request_type) +
-                                 " request " + std::to_string(request) + " length " +
-                                 std::to_string(length));
+      cam.state.errors.push_back("unsupported control request type " +
+                                 std::to_string(request_type) + " request " +
+                                 std::to_string(request) + " length " + std::to_string(length));
       u->status = -EPIPE;  // the device stalls requests it does not know
     } else if (request_type == ps3::kRequestTypeWrite) {
       WriteBridge(cam, static_cast<std::uint8_t>(index), b[8]);
@@ -208,7 +213,8 @@ struct EmulatedPs3Eyes::Impl {
     const double fps = cam.state.fps > 0 ? cam.state.fps : 30.0;
     const auto pts = static_cast<std::uint32_t>(
         (static_cast<std::uint64_t>(cam.config.first_pts) +
-         static_cast<std::uint64_t>(static_cast<double>(k) * cam.config.pts_ticks_per_second / fps)) &
+         static_cast<std::uint64_t>(static_cast<double>(k) * cam.config.pts_ticks_per_second /
+                                    fps)) &
         0xFFFFFFFFu);
     cam.stream.clear();
     cam.packet_ends.clear();
@@ -221,15 +227,23 @@ struct EmulatedPs3Eyes::Impl {
       std::uint8_t flags = ps3::kFlagPts | ps3::kFlagEoh | static_cast<std::uint8_t>(k & 1);
       if (offset + n == raw.size()) flags |= ps3::kFlagEof;
       if (error_flag && payload == 3) flags |= ps3::kFlagErr;
-      const std::uint8_t header[ps3::kHeaderBytes] = {
-          static_cast<std::uint8_t>(ps3::kHeaderBytes), flags,
-          static_cast<std::uint8_t>(pts), static_cast<std::uint8_t>(pts >> 8),
-          static_cast<std::uint8_t>(pts >> 16), static_cast<std::uint8_t>(pts >> 24),
-          0, 0, 0, 0, 0, 0};
+      const std::uint8_t header[ps3::kHeaderBytes] = {static_cast<std::uint8_t>(ps3::kHeaderBytes),
+                                                      flags,
+                                                      static_cast<std::uint8_t>(pts),
+                                                      static_cast<std::uint8_t>(pts >> 8),
+                                                      static_cast<std::uint8_t>(pts >> 16),
+                                                      static_cast<std::uint8_t>(pts >> 24),
+                                                      0,
+                                                      0,
+                                                      0,
+                                                      0,
+                                                      0,
+                                                      0};
       cam.stream.insert(cam.stream.end(), header, header + ps3::kHeaderBytes);
       cam.stream.insert(cam.stream.end(), raw.begin() + static_cast<std::ptrdiff_t>(offset),
                         raw.begin() + static_cast<std::ptrdiff_t>(offset + n));
-      if ((n + ps3::kHeaderBytes) % kBulkPacketBytes != 0) cam.packet_ends.push_back(cam.stream.size());
+      if ((n + ps3::kHeaderBytes) % kBulkPacketBytes != 0)
+        cam.packet_ends.push_back(cam.stream.size());
       offset += n;
       ++payload;
     }
@@ -262,7 +276,8 @@ struct EmulatedPs3Eyes::Impl {
       cam.position += n;
       if (cam.position == cam.stream.size()) ++cam.state.frames_sent;
       if (cam.position == until && until != cam.stream.size() + 1 &&
-          std::find(cam.packet_ends.begin(), cam.packet_ends.end(), until) != cam.packet_ends.end()) {
+          std::find(cam.packet_ends.begin(), cam.packet_ends.end(), until) !=
+              cam.packet_ends.end()) {
         ended = true;
         return copied;
       }
@@ -292,11 +307,13 @@ struct EmulatedPs3Eyes::Impl {
       } else if (cam.fail_urbs > 0) {
         --cam.fail_urbs;
         bool ended = false;
-        (void)Fill(cam, nullptr, static_cast<std::size_t>(u->buffer_length), ended);  // lost on the wire
+        (void)Fill(cam, nullptr, static_cast<std::size_t>(u->buffer_length),
+                   ended);  // lost on the wire
         u->status = -cam.fail_error;
       } else {
         bool ended = false;
-        const std::size_t n = Fill(cam, urb.buffer->data, static_cast<std::size_t>(u->buffer_length), ended);
+        const std::size_t n =
+            Fill(cam, urb.buffer->data, static_cast<std::size_t>(u->buffer_length), ended);
         u->actual_length = static_cast<int>(n);
         u->status = 0;
         if (static_cast<int>(n) < u->buffer_length && (u->flags & USBDEVFS_URB_SHORT_NOT_OK) != 0) {
@@ -380,7 +397,8 @@ struct EmulatedPs3Eyes::Impl {
           result = EINVAL;
           break;
         }
-        urb.buffer = resolve(urb.urb, offsetof(usbdevfs_urb, buffer), static_cast<std::size_t>(u->buffer_length));
+        urb.buffer = resolve(urb.urb, offsetof(usbdevfs_urb, buffer),
+                             static_cast<std::size_t>(u->buffer_length));
         if (urb.buffer == nullptr) {
           urb.Release();
           result = EFAULT;
@@ -509,12 +527,14 @@ int EmulatedPs3Eyes::Add(EmulatedPs3EyeConfig config) {
     Fail("umockdev_testbed_attach_ioctl failed for " + raw->devnode);
   }
   const std::string record =
-      "P: /devices/pci0000:00/0000:00:14.0/usb1/" + raw->config.port + "\nN: " + raw->devnode.substr(5) +
+      "P: /devices/pci0000:00/0000:00:14.0/usb1/" + raw->config.port +
+      "\nN: " + raw->devnode.substr(5) +
       "\nE: SUBSYSTEM=usb\nE: DEVTYPE=usb_device\nE: DRIVER=usb\nE: BUSNUM=001\nE: DEVNUM=" +
       raw->devnode.substr(raw->devnode.size() - 3) + "\nE: DEVNAME=" + raw->devnode +
       "\nE: PRODUCT=1415/2000/100\nA: idVendor=1415\nA: idProduct=2000\nA: busnum=1\nA: devnum=" +
       std::to_string(raw->config.devnum) +
-      "\nA: speed=480\nA: bConfigurationValue=1\nA: bNumInterfaces= 1\nA: product=USB Camera-B4.09.24.1"
+      "\nA: speed=480\nA: bConfigurationValue=1\nA: bNumInterfaces= 1\nA: product=USB "
+      "Camera-B4.09.24.1"
       "\nA: manufacturer=OmniVision Technologies, Inc.\nH: descriptors=" +
       std::string(kDescriptorsHex) + "\n";
   GError* error = nullptr;
@@ -585,7 +605,8 @@ void EmulatedPs3Eyes::Pattern(std::int64_t frame, int width_px, int height_px,
   grey.resize(static_cast<std::size_t>(width_px) * static_cast<std::size_t>(height_px));
   for (int y = 0; y < height_px; ++y) {
     for (int x = 0; x < width_px; ++x) {
-      grey[static_cast<std::size_t>(y) * static_cast<std::size_t>(width_px) + static_cast<std::size_t>(x)] =
+      grey[static_cast<std::size_t>(y) * static_cast<std::size_t>(width_px) +
+           static_cast<std::size_t>(x)] =
           static_cast<std::uint8_t>((x * 7 + y * 13 + frame * 29) & 0xFF);
     }
   }

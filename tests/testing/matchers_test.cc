@@ -2,12 +2,12 @@
 // an allocation counter that counts.
 #include "mocap/testing/matchers.h"
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <cstdint>
 #include <memory>
 #include <string>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "mocap/testing/allocation_counter.h"
 
@@ -34,7 +34,8 @@ TEST(RotationNear, ExplainsTheAngle) {
   EXPECT_THAT(::testing::DescribeMatcher<Eigen::Quaterniond>(RotationNear(AboutZ(0.0), 0.01)),
               HasSubstr("within 0.01 rad"));
   ::testing::StringMatchResultListener listener;
-  EXPECT_FALSE(::testing::ExplainMatchResult(RotationNear(AboutZ(0.0), 0.01), AboutZ(0.5), &listener));
+  EXPECT_FALSE(
+      ::testing::ExplainMatchResult(RotationNear(AboutZ(0.0), 0.01), AboutZ(0.5), &listener));
   EXPECT_THAT(listener.str(), HasSubstr("0.5 rad away"));
 }
 
@@ -47,12 +48,14 @@ TEST(RigidTransformNear, ChecksRotationAndTranslationSeparately) {
   const RigidTransform turned(AboutZ(0.21), b_from_a.translation_m());
   EXPECT_THAT(turned, Not(RigidTransformNear(b_from_a, 0.009, 1.0)));
   ::testing::StringMatchResultListener listener;
-  EXPECT_FALSE(::testing::ExplainMatchResult(RigidTransformNear(b_from_a, 1e-9, 1e-9), moved, &listener));
+  EXPECT_FALSE(
+      ::testing::ExplainMatchResult(RigidTransformNear(b_from_a, 1e-9, 1e-9), moved, &listener));
   EXPECT_THAT(listener.str(), HasSubstr("m away"));
 }
 
 TEST(ScopedAllocationCounter, CountsAllocationsWhileItLives) {
-  if (!AllocationCountingAvailable()) GTEST_SKIP() << "allocations are not counted under sanitizers";
+  if (!AllocationCountingAvailable())
+    GTEST_SKIP() << "allocations are not counted under sanitizers";
   // Counts read into locals first: a failing EXPECT would allocate.
   const ScopedAllocationCounter outer;
   auto one = std::make_unique<int>(1);

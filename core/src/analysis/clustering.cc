@@ -16,7 +16,9 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 // Misuse of the API (not an expected failure): abort with the reason.
-void Check(bool condition, const char* what) { MOCAP_CHECK(condition, std::string("clustering: ") + what); }
+void Check(bool condition, const char* what) {
+  MOCAP_CHECK(condition, std::string("clustering: ") + what);
+}
 
 // Dense ids in order of each cluster's smallest member: scanning items in
 // index order meets every cluster first at its smallest member. `labels` are

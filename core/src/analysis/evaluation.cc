@@ -91,7 +91,8 @@ double FrameAccuracy(const Recognition& recognition, const std::vector<LabelInte
 }
 
 std::map<std::string, double> FrameAccuracyByLabel(const Recognition& recognition,
-                                                   const std::vector<LabelInterval>& truth, int num_frames) {
+                                                   const std::vector<LabelInterval>& truth,
+                                                   int num_frames) {
   const std::vector<std::string> expected = LabelPerFrame(truth, num_frames);
   const std::vector<std::string> got = recognition.PerFrame(num_frames);
   std::map<std::string, std::pair<int, int>> counts;  // right, all
@@ -102,7 +103,8 @@ std::map<std::string, double> FrameAccuracyByLabel(const Recognition& recognitio
     ++all;
   }
   std::map<std::string, double> out;
-  for (const auto& [label, count] : counts) out[label] = static_cast<double>(count.first) / count.second;
+  for (const auto& [label, count] : counts)
+    out[label] = static_cast<double>(count.first) / count.second;
   return out;
 }
 

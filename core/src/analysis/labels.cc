@@ -26,7 +26,8 @@ Result<std::vector<LabelInterval>> ReadFrameLabels(const std::filesystem::path& 
   LineReader reader(text, labels_path.string());
   std::string_view line;
   long long index = 0;
-  const long long expected = (static_cast<long long>(num_frames) + frames_per_label - 1) / frames_per_label;
+  const long long expected =
+      (static_cast<long long>(num_frames) + frames_per_label - 1) / frames_per_label;
   while (reader.Next(&line)) {
     for (std::string_view field : text::SplitFields(line)) {
       long long k = 0;
@@ -35,13 +36,11 @@ Result<std::vector<LabelInterval>> ReadFrameLabels(const std::filesystem::path& 
       }
       if (k < 1 || k > static_cast<long long>(names.size()) || names[k - 1].empty()) {
         return reader.Error("label " + std::to_string(k) + " has no name in " +
-                            names_path.string() + " (" + std::to_string(names.size()) +
-                            " names)");
+                            names_path.string() + " (" + std::to_string(names.size()) + " names)");
       }
       if (index >= expected) {
-        return reader.Error("more labels than the motion has frames: " +
-                            std::to_string(expected) + " labels of " +
-                            std::to_string(frames_per_label) + " frames cover " +
+        return reader.Error("more labels than the motion has frames: " + std::to_string(expected) +
+                            " labels of " + std::to_string(frames_per_label) + " frames cover " +
                             std::to_string(num_frames) + " frames");
       }
       const int begin = static_cast<int>(index * frames_per_label);

@@ -64,8 +64,8 @@ class Database {
     const int rc = sqlite3_open_v2(path.string().c_str(), &raw, flags, nullptr);
     Database db(Db(raw), path.string());
     if (rc != SQLITE_OK) {
-      return IoError(path.string() + ": cannot open database: " +
-                     (raw ? sqlite3_errmsg(raw) : "out of memory"));
+      return IoError(path.string() +
+                     ": cannot open database: " + (raw ? sqlite3_errmsg(raw) : "out of memory"));
     }
     sqlite3_busy_timeout(raw, 5000);
     return db;
@@ -118,16 +118,18 @@ class Database {
     // Another program's table called 'meta' has other columns: say what the
     // file is rather than passing on SQLite's "no such column".
     auto v = Prepare("SELECT value FROM meta WHERE key='schema_version'");
-    if (!v.ok()) return InvalidArgumentError(path_ + ": is an SQLite file but not a motion database");
+    if (!v.ok())
+      return InvalidArgumentError(path_ + ": is an SQLite file but not a motion database");
     if (sqlite3_step(v->get()) != SQLITE_ROW) {
       return InvalidArgumentError(path_ + ": motion database without a schema version");
     }
     const unsigned char* text = sqlite3_column_text(v->get(), 0);
     const std::string value = text != nullptr ? reinterpret_cast<const char*>(text) : "";
-    if (value.empty() || value.size() > 6 || value.find_first_not_of("0123456789") != std::string::npos ||
-        std::stoi(value) == 0) {
-      return InvalidArgumentError(path_ + ": is an SQLite file but not a motion database (schema version '" +
-                                  value.substr(0, 20) + "')");
+    if (value.empty() || value.size() > 6 ||
+        value.find_first_not_of("0123456789") != std::string::npos || std::stoi(value) == 0) {
+      return InvalidArgumentError(
+          path_ + ": is an SQLite file but not a motion database (schema version '" +
+          value.substr(0, 20) + "')");
     }
     return std::stoi(value);
   }
@@ -178,11 +180,13 @@ std::map<std::string, std::string> OptionsToMeta(const LibraryOptions& o) {
   m["trajectory_frame"] = std::string(TrajectoryFrameName(o.trajectory_frame));
   m["segmentation.zero_velocity_tolerance_m_per_s"] =
       num(o.segmentation.zero_velocity_tolerance_m_per_s);
-  m["segmentation.smoothing_window_frames"] = std::to_string(o.segmentation.smoothing_window_frames);
+  m["segmentation.smoothing_window_frames"] =
+      std::to_string(o.segmentation.smoothing_window_frames);
   m["segmentation.variance_threshold_m2"] = num(o.segmentation.variance_threshold_m2);
   m["segmentation.spatial_check"] = o.segmentation.spatial_check ? "1" : "0";
   m["segmentation.spatial_match"] =
-      o.segmentation.spatial_match == SegmentationOptions::SpatialMatch::kExact ? "exact" : "nearest";
+      o.segmentation.spatial_match == SegmentationOptions::SpatialMatch::kExact ? "exact"
+                                                                                : "nearest";
   m["dtw.sakoe_chiba_radius"] =
       o.dtw.sakoe_chiba_radius ? std::to_string(*o.dtw.sakoe_chiba_radius) : "";
   m["dtw.normalize_by_length"] = o.dtw.normalize_by_length ? "1" : "0";
@@ -221,16 +225,17 @@ Result<LibraryOptions> OptionsFromMeta(const std::map<std::string, std::string>&
   MOCAP_RETURN_IF_ERROR(number("segmentation.smoothing_window_frames", &window));
   if (!(window >= 1 && window <= 1e6)) return InvalidArgumentError(path + ": bad smoothing window");
   o.segmentation.smoothing_window_frames = static_cast<int>(window);
-  MOCAP_RETURN_IF_ERROR(number("segmentation.variance_threshold_m2",
-                               &o.segmentation.variance_threshold_m2));
+  MOCAP_RETURN_IF_ERROR(
+      number("segmentation.variance_threshold_m2", &o.segmentation.variance_threshold_m2));
   MOCAP_ASSIGN_OR_RETURN(std::string spatial, get("segmentation.spatial_check"));
   o.segmentation.spatial_check = spatial == "1";
   MOCAP_ASSIGN_OR_RETURN(std::string match, get("segmentation.spatial_match"));
   if (match != "exact" && match != "nearest") {
     return InvalidArgumentError(path + ": bad segmentation.spatial_match");
   }
-  o.segmentation.spatial_match = match == "exact" ? SegmentationOptions::SpatialMatch::kExact
-                                                  : SegmentationOptions::SpatialMatch::kNearestBreakpoint;
+  o.segmentation.spatial_match = match == "exact"
+                                     ? SegmentationOptions::SpatialMatch::kExact
+                                     : SegmentationOptions::SpatialMatch::kNearestBreakpoint;
   MOCAP_ASSIGN_OR_RETURN(std::string radius, get("dtw.sakoe_chiba_radius"));
   if (!radius.empty()) {
     long long r = 0;
@@ -285,7 +290,8 @@ Result<std::vector<MotionTrajectories>> ReadMotions(Database& db) {
     t.num_frames = static_cast<int>(frames);
     motions.push_back(std::move(t));
   }
-  MOCAP_ASSIGN_OR_RETURN(Stmt tr, db.Prepare("SELECT motion_id, part, positions_m FROM trajectories"));
+  MOCAP_ASSIGN_OR_RETURN(Stmt tr,
+                         db.Prepare("SELECT motion_id, part, positions_m FROM trajectories"));
   while (sqlite3_step(tr.get()) == SQLITE_ROW) {
     auto it = index_of.find(sqlite3_column_int64(tr.get(), 0));
     const auto part = PartFromName(Text(tr.get(), 1));
@@ -294,12 +300,14 @@ Result<std::vector<MotionTrajectories>> ReadMotions(Database& db) {
     }
     MotionTrajectories& t = motions[it->second];
     const long long bytes = sqlite3_column_bytes(tr.get(), 2);
-    if (bytes != static_cast<long long>(t.num_frames) * 3 * static_cast<long long>(sizeof(double))) {
+    if (bytes !=
+        static_cast<long long>(t.num_frames) * 3 * static_cast<long long>(sizeof(double))) {
       return InvalidArgumentError(db.path() + ": trajectory of motion '" + t.name +
                                   "' has the wrong size");
     }
     PointSequence points(t.num_frames, 3);
-    if (bytes > 0) std::memcpy(points.data(), sqlite3_column_blob(tr.get(), 2), static_cast<std::size_t>(bytes));
+    if (bytes > 0)
+      std::memcpy(points.data(), sqlite3_column_blob(tr.get(), 2), static_cast<std::size_t>(bytes));
     if (!points.allFinite()) {
       return InvalidArgumentError(db.path() + ": trajectory of motion '" + t.name +
                                   "' has non-finite values");
@@ -335,7 +343,8 @@ namespace {
 Result<std::map<long long, int>> ReadMotionIndex(Database& db) {
   std::map<long long, int> index_of;
   MOCAP_ASSIGN_OR_RETURN(Stmt m, db.Prepare("SELECT id FROM motions ORDER BY id"));
-  for (int i = 0; sqlite3_step(m.get()) == SQLITE_ROW; ++i) index_of[sqlite3_column_int64(m.get(), 0)] = i;
+  for (int i = 0; sqlite3_step(m.get()) == SQLITE_ROW; ++i)
+    index_of[sqlite3_column_int64(m.get(), 0)] = i;
   return index_of;
 }
 
@@ -447,9 +456,8 @@ Status CheckMotionsHaveParts(const std::string& path, const std::vector<PartMode
   for (const PartModel& p : parts) {
     for (std::size_t m = 0; m < motions.size(); ++m) {
       if (motions[m].parts[static_cast<int>(p.part)].rows() != motions[m].num_frames) {
-        return InvalidArgumentError(path + ": motion '" + motions[m].name +
-                                    "' lacks the " + std::string(BodyPartName(p.part)) +
-                                    " trajectory");
+        return InvalidArgumentError(path + ": motion '" + motions[m].name + "' lacks the " +
+                                    std::string(BodyPartName(p.part)) + " trajectory");
       }
     }
   }
@@ -466,7 +474,8 @@ Result<MotionLibrary> LoadMotionLibrary(const std::filesystem::path& path) {
   MOCAP_ASSIGN_OR_RETURN(Database db, Database::Open(path, /*create=*/false));
   MOCAP_RETURN_IF_ERROR(db.CheckVersion(false));
   MOCAP_ASSIGN_OR_RETURN(std::vector<MotionTrajectories> motions, ReadMotions(db));
-  if (motions.empty()) return FailedPreconditionError(path.string() + ": database holds no motions");
+  if (motions.empty())
+    return FailedPreconditionError(path.string() + ": database holds no motions");
   MOCAP_ASSIGN_OR_RETURN(const auto index_of, ReadMotionIndex(db));
   MOCAP_ASSIGN_OR_RETURN(const auto meta, ReadMeta(db));
   MOCAP_ASSIGN_OR_RETURN(LibraryOptions options, OptionsFromMeta(meta, path.string()));
@@ -561,8 +570,8 @@ Status WritePartModel(Database& db, const MotionLibrary& library, std::size_t po
     sqlite3_bind_int(st.segment.get(), 6, s.symbol);
     MOCAP_RETURN_IF_ERROR(db.Step(st.segment.get()));
     for (const LabelInterval& l : library.motions()[s.motion].labels) {
-      const int overlap = std::min(l.frames.end, s.frames.end) -
-                          std::max(l.frames.begin, s.frames.begin);
+      const int overlap =
+          std::min(l.frames.end, s.frames.end) - std::max(l.frames.begin, s.frames.begin);
       if (overlap > 0) reference_frames[{l.name, s.symbol}] += overlap;
     }
   }

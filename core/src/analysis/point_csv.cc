@@ -42,13 +42,15 @@ Result<PointSequence> ParsePointCsv(std::string_view text_in, std::string_view f
       columns = static_cast<Eigen::Index>(fields.size());
       columns_line = lines.line_number();
     } else if (static_cast<Eigen::Index>(fields.size()) != columns) {
-      return lines.Error(std::to_string(fields.size()) + (fields.size() == 1 ? " column" : " columns") +
-                         ", expected " + std::to_string(columns) + " as on line " + std::to_string(columns_line));
+      return lines.Error(std::to_string(fields.size()) +
+                         (fields.size() == 1 ? " column" : " columns") + ", expected " +
+                         std::to_string(columns) + " as on line " + std::to_string(columns_line));
     }
     for (std::size_t c = 0; c < fields.size(); ++c) {
       double value = 0.0;
       if (!text::ParseDouble(fields[c], &value)) {
-        return lines.Error("column " + std::to_string(c + 1) + ": '" + std::string(fields[c]) + "' is not a " +
+        return lines.Error("column " + std::to_string(c + 1) + ": '" + std::string(fields[c]) +
+                           "' is not a " +
                            (IsNonFiniteWord(fields[c]) ? "finite number" : "number"));
       }
       values.push_back(value);

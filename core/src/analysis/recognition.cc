@@ -87,9 +87,12 @@ void MergeShortIntervals(std::vector<RecognizedInterval>* intervals, int min_fra
 
 std::string_view RecognitionMethodName(RecognitionMethod method) {
   switch (method) {
-    case RecognitionMethod::kLiteral: return "literal";
-    case RecognitionMethod::kWindowedLikelihood: return "windowed-likelihood";
-    case RecognitionMethod::kNearestReference: return "nearest-reference";
+    case RecognitionMethod::kLiteral:
+      return "literal";
+    case RecognitionMethod::kWindowedLikelihood:
+      return "windowed-likelihood";
+    case RecognitionMethod::kNearestReference:
+      return "nearest-reference";
   }
   return "?";
 }
@@ -120,9 +123,9 @@ Result<std::vector<UsedPart>> SelectParts(const MotionLibrary& library, SymbolTa
                                           const RecognitionOptions& options) {
   std::vector<UsedPart> used;
   for (SymbolSequence& sequence : table.parts) {
-    const bool wanted = options.parts.empty() ||
-                        std::find(options.parts.begin(), options.parts.end(), sequence.part) !=
-                            options.parts.end();
+    const bool wanted =
+        options.parts.empty() ||
+        std::find(options.parts.begin(), options.parts.end(), sequence.part) != options.parts.end();
     if (!wanted) continue;
     const PartModel* model = library.FindPart(sequence.part);
     if (model == nullptr) {
@@ -179,20 +182,22 @@ void LabelByVotes(const std::vector<UsedPart>& used, const SymbolCounts& counts,
     }
     const int best = static_cast<int>(std::max_element(votes.begin(), votes.end()) - votes.begin());
     const int top = votes[best];
-    if (top > 0 && std::count(votes.begin(), votes.end(), top) == 1) per_frame[f] = references[best];
+    if (top > 0 && std::count(votes.begin(), votes.end(), top) == 1)
+      per_frame[f] = references[best];
   }
 }
 
 // kNearestReference: mean over parts of distance / threshold, per frame and reference.
 Result<std::vector<std::vector<double>>> ReferenceCostPerFrame(const std::vector<UsedPart>& used,
-                                                              int num_frames, int num_labels,
-                                                              const RecognitionOptions& options) {
+                                                               int num_frames, int num_labels,
+                                                               const RecognitionOptions& options) {
   std::vector<std::vector<double>> cost(num_frames, std::vector<double>(num_labels, 0.0));
   for (std::size_t p = 0; p < used.size(); ++p) {
     const SymbolSequence& sequence = *used[p].second;
     if (sequence.reference_distances.size() != sequence.segments.size()) {
-      return InvalidArgumentError("symbol table lacks reference distances (index it with "
-                                  "this library)");
+      return InvalidArgumentError(
+          "symbol table lacks reference distances (index it with "
+          "this library)");
     }
     const double threshold = used[p].first->threshold;
     for (std::size_t k = 0; k < sequence.segments.size(); ++k) {
@@ -205,8 +210,10 @@ Result<std::vector<std::vector<double>>> ReferenceCostPerFrame(const std::vector
         for (int l = 0; l < num_labels; ++l) {
           // A reference without segments of this part costs as much as an
           // unknown.
-          cost[f][l] += std::min(std::isfinite(d[l]) ? d[l] / threshold : options.unknown_distance * 2,
-                                 options.unknown_distance * 2) / used.size();
+          cost[f][l] +=
+              std::min(std::isfinite(d[l]) ? d[l] / threshold : options.unknown_distance * 2,
+                       options.unknown_distance * 2) /
+              used.size();
         }
       }
     }
@@ -330,7 +337,8 @@ Result<Recognition> Recognize(const MotionLibrary& library, SymbolTable table, i
   }
   const SymbolCounts counts = TrainingSymbolCounts(library, used, references);
   std::vector<std::vector<int>> input_symbols;
-  for (auto& [model, sequence] : used) input_symbols.push_back(SymbolsPerFrame(*sequence, num_frames));
+  for (auto& [model, sequence] : used)
+    input_symbols.push_back(SymbolsPerFrame(*sequence, num_frames));
 
   std::vector<std::string> per_frame(num_frames, kUnknown);
   if (options.method == RecognitionMethod::kLiteral) {

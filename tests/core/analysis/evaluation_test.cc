@@ -14,8 +14,8 @@ std::vector<LabelInterval> Truth() {
 
 TEST(RecognitionScoresTest, FramesAreScoredPerLabelAndOverall) {
   Recognition recognition;
-  recognition.intervals = {{{0, 8}, "jump"},      // 8 of jump's 10 right
-                           {{8, 25}, "squat"},    // 5 of squat's 10 right
+  recognition.intervals = {{{0, 8}, "jump"},    // 8 of jump's 10 right
+                           {{8, 25}, "squat"},  // 5 of squat's 10 right
                            {{25, 30}, "jump"},
                            {{30, 36}, "unknown"}};  // twist: frames 36-39 not covered: unknown too
   const std::vector<LabelInterval> truth = Truth();

@@ -1,14 +1,13 @@
 #include "mocap/core/analysis/motion_library.h"
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <random>
-
-#include <sqlite3.h>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "mocap/core/analysis/evaluation.h"
 #include "mocap/core/analysis/labels.h"
@@ -53,7 +52,8 @@ MotionTrajectories MakeMotion(const std::string& motion_name,
   m.name = motion_name;
   m.source = motion_name + ".htr";
   m.frame_rate_hz = kRateHz;
-  for (const auto& [name, frames] : exercises) AppendExercise(name, frames, &rng, &points, &m.labels);
+  for (const auto& [name, frames] : exercises)
+    AppendExercise(name, frames, &rng, &points, &m.labels);
   m.num_frames = static_cast<int>(points.size());
   PointSequence wrist(m.num_frames, 3);
   for (int f = 0; f < m.num_frames; ++f) wrist.row(f) = points[f].transpose();
@@ -346,20 +346,22 @@ TEST(EvaluationTest, ScoresSeparateKnownAndOpenSetFrames) {
   const RecognitionScores s = ScoreRecognition(r, truth, {"lift", "swing"}, 30);
   EXPECT_EQ(s.labelled_frames, 30);
   EXPECT_EQ(s.known_frames, 20);
-  EXPECT_DOUBLE_EQ(s.all_frames, 15.0 / 30);      // jog is never right
+  EXPECT_DOUBLE_EQ(s.all_frames, 15.0 / 30);  // jog is never right
   EXPECT_DOUBLE_EQ(s.known_exercises, 15.0 / 20);
-  EXPECT_DOUBLE_EQ(s.open_set, 25.0 / 30);        // jog frames right as unknown
+  EXPECT_DOUBLE_EQ(s.open_set, 25.0 / 30);  // jog frames right as unknown
   EXPECT_DOUBLE_EQ(FrameAccuracy(r, truth, 30), s.all_frames);
 }
 
 // The messages say the option in words ("DTW threshold", "merge factor").
 TEST(MotionLibraryTest, ValidateLibraryOptionsNamesTheInvalidField) {
   using Spoil = testing::SpoiledField<LibraryOptions>;
-  testing::ExpectErrorsNameFields(LibraryOptions{}, ValidateLibraryOptions, {
-      Spoil{"DTW threshold", [](LibraryOptions& o) { o.threshold = -1.0; }},
-      Spoil{"threshold quantile", [](LibraryOptions& o) { o.threshold_quantile = 1.5; }},
-      Spoil{"merge factor", [](LibraryOptions& o) { o.merge_factor = -0.5; }},
-  });
+  testing::ExpectErrorsNameFields(
+      LibraryOptions{}, ValidateLibraryOptions,
+      {
+          Spoil{"DTW threshold", [](LibraryOptions& o) { o.threshold = -1.0; }},
+          Spoil{"threshold quantile", [](LibraryOptions& o) { o.threshold_quantile = 1.5; }},
+          Spoil{"merge factor", [](LibraryOptions& o) { o.merge_factor = -0.5; }},
+      });
 }
 
 }  // namespace

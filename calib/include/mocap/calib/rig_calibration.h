@@ -6,14 +6,13 @@
 // frame is its camera frame until the floor step moves it.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <functional>
 #include <optional>
 #include <span>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "mocap/calib/camera_model.h"
 #include "mocap/calib/observations.h"
@@ -26,12 +25,12 @@
 namespace mocap::calib {
 
 struct SolveProgress {
-  int round = 0;           // outlier-rejection round, from 1
-  int rounds = 0;          // rounds planned
-  int iteration = 0;       // Ceres iteration within the round
-  double cost = 0.0;       // Ceres cost (0.5 sum of squared robustified residuals)
-  double rms_px = 0.0;     // RMS reprojection error of the round's inliers, at round end (else 0)
-  std::string stage;       // "init", "solve", "round done"
+  int round = 0;        // outlier-rejection round, from 1
+  int rounds = 0;       // rounds planned
+  int iteration = 0;    // Ceres iteration within the round
+  double cost = 0.0;    // Ceres cost (0.5 sum of squared robustified residuals)
+  double rms_px = 0.0;  // RMS reprojection error of the round's inliers, at round end (else 0)
+  std::string stage;    // "init", "solve", "round done"
 };
 
 struct RigSolveOptions {
@@ -75,10 +74,10 @@ Status ValidateRigSolveOptions(const RigSolveOptions& options, int camera_count)
 
 struct CameraCalibrationQuality {
   CameraId id;
-  std::int64_t frames = 0;         // frames with the prop identified (inliers)
-  std::int64_t observations = 0;   // marker observations given
+  std::int64_t frames = 0;        // frames with the prop identified (inliers)
+  std::int64_t observations = 0;  // marker observations given
   std::int64_t inliers = 0;
-  std::int64_t outliers = 0;       // flagged by the bundle adjustment
+  std::int64_t outliers = 0;         // flagged by the bundle adjustment
   double rms_reprojection_px = 0.0;  // inliers
   // Fraction of an 8x8 grid over the image holding at least one inlier.
   double coverage_fraction = 0.0;
@@ -89,7 +88,7 @@ enum class CalibrationGrade { kExceptional, kExcellent, kGreat, kGood, kFair, kP
 std::string_view CalibrationGradeName(CalibrationGrade grade);
 
 struct RigCalibrationResult {
-  Rig rig;  // solved cameras, in input order; quality and provenance filled
+  Rig rig;             // solved cameras, in input order; quality and provenance filled
   bool metric = true;  // false: single-marker mode without scale
   std::vector<CameraCalibrationQuality> cameras;
   // Per input observation, in input order.
@@ -104,10 +103,10 @@ struct RigCalibrationResult {
   std::optional<double> wand_length_nominal_mm;
   std::optional<double> wand_length_mean_mm;
   std::optional<double> wand_length_std_mm;
-  std::int64_t frames_used = 0;   // frames with a solved wand pose or point
+  std::int64_t frames_used = 0;  // frames with a solved wand pose or point
   int rounds = 0;
-  int iterations = 0;             // Ceres iterations, all rounds
-  double solve_seconds = 0.0;     // initialisation + all rounds, wall clock
+  int iterations = 0;                                 // Ceres iterations, all rounds
+  double solve_seconds = 0.0;                         // initialisation + all rounds, wall clock
   Termination termination = Termination::kConverged;  // of the last round's solve
   CalibrationGrade grade = CalibrationGrade::kUngraded;
   std::vector<std::string> warnings;  // e.g. "camera sim-3: 34 frames only"
@@ -120,7 +119,8 @@ struct RigCalibrationResult {
 // length spread: exceptional (< 0.3 mm), excellent (< 0.6), great (< 1.0),
 // good (< 1.5), fair (< 3.0), poor. Without a wand only the ray error
 // counts; without a metric scale there is no grade (kUngraded).
-CalibrationGrade GradeCalibration(double mean_ray_error_mm, std::optional<double> wand_length_std_mm);
+CalibrationGrade GradeCalibration(double mean_ray_error_mm,
+                                  std::optional<double> wand_length_std_mm);
 
 // `cameras`: ids and initial models (intrinsics; poses are not used) of the
 // rig's cameras; observation camera indices refer to this list.

@@ -16,8 +16,8 @@ enum class CameraKind { kAuto, kV4l2, kPs3Eye };
 
 struct CameraOpenOptions {
   CameraKind kind = CameraKind::kAuto;  // only cameras of this kind; auto: each as its id says
-  int gain = -1;                        // -1: the camera's own (PS3 Eye: 0); V4L2 device units, PS3 Eye 0-63
-  bool ps3eye_yuyv = false;             // PS3 Eye: YUYV over USB instead of raw Bayer (twice the bandwidth)
+  int gain = -1;             // -1: the camera's own (PS3 Eye: 0); V4L2 device units, PS3 Eye 0-63
+  bool ps3eye_yuyv = false;  // PS3 Eye: YUYV over USB instead of raw Bayer (twice the bandwidth)
 };
 
 // The driver for camera `id`, index `camera_index` in the session, among

@@ -27,13 +27,13 @@ Result<std::vector<unsigned char>> EncodeFramePng(std::span<const std::uint8_t> 
 // writer): a frame kept as an image.
 struct FrameIndexEntry {
   CameraId camera;
-  std::int64_t sequence = 0;            // the camera's frame counter
-  double exposure_start_host_s = 0.0;   // from the take's start; NaN when unknown (FrameRecorder)
-  double sensor_timestamp_s = 0.0;      // the camera's own clock
-  double arrival_host_s = 0.0;          // from the take's start
-  std::int64_t markers = 0;             // blobs found in it (simulator: markers in view)
-  std::string image;                    // relative to the take folder; "" when not kept
-  int line = 0;                         // in frames.csv, for messages
+  std::int64_t sequence = 0;           // the camera's frame counter
+  double exposure_start_host_s = 0.0;  // from the take's start; NaN when unknown (FrameRecorder)
+  double sensor_timestamp_s = 0.0;     // the camera's own clock
+  double arrival_host_s = 0.0;         // from the take's start
+  std::int64_t markers = 0;            // blobs found in it (simulator: markers in view)
+  std::string image;                   // relative to the take folder; "" when not kept
+  int line = 0;                        // in frames.csv, for messages
 };
 
 // <take_dir>/frames.csv, every row checked: numbers, sequences >= 0, image

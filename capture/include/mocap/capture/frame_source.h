@@ -26,11 +26,11 @@ enum class SourceState { kClosed, kOpen, kConfigured, kStreaming };
 std::string_view SourceStateName(SourceState state);  // "closed", "open", ...
 
 struct StreamConfig {
-  FrameFormat format;           // size and pixel format wanted (0x0: the camera's own); the
-                                // source fills in the stride
-  double frame_rate_hz = 0.0;   // 0 = the camera's default
-  double exposure_us = 0.0;     // 0 = the camera's default
-  int buffer_count = 4;         // frames that can be lent out at once
+  FrameFormat format;          // size and pixel format wanted (0x0: the camera's own); the
+                               // source fills in the stride
+  double frame_rate_hz = 0.0;  // 0 = the camera's default
+  double exposure_us = 0.0;    // 0 = the camera's default
+  int buffer_count = 4;        // frames that can be lent out at once
 };
 
 class FrameSource {

@@ -46,8 +46,8 @@ struct Ps3EyeOptions {
   // Size and output format; the rate is StreamConfig::frame_rate_hz when that
   // is given, else mode.fps.
   ps3eye::Mode mode;
-  ps3eye::IrSettings ir;  // StreamConfig::exposure_us, when given, sets ir.exposure
-  int transfers_in_flight = 4;                      // bulk transfers queued at once (2..32)
+  ps3eye::IrSettings ir;        // StreamConfig::exposure_us, when given, sets ir.exposure
+  int transfers_in_flight = 4;  // bulk transfers queued at once (2..32)
   int transfer_bytes = 16 * static_cast<int>(ps3eye::kPayloadBytes);  // each (a payload multiple)
   double pts_ticks_per_second = kPs3EyeAssumedPtsTicksPerSecond;
   std::chrono::milliseconds control_timeout{1000};  // one register access
@@ -56,11 +56,11 @@ struct Ps3EyeOptions {
 };
 
 struct Ps3EyeStats {
-  ps3eye::PayloadCounters payloads;     // parser: frames completed and dropped by reason
-  std::uint64_t transfers = 0;          // bulk transfers completed with data
-  std::uint64_t transfer_errors = 0;    // completed with an error (data lost)
-  std::uint64_t stalls = 0;             // endpoint halted, cleared and resumed
-  std::uint64_t frames_no_buffer = 0;   // complete, but every frame buffer was lent out
+  ps3eye::PayloadCounters payloads;    // parser: frames completed and dropped by reason
+  std::uint64_t transfers = 0;         // bulk transfers completed with data
+  std::uint64_t transfer_errors = 0;   // completed with an error (data lost)
+  std::uint64_t stalls = 0;            // endpoint halted, cleared and resumed
+  std::uint64_t frames_no_buffer = 0;  // complete, but every frame buffer was lent out
 };
 
 class Ps3EyeSource : public FrameSource {
@@ -72,7 +72,7 @@ class Ps3EyeSource : public FrameSource {
 
   const std::string& usb_device() const { return usb_device_; }
   std::uint16_t sensor_id() const { return sensor_id_; }  // from open on; 0x7721 for an OV7725
-  const ps3eye::Mode& mode() const { return mode_; }       // in force from configured on
+  const ps3eye::Mode& mode() const { return mode_; }      // in force from configured on
   const ps3eye::IrSettings& ir() const { return ir_; }
   const Ps3EyeStats& stats() const { return stats_; }
   // Device clock rate error against the host as fitted so far, ppm.

@@ -63,8 +63,8 @@ class V4l2Source : public FrameSource {
     std::vector<std::uint8_t> memory;  // USERPTR: ours, lent to the driver
     void* mapped = nullptr;            // MMAP: the driver's buffer, mapped here
     std::size_t mapped_bytes = 0;
-    std::vector<std::uint8_t> grey;    // converted formats: the frame lent out
-    bool queued = false;               // owned by the driver (not lent out)
+    std::vector<std::uint8_t> grey;  // converted formats: the frame lent out
+    bool queued = false;             // owned by the driver (not lent out)
   };
 
   Status DoOpen() override;
@@ -77,15 +77,15 @@ class V4l2Source : public FrameSource {
 
   // "VIDIOC_X on /dev/video0 (camera c): strerror" with `code`.
   Status Errno(ErrorCode code, const char* ioctl_name, int error) const;
-  Status Gone(int error) const;  // kUnavailable: the camera went away
+  Status Gone(int error) const;                       // kUnavailable: the camera went away
   int Ioctl(unsigned long request, void* arg) const;  // retries EINTR; returns errno or 0
   Status SetControl(std::uint32_t id, std::int32_t value, const char* name, bool required);
   Result<std::vector<std::uint32_t>> OfferedFourccs() const;  // VIDIOC_ENUM_FMT
-  Status SetFrameInterval(StreamConfig& config);    // config.frame_rate_hz, as the driver set it
-  Status SetExposureAndGain(StreamConfig& config);  // config.exposure_us, as the driver set it
+  Status SetFrameInterval(StreamConfig& config);       // config.frame_rate_hz, as the driver set it
+  Status SetExposureAndGain(StreamConfig& config);     // config.exposure_us, as the driver set it
   std::int64_t WidenSequence(std::uint32_t sequence);  // the driver's counter, 64-bit
   void WarnAboutTimestamps(std::uint32_t buffer_flags);  // once: not start-of-exposure times
-  Status ConvertToGrey(Buffer& b) const;                  // Bayer or YUYV into b.grey
+  Status ConvertToGrey(Buffer& b) const;                 // Bayer or YUYV into b.grey
   Status FreeBuffers();
   void UnmapBuffers();
   // The camera's frame in `b` (as it arrived, size camera_frame_bytes_).
@@ -97,13 +97,13 @@ class V4l2Source : public FrameSource {
   int fd_ = -1;
   std::string card_;
   std::string driver_;
-  std::uint32_t fourcc_ = 0;       // what the camera sends
-  std::uint32_t memory_ = 0;       // V4L2_MEMORY_* of the buffers in force
-  bool convert_ = false;           // Bayer or YUYV: converted into Buffer::grey
+  std::uint32_t fourcc_ = 0;  // what the camera sends
+  std::uint32_t memory_ = 0;  // V4L2_MEMORY_* of the buffers in force
+  bool convert_ = false;      // Bayer or YUYV: converted into Buffer::grey
   BayerPattern bayer_pattern_ = BayerPattern::kGrbg;
-  int camera_stride_bytes_ = 0;    // bytesperline from S_FMT
+  int camera_stride_bytes_ = 0;         // bytesperline from S_FMT
   std::size_t camera_frame_bytes_ = 0;  // camera_stride_bytes_ * height
-  std::size_t image_bytes_ = 0;    // sizeimage from S_FMT (at least a frame)
+  std::size_t image_bytes_ = 0;         // sizeimage from S_FMT (at least a frame)
   std::vector<Buffer> buffers_;
   std::vector<std::string> warnings_;
   bool warned_timestamps_ = false;

@@ -1,11 +1,10 @@
 // Forward kinematics and the analysis core's input signals.
 #pragma once
 
+#include <Eigen/Core>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "mocap/core/motion.h"
 #include "mocap/core/status.h"
@@ -14,8 +13,8 @@ namespace mocap {
 
 // world_from_segment for every segment at one frame; nullopt where the
 // segment or one of its ancestors is missing.
-std::vector<std::optional<RigidTransform>> ComputeWorldFromSegment(
-    const Motion& motion, FrameIndex frame);
+std::vector<std::optional<RigidTransform>> ComputeWorldFromSegment(const Motion& motion,
+                                                                   FrameIndex frame);
 
 // In which frame joint positions are expressed (analysis-core.md "Input").
 enum class TrajectoryFrame {
@@ -44,9 +43,8 @@ struct JointTrajectories {
 
 // `root` picks the body root for kRoot/kParent (default: the first root).
 // Fails when the skeleton is empty or `root` is not a root segment.
-Result<JointTrajectories> ComputeJointTrajectories(
-    const Motion& motion, TrajectoryFrame frame,
-    std::optional<SegmentIndex> root = std::nullopt);
+Result<JointTrajectories> ComputeJointTrajectories(const Motion& motion, TrajectoryFrame frame,
+                                                   std::optional<SegmentIndex> root = std::nullopt);
 
 // Rotation about `up_axis` contained in `rotation` (swing-twist split), as
 // the heading the body frame removes. Radians.

@@ -13,8 +13,8 @@
 // Programming errors (an API misused, an invariant broken) are checked and
 // abort with the condition, the message and where; expected failures return
 // a Status. `message` (a string) is evaluated only when the check fails.
-#define MOCAP_CHECK(condition, message)                                                     \
-  do {                                                                                       \
+#define MOCAP_CHECK(condition, message)                                                         \
+  do {                                                                                          \
     if (!(condition)) ::mocap::check_internal::Fail(__FILE__, __LINE__, #condition, (message)); \
   } while (false)
 
@@ -31,7 +31,7 @@ enum class ErrorCode {
   kUnavailable,         // device gone or busy
   kTimeout,
   kNotConverged,
-  kUnsupported,         // valid input this build cannot handle
+  kUnsupported,  // valid input this build cannot handle
   kInternal,
 };
 
@@ -40,8 +40,7 @@ std::string_view ErrorCodeName(ErrorCode code);
 class [[nodiscard]] Status {
  public:
   Status() = default;  // OK
-  Status(ErrorCode code, std::string message)
-      : code_(code), message_(std::move(message)) {}
+  Status(ErrorCode code, std::string message) : code_(code), message_(std::move(message)) {}
 
   static Status Ok() { return {}; }
 
@@ -71,7 +70,7 @@ Status ErrnoError(std::string_view path, std::string_view action, int errno_valu
 Status FailedPreconditionError(std::string message);
 Status UnsupportedError(std::string message);
 Status InternalError(std::string message);
-Status UnavailableError(std::string message);   // a device gone or busy
+Status UnavailableError(std::string message);  // a device gone or busy
 Status TimeoutError(std::string message);
 Status NotConvergedError(std::string message);  // a solver that did not reach its tolerance
 // A parse error located at file:line (line is 1-based; 0 means "whole file").
@@ -87,7 +86,7 @@ namespace check_internal {
 template <typename T>
 class [[nodiscard]] Result {
  public:
-  Result(T value) : data_(std::move(value)) {}  // NOLINT: implicit by design
+  Result(T value) : data_(std::move(value)) {}        // NOLINT: implicit by design
   Result(Status status) : data_(std::move(status)) {  // NOLINT
     MOCAP_CHECK(!std::get<Status>(data_).ok(), "a Result made from an OK status has no value");
   }
@@ -100,9 +99,18 @@ class [[nodiscard]] Result {
     return ok() ? kOkStatus : std::get<Status>(data_);
   }
 
-  T& value() & { CheckOk(); return std::get<T>(data_); }
-  const T& value() const& { CheckOk(); return std::get<T>(data_); }
-  T&& value() && { CheckOk(); return std::get<T>(std::move(data_)); }
+  T& value() & {
+    CheckOk();
+    return std::get<T>(data_);
+  }
+  const T& value() const& {
+    CheckOk();
+    return std::get<T>(data_);
+  }
+  T&& value() && {
+    CheckOk();
+    return std::get<T>(std::move(data_));
+  }
 
   T& operator*() & { return value(); }
   const T& operator*() const& { return value(); }
@@ -120,19 +128,18 @@ class [[nodiscard]] Result {
 }  // namespace mocap
 
 // Propagates an error Status from an expression returning Status.
-#define MOCAP_RETURN_IF_ERROR(expr)                 \
-  do {                                              \
-    ::mocap::Status mocap_status_ = (expr);         \
-    if (!mocap_status_.ok()) return mocap_status_;  \
+#define MOCAP_RETURN_IF_ERROR(expr)                \
+  do {                                             \
+    ::mocap::Status mocap_status_ = (expr);        \
+    if (!mocap_status_.ok()) return mocap_status_; \
   } while (false)
 
 #define MOCAP_CONCAT_INNER_(a, b) a##b
 #define MOCAP_CONCAT_(a, b) MOCAP_CONCAT_INNER_(a, b)
 // `MOCAP_ASSIGN_OR_RETURN(auto x, Foo());` declares x from a Result or returns
 // its error.
-#define MOCAP_ASSIGN_OR_RETURN(lhs, expr)                                \
-  MOCAP_ASSIGN_OR_RETURN_IMPL_(MOCAP_CONCAT_(mocap_result_, __LINE__), \
-                               lhs, expr)
+#define MOCAP_ASSIGN_OR_RETURN(lhs, expr) \
+  MOCAP_ASSIGN_OR_RETURN_IMPL_(MOCAP_CONCAT_(mocap_result_, __LINE__), lhs, expr)
 #define MOCAP_ASSIGN_OR_RETURN_IMPL_(tmp, lhs, expr) \
   auto tmp = (expr);                                 \
   if (!tmp.ok()) return tmp.status();                \

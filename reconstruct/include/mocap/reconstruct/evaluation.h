@@ -6,12 +6,11 @@
 // offset that fits best, to a thousandth of a frame for free-running takes.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "mocap/core/motion.h"
 #include "mocap/core/status.h"
@@ -21,7 +20,7 @@
 namespace mocap::reconstruct {
 
 struct ReconstructionEvaluation {
-  int frame_offset = 0;  // result row r is truth frame r + frame_offset
+  int frame_offset = 0;                    // result row r is truth frame r + frame_offset
   std::int64_t visible_samples = 0;        // truth samples seen by >= 2 cameras
   std::int64_t reconstructed_samples = 0;  // of them, in the result (measured)
   std::int64_t measured = 0;               // result samples from rays, matched to a marker
@@ -64,7 +63,8 @@ struct EvaluationOptions {
 // 0 = result row 0) and the true one (frame 0 at the take's time 0).
 Result<ReconstructionEvaluation> EvaluateReconstruction(const MarkerTruth& truth,
                                                         const MarkerTrajectories& result,
-                                                        const Motion* solved, const Motion* true_motion,
+                                                        const Motion* solved,
+                                                        const Motion* true_motion,
                                                         const EvaluationOptions& options = {});
 
 }  // namespace mocap::reconstruct

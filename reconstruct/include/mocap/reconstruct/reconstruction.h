@@ -75,7 +75,7 @@ class RealtimeReconstructor {
 
 struct ReconstructionSummary {
   std::int64_t frames = 0;
-  std::int64_t points = 0;             // triangulated points, all frames
+  std::int64_t points = 0;  // triangulated points, all frames
   std::int64_t labelled_points = 0;
   std::int64_t unlabelled_points = 0;  // left out of the trajectories
   std::int64_t single_ray_points = 0;
@@ -85,8 +85,8 @@ struct ReconstructionSummary {
   LabellingStats labelling;
   GapFillStats gap_fill;
   std::optional<SkeletonSolveSummary> skeleton;
-  double seconds = 0.0;                // wall time of the whole reconstruction
-  std::string Report() const;          // a few lines
+  double seconds = 0.0;        // wall time of the whole reconstruction
+  std::string Report() const;  // a few lines
 };
 
 struct ReconstructionResult {
@@ -100,8 +100,7 @@ struct ReconstructionResult {
 // is frames[0]. Missing frame sets (index gaps) become missing rows.
 Result<ReconstructionResult> ReconstructTake(const calib::Rig& rig, const MarkerSet& set,
                                              std::span<const calib::BlobFrame> frames,
-                                             std::span<const double> times_s,
-                                             double frame_rate_hz,
+                                             std::span<const double> times_s, double frame_rate_hz,
                                              const ReconstructionOptions& options = {});
 
 }  // namespace mocap::reconstruct

@@ -82,7 +82,7 @@ struct SkeletonSolveSummary {
   // (their poses are used; a long list says the limit is too low).
   std::vector<int> frames_not_converged;
   Termination termination = Termination::kConverged;  // kIterationLimit when any frame hit it
-  std::string BriefReport() const;  // one line
+  std::string BriefReport() const;                    // one line
 };
 
 // `trajectories` markers are matched to the set's by name (at least one

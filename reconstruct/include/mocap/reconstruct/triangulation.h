@@ -26,13 +26,12 @@
 //    a camera dropped from the set) still look like a two-ray marker.
 #pragma once
 
+#include <Eigen/Core>
 #include <array>
 #include <cstdint>
 #include <optional>
 #include <span>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "mocap/calib/geometry.h"
 #include "mocap/calib/observations.h"
@@ -107,7 +106,7 @@ struct TriangulatedPoint {
   double residual_m = 0.0;           // RMS distance of its rays from the point
   double reprojection_rms_px = 0.0;  // RMS pixel error of its rays
   int ray_count = 0;
-  std::uint32_t camera_mask = 0;     // bit i: camera i contributed
+  std::uint32_t camera_mask = 0;        // bit i: camera i contributed
   std::array<int, kMaxCameras> rays{};  // [0, ray_count): indices into the ray list
 };
 
@@ -126,7 +125,8 @@ std::optional<TriangulatedPoint> TriangulateRays(const RigRays& rig,
 // The pair test of correspondence: rays of two different cameras that pass
 // within ray_gate_m of each other, at least min_ray_angle_deg apart, with
 // the closest approach in front of both cameras.
-bool RaysMeet(const RayObservation& a, const RayObservation& b, const TriangulationOptions& options);
+bool RaysMeet(const RayObservation& a, const RayObservation& b,
+              const TriangulationOptions& options);
 
 // Finds markers among the rays not yet `used` (one flag per ray; rays taken
 // are set), appending them to `out`. Scratch storage in `scratch` is reused

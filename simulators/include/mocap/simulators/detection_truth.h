@@ -11,9 +11,9 @@
 namespace mocap::simulators {
 
 struct DetectionScore {
-  std::int64_t markers = 0;  // true markers in the detected frames
-  std::int64_t found = 0;    // of them, with a blob within match_px
-  std::int64_t blobs = 0;    // every blob detected; blobs - found are no marker
+  std::int64_t markers = 0;   // true markers in the detected frames
+  std::int64_t found = 0;     // of them, with a blob within match_px
+  std::int64_t blobs = 0;     // every blob detected; blobs - found are no marker
   double rms_error_px = 0.0;  // centroid error of the found ones
   double max_error_px = 0.0;
   double found_percent() const { return markers > 0 ? 100.0 * found / markers : 0.0; }
@@ -21,7 +21,8 @@ struct DetectionScore {
 
 // The blobs of `sets` (slot i is camera ids[i]) against the true centres of
 // the same camera frames (camera and sequence).
-DetectionScore ScoreDetections(std::span<const capture::FrameSet> sets, std::span<const CameraId> ids,
+DetectionScore ScoreDetections(std::span<const capture::FrameSet> sets,
+                               std::span<const CameraId> ids,
                                std::span<const TruthImagePoint> truth, double match_px);
 
 }  // namespace mocap::simulators

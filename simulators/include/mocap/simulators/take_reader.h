@@ -6,13 +6,12 @@
 // file:line.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <filesystem>
 #include <span>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "mocap/capture/synchronizer.h"
 #include "mocap/core/ids.h"
@@ -42,8 +41,8 @@ Result<TruthMarkers> ReadTruthMarkers(const std::filesystem::path& take);
 // A row of truth_2d.csv: a marker in a camera's frame.
 struct TruthImagePoint {
   CameraId camera;
-  std::int64_t sequence = 0;          // the camera's frame counter
-  double mid_exposure_host_s = 0.0;   // the instant it refers to
+  std::int64_t sequence = 0;         // the camera's frame counter
+  double mid_exposure_host_s = 0.0;  // the instant it refers to
   std::string marker;
   Eigen::Vector2d centre_px = Eigen::Vector2d::Zero();
   double radius_px = 0.0;
@@ -53,6 +52,7 @@ Result<std::vector<TruthImagePoint>> ReadTruthImagePoints(const std::filesystem:
 
 // Per sample of `truth` (its positions_m layout), how many cameras saw it:
 // the points at that frame's instant, at most 255.
-std::vector<std::uint8_t> CountViews(const TruthMarkers& truth, std::span<const TruthImagePoint> points);
+std::vector<std::uint8_t> CountViews(const TruthMarkers& truth,
+                                     std::span<const TruthImagePoint> points);
 
 }  // namespace mocap::simulators

@@ -7,14 +7,13 @@
 // without it is an unfinished take.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "mocap/core/analysis/motion_library.h"
 #include "mocap/core/motion.h"
@@ -28,8 +27,8 @@ inline constexpr int kTakeFormatVersion = 1;
 
 // What the scene knows beyond marker positions.
 struct SceneTruth {
-  std::string description;          // e.g. "calisthenics routine", the motion file
-  std::optional<Motion> motion;     // performer's true motion, world frame (Z up)
+  std::string description;                           // e.g. "calisthenics routine", the motion file
+  std::optional<Motion> motion;                      // performer's true motion, world frame (Z up)
   std::vector<analysis::LabelInterval> labels;       // frames of `motion`
   std::vector<analysis::LabelInterval> repetitions;  // frames of `motion`
   std::optional<RigidTransform> world_from_lframe;
@@ -44,14 +43,14 @@ struct SceneTruth {
   // format the simulator does not own), listed in take.json under "files"
   // by their stem.
   std::vector<std::pair<std::string, std::string>> extra_files;
-  std::uint32_t seed = 0;           // the seed the take was made with
-  std::string command_line;         // how it was made, for the record
+  std::uint32_t seed = 0;    // the seed the take was made with
+  std::string command_line;  // how it was made, for the record
 };
 
 struct TakeWriteOptions {
-  bool write_frames = true;   // PNG per frame (8- or 16-bit grey)
-  int png_compression = 1;    // 0-9, zlib level: 1 is fast and near the best for IR frames
-  int threads = 0;            // rendering and encoding threads; 0 = all cores
+  bool write_frames = true;  // PNG per frame (8- or 16-bit grey)
+  int png_compression = 1;   // 0-9, zlib level: 1 is fast and near the best for IR frames
+  int threads = 0;           // rendering and encoding threads; 0 = all cores
   // Simulated marker detections, written as detections.csv in the capture
   // module's 2-D detection CSV (capture/recording.h): each visible marker's
   // exact centre plus Gaussian noise, blobs in raster order. Frame sets are
@@ -71,14 +70,14 @@ struct TakeWriteOptions {
 };
 
 struct TakeSummary {
-  std::int64_t frames = 0;          // delivered frames (all cameras)
-  std::int64_t dropped = 0;         // frames the timing model dropped
-  std::int64_t observations = 0;    // rows of 2-D truth
+  std::int64_t frames = 0;        // delivered frames (all cameras)
+  std::int64_t dropped = 0;       // frames the timing model dropped
+  std::int64_t observations = 0;  // rows of 2-D truth
   std::int64_t images_written = 0;
   std::int64_t detections = 0;  // blobs in detections.csv
   std::int64_t outliers = 0;    // of them, moved or spurious
   std::uintmax_t image_bytes = 0;
-  double seconds = 0.0;             // take duration (host time)
+  double seconds = 0.0;  // take duration (host time)
 };
 
 // Refuses a folder that exists and is not empty (nothing already recorded

@@ -43,16 +43,16 @@ inline constexpr std::uint8_t kSccbWriteData = 0xF3;
 inline constexpr std::uint8_t kSccbReadData = 0xF4;
 inline constexpr std::uint8_t kSccbOperation = 0xF5;
 inline constexpr std::uint8_t kSccbStatus = 0xF6;
-inline constexpr std::uint8_t kSensorBusAddress = 0x42;  // OV7725 write address
-inline constexpr std::uint8_t kSccbOpWrite = 0x37;      // 3-phase write: address, register, data
+inline constexpr std::uint8_t kSensorBusAddress = 0x42;   // OV7725 write address
+inline constexpr std::uint8_t kSccbOpWrite = 0x37;        // 3-phase write: address, register, data
 inline constexpr std::uint8_t kSccbOpSetRegister = 0x33;  // 2-phase write: register for a read
-inline constexpr std::uint8_t kSccbOpRead = 0xF9;       // 2-phase read into 0xF4
+inline constexpr std::uint8_t kSccbOpRead = 0xF9;         // 2-phase read into 0xF4
 inline constexpr std::uint8_t kSccbStatusOk = 0x00;
 inline constexpr std::uint8_t kSccbStatusBusy = 0x03;
 inline constexpr std::uint8_t kSccbStatusError = 0x04;
 
 // --- bridge and sensor registers the sequences name --------------------------
-inline constexpr std::uint8_t kBridgeReset = 0xE0;     // 0x08 reset, 0x09 stop, 0x00 stream
+inline constexpr std::uint8_t kBridgeReset = 0xE0;  // 0x08 reset, 0x09 stop, 0x00 stream
 inline constexpr std::uint8_t kBridgeSysCtrl = 0xE7;
 inline constexpr std::uint8_t kBridgeCameraClock = 0xE5;
 inline constexpr std::uint8_t kBridgeStreamOn = 0x00;
@@ -67,7 +67,7 @@ inline constexpr std::uint8_t kSensorClock = 0x11;         // CLKRC, clock divid
 inline constexpr std::uint8_t kSensorCom7 = 0x12;          // reset, resolution, output format
 inline constexpr std::uint8_t kSensorCom8 = 0x13;          // AGC / AEC / AWB enables
 inline constexpr std::uint8_t kSensorAwbControl = 0x63;
-inline constexpr std::uint8_t kSensorDsp = 0x64;           // bits 0-1: auto gain/exposure aids
+inline constexpr std::uint8_t kSensorDsp = 0x64;  // bits 0-1: auto gain/exposure aids
 inline constexpr std::uint8_t kSensorResetValue = 0x80;
 inline constexpr std::uint16_t kOv7725Id = 0x7721;
 
@@ -87,7 +87,7 @@ struct RegisterWrite {
   Target target = Target::kBridge;
   std::uint8_t reg = 0;
   std::uint8_t value = 0;
-  std::uint8_t keep_mask = 0xFF;  // kUpdate only
+  std::uint8_t keep_mask = 0xFF;      // kUpdate only
   std::chrono::milliseconds wait{0};  // kWait only
 
   bool operator==(const RegisterWrite&) const = default;
@@ -208,9 +208,9 @@ struct PayloadCounters {
 };
 
 struct AssembledFrame {
-  std::span<std::uint8_t> pixels;  // the caller's buffer, exactly image_bytes long
-  std::uint32_t pts = 0;           // the device's PTS of the frame (raw, wrapping)
-  std::int64_t sequence = 0;       // frames begun before this one, dropped ones included
+  std::span<std::uint8_t> pixels;    // the caller's buffer, exactly image_bytes long
+  std::uint32_t pts = 0;             // the device's PTS of the frame (raw, wrapping)
+  std::int64_t sequence = 0;         // frames begun before this one, dropped ones included
   std::uint64_t dropped_before = 0;  // frames dropped since the previous completed one
 };
 

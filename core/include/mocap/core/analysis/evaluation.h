@@ -14,10 +14,10 @@ namespace mocap::analysis {
 
 struct ClusteringRow {  // Table 1, one part
   BodyPart part;
-  int segments = 0;      // N_S
-  int clusters = 0;      // N_C
-  int impure = 0;        // clusters whose members carry more than one label
-  double purity = 0.0;   // fraction of labelled segments in their cluster's majority label
+  int segments = 0;     // N_S
+  int clusters = 0;     // N_C
+  int impure = 0;       // clusters whose members carry more than one label
+  double purity = 0.0;  // fraction of labelled segments in their cluster's majority label
   double threshold = 0.0;
 };
 
@@ -28,9 +28,9 @@ std::vector<ClusteringRow> ClusteringTable(const MotionLibrary& library);
 
 struct IndexingRow {  // Table 2, one part
   BodyPart part;
-  int segments = 0;        // N_Seg
-  int known_before = 0;    // N_A
-  int known_after = 0;     // N_B
+  int segments = 0;      // N_Seg
+  int known_before = 0;  // N_A
+  int known_after = 0;   // N_B
   // The same over segments whose exercise (label) is one of the library's
   // references: exercises the library never saw are rightly unknown.
   int trained_segments = 0;
@@ -50,13 +50,14 @@ double FrameAccuracy(const Recognition& recognition, const std::vector<LabelInte
                      int num_frames);
 // The same per label of `truth`: the fraction of its frames recognised as it.
 std::map<std::string, double> FrameAccuracyByLabel(const Recognition& recognition,
-                                                   const std::vector<LabelInterval>& truth, int num_frames);
+                                                   const std::vector<LabelInterval>& truth,
+                                                   int num_frames);
 
 struct RecognitionScores {
-  double all_frames = 0.0;        // FrameAccuracy: every labelled frame
-  double known_exercises = 0.0;   // only frames whose exercise is a reference
-  double open_set = 0.0;          // as all_frames, but a frame of an exercise
-                                  // the library lacks is right when "unknown"
+  double all_frames = 0.0;       // FrameAccuracy: every labelled frame
+  double known_exercises = 0.0;  // only frames whose exercise is a reference
+  double open_set = 0.0;         // as all_frames, but a frame of an exercise
+                                 // the library lacks is right when "unknown"
   int labelled_frames = 0;
   int known_frames = 0;
 };

@@ -2,11 +2,11 @@
 // difference (angle, distance) on failure.
 #pragma once
 
-#include <cmath>
-#include <ostream>
+#include <gmock/gmock.h>
 
 #include <Eigen/Geometry>
-#include <gmock/gmock.h>
+#include <cmath>
+#include <ostream>
 
 #include "mocap/core/rigid_transform.h"
 
@@ -22,9 +22,9 @@ inline double RotationAngleRad(const Eigen::Quaterniond& a, const Eigen::Quatern
 // Matches a quaternion within `max_angle_rad` of `expected` (q and -q are the
 // same rotation).
 MATCHER_P2(RotationNear, expected, max_angle_rad,
-           "is a rotation within " + ::testing::PrintToString(max_angle_rad) + " rad of (w x y z) " +
-               ::testing::PrintToString(Eigen::Quaterniond(expected).w()) + " " +
-               ::testing::PrintToString(Eigen::Quaterniond(expected).x()) + " " +
+           "is a rotation within " + ::testing::PrintToString(max_angle_rad) +
+               " rad of (w x y z) " + ::testing::PrintToString(Eigen::Quaterniond(expected).w()) +
+               " " + ::testing::PrintToString(Eigen::Quaterniond(expected).x()) + " " +
                ::testing::PrintToString(Eigen::Quaterniond(expected).y()) + " " +
                ::testing::PrintToString(Eigen::Quaterniond(expected).z())) {
   const Eigen::Quaterniond actual(arg);
@@ -37,8 +37,9 @@ MATCHER_P2(RotationNear, expected, max_angle_rad,
 // Matches a RigidTransform whose rotation is within `max_rotation_rad` and
 // whose translation is within `max_translation_m` (Euclidean) of `expected`'s.
 MATCHER_P3(RigidTransformNear, expected, max_rotation_rad, max_translation_m,
-           "is a rigid transform within " + ::testing::PrintToString(max_rotation_rad) + " rad and " +
-               ::testing::PrintToString(max_translation_m) + " m of the expected one") {
+           "is a rigid transform within " + ::testing::PrintToString(max_rotation_rad) +
+               " rad and " + ::testing::PrintToString(max_translation_m) +
+               " m of the expected one") {
   const RigidTransform& actual = arg;
   const RigidTransform& wanted = expected;
   const double angle_rad = RotationAngleRad(actual.rotation(), wanted.rotation());

@@ -2,12 +2,12 @@
 // gives an error whose message names it.
 #pragma once
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <functional>
 #include <string>
 #include <vector>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "mocap/core/status.h"
 
@@ -15,8 +15,8 @@ namespace mocap::testing {
 
 template <typename Value>
 struct SpoiledField {
-  std::string named;                   // what the error message must contain
-  std::function<void(Value&)> spoil;   // makes `named` invalid
+  std::string named;                  // what the error message must contain
+  std::function<void(Value&)> spoil;  // makes `named` invalid
 };
 
 // `validate(valid)` succeeds, and fails naming the field for every case.
