@@ -1,23 +1,22 @@
 #include "cameras_command.h"
-#include "cli_output.h"
 
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cmath>
+#include <filesystem>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
-#include <cmath>
-#include <filesystem>
-#include <map>
-
-#include "mocap/core/file_io.h"
+#include "cli_output.h"
 #include "mocap/calib/rig.h"
 #include "mocap/capture/camera_discovery.h"
 #include "mocap/capture/v4l2_source.h"
+#include "mocap/core/file_io.h"
 
 namespace mocap::apps {
 namespace {
@@ -28,10 +27,7 @@ struct ListArgs {
 
 int RunList(const ListArgs& args) {
   auto discovered = capture::DiscoverCameras();
-  if (!discovered.ok()) {
-    std::cerr << "mocap cameras list: error: " << discovered.status().ToString() << "\n";
-    return 1;
-  }
+  if (!discovered.ok()) return Fail("mocap cameras list", discovered.status());
   // Warnings go to stderr so that --json output stays machine-readable.
   for (const std::string& warning : discovered->warnings) {
     std::cerr << "mocap cameras list: warning: " << warning << "\n";
@@ -121,7 +117,8 @@ int RunRig(const RigArgs& args) {
     if (args.only.empty() && camera.kind == "v4l2" && !camera.bus_path.empty() &&
         ps3eye_ports.count(camera.bus_path) != 0) {
       std::cerr << "mocap cameras rig: " << camera.id << " is the V4L2 node of "
-                << ps3eye_ports[camera.bus_path] << "; the PS3 Eye driver is used (--only v4l2 for the other)\n";
+                << ps3eye_ports[camera.bus_path]
+                << "; the PS3 Eye driver is used (--only v4l2 for the other)\n";
       continue;
     }
     int width = eye_width;
@@ -129,27 +126,30 @@ int RunRig(const RigArgs& args) {
     if (camera.kind == "v4l2") {
       auto size = V4l2Size(camera);
       if (!size.ok()) {
-        std::cerr << "mocap cameras rig: warning: " << camera.id << " left out: "
-                  << size.status().ToString() << "\n";
+        std::cerr << "mocap cameras rig: warning: " << camera.id
+                  << " left out: " << size.status().ToString() << "\n";
         continue;
       }
       std::tie(width, height) = size.value();
     }
     const double focal_px = 0.5 * width / tan_half;
-    calib::RigCamera entry{CameraId(camera.id),
-                           calib::CameraModel(width, height,
-                                              {focal_px, focal_px, 0.5 * width, 0.5 * height}, {}),
-                           RigidTransform()};
+    calib::RigCamera entry{
+        CameraId(camera.id),
+        calib::CameraModel(width, height, {focal_px, focal_px, 0.5 * width, 0.5 * height}, {}),
+        RigidTransform()};
     rig.cameras.push_back(std::move(entry));
   }
-  if (rig.cameras.empty()) return fail("no cameras found (mocap cameras list shows what is attached)");
+  if (rig.cameras.empty())
+    return fail("no cameras found (mocap cameras list shows what is attached)");
   rig.provenance["source"] = "mocap cameras rig";
   rig.provenance["calibrated"] = "no: poses unknown, intrinsics from a " +
                                  fmt::format("{:g}", args.hfov_deg) + " deg field of view";
-  if (Status written = calib::WriteRig(rig, args.out); !written.ok()) return fail(written.ToString());
-  std::cout << fmt::format("wrote {} with {} cameras (uncalibrated: capture a wand take and run "
-                           "mocap calibrate wand)\n",
-                           args.out, rig.cameras.size());
+  if (Status written = calib::WriteRig(rig, args.out); !written.ok())
+    return fail(written.ToString());
+  std::cout << fmt::format(
+      "wrote {} with {} cameras (uncalibrated: capture a wand take and run "
+      "mocap calibrate wand)\n",
+      args.out, rig.cameras.size());
   for (const auto& camera : rig.cameras) {
     std::cout << fmt::format("  {}  {}x{}\n", camera.id.str(), camera.model.width_px(),
                              camera.model.height_px());

@@ -76,10 +76,9 @@ int RunDetect(const DetectArgs& args) {
 
   // A simulated take knows where every marker really is.
   if (!fs::exists(take / "truth_2d.csv")) return 0;
-  auto truth = simulators::ReadTruthImagePoints(take);
-  if (!truth.ok()) return Fail(kCommand, truth.status());
-  const simulators::DetectionScore score =
-      simulators::ScoreDetections(sets, ids, *truth, args.match_px);
+  auto scored = simulators::ScoreDetections(sets, ids, take, args.match_px);
+  if (!scored.ok()) return Fail(kCommand, scored.status());
+  const simulators::DetectionScore& score = *scored;
   std::cout << fmt::format(
       "against the take's truth: {} of {} markers found within {:g} px ({:.1f}%), centroid error "
       "RMS {:.4f} px, max {:.4f} px; {} blobs are not markers (strobes, reflections, merges)\n",

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "cli_args.h"
+#include "cli_output.h"
 #include "mocap/capture/frame_files.h"
 #include "mocap/core/file_io.h"
 #include "mocap/core/status.h"
@@ -37,10 +38,7 @@ struct OverlayArgs {
 };
 
 int RunOverlay(const OverlayArgs& args) {
-  auto fail = [](const Status& status) {
-    std::cerr << "mocap overlay: error: " << status.ToString() << "\n";
-    return 1;
-  };
+  const auto fail = [](const Status& status) { return Fail("mocap overlay", status); };
   const fs::path take(args.take);
   if (Status s = CheckOutputPath(args.out, {.extensions = {".png"}, .input_folders = {take}}, "-o");
       !s.ok()) {
@@ -66,11 +64,16 @@ int RunOverlay(const OverlayArgs& args) {
   }
   const long long sequence = chosen->sequence;
   const std::string image_name = chosen->image;
-  auto all_truth = simulators::ReadTruthImagePoints(take);
-  if (!all_truth.ok()) return fail(all_truth.status());
   std::vector<simulators::TruthImagePoint> truth;
-  for (const simulators::TruthImagePoint& point : *all_truth) {
-    if (point.camera.str() == args.camera && point.sequence == sequence) truth.push_back(point);
+  if (Status s = simulators::VisitTruthImagePoints(take,
+                                                   [&](const simulators::TruthImagePoint& point) {
+                                                     if (point.camera.str() == args.camera &&
+                                                         point.sequence == sequence) {
+                                                       truth.push_back(point);
+                                                     }
+                                                   });
+      !s.ok()) {
+    return fail(s);
   }
 
   cv::Mat raw;

@@ -221,10 +221,9 @@ struct EvaluateArgs {
 // The truth of a simulated take, as the evaluation takes it.
 Result<reconstruct::MarkerTruth> ReadMarkerTruth(const fs::path& take) {
   MOCAP_ASSIGN_OR_RETURN(simulators::TruthMarkers markers, simulators::ReadTruthMarkers(take));
-  MOCAP_ASSIGN_OR_RETURN(const auto points, simulators::ReadTruthImagePoints(take));
   MOCAP_ASSIGN_OR_RETURN(const simulators::TakeTiming timing, simulators::ReadTakeTiming(take));
   reconstruct::MarkerTruth truth;
-  truth.views = simulators::CountViews(markers, points);
+  MOCAP_ASSIGN_OR_RETURN(truth.views, simulators::CountViews(markers, take));
   truth.names = std::move(markers.names);
   truth.frame_times_s = std::move(markers.frame_times_s);
   truth.positions_m = std::move(markers.positions_m);

@@ -33,7 +33,15 @@ CaptureSession::CaptureSession(std::vector<std::unique_ptr<FrameSource>> cameras
 }
 
 CaptureSession::~CaptureSession() {
-  if (state_ == SessionState::kRunning) (void)Stop();
+  if (state_ == SessionState::kRunning) {
+    (void)Stop();
+  } else if (state_ == SessionState::kConfigured) {
+    // Configured, never started: close the take so it does not read as killed.
+    (void)recording_->Close();
+    if (frames_) (void)frames_->Close();
+    const PipelineStats stats = pipeline_->Stats();
+    WriteCameraReport(&stats);
+  }
 }
 
 Status CaptureSession::Require(SessionState wanted, std::string_view call) const {

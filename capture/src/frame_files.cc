@@ -5,6 +5,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "mocap/core/csv.h"
+#include "mocap/core/text.h"
 
 namespace mocap::capture {
 

@@ -291,8 +291,9 @@ std::string SetRange(const ChunkHeader& h) {
 
 namespace recording_internal {
 
-Result<std::string> ReadFileLimited(const std::filesystem::path& path, std::int64_t max_bytes) {
-  // A FIFO or device would block or stream forever: regular files only.
+// `path` opened for reading: regular files only (a FIFO or device would
+// block or stream forever); NotFound when absent.
+Result<std::FILE*> OpenRegularFile(const std::filesystem::path& path) {
   if (Status regular = CheckInputFile(path);
       !regular.ok() && regular.code() != ErrorCode::kNotFound) {
     return regular;
@@ -303,6 +304,11 @@ Result<std::string> ReadFileLimited(const std::filesystem::path& path, std::int6
     if (err == ENOENT) return NotFoundError(path.string() + ": not found");
     return IoError(path.string() + ": cannot open: " + ErrnoText(err));
   }
+  return file;
+}
+
+Result<std::string> ReadFileLimited(const std::filesystem::path& path, std::int64_t max_bytes) {
+  MOCAP_ASSIGN_OR_RETURN(std::FILE* const file, OpenRegularFile(path));
   std::string bytes;
   char buffer[1 << 16];
   bool failed = false;
@@ -482,15 +488,15 @@ Status RecordingWriter::WriteChunk() {
   StoreU32(header + 20, Crc32(std::string_view(chunk_).substr(kChunkHeaderBytes)));
   StoreU32(header + 24, Crc32(std::string_view(chunk_).substr(0, kChunkHeaderCrcBytes)));
 
-  int err = WriteAllAt(fd_, chunk_, committed_bytes_);
+  int err = WriteAllAt(fd_, chunk_, committed_bytes_.load());
   if (err == 0 && options_.sync_each_chunk && ::fdatasync(fd_) != 0) err = errno;
   if (err != 0) {
     // Cut off whatever part of the chunk reached the file, so the file stays
     // a clean sequence of chunks and the retry appends at the same place.
     std::string message = detections_path_.string() + ": writing a chunk of " +
                           std::to_string(buffered_sets_) + " frame sets at offset " +
-                          std::to_string(committed_bytes_) + " failed: " + ErrnoText(err);
-    if (::ftruncate(fd_, static_cast<off_t>(committed_bytes_)) != 0) {
+                          std::to_string(committed_bytes_.load()) + " failed: " + ErrnoText(err);
+    if (::ftruncate(fd_, static_cast<off_t>(committed_bytes_.load())) != 0) {
       message += " (and cutting the partial chunk off failed: " + ErrnoText(errno) + ")";
     }
     return IoError(std::move(message) + "; the sets are kept for the next try");
@@ -514,8 +520,9 @@ Status RecordingWriter::Close() {
     return IoError(detections_path_.string() +
                    ": closing failed: " + ErrnoText(sync_result != 0 ? sync_errno : close_errno));
   }
-  MOCAP_RETURN_IF_ERROR(WriteFileAtomically(
-      take_dir_ / kSessionFile, session_text_body_ + SessionTextCompletion(true, written_sets_)));
+  MOCAP_RETURN_IF_ERROR(
+      WriteFileAtomically(take_dir_ / kSessionFile,
+                          session_text_body_ + SessionTextCompletion(true, written_sets_.load())));
   SyncFolder(take_dir_);
   return Status::Ok();
 }
@@ -532,17 +539,7 @@ DetectionsReader::~DetectionsReader() {
 
 Result<std::unique_ptr<DetectionsReader>> DetectionsReader::Open(const fs::path& path,
                                                                  int camera_count, HostTime start) {
-  // A FIFO or device would block or stream forever: regular files only.
-  if (Status regular = CheckInputFile(path);
-      !regular.ok() && regular.code() != ErrorCode::kNotFound) {
-    return regular;
-  }
-  std::FILE* file = std::fopen(path.c_str(), "rb");
-  if (file == nullptr) {
-    const int err = errno;
-    if (err == ENOENT) return NotFoundError(path.string() + ": not found");
-    return IoError(path.string() + ": cannot open: " + ErrnoText(err));
-  }
+  MOCAP_ASSIGN_OR_RETURN(std::FILE* const file, recording_internal::OpenRegularFile(path));
   return FromFile(file, path.string(), camera_count, start);
 }
 

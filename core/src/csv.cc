@@ -1,23 +1,33 @@
 #include "mocap/core/csv.h"
 
 #include <algorithm>
+#include <fstream>
+#include <sstream>
 
 #include "mocap/core/file_io.h"
+#include "mocap/core/text.h"
 
 namespace mocap {
 
 Result<CsvReader> CsvReader::Open(const std::filesystem::path& path) {
-  MOCAP_ASSIGN_OR_RETURN(std::string text, ReadInputFile(path));
-  return FromText(std::move(text), path.string());
+  MOCAP_RETURN_IF_ERROR(CheckInputFile(path));
+  auto in = std::make_unique<std::ifstream>(path, std::ios::binary);
+  if (!*in) return IoError(path.string() + ": cannot open");
+  return FromStream(std::move(in), path.string());
 }
 
 Result<CsvReader> CsvReader::FromText(std::string text, std::string file_name) {
+  return FromStream(std::make_unique<std::istringstream>(std::move(text)), std::move(file_name));
+}
+
+Result<CsvReader> CsvReader::FromStream(std::unique_ptr<std::istream> in, std::string file_name) {
   CsvReader csv;
-  csv.text_ = std::make_unique<std::string>(std::move(text));
-  csv.reader_ = std::make_unique<text::LineReader>(*csv.text_, std::move(file_name));
+  csv.state_ = std::make_unique<State>();
+  csv.state_->in = std::move(in);
+  csv.state_->file_name = std::move(file_name);
   if (!csv.Next()) return ParseError(csv.file_name(), 1, "empty file: no header row");
   csv.header_line_ = csv.line_number();
-  for (std::string_view name : csv.row_) csv.header_.emplace_back(name);
+  for (std::string_view name : csv.row()) csv.header_.emplace_back(name);
   return csv;
 }
 
@@ -29,17 +39,34 @@ std::optional<int> CsvReader::FindColumn(std::string_view name) const {
 
 Result<int> CsvReader::Column(std::string_view name) const {
   if (auto column = FindColumn(name)) return *column;
-  return reader_->ErrorAt(header_line_, "the header has no column " + text::Quote(name));
+  return ParseError(file_name(), header_line_, "the header has no column " + text::Quote(name));
+}
+
+// The next line into state_->line without its end (LF, CRLF or a lone CR);
+// false at the end of the input.
+bool CsvReader::ReadLine() {
+  std::streambuf* in = state_->in->rdbuf();
+  std::string& line = state_->line;
+  line.clear();
+  using Traits = std::streambuf::traits_type;
+  int c = in->sbumpc();
+  if (c == Traits::eof()) return false;
+  while (c != Traits::eof() && c != '\n' && c != '\r') {
+    line.push_back(static_cast<char>(c));
+    c = in->sbumpc();
+  }
+  if (c == '\r' && in->sgetc() == '\n') in->sbumpc();
+  ++state_->line_number;
+  return true;
 }
 
 bool CsvReader::Next() {
-  std::string_view line;
-  while (reader_->Next(&line)) {
-    if (text::Trim(line).empty()) continue;
-    row_ = text::SplitTrimmed(line, ',');
+  while (ReadLine()) {
+    if (text::Trim(state_->line).empty()) continue;
+    state_->row = text::SplitTrimmed(state_->line, ',');
     return true;
   }
-  row_.clear();
+  state_->row.clear();
   return false;
 }
 
@@ -50,11 +77,11 @@ std::string CsvReader::ColumnName(int column) const {
 }
 
 Result<std::string_view> CsvReader::Field(int column) const {
-  if (column < 0 || static_cast<std::size_t>(column) >= row_.size()) {
+  if (column < 0 || static_cast<std::size_t>(column) >= row().size()) {
     return Error("no field for column " + ColumnName(column) + " (the row has " +
-                 std::to_string(row_.size()) + " fields)");
+                 std::to_string(row().size()) + " fields)");
   }
-  return row_[static_cast<std::size_t>(column)];
+  return row()[static_cast<std::size_t>(column)];
 }
 
 Result<double> CsvReader::Double(int column) const {

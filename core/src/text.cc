@@ -72,18 +72,11 @@ std::vector<std::string_view> SplitTrimmed(std::string_view line, char separator
   return fields;
 }
 
-bool ParseDouble(std::string_view field, double* value) {
-  if (!field.empty() && field.front() == '+') {
-    field.remove_prefix(1);
-    if (!field.empty() && field.front() == '-') return false;  // "+-3"
-  }
-  if (field.empty()) return false;
-  const char* end = field.data() + field.size();
-  auto [ptr, ec] = std::from_chars(field.data(), end, *value);
-  return ec == std::errc() && ptr == end && std::isfinite(*value);
-}
-
-bool ParseInt(std::string_view field, long long* value) {
+namespace {
+// `field` whole as a number of type T: an optional '+' (not "+-3"), nothing
+// left over.
+template <typename T>
+bool ParseWhole(std::string_view field, T* value) {
   if (!field.empty() && field.front() == '+') {
     field.remove_prefix(1);
     if (!field.empty() && field.front() == '-') return false;  // "+-3"
@@ -93,6 +86,13 @@ bool ParseInt(std::string_view field, long long* value) {
   auto [ptr, ec] = std::from_chars(field.data(), end, *value);
   return ec == std::errc() && ptr == end;
 }
+}  // namespace
+
+bool ParseDouble(std::string_view field, double* value) {
+  return ParseWhole(field, value) && std::isfinite(*value);
+}
+
+bool ParseInt(std::string_view field, long long* value) { return ParseWhole(field, value); }
 
 bool EqualsIgnoreCase(std::string_view a, std::string_view b) {
   if (a.size() != b.size()) return false;

@@ -93,7 +93,7 @@ Result<TruthMarkers> ReadTruthMarkers(const fs::path& take) {
   return truth;
 }
 
-Result<std::vector<TruthImagePoint>> ReadTruthImagePoints(const fs::path& take) {
+Status VisitTruthImagePoints(const fs::path& take, const TruthPointVisitor& visit) {
   const fs::path path = take / "truth_2d.csv";
   if (!fs::exists(path)) return NotFoundError(path.string() + ": absent (not a simulated take?)");
   MOCAP_ASSIGN_OR_RETURN(CsvReader csv, CsvReader::Open(path));
@@ -103,42 +103,46 @@ Result<std::vector<TruthImagePoint>> ReadTruthImagePoints(const fs::path& take) 
   for (int i = 0; i < 8; ++i) {
     MOCAP_ASSIGN_OR_RETURN(column[i], csv.Column(names[i]));
   }
-  std::vector<TruthImagePoint> points;
+  TruthImagePoint point;
   while (csv.Next()) {
-    TruthImagePoint point;
     MOCAP_ASSIGN_OR_RETURN(const std::string_view camera, csv.Field(column[0]));
-    point.camera = CameraId(std::string(camera));
+    if (camera != point.camera.str()) point.camera = CameraId(std::string(camera));
     MOCAP_ASSIGN_OR_RETURN(const long long sequence, csv.Int(column[1]));
     point.sequence = sequence;
     MOCAP_ASSIGN_OR_RETURN(point.mid_exposure_host_s, csv.Double(column[2]));
     MOCAP_ASSIGN_OR_RETURN(const std::string_view marker, csv.Field(column[3]));
-    point.marker = std::string(marker);
+    point.marker.assign(marker);
     MOCAP_ASSIGN_OR_RETURN(point.centre_px.x(), csv.Double(column[4]));
     MOCAP_ASSIGN_OR_RETURN(point.centre_px.y(), csv.Double(column[5]));
     MOCAP_ASSIGN_OR_RETURN(point.radius_px, csv.Double(column[6]));
     MOCAP_ASSIGN_OR_RETURN(point.depth_m, csv.Double(column[7]));
-    points.push_back(std::move(point));
+    visit(point);
   }
+  return Status::Ok();
+}
+
+Result<std::vector<TruthImagePoint>> ReadTruthImagePoints(const fs::path& take) {
+  std::vector<TruthImagePoint> points;
+  MOCAP_RETURN_IF_ERROR(
+      VisitTruthImagePoints(take, [&](const TruthImagePoint& point) { points.push_back(point); }));
   return points;
 }
 
-std::vector<std::uint8_t> CountViews(const TruthMarkers& truth,
-                                     std::span<const TruthImagePoint> points) {
+Result<std::vector<std::uint8_t>> CountViews(const TruthMarkers& truth, const fs::path& take) {
   std::vector<std::uint8_t> views(truth.positions_m.size(), 0);
-  if (truth.num_frames() == 0) return views;
   std::unordered_map<std::string, std::size_t> marker_index;
   for (std::size_t m = 0; m < truth.names.size(); ++m) marker_index.emplace(truth.names[m], m);
-  const double t0 = truth.frame_times_s.front();
+  const double t0 = truth.num_frames() > 0 ? truth.frame_times_s.front() : 0.0;
   const double rate =
       truth.num_frames() > 1 ? (truth.num_frames() - 1) / (truth.frame_times_s.back() - t0) : 1.0;
-  for (const TruthImagePoint& point : points) {
+  MOCAP_RETURN_IF_ERROR(VisitTruthImagePoints(take, [&](const TruthImagePoint& point) {
     const auto it = marker_index.find(point.marker);
-    if (it == marker_index.end()) continue;
+    if (it == marker_index.end()) return;
     const auto frame = std::llround((point.mid_exposure_host_s - t0) * rate);
-    if (frame < 0 || frame >= truth.num_frames()) continue;
+    if (frame < 0 || frame >= truth.num_frames()) return;
     std::uint8_t& count = views[static_cast<std::size_t>(frame) * truth.names.size() + it->second];
     if (count < 255) ++count;
-  }
+  }));
   return views;
 }
 

@@ -190,6 +190,19 @@ TEST_F(CaptureSessionTest, RealCameraSessionsGoOnWithoutAFailedCamera) {
   EXPECT_EQ(report["cameras"][0]["status"], "ok");
 }
 
+TEST_F(CaptureSessionTest, ASessionConfiguredButNeverStartedLeavesAClosedTake) {
+  {
+    CaptureSession session(Cameras());
+    ASSERT_TRUE(session.Configure(Config()).ok());
+  }
+  auto reader = RecordingReader::Open(dir_ / "take");
+  ASSERT_TRUE(reader.ok()) << reader.status();
+  EXPECT_TRUE((*reader)->complete());
+  EXPECT_EQ((*reader)->ReadAll()->size(), 0u);
+  std::ifstream in(dir_ / "take" / "cameras.json");
+  EXPECT_EQ(nlohmann::json::parse(in)["cameras"].size(), 3u);
+}
+
 TEST_F(CaptureSessionTest, RawFramesAreRecordedWhenAsked) {
   CaptureSession session(Cameras());
   CaptureSessionConfig config = Config();

@@ -11,7 +11,8 @@ namespace {
 using ::testing::HasSubstr;
 
 TEST(CsvReaderTest, FindsColumnsByNameInAnyOrder) {
-  for (const char* text : {"a,b,c\n1,2.5,x\n\n 3 , -4e1 ,y\r\n", "c,a,b\r\nx,1,2.5\ny,3,-4e1"}) {
+  for (const char* text : {"a,b,c\n1,2.5,x\n\n 3 , -4e1 ,y\r\n", "c,a,b\r\nx,1,2.5\ny,3,-4e1",
+                           "a,b,c\r1,2.5,x\r\r3,-4e1,y"}) {
     auto csv = CsvReader::FromText(text, "t.csv");
     ASSERT_TRUE(csv.ok()) << csv.status();
     const int a = csv->Column("a").value();

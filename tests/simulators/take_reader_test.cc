@@ -5,6 +5,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 
@@ -77,14 +78,21 @@ TEST(TakeReaderTest, ReadsWhatTheTakeWriterWrote) {
   ASSERT_TRUE(points.ok()) << points.status();
   EXPECT_EQ(points->size(), 2u * 5u * 4u);  // both cameras see the whole L-frame in every frame
   // Every marker of every frame seen by both cameras.
-  for (std::uint8_t views : CountViews(*markers, *points)) EXPECT_EQ(views, 2);
+  auto views = CountViews(*markers, take);
+  ASSERT_TRUE(views.ok()) << views.status();
+  ASSERT_EQ(views->size(), markers->positions_m.size());
+  for (std::uint8_t seen_by : *views) EXPECT_EQ(seen_by, 2);
 
   // The frame index of the same take, and the true centres scored against
   // themselves as blobs: all found, no error.
   auto frames = capture::ReadFrameIndex(take);
   ASSERT_TRUE(frames.ok()) << frames.status();
   ASSERT_EQ(frames->size(), 10u);
-  const std::vector<CameraId> ids = {frames->front().camera, frames->back().camera};
+  std::vector<CameraId> ids;  // the take's two cameras, as the frames list them
+  for (const capture::FrameIndexEntry& entry : *frames) {
+    if (std::find(ids.begin(), ids.end(), entry.camera) == ids.end()) ids.push_back(entry.camera);
+  }
+  ASSERT_EQ(ids.size(), 2u);
   std::vector<capture::FrameSet> sets(1);
   sets[0].cameras.resize(2);
   for (std::size_t c = 0; c < 2; ++c) {
@@ -98,13 +106,15 @@ TEST(TakeReaderTest, ReadsWhatTheTakeWriterWrote) {
       slot.detections.blobs.push_back(blob);
     }
   }
-  const DetectionScore score = ScoreDetections(sets, ids, *points, 1.5);
+  auto scored = ScoreDetections(sets, ids, take, 1.5);
+  ASSERT_TRUE(scored.ok()) << scored.status();
+  const DetectionScore& score = *scored;
   EXPECT_EQ(score.markers, 8);
   EXPECT_EQ(score.found, 8);
   EXPECT_EQ(score.blobs, 8);
   EXPECT_NEAR(score.rms_error_px, 0.1, 1e-9);
   EXPECT_NEAR(score.max_error_px, 0.1, 1e-9);
-  EXPECT_EQ(ScoreDetections(sets, ids, *points, 0.05).found, 0);
+  EXPECT_EQ(ScoreDetections(sets, ids, take, 0.05)->found, 0);
 }
 
 TEST(TakeReaderTest, ATakeWithoutTakeJsonHasTheDefaults) {
@@ -164,7 +174,7 @@ TEST(TakeReaderTest, MalformedTruthNamesFileLineAndColumn) {
   ASSERT_TRUE(points.ok()) << points.status();
   // Frame 0 seen twice, frame 2 once; a point past the end or of an unknown
   // marker counts for nothing.
-  EXPECT_EQ(CountViews(*markers, *points), (std::vector<std::uint8_t>{2, 0, 1}));
+  EXPECT_EQ(CountViews(*markers, dir).value(), (std::vector<std::uint8_t>{2, 0, 1}));
 }
 
 }  // namespace

@@ -70,7 +70,9 @@ class CaptureSession {
   // The cameras (closed) in session order: config.session.cameras[i] is
   // cameras[i].
   explicit CaptureSession(std::vector<std::unique_ptr<FrameSource>> cameras);
-  ~CaptureSession();  // stops a running session (errors are lost: call Stop)
+  // Stops a running session and closes a configured one (errors are lost:
+  // call Stop).
+  ~CaptureSession();
   CaptureSession(const CaptureSession&) = delete;
   CaptureSession& operator=(const CaptureSession&) = delete;
 

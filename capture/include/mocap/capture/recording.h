@@ -46,6 +46,7 @@
 //   scanning for a magic whose header checks out.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
@@ -155,14 +156,15 @@ class RecordingWriter {
   std::size_t camera_count_ = 0;
   HostTime start_;
   RecordingWriterOptions options_;
-  int fd_ = -1;                       // detections.bin; -1 once closed
-  std::int64_t committed_bytes_ = 0;  // file size after the last good chunk
-  std::string chunk_;                 // chunk header space + encoded buffered sets
+  int fd_ = -1;  // detections.bin; -1 once closed
+  // Read by other threads (a live status line) while the set thread appends.
+  std::atomic<std::int64_t> committed_bytes_ = 0;  // file size after the last good chunk
+  std::string chunk_;                              // chunk header space + encoded buffered sets
   std::int64_t first_buffered_index_ = 0;
   std::int64_t last_index_ = -1;  // of the last set appended
   std::int64_t buffered_sets_ = 0;
-  std::int64_t written_sets_ = 0;
-  std::int64_t dropped_sets_ = 0;
+  std::atomic<std::int64_t> written_sets_ = 0;
+  std::atomic<std::int64_t> dropped_sets_ = 0;
 };
 
 // Damage found while reading detections.bin. Reading goes on past it.

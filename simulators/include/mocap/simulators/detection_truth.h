@@ -2,10 +2,12 @@
 #pragma once
 
 #include <cstdint>
+#include <filesystem>
 #include <span>
 
 #include "mocap/capture/detection.h"
 #include "mocap/core/ids.h"
+#include "mocap/core/status.h"
 #include "mocap/simulators/take_reader.h"
 
 namespace mocap::simulators {
@@ -20,9 +22,9 @@ struct DetectionScore {
 };
 
 // The blobs of `sets` (slot i is camera ids[i]) against the true centres of
-// the same camera frames (camera and sequence).
-DetectionScore ScoreDetections(std::span<const capture::FrameSet> sets,
-                               std::span<const CameraId> ids,
-                               std::span<const TruthImagePoint> truth, double match_px);
+// the same camera frames (camera and sequence) in the take's truth_2d.csv.
+Result<DetectionScore> ScoreDetections(std::span<const capture::FrameSet> sets,
+                                       std::span<const CameraId> ids,
+                                       const std::filesystem::path& take, double match_px);
 
 }  // namespace mocap::simulators

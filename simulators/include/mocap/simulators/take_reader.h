@@ -9,7 +9,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <filesystem>
-#include <span>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -48,11 +48,16 @@ struct TruthImagePoint {
   double radius_px = 0.0;
   double depth_m = 0.0;
 };
+// truth_2d.csv streamed: `visit` sees each row in turn (a whole routine's
+// truth is a million rows; the reference is reused between calls).
+using TruthPointVisitor = std::function<void(const TruthImagePoint&)>;
+Status VisitTruthImagePoints(const std::filesystem::path& take, const TruthPointVisitor& visit);
+// All of them at once (small takes, tests).
 Result<std::vector<TruthImagePoint>> ReadTruthImagePoints(const std::filesystem::path& take);
 
 // Per sample of `truth` (its positions_m layout), how many cameras saw it:
-// the points at that frame's instant, at most 255.
-std::vector<std::uint8_t> CountViews(const TruthMarkers& truth,
-                                     std::span<const TruthImagePoint> points);
+// the take's truth_2d.csv points at that frame's instant, at most 255.
+Result<std::vector<std::uint8_t>> CountViews(const TruthMarkers& truth,
+                                             const std::filesystem::path& take);
 
 }  // namespace mocap::simulators
