@@ -434,10 +434,10 @@ Result<std::vector<CameraId>> ReadDetectionsCsvCameras(const fs::path& path) {
   MOCAP_ASSIGN_OR_RETURN(CsvReader csv, CsvReader::Open(path));
   MOCAP_ASSIGN_OR_RETURN(const int column, csv.Column(kColumnNames[kColCamera]));
   std::vector<CameraId> ids;
-  std::set<std::string_view> seen;
+  std::set<std::string, std::less<>> seen;  // copies: a row's views end at Next()
   while (csv.Next()) {
     const auto field = csv.Field(column);
-    if (field.ok() && !field->empty() && seen.insert(*field).second)
+    if (field.ok() && !field->empty() && seen.emplace(*field).second)
       ids.emplace_back(std::string(*field));
   }
   return ids;

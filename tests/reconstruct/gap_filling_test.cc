@@ -10,6 +10,7 @@
 #include <random>
 
 #include "mocap/testing/performer_scene.h"
+#include "mocap/testing/validation.h"
 
 namespace mocap::reconstruct {
 namespace {
@@ -19,7 +20,9 @@ const double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 using mocap::testing::PerformerScene;
 
-const PerformerScene& Scene(double start_s) { return mocap::testing::SharedPerformerScene(start_s, 2.0); }
+const PerformerScene& Scene(double start_s) {
+  return mocap::testing::SharedPerformerScene(start_s, 2.0);
+}
 
 // The scene's true trajectories with noise on every sample, as measured.
 MarkerTrajectories Measured(const PerformerScene& scene, double noise_m, std::uint32_t seed) {
@@ -64,13 +67,13 @@ FillError ErrorOfFills(const MarkerTrajectories& filled, const MarkerTrajectorie
 }
 
 TEST(GapFilling, OptionsAreValidated) {
-  EXPECT_TRUE(ValidateGapFillOptions({}).ok());
-  GapFillOptions o;
-  o.max_gap_frames = 0;
-  EXPECT_FALSE(ValidateGapFillOptions(o).ok());
-  o = {};
-  o.spline_support_frames = 0;
-  EXPECT_FALSE(ValidateGapFillOptions(o).ok());
+  using Spoil = testing::SpoiledField<GapFillOptions>;
+  testing::ExpectErrorsNameFields(
+      GapFillOptions{}, ValidateGapFillOptions,
+      {
+          Spoil{"max_gap_frames", [](GapFillOptions& o) { o.max_gap_frames = 0; }},
+          Spoil{"spline_support_frames", [](GapFillOptions& o) { o.spline_support_frames = 0; }},
+      });
   MarkerTrajectories t = MakeEmptyTrajectories({"A"}, 100.0, 10);
   t.positions_m.pop_back();  // sizes disagree
   EXPECT_FALSE(FillGaps(t, nullptr).ok());
@@ -153,9 +156,10 @@ TEST(GapFilling, SplineFillsShortGaps) {
       EXPECT_EQ(stats->filled_spline, 6 * length);
       EXPECT_EQ(stats->filled_rigid, 0);
       const FillError e = ErrorOfFills(t, scene.truth, punched);
-      std::printf("[ figures  ] spline fill, start %.0f s, %d-frame gaps at 120 Hz: max error %.2f mm, "
-                  "rms %.2f mm\n",
-                  start, length, e.max_m * 1000, e.rms_m * 1000);
+      std::printf(
+          "[ figures  ] spline fill, start %.0f s, %d-frame gaps at 120 Hz: max error %.2f mm, "
+          "rms %.2f mm\n",
+          start, length, e.max_m * 1000, e.rms_m * 1000);
       // A fraction of the distance the marker travels over the gap.
       EXPECT_LT(e.rms_m, length <= 6 ? 0.004 : 0.02);
     }
@@ -174,7 +178,8 @@ TEST(GapFilling, LongGapsAndGapsAtTheEndsStayMissing) {
   for (int f = 0; f < 5; ++f) t.At(f, knee) = Eigen::Vector3d::Constant(kNaN);      // start
   for (int f = 40; f < 70; ++f) t.At(f, knee) = Eigen::Vector3d::Constant(kNaN);    // 30 > 24
   for (int f = 100; f < 124; ++f) t.At(f, head) = Eigen::Vector3d::Constant(kNaN);  // 24: filled
-  for (int f = t.num_frames - 3; f < t.num_frames; ++f) t.At(f, head) = Eigen::Vector3d::Constant(kNaN);
+  for (int f = t.num_frames - 3; f < t.num_frames; ++f)
+    t.At(f, head) = Eigen::Vector3d::Constant(kNaN);
   auto stats = FillGaps(t, &set);
   ASSERT_TRUE(stats.ok()) << stats.status();
   EXPECT_EQ(stats->gaps_left, 3);
@@ -269,7 +274,8 @@ TEST(LowPass, SinusoidBelowCutoffPasses) {
 // At the cutoff the combined (forward-backward) response is -3 dB.
 TEST(LowPass, CutoffIsMinusThreeDecibels) {
   const double rate = 200.0, cutoff = 10.0;
-  MarkerTrajectories t = Signal(rate, 2000, [&](int f) { return std::sin(2 * kPi * cutoff * f / rate); });
+  MarkerTrajectories t =
+      Signal(rate, 2000, [&](int f) { return std::sin(2 * kPi * cutoff * f / rate); });
   ASSERT_TRUE(LowPassFilter(t, cutoff).ok());
   double peak = 0.0;
   for (int f = 500; f < 1500; ++f) peak = std::max(peak, std::abs(t.At(f, 0).x()));
@@ -284,7 +290,8 @@ TEST(LowPass, WhiteNoiseVarianceDropsAsExpected) {
   std::normal_distribution<double> noise(0.0, 1.0);
   std::vector<double> input(40000);
   for (double& v : input) v = noise(rng);
-  MarkerTrajectories t = Signal(rate, static_cast<int>(input.size()), [&](int f) { return input[f]; });
+  MarkerTrajectories t =
+      Signal(rate, static_cast<int>(input.size()), [&](int f) { return input[f]; });
   ASSERT_TRUE(LowPassFilter(t, cutoff).ok());
   double var_in = 0, var_out = 0;
   for (int f = 100; f < t.num_frames - 100; ++f) {
@@ -303,9 +310,10 @@ TEST(LowPass, WhiteNoiseVarianceDropsAsExpected) {
     const double h2 = 1.0 / (1.0 + std::pow(std::tan(w / 2) / k, 4));
     expected += h2 * h2 / steps;
   }
-  std::printf("[ figures  ] white noise through the %.0f Hz low-pass at %.0f Hz: variance x %.4f "
-              "(expected %.4f)\n",
-              cutoff, rate, measured, expected);
+  std::printf(
+      "[ figures  ] white noise through the %.0f Hz low-pass at %.0f Hz: variance x %.4f "
+      "(expected %.4f)\n",
+      cutoff, rate, measured, expected);
   EXPECT_NEAR(measured / expected, 1.0, 0.05);
 }
 

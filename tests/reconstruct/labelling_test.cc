@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <map>
 #include <memory>
 #include <random>
@@ -14,6 +15,7 @@
 
 #include "mocap/testing/allocation_counter.h"
 #include "mocap/testing/performer_scene.h"
+#include "mocap/testing/validation.h"
 
 namespace mocap::reconstruct {
 namespace {
@@ -297,23 +299,22 @@ int TrueMarker(const Stream& stream, std::size_t f, std::int64_t track, int* lab
 }
 
 TEST(Labelling, OptionsAreValidated) {
-  EXPECT_TRUE(ValidateLabellingOptions({}).ok());
+  using Spoil = testing::SpoiledField<LabellingOptions>;
+  testing::ExpectErrorsNameFields(
+      LabellingOptions{}, ValidateLabellingOptions,
+      {
+          Spoil{"rigid_tolerance_m", [](LabellingOptions& o) { o.rigid_tolerance_m = 0.0; }},
+          Spoil{"rigid_tolerance_m",
+                [](LabellingOptions& o) {
+                  o.rigid_tolerance_m = std::numeric_limits<double>::infinity();
+                }},
+          Spoil{"joint_tolerance_m", [](LabellingOptions& o) { o.joint_tolerance_m = -0.001; }},
+          Spoil{"start_fraction", [](LabellingOptions& o) { o.start_fraction = 1.5; }},
+          Spoil{"start_fraction", [](LabellingOptions& o) { o.start_fraction = 0.0; }},
+          Spoil{"confirm_frames", [](LabellingOptions& o) { o.confirm_frames = 0; }},
+          Spoil{"unlabel_after_frames", [](LabellingOptions& o) { o.unlabel_after_frames = 0; }},
+      });
   LabellingOptions o;
-  o.rigid_tolerance_m = 0.0;
-  EXPECT_FALSE(ValidateLabellingOptions(o).ok());
-  o = {};
-  o.joint_tolerance_m = -0.001;
-  EXPECT_FALSE(ValidateLabellingOptions(o).ok());
-  o = {};
-  o.start_fraction = 1.5;
-  EXPECT_FALSE(ValidateLabellingOptions(o).ok());
-  o = {};
-  o.confirm_frames = 0;
-  EXPECT_FALSE(ValidateLabellingOptions(o).ok());
-  o = {};
-  o.unlabel_after_frames = 0;
-  EXPECT_FALSE(ValidateLabellingOptions(o).ok());
-  o = {};
   o.rigid_tolerance_m = std::numeric_limits<double>::quiet_NaN();
   EXPECT_FALSE(Labeller::Create(Scene(2.0).marker_set, o).ok());
   MarkerSet empty = Scene(2.0).marker_set;

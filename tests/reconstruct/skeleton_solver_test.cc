@@ -24,6 +24,7 @@
 #include "mocap/simulators/performer.h"
 #include "mocap/testing/performer_scene.h"
 #include "mocap/testing/random_motion.h"
+#include "mocap/testing/validation.h"
 
 namespace mocap::reconstruct {
 namespace {
@@ -440,21 +441,24 @@ TEST(SkeletonSolver, RejectsBadInput) {
   const auto code = [&](const SkeletonSolveOptions& options) {
     return SolveSkeleton(scene.marker_set, scene.truth, options).status().code();
   };
-  const auto with = [](auto change) {
-    SkeletonSolveOptions options;
-    change(options);
-    return options;
+  using Spoil = testing::SpoiledField<SkeletonSolveOptions>;
+  const std::vector<Spoil> spoiled = {
+      {"max_iterations", [](SkeletonSolveOptions& o) { o.max_iterations = 0; }},
+      {"outlier_distance_m", [](SkeletonSolveOptions& o) { o.outlier_distance_m = 0.0; }},
+      {"outlier_distance_m", [](SkeletonSolveOptions& o) { o.outlier_distance_m = NAN; }},
+      {"min_marker_fraction", [](SkeletonSolveOptions& o) { o.min_marker_fraction = 0.0; }},
+      {"min_marker_fraction", [](SkeletonSolveOptions& o) { o.min_marker_fraction = 1.5; }},
+      {"filled_weight", [](SkeletonSolveOptions& o) { o.filled_weight = -0.1; }},
+      {"smoothness_m_per_rad", [](SkeletonSolveOptions& o) { o.smoothness_m_per_rad = -1.0; }},
+      {"threads", [](SkeletonSolveOptions& o) { o.threads = 0; }},
   };
-  EXPECT_TRUE(ValidateSkeletonSolveOptions({}).ok());
-  EXPECT_EQ(code(with([](auto& o) { o.max_iterations = 0; })), ErrorCode::kInvalidArgument);
-  EXPECT_EQ(code(with([](auto& o) { o.outlier_distance_m = 0.0; })), ErrorCode::kInvalidArgument);
-  EXPECT_EQ(code(with([](auto& o) { o.outlier_distance_m = NAN; })), ErrorCode::kInvalidArgument);
-  EXPECT_EQ(code(with([](auto& o) { o.min_marker_fraction = 0.0; })), ErrorCode::kInvalidArgument);
-  EXPECT_EQ(code(with([](auto& o) { o.min_marker_fraction = 1.5; })), ErrorCode::kInvalidArgument);
-  EXPECT_EQ(code(with([](auto& o) { o.filled_weight = -0.1; })), ErrorCode::kInvalidArgument);
-  EXPECT_EQ(code(with([](auto& o) { o.smoothness_m_per_rad = -1.0; })),
-            ErrorCode::kInvalidArgument);
-  EXPECT_EQ(code(with([](auto& o) { o.threads = 0; })), ErrorCode::kInvalidArgument);
+  testing::ExpectErrorsNameFields(SkeletonSolveOptions{}, ValidateSkeletonSolveOptions, spoiled);
+  // The solver checks its options before it looks at the data.
+  for (const Spoil& s : spoiled) {
+    SkeletonSolveOptions options;
+    s.spoil(options);
+    EXPECT_EQ(code(options), ErrorCode::kInvalidArgument) << s.named;
+  }
 
   MarkerTrajectories renamed = scene.truth;
   for (auto& name : renamed.marker_names) name.insert(0, "x");

@@ -31,7 +31,8 @@ class CsvReader {
   // ParseError at the header's line naming the missing column.
   Result<int> Column(std::string_view name) const;
 
-  // Moves to the next non-blank row; false at the end of the file.
+  // Moves to the next non-blank row; false at the end of the file. The
+  // views of row() and Field() last until the next call.
   bool Next();
   int line_number() const { return state_->line_number; }
   const std::vector<std::string_view>& row() const { return state_->row; }
