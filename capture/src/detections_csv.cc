@@ -64,7 +64,7 @@ bool ParseSecondsAsNs(std::string_view field, std::int64_t* ns) {
     return true;
   }
   double seconds = 0.0;
-  if (!ParseFinite(field, &seconds)) return false;
+  if (!text::ParseDouble(field, &seconds)) return false;
   const double value_ns = std::round(seconds * 1e9);
   if (!(std::fabs(value_ns) < 9.2e18)) return false;
   *ns = static_cast<std::int64_t>(value_ns);
@@ -181,15 +181,17 @@ Status ParseCsvBlob(const CsvLine& line, CsvRow* row) {
   Blob& blob = row->blob;
   double x = 0.0;
   double y = 0.0;
-  if (!ParseFinite(line.Field(kColX), &x)) return line.ColumnError(kColX, "expected a number");
-  if (!ParseFinite(line.Field(kColY), &y)) return line.ColumnError(kColY, "expected a number");
+  if (!text::ParseDouble(line.Field(kColX), &x))
+    return line.ColumnError(kColX, "expected a number");
+  if (!text::ParseDouble(line.Field(kColY), &y))
+    return line.ColumnError(kColY, "expected a number");
   blob.centroid_px = Eigen::Vector2d(x, y);
   const std::pair<CsvColumn, float*> floats[] = {{kColArea, &blob.area_px},
                                                  {kColRoundness, &blob.roundness},
                                                  {kColPeak, &blob.peak},
                                                  {kColSum, &blob.sum}};
   for (const auto& [column, value] : floats) {
-    if (!ParseFinite(line.Field(column), value)) {
+    if (!text::ParseFloat(line.Field(column), value)) {
       return line.ColumnError(column, "expected a number within float range");
     }
   }
@@ -212,7 +214,7 @@ Status ParseCsvTiming(const CsvLine& line, std::int64_t origin_ns, CsvRow* row) 
       !AddNs(origin_ns, arrival_ns, &row->arrival_host_ns)) {
     return line.ColumnError(kColArrival, "expected seconds");
   }
-  if (line.header.Has(kColSkew) && !ParseFinite(line.Field(kColSkew), &row->skew_s)) {
+  if (line.header.Has(kColSkew) && !text::ParseDouble(line.Field(kColSkew), &row->skew_s)) {
     return line.ColumnError(kColSkew, "expected a number");
   }
   row->has_set_time = line.header.Has(kColSetTime);

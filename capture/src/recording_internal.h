@@ -43,15 +43,6 @@ inline bool ParseI64(std::string_view field, std::int64_t* value) {
   return true;
 }
 
-template <typename T>
-bool ParseFinite(std::string_view field, T* value) {
-  if (!field.empty() && field.front() == '+') field.remove_prefix(1);
-  if (field.empty()) return false;
-  const char* end = field.data() + field.size();
-  auto [ptr, ec] = std::from_chars(field.data(), end, *value, std::chars_format::general);
-  return ec == std::errc() && ptr == end && std::isfinite(*value);
-}
-
 // Shortest text that reads back to the same value.
 template <typename T>
 void AppendShortest(std::string& out, T value) {

@@ -117,7 +117,7 @@ Status ParseSessionHeader(SessionKeys& k, std::string_view file_name, SessionTex
                             " (this build reads " + std::to_string(kSessionVersion) + ")");
   }
   MOCAP_ASSIGN_OR_RETURN(const KeyValue* rate, k.Get("nominal_rate_hz"));
-  if (!ParseFinite(rate->value, &s.nominal_rate_hz) || s.nominal_rate_hz <= 0.0) {
+  if (!text::ParseDouble(rate->value, &s.nominal_rate_hz) || s.nominal_rate_hz <= 0.0) {
     return k.Error(*rate, "nominal_rate_hz", "expected a positive rate, got " + Quote(rate->value));
   }
   MOCAP_ASSIGN_OR_RETURN(const KeyValue* sync, k.Get("sync"));

@@ -12,11 +12,16 @@ namespace mocap::text {
 
 Result<std::string> ReadFileBytes(const std::filesystem::path& path) { return ReadInputFile(path); }
 
+void LineReader::SkipByteOrderMark() {
+  if (pos_ == 0 && line_number_ == 0 && text_.substr(0, 3) == "\xEF\xBB\xBF") pos_ = 3;
+}
+
 bool LineReader::Next(std::string_view* line) {
   if (pos_ >= text_.size()) return false;
   std::size_t end = pos_;
   while (end < text_.size() && text_[end] != '\n' && text_[end] != '\r') ++end;
   *line = text_.substr(pos_, end - pos_);
+  terminated_ = end < text_.size();
   if (end < text_.size() && text_[end] == '\r') ++end;
   if (end < text_.size() && text_[end] == '\n') ++end;
   pos_ = end;
@@ -92,6 +97,10 @@ bool ParseDouble(std::string_view field, double* value) {
   return ParseWhole(field, value) && std::isfinite(*value);
 }
 
+bool ParseFloat(std::string_view field, float* value) {
+  return ParseWhole(field, value) && std::isfinite(*value);
+}
+
 bool ParseInt(std::string_view field, long long* value) { return ParseWhole(field, value); }
 
 bool EqualsIgnoreCase(std::string_view a, std::string_view b) {
@@ -126,6 +135,18 @@ std::string Quote(std::string_view field) {
     }
   }
   if (field.size() > kMax) out += "...";
+  return out + "'";
+}
+
+std::string ShellQuote(std::string_view word) {
+  std::string out = "'";
+  for (char c : word) {
+    if (c == '\'') {
+      out += "'\\''";
+    } else {
+      out += c;
+    }
+  }
   return out + "'";
 }
 

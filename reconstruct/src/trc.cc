@@ -44,40 +44,6 @@ void Cells(std::string_view line, std::vector<std::string_view>* out) {
   }
 }
 
-// Lines with LF, CRLF or lone CR ends.
-class Lines {
- public:
-  explicit Lines(std::string_view text) : text_(text) {
-    // A UTF-8 byte order mark is not part of the first keyword.
-    if (text_.substr(0, 3) == "\xEF\xBB\xBF") text_.remove_prefix(3);
-  }
-  bool Next(std::string_view* line) {
-    if (pos_ >= text_.size()) return false;
-    const std::size_t end = text_.find_first_of("\r\n", pos_);
-    if (end == std::string_view::npos) {
-      *line = text_.substr(pos_);
-      pos_ = text_.size();
-      terminated_ = false;
-    } else {
-      *line = text_.substr(pos_, end - pos_);
-      pos_ =
-          end + ((text_[end] == '\r' && end + 1 < text_.size() && text_[end + 1] == '\n') ? 2 : 1);
-      terminated_ = true;
-    }
-    ++number_;
-    return true;
-  }
-  int number() const { return number_; }
-  // Whether the last line Next gave ended in a line break (not the file's end).
-  bool terminated() const { return terminated_; }
-
- private:
-  std::string_view text_;
-  std::size_t pos_ = 0;
-  int number_ = 0;
-  bool terminated_ = true;
-};
-
 // Power of ten from file units to metres, where there is one.
 std::optional<int> DecimalShift(LengthUnit unit) {
   switch (unit) {
@@ -164,11 +130,14 @@ struct Header {
 class TrcParser {
  public:
   TrcParser(std::string_view text, std::string_view file_name)
-      : lines_(text), file_(file_name), file_bytes_(text.size()) {}
+      : lines_(text, std::string(file_name)), file_(file_name), file_bytes_(text.size()) {
+    // A UTF-8 byte order mark is not part of the first keyword.
+    lines_.SkipByteOrderMark();
+  }
   Result<LoadedMarkers> Parse();
 
  private:
-  Status Error(std::string_view what) const { return ParseError(file_, lines_.number(), what); }
+  Status Error(std::string_view what) const { return lines_.Error(what); }
   void Warn(int line, const std::string& what) {
     loaded_.warnings.push_back(file_ + (line > 0 ? ":" + std::to_string(line) : "") + ": " + what);
   }
@@ -188,7 +157,7 @@ class TrcParser {
   Status ParseRows(std::string_view first_row);
   void CheckFrameNumbersAndTimes(const Header& header);
 
-  Lines lines_;
+  text::LineReader lines_;
   std::string file_;
   std::size_t file_bytes_;
   LoadedMarkers loaded_;
@@ -335,7 +304,7 @@ Status TrcParser::ParseRow(std::string_view line) {
 Status TrcParser::ReserveRows(std::string_view first_row) {
   std::size_t rows = first_row.empty() ? 0 : 1;
   std::size_t row_bytes = first_row.size();
-  Lines rest = lines_;
+  text::LineReader rest = lines_;
   std::string_view line;
   while (rest.Next(&line)) {
     if (Trim(line).empty()) continue;
@@ -449,14 +418,14 @@ Status TrcParser::ParseRows(std::string_view first_row) {
   bool last_row_terminated = true;
   if (!first_row.empty()) {
     MOCAP_RETURN_IF_ERROR(ParseRow(first_row));
-    last_row_line = lines_.number();
+    last_row_line = lines_.line_number();
     last_row_terminated = lines_.terminated();
   }
   std::string_view line;
   while (lines_.Next(&line)) {
     if (Trim(line).empty()) continue;  // blank line before the data, trailing lines
     MOCAP_RETURN_IF_ERROR(ParseRow(line));
-    last_row_line = lines_.number();
+    last_row_line = lines_.line_number();
     last_row_terminated = lines_.terminated();
   }
   // The end of the data: a file cut inside its last row reads as a shorter

@@ -63,6 +63,49 @@ TEST(LineReaderTest, KeepsOtherBytes) {
   EXPECT_EQ(AllLines("nul\0byte\n"s), (Lines{"nul\0byte"s}));
 }
 
+TEST(LineReaderTest, SkipsByteOrderMarkWhenAsked) {
+  const std::string text = "\xEF\xBB\xBFPathFileType\t4\nrow\n";
+  LineReader plain(text, "t.trc");
+  std::string_view line;
+  ASSERT_TRUE(plain.Next(&line));
+  EXPECT_EQ(line, "\xEF\xBB\xBFPathFileType\t4");  // kept unless asked
+  LineReader skipping(text, "t.trc");
+  skipping.SkipByteOrderMark();
+  ASSERT_TRUE(skipping.Next(&line));
+  EXPECT_EQ(line, "PathFileType\t4");
+  EXPECT_EQ(skipping.line_number(), 1);
+  // Only at the very start: a mark on a later line is text.
+  LineReader later(
+      "a\n\xEF\xBB\xBF"
+      "b",
+      "t.trc");
+  ASSERT_TRUE(later.Next(&line));
+  later.SkipByteOrderMark();
+  ASSERT_TRUE(later.Next(&line));
+  EXPECT_EQ(line,
+            "\xEF\xBB\xBF"
+            "b");
+  // A text that is only the mark has no lines.
+  LineReader only("\xEF\xBB\xBF", "t.trc");
+  only.SkipByteOrderMark();
+  EXPECT_FALSE(only.Next(&line));
+}
+
+TEST(LineReaderTest, TerminatedSaysWhetherTheLineHadALineEnd) {
+  for (std::string_view text : {"a\nb", "a\r\nb", "a\rb"}) {
+    LineReader reader(text, "t.txt");
+    std::string_view line;
+    ASSERT_TRUE(reader.Next(&line));
+    EXPECT_TRUE(reader.terminated()) << text;
+    ASSERT_TRUE(reader.Next(&line));
+    EXPECT_FALSE(reader.terminated()) << text;  // the text ends inside "b"
+  }
+  LineReader ended("a\n\n", "t.txt");
+  std::string_view line;
+  while (ended.Next(&line)) EXPECT_TRUE(ended.terminated());
+  EXPECT_EQ(ended.line_number(), 2);
+}
+
 TEST(LineReaderTest, LineNumbersInErrors) {
   LineReader reader("first\r\nsecond\r\n\r\nfourth", "walk.bvh");
   EXPECT_EQ(reader.file_name(), "walk.bvh");
@@ -148,6 +191,20 @@ TEST(ParseDoubleTest, RejectsNonNumbers) {
   }
 }
 
+TEST(ParseFloatTest, AcceptsFloatsAndRejectsOutOfRange) {
+  float value = 0.0f;
+  EXPECT_TRUE(ParseFloat("1.5", &value));
+  EXPECT_EQ(value, 1.5f);
+  EXPECT_TRUE(ParseFloat("+0.1", &value));
+  EXPECT_EQ(value, 0.1f);
+  EXPECT_TRUE(ParseFloat("-3e38", &value));
+  EXPECT_EQ(value, -3e38f);
+  // A double would hold these; a float does not.
+  for (std::string_view text : {"1e39", "-1e39", "nan", "inf", "", "1x", "+-3", " 1"}) {
+    EXPECT_FALSE(ParseFloat(text, &value)) << "'" << text << "'";
+  }
+}
+
 TEST(ParseIntTest, AcceptsAndRejects) {
   const std::vector<std::pair<std::string_view, long long>> good = {
       {"0", 0}, {"42", 42}, {"-7", -7}, {"+9", 9}, {"9223372036854775807", 9223372036854775807LL}};
@@ -175,6 +232,29 @@ TEST(EqualsIgnoreCaseTest, Basics) {
   EXPECT_FALSE(EqualsIgnoreCase("abcd", "abc"));
   EXPECT_FALSE(EqualsIgnoreCase("a", ""));
   EXPECT_EQ(ToLower("MiXeD 12"), "mixed 12");
+}
+
+TEST(ShellQuoteTest, SingleQuotesAndEscapesQuotes) {
+  EXPECT_EQ(ShellQuote("out/demo"), "'out/demo'");
+  EXPECT_EQ(ShellQuote(""), "''");
+  EXPECT_EQ(ShellQuote("it's"), "'it'\\''s'");
+  // Spaces, $ and ; stay inside the quotes: one word, nothing expanded.
+  EXPECT_EQ(ShellQuote("a b;$HOME"), "'a b;$HOME'");
+}
+
+TEST(ShellQuoteTest, TheShellReadsItBackAsIs) {
+  for (const std::string word :
+       {"plain", "it's", "two  spaces", "$(echo no)", "'", "back\\slash"}) {
+    const std::string command = "printf %s " + ShellQuote(word);
+    FILE* pipe = popen(command.c_str(), "r");
+    ASSERT_NE(pipe, nullptr);
+    std::string read;
+    char buffer[256];
+    std::size_t n = 0;
+    while ((n = fread(buffer, 1, sizeof(buffer), pipe)) > 0) read.append(buffer, n);
+    ASSERT_EQ(pclose(pipe), 0);
+    EXPECT_EQ(read, word);
+  }
 }
 
 TEST(QuoteTest, PrintableFieldsAreQuotedAsIs) {

@@ -22,10 +22,16 @@ class LineReader {
   LineReader(std::string_view text, std::string file_name)
       : text_(text), file_name_(std::move(file_name)) {}
 
+  // Drops a UTF-8 byte order mark at the start of the text (it is not part
+  // of the first line's first word). Only before the first Next.
+  void SkipByteOrderMark();
   // Next line without its line end; false at end of text.
   bool Next(std::string_view* line);
   // Line number (1-based) of the line last returned by Next.
   int line_number() const { return line_number_; }
+  // Whether the line last returned by Next ended in a line break (false:
+  // the text ends inside it, e.g. a file cut short).
+  bool terminated() const { return terminated_; }
   const std::string& file_name() const { return file_name_; }
   // A parse error at the current line.
   Status Error(std::string_view what) const;
@@ -35,6 +41,7 @@ class LineReader {
   std::string_view text_;
   std::size_t pos_ = 0;
   int line_number_ = 0;
+  bool terminated_ = true;
   std::string file_name_;
 };
 
@@ -50,6 +57,8 @@ std::vector<std::string_view> SplitTrimmed(std::string_view line, char separator
 // Whole-field number parsing: "1.5e3", "-.5", "+2". Rejects partial matches,
 // nan and inf.
 bool ParseDouble(std::string_view field, double* value);
+// The same for a float: also rejects a number outside float range ("1e39").
+bool ParseFloat(std::string_view field, float* value);
 bool ParseInt(std::string_view field, long long* value);
 
 bool EqualsIgnoreCase(std::string_view a, std::string_view b);
@@ -57,5 +66,8 @@ std::string ToLower(std::string_view text);
 // Quotes a field for an error message, shortened and with control bytes
 // escaped so that binary garbage cannot mess up a terminal.
 std::string Quote(std::string_view field);
+// Quotes a word for a POSIX shell command line: in single quotes, each ' as
+// '\'' ("it's" -> 'it'\''s'), so the shell passes it on as one word, as is.
+std::string ShellQuote(std::string_view word);
 
 }  // namespace mocap::text
