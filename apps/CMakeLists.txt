@@ -14,6 +14,8 @@ add_executable(mocap
   src/overlay_command.cc
   src/cameras_command.cc
   src/capture_command.cc
+  src/capture_run.cc
+  src/capture_setup.cc
   src/detect_command.cc
   src/take_detections.cc
   src/calibrate_command.cc

@@ -4,6 +4,7 @@ mocap_add_library(calib
   SOURCES
     src/camera_model.cc
     src/rig.cc
+    src/starter_rig.cc
     src/geometry.cc
     src/observations.cc
     src/wand.cc

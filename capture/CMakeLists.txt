@@ -20,5 +20,7 @@ mocap_add_library(capture
     src/ps3eye_source.cc
     src/camera_factory.cc
     src/capture_session.cc
+    src/capture_report.cc
+    src/camera_list.cc
   DEPS mocap::core
-  PRIVATE_DEPS opencv_core opencv_imgcodecs PkgConfig::LIBUSB)
+  PRIVATE_DEPS fmt::fmt opencv_core opencv_imgcodecs PkgConfig::LIBUSB)

@@ -2,11 +2,8 @@
 
 #include <fmt/format.h>
 
-#include <algorithm>
-#include <cmath>
 #include <filesystem>
 #include <iostream>
-#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -14,8 +11,9 @@
 
 #include "cli_output.h"
 #include "mocap/calib/rig.h"
+#include "mocap/calib/starter_rig.h"
 #include "mocap/capture/camera_discovery.h"
-#include "mocap/capture/v4l2_source.h"
+#include "mocap/capture/camera_list.h"
 #include "mocap/core/file_io.h"
 
 namespace mocap::apps {
@@ -32,35 +30,10 @@ int RunList(const ListArgs& args) {
   for (const std::string& warning : discovered->warnings) {
     std::cerr << "mocap cameras list: warning: " << warning << "\n";
   }
-  const std::vector<capture::DiscoveredCamera>& cameras = discovered->cameras;
   if (args.json) {
-    nlohmann::json json = nlohmann::json::array();
-    for (const auto& camera : cameras) {
-      json.push_back({{"id", camera.id},
-                      {"kind", camera.kind},
-                      {"device", camera.device},
-                      {"name", camera.name},
-                      {"bus_path", camera.bus_path},
-                      {"serial", camera.serial}});
-    }
-    PrintJson(json, "mocap cameras");
-    return 0;
-  }
-  if (cameras.empty()) {
-    std::cout << "no cameras found\n";
-    return 0;
-  }
-  std::size_t id_width = 2, kind_width = 4, device_width = 6;
-  for (const auto& camera : cameras) {
-    id_width = std::max(id_width, camera.id.size());
-    kind_width = std::max(kind_width, camera.kind.size());
-    device_width = std::max(device_width, camera.device.size());
-  }
-  std::cout << fmt::format("{:<{}}  {:<{}}  {:<{}}  {}\n", "id", id_width, "kind", kind_width,
-                           "device", device_width, "name");
-  for (const auto& camera : cameras) {
-    std::cout << fmt::format("{:<{}}  {:<{}}  {:<{}}  {}\n", camera.id, id_width, camera.kind,
-                             kind_width, camera.device, device_width, camera.name);
+    PrintJson(capture::CameraListJson(discovered->cameras), "mocap cameras");
+  } else {
+    std::cout << capture::CameraTable(discovered->cameras);
   }
   return 0;
 }
@@ -73,19 +46,33 @@ struct RigArgs {
   bool force = false;
 };
 
-// The size a V4L2 camera streams at by default (its current format).
-Result<std::pair<int, int>> V4l2Size(const capture::DiscoveredCamera& camera) {
-  capture::V4l2Options options;
-  options.io_method = capture::V4l2IoMethod::kUserPtr;
-  capture::V4l2Source source(camera.device, CameraId(camera.id), 0, options);
-  MOCAP_RETURN_IF_ERROR(source.Open());
-  capture::StreamConfig config;
-  config.buffer_count = 1;
-  const Status configured = source.Configure(config);
-  const capture::FrameFormat format = source.config().format;
-  (void)source.Close();
-  MOCAP_RETURN_IF_ERROR(configured);
-  return std::make_pair(format.width_px, format.height_px);
+// The attached cameras the starter rig names, with their image sizes.
+std::vector<calib::StarterCamera> StarterCameras(const RigArgs& args,
+                                                 const capture::DiscoveryResult& discovered) {
+  const int eye_width = args.ps3eye_mode == "320x240" ? 320 : 640;
+  std::vector<calib::StarterCamera> cameras;
+  for (const auto& camera : discovered.cameras) {
+    if (!args.only.empty() && camera.kind != args.only) continue;
+    if (const std::string twin = capture::Ps3EyeOnSamePort(discovered.cameras, camera);
+        args.only.empty() && !twin.empty()) {
+      std::cerr << "mocap cameras rig: " << camera.id << " is the V4L2 node of " << twin
+                << "; the PS3 Eye driver is used (--only v4l2 for the other)\n";
+      continue;
+    }
+    calib::StarterCamera entry{CameraId(camera.id), eye_width, eye_width * 3 / 4};
+    if (camera.kind == "v4l2") {
+      auto format = capture::V4l2DefaultFormat(camera);
+      if (!format.ok()) {
+        std::cerr << "mocap cameras rig: warning: " << camera.id
+                  << " left out: " << format.status().ToString() << "\n";
+        continue;
+      }
+      entry.width_px = format->width_px;
+      entry.height_px = format->height_px;
+    }
+    cameras.push_back(std::move(entry));
+  }
+  return cameras;
 }
 
 int RunRig(const RigArgs& args) {
@@ -104,46 +91,10 @@ int RunRig(const RigArgs& args) {
   for (const std::string& warning : discovered->warnings) {
     std::cerr << "mocap cameras rig: warning: " << warning << "\n";
   }
-  // A PS3 Eye bound to gspca_ov534 shows up twice; keep one entry per port.
-  std::map<std::string, std::string> ps3eye_ports;
-  for (const auto& camera : discovered->cameras) {
-    if (camera.kind == "ps3eye") ps3eye_ports[camera.bus_path] = camera.id;
-  }
-  const int eye_width = args.ps3eye_mode == "320x240" ? 320 : 640;
-  const double tan_half = std::tan(args.hfov_deg * M_PI / 360.0);
-  calib::Rig rig;
-  for (const auto& camera : discovered->cameras) {
-    if (!args.only.empty() && camera.kind != args.only) continue;
-    if (args.only.empty() && camera.kind == "v4l2" && !camera.bus_path.empty() &&
-        ps3eye_ports.count(camera.bus_path) != 0) {
-      std::cerr << "mocap cameras rig: " << camera.id << " is the V4L2 node of "
-                << ps3eye_ports[camera.bus_path]
-                << "; the PS3 Eye driver is used (--only v4l2 for the other)\n";
-      continue;
-    }
-    int width = eye_width;
-    int height = eye_width * 3 / 4;
-    if (camera.kind == "v4l2") {
-      auto size = V4l2Size(camera);
-      if (!size.ok()) {
-        std::cerr << "mocap cameras rig: warning: " << camera.id
-                  << " left out: " << size.status().ToString() << "\n";
-        continue;
-      }
-      std::tie(width, height) = size.value();
-    }
-    const double focal_px = 0.5 * width / tan_half;
-    calib::RigCamera entry{
-        CameraId(camera.id),
-        calib::CameraModel(width, height, {focal_px, focal_px, 0.5 * width, 0.5 * height}, {}),
-        RigidTransform()};
-    rig.cameras.push_back(std::move(entry));
-  }
+  const calib::Rig rig =
+      calib::MakeStarterRig(StarterCameras(args, *discovered), args.hfov_deg, "mocap cameras rig");
   if (rig.cameras.empty())
     return fail("no cameras found (mocap cameras list shows what is attached)");
-  rig.provenance["source"] = "mocap cameras rig";
-  rig.provenance["calibrated"] = "no: poses unknown, intrinsics from a " +
-                                 fmt::format("{:g}", args.hfov_deg) + " deg field of view";
   if (Status written = calib::WriteRig(rig, args.out); !written.ok())
     return fail(written.ToString());
   std::cout << fmt::format(

@@ -76,4 +76,16 @@ std::unique_ptr<FrameSource> MakeUnavailableCamera(CameraId id, Status why) {
   return std::make_unique<UnavailableCamera>(std::move(id), std::move(why));
 }
 
+std::vector<std::unique_ptr<FrameSource>> OpenCameras(const std::vector<CameraId>& ids,
+                                                      const CameraOpenOptions& options,
+                                                      const DiscoveryResult& connected) {
+  std::vector<std::unique_ptr<FrameSource>> cameras;
+  for (std::size_t c = 0; c < ids.size(); ++c) {
+    auto camera = OpenCamera(ids[c], static_cast<int>(c), options, connected);
+    cameras.push_back(camera.ok() ? std::move(camera).value()
+                                  : MakeUnavailableCamera(ids[c], camera.status()));
+  }
+  return cameras;
+}
+
 }  // namespace mocap::capture

@@ -1,5 +1,6 @@
 mocap_add_test(calib camera_model SOURCES camera_model_test.cc DEPS mocap::calib)
 mocap_add_test(calib rig SOURCES rig_test.cc DEPS mocap::calib)
+mocap_add_test(calib starter_rig SOURCES starter_rig_test.cc DEPS mocap::calib)
 mocap_add_test(calib geometry SOURCES geometry_test.cc DEPS mocap::calib)
 mocap_add_test(calib wand SOURCES wand_test.cc DEPS mocap::calib)
 mocap_add_test(calib wand_identification SOURCES wand_identification_test.cc DEPS mocap::calib)

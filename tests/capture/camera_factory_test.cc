@@ -41,5 +41,24 @@ TEST(CameraFactoryTest, OpenCameraSaysWhyACameraCannotBeDriven) {
   EXPECT_TRUE(unavailable->warnings().empty());
 }
 
+TEST(CameraFactoryTest, OpenCamerasKeepsTheOrderAndStandsInForTheMissing) {
+  DiscoveryResult connected;
+  connected.cameras.push_back({"v4l2:serial:A1", "v4l2", "/dev/video4", "IR cam", "usb-1-2", "A1"});
+  connected.cameras.push_back(
+      {"ps3eye:path:usb-1-3", "ps3eye", "001:007", "PS3 Eye", "usb-1-3", ""});
+  const std::vector<CameraId> ids = {CameraId("ps3eye:path:usb-1-3"), CameraId("v4l2:serial:B2"),
+                                     CameraId("v4l2:serial:A1")};
+  const auto cameras = OpenCameras(ids, {}, connected);
+  ASSERT_EQ(cameras.size(), 3u);
+  EXPECT_EQ(cameras[0]->kind(), "ps3eye");
+  EXPECT_EQ(cameras[0]->id(), ids[0]);
+  // Not connected: still there, in its place, failing at open with why.
+  EXPECT_EQ(cameras[1]->id(), ids[1]);
+  EXPECT_THAT(cameras[1]->Open().message(), HasSubstr("not connected"));
+  EXPECT_EQ(cameras[2]->kind(), "v4l2");
+  EXPECT_EQ(cameras[2]->device(), "/dev/video4");
+  EXPECT_EQ(cameras[2]->state(), SourceState::kClosed);
+}
+
 }  // namespace
 }  // namespace mocap::capture

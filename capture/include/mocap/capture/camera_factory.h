@@ -4,6 +4,7 @@
 #pragma once
 
 #include <memory>
+#include <vector>
 
 #include "mocap/capture/camera_discovery.h"
 #include "mocap/capture/frame_source.h"
@@ -31,5 +32,13 @@ Result<std::unique_ptr<FrameSource>> OpenCamera(const CameraId& id, int camera_i
 // A camera that cannot be driven: its Open fails with `why`. A session
 // keeps its rig's camera order with it and records the failure.
 std::unique_ptr<FrameSource> MakeUnavailableCamera(CameraId id, Status why);
+
+// A session's cameras: `ids` in order (camera index i is ids[i]), each as
+// OpenCamera gives it or, when it cannot be driven, an unavailable camera
+// that fails at open with the reason, so that the session keeps the rig's
+// order and records the failure.
+std::vector<std::unique_ptr<FrameSource>> OpenCameras(const std::vector<CameraId>& ids,
+                                                      const CameraOpenOptions& options,
+                                                      const DiscoveryResult& connected);
 
 }  // namespace mocap::capture
