@@ -21,7 +21,9 @@ add_executable(mocap
   src/calibrate_command.cc
   src/calibrate_intrinsics_command.cc
   src/reconstruct_command.cc
-  src/demo_command.cc)
+  src/demo_command.cc
+  src/demo_runner.cc
+  src/demo_stages.cc)
 target_include_directories(mocap PRIVATE src)
 target_link_libraries(mocap PRIVATE mocap::core mocap::calib mocap::capture
   mocap::reconstruct mocap::simulators CLI11::CLI11 nlohmann_json::nlohmann_json
