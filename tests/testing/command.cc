@@ -9,6 +9,8 @@
 #include <fstream>
 #include <iterator>
 
+#include "mocap/core/text.h"
+
 namespace mocap::testing {
 
 CommandResult RunCommand(const std::string& binary, const std::string& args) {
@@ -36,15 +38,7 @@ CommandResult RunCommand(const std::string& binary, const std::string& args) {
 }
 
 std::string ShellQuote(const std::filesystem::path& path) {
-  std::string out = "'";
-  for (char c : path.string()) {
-    if (c == '\'') {
-      out += "'\\''";
-    } else {
-      out += c;
-    }
-  }
-  return out + "'";
+  return text::ShellQuote(path.string());
 }
 
 std::filesystem::path ScratchDir(const std::string& name) {

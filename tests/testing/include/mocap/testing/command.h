@@ -16,7 +16,7 @@ struct CommandResult {
 // Runs `binary args` through the shell and captures both streams.
 CommandResult RunCommand(const std::string& binary, const std::string& args);
 
-// 'path' quoted for the shell.
+// 'path' quoted for the shell (text::ShellQuote).
 std::string ShellQuote(const std::filesystem::path& path);
 
 // A fresh, empty folder under the temporary directory for one test
