@@ -154,10 +154,9 @@ struct ChunkStats {
   std::vector<int> not_converged;  // frames
 };
 
-Result<Model> BuildModel(const MarkerSet& set, const MarkerTrajectories& trajectories,
-                         const SkeletonSolveOptions& options) {
+// The skeleton's hierarchy and base poses.
+Status AddSegments(const MarkerSet& set, Model& model) {
   const Skeleton& skeleton = set.skeleton;
-  Model model;
   model.num_segments = skeleton.size();
   if (model.num_segments == 0)
     return InvalidArgumentError("marker set '" + set.name + "' has an empty skeleton");
@@ -174,7 +173,13 @@ Result<Model> BuildModel(const MarkerSet& set, const MarkerTrajectories& traject
                                   " has a non-finite base pose");
     }
   }
+  return Status::Ok();
+}
 
+// The set's markers that have a trajectory column; returns per segment
+// whether a marker rides on it or below it.
+Result<std::vector<char>> AddMarkers(const MarkerSet& set, const MarkerTrajectories& trajectories,
+                                     Model& model) {
   std::unordered_map<std::string, int> column_of;
   for (int c = 0; c < trajectories.num_markers(); ++c) {
     column_of.emplace(trajectories.marker_names[static_cast<std::size_t>(c)], c);
@@ -205,9 +210,13 @@ Result<Model> BuildModel(const MarkerSet& set, const MarkerTrajectories& traject
     return NotFoundError("none of the " + std::to_string(trajectories.num_markers()) +
                          " trajectory markers is named as a marker of set '" + set.name + "'");
   }
+  return has_marker_below;
+}
 
-  // Parameters: a rotation per moving joint, plus a translation per root.
-  // A root with no markers anywhere below it keeps its base pose.
+// Parameters: a rotation per moving joint, plus a translation per root.
+// A root with no markers anywhere below it keeps its base pose. Then each
+// marker's chain of solved segments.
+void AssignDofs(const Skeleton& skeleton, const std::vector<char>& has_marker_below, Model& model) {
   model.dof.assign(static_cast<std::size_t>(model.num_segments), -1);
   for (int s = 0; s < model.num_segments; ++s) {
     const bool root = model.parent[static_cast<std::size_t>(s)] < 0;
@@ -224,7 +233,11 @@ Result<Model> BuildModel(const MarkerSet& set, const MarkerTrajectories& traject
     }
     marker.chain_end = static_cast<int>(model.chain.size());
   }
+}
 
+// Per segment its own markers, and for solved segments with none the
+// markers of the nearest descendant generation that has some.
+void AssignInitialisationMarkers(Model& model) {
   model.own_markers.resize(static_cast<std::size_t>(model.num_segments));
   model.proxy_markers.resize(static_cast<std::size_t>(model.num_segments));
   for (int i = 0; i < static_cast<int>(model.markers.size()); ++i) {
@@ -251,6 +264,16 @@ Result<Model> BuildModel(const MarkerSet& set, const MarkerTrajectories& traject
       if (depth == best_depth) model.proxy_markers[static_cast<std::size_t>(s)].push_back(i);
     }
   }
+}
+
+Result<Model> BuildModel(const MarkerSet& set, const MarkerTrajectories& trajectories,
+                         const SkeletonSolveOptions& options) {
+  Model model;
+  if (Status s = AddSegments(set, model); !s.ok()) return s;
+  MOCAP_ASSIGN_OR_RETURN(const std::vector<char> has_marker_below,
+                         AddMarkers(set, trajectories, model));
+  AssignDofs(set.skeleton, has_marker_below, model);
+  AssignInitialisationMarkers(model);
   const double needed = options.min_marker_fraction * set.num_markers();
   model.min_markers_per_frame =
       std::max(kMinMarkersPerFrame, static_cast<int>(std::ceil(needed - 1e-9)));
@@ -842,6 +865,65 @@ Result<Motion> SolveSkeleton(const MarkerSet& set, const MarkerTrajectories& tra
   return motion;
 }
 
+namespace {
+
+// Truth frame for each solved frame, -1 outside the truth.
+std::vector<int> TruthFrameOfSolvedFrame(const Motion& solved, double solved_first_time_s,
+                                         const Motion& truth, double truth_first_time_s) {
+  std::vector<int> truth_frame(static_cast<std::size_t>(solved.num_frames()), -1);
+  for (int f = 0; f < solved.num_frames(); ++f) {
+    const double t = solved_first_time_s + f / solved.frame_rate_hz();
+    const double g = std::round((t - truth_first_time_s) * truth.frame_rate_hz());
+    if (g >= 0.0 && g < truth.num_frames())
+      truth_frame[static_cast<std::size_t>(f)] = static_cast<int>(g);
+  }
+  return truth_frame;
+}
+
+// One segment's angle error over the frames both motions have, with its
+// sum of squared angles (rad^2); nullopt when neither motion moves it (the
+// comparison then says nothing about the solve). Marks the frames compared.
+std::optional<JointAngleError> CompareSegment(const Motion& solved, SegmentIndex s,
+                                              const Motion& truth, SegmentIndex t,
+                                              const std::vector<int>& truth_frame,
+                                              double* sum_sq_rad2,
+                                              std::vector<char>* frame_compared) {
+  const Segment& segment = solved.skeleton().segment(s);
+  const Eigen::Quaterniond solved_base = segment.parent_from_segment_base.rotation();
+  const Eigen::Quaterniond truth_base =
+      truth.skeleton().segment(t).parent_from_segment_base.rotation();
+  const auto compared = [&](int f) {
+    const int g = truth_frame[static_cast<std::size_t>(f)];
+    return g >= 0 && solved.present(FrameIndex(f), s) && truth.present(FrameIndex(g), t);
+  };
+  JointAngleError error;
+  error.segment = segment.name;
+  double sum_sq = 0.0;
+  bool moves = false;
+  for (int f = 0; f < solved.num_frames(); ++f) {
+    if (!compared(f)) continue;
+    const int g = truth_frame[static_cast<std::size_t>(f)];
+    const Eigen::Quaterniond& a = solved.parent_from_segment(FrameIndex(f), s).rotation();
+    const Eigen::Quaterniond& b = truth.parent_from_segment(FrameIndex(g), t).rotation();
+    if (a.angularDistance(solved_base) > kStillRad || b.angularDistance(truth_base) > kStillRad) {
+      moves = true;
+    }
+    const double angle = b.angularDistance(a);
+    sum_sq += angle * angle;
+    error.max_deg = std::max(error.max_deg, RadToDeg(angle));
+    ++error.frames;
+  }
+  if (!moves || error.frames == 0) return std::nullopt;
+  error.rms_deg = RadToDeg(std::sqrt(sum_sq / error.frames));
+  *sum_sq_rad2 = sum_sq;
+  for (int f = 0; f < solved.num_frames(); ++f) {
+    if (compared(f)) (*frame_compared)[static_cast<std::size_t>(f)] = 1;
+  }
+  return error;
+}
+
+}  // namespace
+
 Result<std::vector<JointAngleError>> CompareJointAngles(const Motion& solved,
                                                         double solved_first_time_s,
                                                         const Motion& truth,
@@ -852,15 +934,8 @@ Result<std::vector<JointAngleError>> CompareJointAngles(const Motion& solved,
   if (!std::isfinite(solved_first_time_s) || !std::isfinite(truth_first_time_s)) {
     return InvalidArgumentError("joint angle comparison: first frame times must be finite");
   }
-  // Truth frame for each solved frame, -1 outside the truth.
-  std::vector<int> truth_frame(static_cast<std::size_t>(solved.num_frames()), -1);
-  for (int f = 0; f < solved.num_frames(); ++f) {
-    const double t = solved_first_time_s + f / solved.frame_rate_hz();
-    const double g = std::round((t - truth_first_time_s) * truth.frame_rate_hz());
-    if (g >= 0.0 && g < truth.num_frames())
-      truth_frame[static_cast<std::size_t>(f)] = static_cast<int>(g);
-  }
-
+  const std::vector<int> truth_frame =
+      TruthFrameOfSolvedFrame(solved, solved_first_time_s, truth, truth_first_time_s);
   std::vector<JointAngleError> errors;
   double pooled_sum_sq = 0.0;
   std::int64_t pooled_samples = 0;
@@ -873,44 +948,14 @@ Result<std::vector<JointAngleError>> CompareJointAngles(const Motion& solved,
     const std::optional<SegmentIndex> t = truth.skeleton().Find(segment.name);
     if (!t || truth.skeleton().segment(*t).end_site) continue;
     any_matched = true;
-    const Eigen::Quaterniond solved_base = segment.parent_from_segment_base.rotation();
-    const Eigen::Quaterniond truth_base =
-        truth.skeleton().segment(*t).parent_from_segment_base.rotation();
-    JointAngleError error;
-    error.segment = segment.name;
     double sum_sq = 0.0;
-    bool moves = false;
-    for (int f = 0; f < solved.num_frames(); ++f) {
-      const int g = truth_frame[static_cast<std::size_t>(f)];
-      if (g < 0 || !solved.present(FrameIndex(f), SegmentIndex(s)) ||
-          !truth.present(FrameIndex(g), *t)) {
-        continue;
-      }
-      const Eigen::Quaterniond& a =
-          solved.parent_from_segment(FrameIndex(f), SegmentIndex(s)).rotation();
-      const Eigen::Quaterniond& b = truth.parent_from_segment(FrameIndex(g), *t).rotation();
-      if (a.angularDistance(solved_base) > kStillRad || b.angularDistance(truth_base) > kStillRad) {
-        moves = true;
-      }
-      const double angle = b.angularDistance(a);
-      sum_sq += angle * angle;
-      error.max_deg = std::max(error.max_deg, RadToDeg(angle));
-      ++error.frames;
-    }
-    // Neither motion moves it: the comparison says nothing about the solve.
-    if (!moves || error.frames == 0) continue;
-    error.rms_deg = RadToDeg(std::sqrt(sum_sq / error.frames));
+    std::optional<JointAngleError> error =
+        CompareSegment(solved, SegmentIndex(s), truth, *t, truth_frame, &sum_sq, &frame_compared);
+    if (!error) continue;
     pooled_sum_sq += sum_sq;
-    pooled_samples += error.frames;
-    pooled_max = std::max(pooled_max, error.max_deg);
-    for (int f = 0; f < solved.num_frames(); ++f) {
-      const int g = truth_frame[static_cast<std::size_t>(f)];
-      if (g >= 0 && solved.present(FrameIndex(f), SegmentIndex(s)) &&
-          truth.present(FrameIndex(g), *t)) {
-        frame_compared[static_cast<std::size_t>(f)] = 1;
-      }
-    }
-    errors.push_back(std::move(error));
+    pooled_samples += error->frames;
+    pooled_max = std::max(pooled_max, error->max_deg);
+    errors.push_back(std::move(*error));
   }
   if (!any_matched) {
     return NotFoundError(
