@@ -11,6 +11,8 @@ add_executable(mocap
   src/dtw_command.cc
   src/segment_command.cc
   src/simulate_command.cc
+  src/simulate_options.cc
+  src/simulate_setup.cc
   src/overlay_command.cc
   src/cameras_command.cc
   src/capture_command.cc

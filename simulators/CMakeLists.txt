@@ -15,5 +15,6 @@ mocap_add_library(simulators
     src/simulated_capture.cc
     src/take_reader.cc
     src/detection_truth.cc
+    src/scene_setup.cc
   DEPS mocap::core mocap::calib mocap::capture
   PRIVATE_DEPS fmt::fmt nlohmann_json::nlohmann_json)

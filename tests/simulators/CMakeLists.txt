@@ -10,3 +10,4 @@ mocap_add_test(simulators take_writer SOURCES take_writer_test.cc DEPS mocap::si
   nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs)
 mocap_add_test(simulators simulated_camera SOURCES simulated_camera_test.cc DEPS mocap::simulators)
 mocap_add_test(simulators take_reader SOURCES take_reader_test.cc DEPS mocap::simulators)
+mocap_add_test(simulators scene_setup SOURCES scene_setup_test.cc DEPS mocap::simulators)
