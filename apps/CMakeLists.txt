@@ -21,6 +21,9 @@ add_executable(mocap
   src/calibrate_command.cc
   src/calibrate_intrinsics_command.cc
   src/reconstruct_command.cc
+  src/reconstruct_steps.cc
+  src/reconstruct_json.cc
+  src/evaluate_command.cc
   src/demo_command.cc)
 target_include_directories(mocap PRIVATE src)
 target_link_libraries(mocap PRIVATE mocap::core mocap::calib mocap::capture

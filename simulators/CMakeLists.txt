@@ -16,5 +16,7 @@ mocap_add_library(simulators
     src/take_reader.cc
     src/detection_truth.cc
     src/scene_setup.cc
+    src/take_detections.cc
+    src/truth_overlay.cc
   DEPS mocap::core mocap::calib mocap::capture
-  PRIVATE_DEPS fmt::fmt nlohmann_json::nlohmann_json)
+  PRIVATE_DEPS fmt::fmt nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs)

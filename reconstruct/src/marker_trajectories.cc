@@ -53,4 +53,14 @@ Status ValidateTrajectories(const MarkerTrajectories& t) {
   return Status::Ok();
 }
 
+std::vector<std::string> NeverPresentMarkers(const MarkerTrajectories& trajectories) {
+  std::vector<std::string> never_seen;
+  for (int m = 0; m < trajectories.num_markers(); ++m) {
+    bool seen = false;
+    for (int f = 0; f < trajectories.num_frames && !seen; ++f) seen = trajectories.Present(f, m);
+    if (!seen) never_seen.push_back(trajectories.marker_names[static_cast<std::size_t>(m)]);
+  }
+  return never_seen;
+}
+
 }  // namespace mocap::reconstruct

@@ -11,3 +11,6 @@ mocap_add_test(simulators take_writer SOURCES take_writer_test.cc DEPS mocap::si
 mocap_add_test(simulators simulated_camera SOURCES simulated_camera_test.cc DEPS mocap::simulators)
 mocap_add_test(simulators take_reader SOURCES take_reader_test.cc DEPS mocap::simulators)
 mocap_add_test(simulators scene_setup SOURCES scene_setup_test.cc DEPS mocap::simulators)
+mocap_add_test(simulators take_detections SOURCES take_detections_test.cc DEPS mocap::simulators)
+mocap_add_test(simulators truth_overlay SOURCES truth_overlay_test.cc DEPS mocap::simulators
+  opencv_core opencv_imgproc opencv_imgcodecs)

@@ -3,11 +3,10 @@
 // whose up axis is recorded; file units are converted at the file boundary.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "mocap/core/skeleton.h"
 #include "mocap/core/status.h"
@@ -46,7 +45,9 @@ struct MarkerTrajectories {
   std::size_t Offset(int frame, int marker) const {
     return static_cast<std::size_t>(frame) * marker_names.size() + static_cast<std::size_t>(marker);
   }
-  const Eigen::Vector3d& At(int frame, int marker) const { return positions_m[Offset(frame, marker)]; }
+  const Eigen::Vector3d& At(int frame, int marker) const {
+    return positions_m[Offset(frame, marker)];
+  }
   Eigen::Vector3d& At(int frame, int marker) { return positions_m[Offset(frame, marker)]; }
   bool Present(int frame, int marker) const { return At(frame, marker).allFinite(); }
   double TimeS(int frame) const { return first_time_s + frame / frame_rate_hz; }
@@ -59,5 +60,8 @@ MarkerTrajectories MakeEmptyTrajectories(std::vector<std::string> marker_names,
 
 // Checks names (unique, non-empty), rate > 0, sizes of every per-sample vector.
 Status ValidateTrajectories(const MarkerTrajectories& trajectories);
+
+// Names of the markers present in no frame, in column order.
+std::vector<std::string> NeverPresentMarkers(const MarkerTrajectories& trajectories);
 
 }  // namespace mocap::reconstruct
