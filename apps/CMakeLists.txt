@@ -11,6 +11,8 @@ add_executable(mocap
   src/dtw_command.cc
   src/segment_command.cc
   src/simulate_command.cc
+  src/simulate_options.cc
+  src/simulate_setup.cc
   src/overlay_command.cc
   src/cameras_command.cc
   src/capture_command.cc
@@ -21,6 +23,9 @@ add_executable(mocap
   src/calibrate_command.cc
   src/calibrate_intrinsics_command.cc
   src/reconstruct_command.cc
+  src/reconstruct_steps.cc
+  src/reconstruct_json.cc
+  src/evaluate_command.cc
   src/demo_command.cc
   src/demo_runner.cc
   src/demo_stages.cc)
