@@ -17,6 +17,11 @@ add_executable(mocap
   src/detect_command.cc
   src/take_detections.cc
   src/calibrate_command.cc
+  src/calibrate_rig_command.cc
+  src/calibrate_rig_args.cc
+  src/calibrate_rig_inputs.cc
+  src/calibrate_floor_command.cc
+  src/calibrate_compare_command.cc
   src/calibrate_intrinsics_command.cc
   src/reconstruct_command.cc
   src/demo_command.cc)

@@ -12,6 +12,9 @@ mocap_add_library(calib
     src/floor.cc
     src/calibration_report.cc
     src/intrinsic_calibration.cc
+    src/intrinsic_report.cc
+    src/floor_report.cc
+    src/rig_compare.cc
   DEPS mocap::core Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE_DEPS yaml-cpp fmt::fmt Ceres::ceres opencv_core opencv_imgproc opencv_imgcodecs
     opencv_calib3d opencv_aruco)

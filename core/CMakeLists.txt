@@ -11,6 +11,7 @@ mocap_add_library(core
     src/body_parts.cc
     src/motion_file.cc
     src/file_io.cc
+    src/file_glob.cc
     src/safe_text.cc
     src/json_text.cc
     src/htr.cc

@@ -1,5 +1,6 @@
 #include "mocap/calib/calibration_report.h"
 
+#include <fmt/format.h>
 #include <fmt/printf.h>
 
 #include <algorithm>
@@ -421,6 +422,57 @@ Status WriteCalibrationReport(const RigCalibrationResult& result,
           .WithContext("calibration report"));
   return WriteFileAtomically(dir / "report.md", CalibrationReportMarkdown(result, images))
       .WithContext("calibration report");
+}
+
+std::string CalibrationSummaryText(const RigCalibrationResult& result) {
+  std::string text = fmt::format("{:<16} {:>7} {:>8} {:>8} {:>9} {:>9}\n", "camera", "frames",
+                                 "inliers", "outliers", "rms px", "coverage");
+  for (const auto& c : result.cameras) {
+    text += fmt::format("{:<16} {:>7} {:>8} {:>8} {:>9.4f} {:>8.0f}%\n", c.id.str(), c.frames,
+                        c.inliers, c.outliers, c.rms_reprojection_px, 100.0 * c.coverage_fraction);
+  }
+  text += fmt::format("reprojection RMS {:.4f} px, mean ray error {:.3f} mm",
+                      result.rms_reprojection_px, result.mean_ray_error_mm);
+  if (result.wand_length_mean_mm) {
+    text += fmt::format(", wand length {:.3f} +- {:.3f} mm (nominal {:.1f})",
+                        *result.wand_length_mean_mm, *result.wand_length_std_mm,
+                        *result.wand_length_nominal_mm);
+  }
+  text += fmt::format("\ngrade: {}; {} frames, {} rounds, {} iterations, {:.2f} s\n",
+                      CalibrationGradeName(result.grade), result.frames_used, result.rounds,
+                      result.iterations, result.solve_seconds);
+  if (!result.metric) {
+    text += "scale: unknown (single marker without --scale): set it with `mocap calibrate floor`\n";
+  }
+  for (const std::string& warning : result.warnings) text += "warning: " + warning + "\n";
+  return text;
+}
+
+nlohmann::json WandIdentificationJson(const WandIdentification& found,
+                                      std::span<const CameraId> ids) {
+  nlohmann::json json = nlohmann::json::array();
+  for (std::size_t c = 0; c < ids.size() && c < found.cameras.size(); ++c) {
+    const WandIdentificationStats& s = found.cameras[c];
+    json.push_back({{"camera", ids[c].str()},
+                    {"frames", s.frames},
+                    {"identified", s.identified},
+                    {"too_few_blobs", s.too_few},
+                    {"no_wand", s.no_wand},
+                    {"ambiguous", s.ambiguous},
+                    {"too_many_blobs", s.too_many}});
+  }
+  return json;
+}
+
+std::string WandIdentificationText(const WandIdentification& found, std::span<const CameraId> ids) {
+  std::string text;
+  for (std::size_t c = 0; c < ids.size() && c < found.cameras.size(); ++c) {
+    const WandIdentificationStats& s = found.cameras[c];
+    text += fmt::format(
+        "camera {}: wand found in {} of {} frames ({} ambiguous, {} without the wand)\n",
+        ids[c].str(), s.identified, s.frames, s.ambiguous, s.no_wand + s.too_few);
+  }
+  return text;
 }
 
 }  // namespace mocap::calib

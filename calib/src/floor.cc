@@ -13,6 +13,7 @@
 #include <utility>
 
 #include "mocap/calib/geometry.h"
+#include "mocap/calib/rig_calibration.h"
 
 namespace mocap::calib {
 namespace {
@@ -36,8 +37,6 @@ constexpr std::size_t kExtraCandidates = 4;
 // fraction (plus two ray tolerances) to be fitted at all: loose enough that a
 // somewhat wrong L-frame file is still fitted and reported by its fit RMS.
 constexpr double kAssignmentRelativeTolerance = 0.2;
-// Bound on the assignment search (nodes visited).
-constexpr long kMaxSearchNodes = 2'000'000;
 
 struct FrameRay {
   WorldRay ray;
@@ -237,6 +236,7 @@ struct Assignment {
   std::vector<int> candidate_of_marker;
   Similarity lframe_from_old;
   double rms_m = std::numeric_limits<double>::infinity();
+  bool search_exhausted = false;  // the best of the assignments visited within the bound
 };
 
 // Finds which candidate point is which L-frame marker: depth-first over
@@ -246,11 +246,12 @@ class AssignmentSearch {
  public:
   AssignmentSearch(const std::vector<Eigen::Vector3d>& model,
                    const std::vector<Eigen::Vector3d>& points, bool with_scale,
-                   double absolute_tolerance_m)
+                   double absolute_tolerance_m, long max_nodes)
       : model_(model),
         points_(points),
         with_scale_(with_scale),
         absolute_tolerance_m_(absolute_tolerance_m),
+        max_nodes_(max_nodes),
         assign_(model.size(), -1),
         used_(points.size(), false) {}
 
@@ -258,13 +259,14 @@ class AssignmentSearch {
   std::optional<Assignment> Run() {
     Recurse(0, 1.0);
     if (best_.candidate_of_marker.empty()) return std::nullopt;
+    best_.search_exhausted = exhausted();
     return best_;
   }
-  bool exhausted() const { return nodes_ > kMaxSearchNodes; }
+  bool exhausted() const { return nodes_ > max_nodes_; }
 
  private:
   void Recurse(std::size_t k, double scale) {
-    if (++nodes_ > kMaxSearchNodes) return;
+    if (++nodes_ > max_nodes_) return;
     if (k == model_.size()) {
       Evaluate();
       return;
@@ -314,6 +316,7 @@ class AssignmentSearch {
   const std::vector<Eigen::Vector3d>& points_;
   bool with_scale_;
   double absolute_tolerance_m_;
+  long max_nodes_;
   std::vector<int> assign_;
   std::vector<bool> used_;
   long nodes_ = 0;
@@ -360,6 +363,10 @@ Status CheckFloorInputs(const Rig& rig, std::span<const BlobFrame> frames,
   if (!(options.max_fit_rms_m > 0.0)) {
     return InvalidArgumentError(
         fmt::sprintf("floor: max_fit_rms_m must be positive, got %g", options.max_fit_rms_m));
+  }
+  if (options.max_search_nodes < 1) {
+    return InvalidArgumentError(fmt::sprintf("floor: max_search_nodes must be at least 1, got %ld",
+                                             options.max_search_nodes));
   }
   MOCAP_RETURN_IF_ERROR(ValidateLFrameGeometry(lframe));
   MOCAP_RETURN_IF_ERROR(ValidateRig(rig));
@@ -504,11 +511,11 @@ Result<Assignment> FitLFrame(const LFrameGeometry& lframe,
                              const FloorOptions& options) {
   const std::size_t marker_count = lframe.markers_m.size();
   AssignmentSearch search(lframe.markers_m, candidates, options.solve_scale,
-                          2.0 * options.max_ray_distance_m);
+                          2.0 * options.max_ray_distance_m, options.max_search_nodes);
   const std::optional<Assignment> best = search.Run();
   if (!best) {
     if (search.exhausted()) {
-      return InternalError(fmt::sprintf(
+      return NotConvergedError(fmt::sprintf(
           "floor: identifying the L-frame's %zu markers among %zu points took too long",
           marker_count, candidates.size()));
     }
@@ -572,6 +579,12 @@ void RecordFloorInRig(const Similarity& new_from_old, const LFrameGeometry& lfra
     }
     result.rig.quality["floor_scale"] = new_from_old.scale;
     result.rig.provenance["scale"] = "L-frame " + lframe.name;
+    // The ray error is in millimetres now: the rig can be graded.
+    const auto ray = result.rig.quality.find("mean_ray_error_mm");
+    if (ray != result.rig.quality.end()) {
+      result.rig.provenance["grade"] =
+          std::string(CalibrationGradeName(GradeCalibration(ray->second, std::nullopt)));
+    }
   }
   result.rig.provenance["floor"] =
       "L-frame " + lframe.name + ", " + std::to_string(result.frames_used) + " frames";
@@ -613,6 +626,8 @@ Result<FloorResult> CalibrateFloor(const Rig& rig, std::span<const BlobFrame> fr
   result.new_world_from_old_world = new_from_old.rigid;
   result.scale = new_from_old.scale;
   result.fit_rms_m = best.rms_m;
+  result.termination =
+      best.search_exhausted ? Termination::kIterationLimit : Termination::kConverged;
   std::set<std::int64_t> used_frames;
   for (std::size_t m = 0; m < marker_count; ++m) {
     const auto c = static_cast<std::size_t>(best.candidate_of_marker[m]);

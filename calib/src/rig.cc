@@ -2,13 +2,14 @@
 
 #include <yaml-cpp/yaml.h>
 
-#include "mocap/core/file_io.h"
-#include "mocap/core/safe_text.h"
-
 #include <cmath>
+#include <ctime>
 #include <fstream>
 #include <set>
 #include <sstream>
+
+#include "mocap/core/file_io.h"
+#include "mocap/core/safe_text.h"
 
 namespace mocap::calib {
 namespace {
@@ -27,7 +28,8 @@ class RigReader {
     if (!node) return YamlError(file_, parent.Mark(), where + ": missing '" + key + "'");
     try {
       const double v = node.as<double>();
-      if (!std::isfinite(v)) return YamlError(file_, node.Mark(), where + ": '" + key + "' is not finite");
+      if (!std::isfinite(v))
+        return YamlError(file_, node.Mark(), where + ": '" + key + "' is not finite");
       return v;
     } catch (const YAML::Exception&) {
       return YamlError(file_, node.Mark(), where + ": '" + key + "' must be a number");
@@ -38,8 +40,9 @@ class RigReader {
                                       const std::string& where) {
     const YAML::Node node = parent[key];
     if (!node || !node.IsSequence() || node.size() != n) {
-      return YamlError(file_, node ? node.Mark() : parent.Mark(),
-                       where + ": '" + key + "' must be a list of " + std::to_string(n) + " numbers");
+      return YamlError(
+          file_, node ? node.Mark() : parent.Mark(),
+          where + ": '" + key + "' must be a list of " + std::to_string(n) + " numbers");
     }
     std::vector<double> out;
     for (const YAML::Node& item : node) {
@@ -136,7 +139,8 @@ class RigReader {
         }
       }
       if (const YAML::Node p = root["provenance"]) {
-        for (const auto& kv : p) rig.provenance[kv.first.as<std::string>()] = kv.second.as<std::string>();
+        for (const auto& kv : p)
+          rig.provenance[kv.first.as<std::string>()] = kv.second.as<std::string>();
       }
       if (const YAML::Node q = root["quality"]) {
         for (const auto& kv : q) {
@@ -263,6 +267,15 @@ Result<std::string> FormatRig(const Rig& rig) {
 Status WriteRig(const Rig& rig, const std::filesystem::path& path) {
   MOCAP_ASSIGN_OR_RETURN(std::string text, FormatRig(rig));
   return WriteFileAtomically(path, text);
+}
+
+std::string ProvenanceTimestamp() {
+  const std::time_t now = std::time(nullptr);
+  std::tm utc{};
+  gmtime_r(&now, &utc);
+  char buffer[32];
+  std::strftime(buffer, sizeof buffer, "%Y-%m-%dT%H:%M:%SZ", &utc);
+  return buffer;
 }
 
 }  // namespace mocap::calib

@@ -11,7 +11,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <ctime>
 #include <limits>
 #include <map>
 #include <memory>
@@ -184,6 +183,16 @@ struct Target {
 
 enum class Mode { kWand, kPoints };
 
+// A camera pair's shared observations and their relative pose by the
+// essential matrix, at unit baseline in the parent camera's frame.
+struct PairPose {
+  std::vector<cv::Point2d> points_parent;
+  std::vector<cv::Point2d> points_child;
+  std::vector<std::pair<std::size_t, int>> keys;  // (slot, marker)
+  cv::Mat inlier_mask;                            // of the essential matrix / recoverPose
+  RigidTransform child_from_parent_unit;
+};
+
 class IterationReporter : public ceres::IterationCallback {
  public:
   IterationReporter(const RigSolveOptions& options, int round, int rounds)
@@ -214,15 +223,6 @@ int CoverageCell(double pixel_px, int size_px) {
   return static_cast<int>(std::clamp(cell, 0.0, kCoverageGrid - 1.0));
 }
 
-std::string NowIsoUtc() {
-  const std::time_t now = std::time(nullptr);
-  std::tm utc{};
-  gmtime_r(&now, &utc);
-  char buffer[32];
-  std::strftime(buffer, sizeof buffer, "%Y-%m-%dT%H:%M:%SZ", &utc);
-  return buffer;
-}
-
 class RigSolver {
  public:
   RigSolver(std::span<const RigCamera> cameras, std::span<const MarkerObservation> observations,
@@ -244,10 +244,25 @@ class RigSolver {
     return mode_ == Mode::kWand ? wand_->marker_positions_m[static_cast<std::size_t>(marker)] : 0.0;
   }
 
+  // Parameter blocks a round's problem holds.
+  struct UsedBlocks {
+    std::vector<bool> camera;
+    std::vector<bool> lens;
+    std::vector<bool> target;
+  };
+
   Status Prepare();
+  Status PrepareCameras();
+  Status CheckObservations();
+  Status IndexObservations();
   Status CheckCameraFrames(bool after_solve) const;
   Status Initialise();
   Status InitialisePair(int parent, int child);
+  Status RelativePose(int parent, int child, PairPose* pair) const;
+  Status CheckPairSync(int parent, int child, const PairPose& pair, double threshold,
+                       double focal_px) const;
+  Result<double> WandPairScale(int parent, int child, const PairPose& pair) const;
+  Result<double> PointPairScale(int parent, int child, const PairPose& pair) const;
   void SharedPoints(int parent, int child, std::int64_t offset,
                     std::vector<cv::Point2d>* points_parent, std::vector<cv::Point2d>* points_child,
                     std::vector<std::pair<std::size_t, int>>* keys) const;
@@ -255,10 +270,18 @@ class RigSolver {
   std::optional<Eigen::Vector3d> Triangulate(std::int64_t frame, int marker, bool inliers_only,
                                              std::vector<WorldRay>* rays) const;
   Status SolveRound(int round, int rounds, ceres::Solver::Summary* summary);
+  std::vector<bool> RoundObservations();
+  UsedBlocks AddObservationResiduals(const std::vector<bool>& use, ceres::Problem* problem);
+  Status ConfigureBlocks(const UsedBlocks& used, ceres::Problem* problem);
+  void HoldScale(ceres::Problem* problem);
+  ceres::Solver::Options SolverOptions() const;
   void ComputeResiduals();
   Eigen::Vector3d TargetPoint(std::size_t frame_slot, int marker) const;
   WorldRay RayOf(std::size_t observation) const;
   RigCalibrationResult Summarise(double seconds) const;
+  void SummariseCameras(RigCalibrationResult* result) const;
+  void MeasureSolvedFigures(RigCalibrationResult* result) const;
+  void RecordInRig(RigCalibrationResult* result) const;
   std::vector<RigCamera> SolvedCameras() const;
   void Report(const std::string& stage, int round, int rounds, double rms_px) const {
     if (!options_.progress) return;
@@ -306,6 +329,19 @@ Status RigSolver::Prepare() {
   if (mode_ == Mode::kWand) {
     if (Status s = ValidateWandGeometry(*wand_); !s.ok()) return s;
   }
+  if (Status s = PrepareCameras(); !s.ok()) return s;
+  if (Status s = CheckObservations(); !s.ok()) return s;
+  if (Status s = IndexObservations(); !s.ok()) return s;
+  inlier_ = valid_;
+  residual_px_.assign(observations_.size(),
+                      Eigen::Vector2d::Constant(std::numeric_limits<double>::quiet_NaN()));
+  targets_.assign(frames_.size(), Target{});
+  return CheckCameraFrames(/*after_solve=*/false);
+}
+
+// Initial intrinsics per camera and one distortion per lens group.
+Status RigSolver::PrepareCameras() {
+  const int n = static_cast<int>(cameras_.size());
   params_.resize(static_cast<std::size_t>(n));
   lens_of_camera_.resize(static_cast<std::size_t>(n));
   std::map<int, int> lens_index;
@@ -335,7 +371,13 @@ Status RigSolver::Prepare() {
     }
     lens_of_camera_[static_cast<std::size_t>(c)] = it->second;
   }
+  return Status::Ok();
+}
 
+// Every observation names a camera and marker of the rig and a finite pixel;
+// frames_ gets the frames observed, ascending.
+Status RigSolver::CheckObservations() {
+  const int n = static_cast<int>(cameras_.size());
   const int markers = MarkerCount();
   std::set<std::int64_t> frames;
   for (std::size_t i = 0; i < observations_.size(); ++i) {
@@ -359,6 +401,13 @@ Status RigSolver::Prepare() {
     frames.insert(o.frame);
   }
   frames_.assign(frames.begin(), frames.end());
+  return Status::Ok();
+}
+
+// Frame slot of every observation, the observations per slot and their
+// normalised undistorted coordinates; a marker seen twice by one camera in
+// one frame is an error.
+Status RigSolver::IndexObservations() {
   std::map<std::int64_t, std::size_t> slot;
   for (std::size_t s = 0; s < frames_.size(); ++s) slot[frames_[s]] = s;
   slot_of_observation_.resize(observations_.size());
@@ -384,11 +433,7 @@ Status RigSolver::Prepare() {
       valid_[i] = true;
     }
   }
-  inlier_ = valid_;
-  residual_px_.assign(observations_.size(),
-                      Eigen::Vector2d::Constant(std::numeric_limits<double>::quiet_NaN()));
-  targets_.assign(frames_.size(), Target{});
-  return CheckCameraFrames(/*after_solve=*/false);
+  return Status::Ok();
 }
 
 // Every camera needs enough frames of the prop.
@@ -546,58 +591,49 @@ double MedianEpipolarError(const std::vector<cv::Point2d>& all_a,
 // matrix of their shared observations, scaled by the wand (or by points the
 // parent's earlier cameras already fix).
 Status RigSolver::InitialisePair(int parent, int child) {
-  std::vector<cv::Point2d> points_parent;
-  std::vector<cv::Point2d> points_child;
-  std::vector<std::pair<std::size_t, int>> keys;  // (slot, marker)
-  SharedPoints(parent, child, 0, &points_parent, &points_child, &keys);
+  PairPose pair;
+  MOCAP_RETURN_IF_ERROR(RelativePose(parent, child, &pair));
+  MOCAP_ASSIGN_OR_RETURN(const double scale, mode_ == Mode::kWand
+                                                 ? WandPairScale(parent, child, pair)
+                                                 : PointPairScale(parent, child, pair));
   const CameraParams& pp = params_[static_cast<std::size_t>(parent)];
   CameraParams& pc = params_[static_cast<std::size_t>(child)];
+  const RigidTransform child_from_parent(pair.child_from_parent_unit.rotation(),
+                                         scale * pair.child_from_parent_unit.translation_m());
+  pc.set_cam_from_world(child_from_parent * pp.cam_from_world());
+  return Status::Ok();
+}
+
+// The pair's shared observations and their relative pose at unit baseline;
+// fails when no essential matrix fits, the cameras are out of sync or too few
+// observations lie in front of both cameras.
+Status RigSolver::RelativePose(int parent, int child, PairPose* pair) const {
+  SharedPoints(parent, child, 0, &pair->points_parent, &pair->points_child, &pair->keys);
+  const CameraParams& pp = params_[static_cast<std::size_t>(parent)];
+  const CameraParams& pc = params_[static_cast<std::size_t>(child)];
   // RANSAC threshold: about 2 px in normalised units.
   const double focal_px =
       0.5 * (pp.intrinsics[0] + pp.intrinsics[1] + pc.intrinsics[0] + pc.intrinsics[1]) / 2.0;
   const double threshold = 2.0 / focal_px;
-  cv::Mat inlier_mask;
   const cv::Mat essential =
-      cv::findEssentialMat(points_parent, points_child, cv::Mat::eye(3, 3, CV_64F), cv::RANSAC,
-                           0.9999, threshold, inlier_mask);
+      cv::findEssentialMat(pair->points_parent, pair->points_child, cv::Mat::eye(3, 3, CV_64F),
+                           cv::RANSAC, 0.9999, threshold, pair->inlier_mask);
   if (essential.empty() || essential.rows != 3) {
     return FailedPreconditionError(fmt::format(
         "cameras {} and {}: no consistent relative pose from {} shared observations (essential "
         "matrix failed); is the wand identified correctly, are the cameras in sync?",
-        Id(parent).str(), Id(child).str(), points_parent.size()));
+        Id(parent).str(), Id(child).str(), pair->points_parent.size()));
   }
-  // A camera whose frames are numbered off by one or two against the others
-  // (lost sync) still gives an essential matrix, but a worse one than the
-  // shifted pairing: detect it rather than calibrate a wrong rig.
-  {
-    const double at_zero = MedianEpipolarError(points_parent, points_child, threshold);
-    std::vector<cv::Point2d> shifted_parent;
-    std::vector<cv::Point2d> shifted_child;
-    for (const std::int64_t offset : {-2, -1, 1, 2}) {
-      SharedPoints(parent, child, offset, &shifted_parent, &shifted_child, nullptr);
-      if (shifted_parent.size() < points_parent.size() / 2) continue;
-      const double shifted = MedianEpipolarError(shifted_parent, shifted_child, threshold);
-      if (shifted < kSyncOffsetRatio * at_zero && at_zero * focal_px > kSyncOffsetMinErrorPx) {
-        return FailedPreconditionError(
-            fmt::format("cameras {} and {} are out of sync: camera {}'s frame n matches camera "
-                        "{}'s frame n{:+d} "
-                        "(median epipolar error {:.2f} px as recorded, {:.2f} px shifted); check "
-                        "the sync cable or the "
-                        "cameras' timestamps, or re-record",
-                        Id(parent).str(), Id(child).str(), Id(parent).str(), Id(child).str(),
-                        offset, at_zero * focal_px, shifted * focal_px));
-      }
-    }
-  }
+  MOCAP_RETURN_IF_ERROR(CheckPairSync(parent, child, *pair, threshold, focal_px));
   cv::Mat r_cv;
   cv::Mat t_cv;
-  const int in_front = cv::recoverPose(essential, points_parent, points_child,
-                                       cv::Mat::eye(3, 3, CV_64F), r_cv, t_cv, inlier_mask);
-  if (in_front < static_cast<int>(0.5 * static_cast<double>(points_parent.size()))) {
+  const int in_front = cv::recoverPose(essential, pair->points_parent, pair->points_child,
+                                       cv::Mat::eye(3, 3, CV_64F), r_cv, t_cv, pair->inlier_mask);
+  if (in_front < static_cast<int>(0.5 * static_cast<double>(pair->points_parent.size()))) {
     return FailedPreconditionError(fmt::format(
         "cameras {} and {}: only {} of {} shared observations fit one relative pose; check the "
         "cameras' intrinsics and sync",
-        Id(parent).str(), Id(child).str(), in_front, points_parent.size()));
+        Id(parent).str(), Id(child).str(), in_front, pair->points_parent.size()));
   }
   Eigen::Matrix3d r;
   Eigen::Vector3d t;
@@ -605,111 +641,138 @@ Status RigSolver::InitialisePair(int parent, int child) {
     t(i) = t_cv.at<double>(i);
     for (int j = 0; j < 3; ++j) r(i, j) = r_cv.at<double>(i, j);
   }
-  const RigidTransform child_from_parent_unit(r, t);
+  pair->child_from_parent_unit = RigidTransform(r, t);
+  return Status::Ok();
+}
 
-  // Triangulate the shared observations in the pair frame (parent camera,
-  // unit baseline).
-  auto triangulate_pair = [&](std::size_t k) -> std::optional<Eigen::Vector3d> {
-    if (!inlier_mask.empty() && inlier_mask.at<unsigned char>(static_cast<int>(k)) == 0)
-      return std::nullopt;
-    WorldRay rays[2];
-    rays[0].origin_m = Eigen::Vector3d::Zero();
-    rays[0].direction = Eigen::Vector3d(points_parent[k].x, points_parent[k].y, 1.0).normalized();
-    const RigidTransform parent_from_child = child_from_parent_unit.Inverse();
-    rays[1].origin_m = parent_from_child.translation_m();
-    rays[1].direction =
-        (parent_from_child.rotation() * Eigen::Vector3d(points_child[k].x, points_child[k].y, 1.0))
-            .normalized();
-    auto x = IntersectRays(rays);
-    if (!x || x->z() <= 0.0) return std::nullopt;
-    return x;
-  };
-
-  double scale = 1.0;
-  if (mode_ == Mode::kWand) {
-    // Per frame: the markers triangulated in the pair frame.
-    std::map<std::size_t, std::map<int, Eigen::Vector3d>> by_frame;
-    for (std::size_t k = 0; k < keys.size(); ++k) {
-      if (auto x = triangulate_pair(k)) by_frame[keys[k].first][keys[k].second] = *x;
-    }
-    const int last = MarkerCount() - 1;
-    std::vector<double> lengths;
-    std::vector<std::vector<double>> ratios(static_cast<std::size_t>(MarkerCount()));
-    for (const auto& [slot, markers] : by_frame) {
-      auto first = markers.find(0);
-      auto end = markers.find(last);
-      if (first == markers.end() || end == markers.end()) continue;
-      const double length = (end->second - first->second).norm();
-      if (!(length > 0.0)) continue;
-      lengths.push_back(length);
-      for (const auto& [marker, x] : markers) {
-        if (marker == 0 || marker == last) continue;
-        ratios[static_cast<std::size_t>(marker)].push_back((x - first->second).norm() / length);
-      }
-    }
-    if (lengths.size() < 3) {
-      return FailedPreconditionError(fmt::format(
-          "cameras {} and {}: the wand's ends were triangulated in only {} frames; the scale "
-          "cannot be fixed",
-          Id(parent).str(), Id(child).str(), lengths.size()));
-    }
-    auto median = [](std::vector<double> v) {
-      std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
-      return v[v.size() / 2];
-    };
-    for (int marker = 1; marker < last; ++marker) {
-      const auto& r_m = ratios[static_cast<std::size_t>(marker)];
-      if (r_m.size() < 3) continue;
-      const double measured = median(r_m);
-      const double nominal = MarkerPosition(marker) / wand_->length_m();
-      if (std::abs(measured - nominal) > kMaxWandRatioError) {
-        return FailedPreconditionError(fmt::format(
-            "the wand does not fit the wand file: between cameras {} and {} marker {} lies at "
-            "{:.3f} "
-            "of the wand length, the file '{}' says {:.3f} ({:.0f} of {:.0f} mm); check the wand "
-            "file's marker positions",
-            Id(parent).str(), Id(child).str(), marker, measured, wand_->name, nominal,
-            1000.0 * MarkerPosition(marker), 1000.0 * wand_->length_m()));
-      }
-    }
-    scale = wand_->length_m() / median(lengths);
-  } else {
-    // Points: the parent's depths of points its earlier cameras already fix.
-    std::vector<double> ratios;
-    std::vector<WorldRay> rays;
-    const RigidTransform parent_from_world = pp.cam_from_world();
-    bool parent_is_root = true;
-    for (std::size_t c = 0; c < params_.size(); ++c) {
-      if (static_cast<int>(c) != parent && params_[c].posed) parent_is_root = false;
-    }
-    if (parent_is_root) {
-      scale = 1.0;  // the first pair fixes the (arbitrary) scale
-    } else {
-      for (std::size_t k = 0; k < keys.size(); ++k) {
-        auto in_pair = triangulate_pair(k);
-        if (!in_pair) continue;
-        auto in_world = Triangulate(static_cast<std::int64_t>(keys[k].first), keys[k].second,
-                                    /*inliers_only=*/false, &rays);
-        if (!in_world) continue;
-        const double depth_world = (parent_from_world * *in_world).z();
-        if (depth_world > 0.0) ratios.push_back(depth_world / in_pair->z());
-      }
-      if (ratios.size() < 5) {
-        return FailedPreconditionError(fmt::format(
-            "camera {}: cannot fix its scale: only {} points seen by it, camera {} and another "
-            "calibrated camera",
-            Id(child).str(), ratios.size(), Id(parent).str()));
-      }
-      std::nth_element(ratios.begin(),
-                       ratios.begin() + static_cast<std::ptrdiff_t>(ratios.size() / 2),
-                       ratios.end());
-      scale = ratios[ratios.size() / 2];
+// A camera whose frames are numbered off by one or two against the others
+// (lost sync) still gives an essential matrix, but a worse one than the
+// shifted pairing: detect it rather than calibrate a wrong rig.
+Status RigSolver::CheckPairSync(int parent, int child, const PairPose& pair, double threshold,
+                                double focal_px) const {
+  const double at_zero = MedianEpipolarError(pair.points_parent, pair.points_child, threshold);
+  std::vector<cv::Point2d> shifted_parent;
+  std::vector<cv::Point2d> shifted_child;
+  for (const std::int64_t offset : {-2, -1, 1, 2}) {
+    SharedPoints(parent, child, offset, &shifted_parent, &shifted_child, nullptr);
+    if (shifted_parent.size() < pair.points_parent.size() / 2) continue;
+    const double shifted = MedianEpipolarError(shifted_parent, shifted_child, threshold);
+    if (shifted < kSyncOffsetRatio * at_zero && at_zero * focal_px > kSyncOffsetMinErrorPx) {
+      return FailedPreconditionError(
+          fmt::format("cameras {} and {} are out of sync: camera {}'s frame n matches camera "
+                      "{}'s frame n{:+d} "
+                      "(median epipolar error {:.2f} px as recorded, {:.2f} px shifted); check "
+                      "the sync cable or the "
+                      "cameras' timestamps, or re-record",
+                      Id(parent).str(), Id(child).str(), Id(parent).str(), Id(child).str(), offset,
+                      at_zero * focal_px, shifted * focal_px));
     }
   }
-  const RigidTransform child_from_parent(child_from_parent_unit.rotation(),
-                                         scale * child_from_parent_unit.translation_m());
-  pc.set_cam_from_world(child_from_parent * pp.cam_from_world());
   return Status::Ok();
+}
+
+// Shared observation `k` triangulated in the pair frame (parent camera, unit
+// baseline); nullopt for a pose outlier or a point behind the parent.
+std::optional<Eigen::Vector3d> TriangulateInPair(const PairPose& pair, std::size_t k) {
+  if (!pair.inlier_mask.empty() && pair.inlier_mask.at<unsigned char>(static_cast<int>(k)) == 0)
+    return std::nullopt;
+  WorldRay rays[2];
+  rays[0].origin_m = Eigen::Vector3d::Zero();
+  rays[0].direction =
+      Eigen::Vector3d(pair.points_parent[k].x, pair.points_parent[k].y, 1.0).normalized();
+  const RigidTransform parent_from_child = pair.child_from_parent_unit.Inverse();
+  rays[1].origin_m = parent_from_child.translation_m();
+  rays[1].direction = (parent_from_child.rotation() *
+                       Eigen::Vector3d(pair.points_child[k].x, pair.points_child[k].y, 1.0))
+                          .normalized();
+  auto x = IntersectRays(rays);
+  if (!x || x->z() <= 0.0) return std::nullopt;
+  return x;
+}
+
+// Median by partial sort (the upper median of an even count).
+double UpperMedian(std::vector<double> v) {
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+// Wand mode: the pair frame's scale from the wand's length, the median over
+// frames with both ends triangulated; the inner markers must lie where the
+// wand file says.
+Result<double> RigSolver::WandPairScale(int parent, int child, const PairPose& pair) const {
+  // Per frame: the markers triangulated in the pair frame.
+  std::map<std::size_t, std::map<int, Eigen::Vector3d>> by_frame;
+  for (std::size_t k = 0; k < pair.keys.size(); ++k) {
+    if (auto x = TriangulateInPair(pair, k)) by_frame[pair.keys[k].first][pair.keys[k].second] = *x;
+  }
+  const int last = MarkerCount() - 1;
+  std::vector<double> lengths;
+  std::vector<std::vector<double>> ratios(static_cast<std::size_t>(MarkerCount()));
+  for (const auto& [slot, markers] : by_frame) {
+    auto first = markers.find(0);
+    auto end = markers.find(last);
+    if (first == markers.end() || end == markers.end()) continue;
+    const double length = (end->second - first->second).norm();
+    if (!(length > 0.0)) continue;
+    lengths.push_back(length);
+    for (const auto& [marker, x] : markers) {
+      if (marker == 0 || marker == last) continue;
+      ratios[static_cast<std::size_t>(marker)].push_back((x - first->second).norm() / length);
+    }
+  }
+  if (lengths.size() < 3) {
+    return FailedPreconditionError(fmt::format(
+        "cameras {} and {}: the wand's ends were triangulated in only {} frames; the scale "
+        "cannot be fixed",
+        Id(parent).str(), Id(child).str(), lengths.size()));
+  }
+  for (int marker = 1; marker < last; ++marker) {
+    const auto& r_m = ratios[static_cast<std::size_t>(marker)];
+    if (r_m.size() < 3) continue;
+    const double measured = UpperMedian(r_m);
+    const double nominal = MarkerPosition(marker) / wand_->length_m();
+    if (std::abs(measured - nominal) > kMaxWandRatioError) {
+      return FailedPreconditionError(fmt::format(
+          "the wand does not fit the wand file: between cameras {} and {} marker {} lies at "
+          "{:.3f} "
+          "of the wand length, the file '{}' says {:.3f} ({:.0f} of {:.0f} mm); check the wand "
+          "file's marker positions",
+          Id(parent).str(), Id(child).str(), marker, measured, wand_->name, nominal,
+          1000.0 * MarkerPosition(marker), 1000.0 * wand_->length_m()));
+    }
+  }
+  return wand_->length_m() / UpperMedian(lengths);
+}
+
+// Points mode: the parent's depths of points its earlier cameras already fix
+// against their depths in the pair frame; the first pair fixes the
+// (arbitrary) scale at 1.
+Result<double> RigSolver::PointPairScale(int parent, int child, const PairPose& pair) const {
+  bool parent_is_root = true;
+  for (std::size_t c = 0; c < params_.size(); ++c) {
+    if (static_cast<int>(c) != parent && params_[c].posed) parent_is_root = false;
+  }
+  if (parent_is_root) return 1.0;
+  std::vector<double> ratios;
+  std::vector<WorldRay> rays;
+  const RigidTransform parent_from_world =
+      params_[static_cast<std::size_t>(parent)].cam_from_world();
+  for (std::size_t k = 0; k < pair.keys.size(); ++k) {
+    auto in_pair = TriangulateInPair(pair, k);
+    if (!in_pair) continue;
+    auto in_world = Triangulate(static_cast<std::int64_t>(pair.keys[k].first), pair.keys[k].second,
+                                /*inliers_only=*/false, &rays);
+    if (!in_world) continue;
+    const double depth_world = (parent_from_world * *in_world).z();
+    if (depth_world > 0.0) ratios.push_back(depth_world / in_pair->z());
+  }
+  if (ratios.size() < 5) {
+    return FailedPreconditionError(fmt::format(
+        "camera {}: cannot fix its scale: only {} points seen by it, camera {} and another "
+        "calibrated camera",
+        Id(child).str(), ratios.size(), Id(parent).str()));
+  }
+  return UpperMedian(std::move(ratios));
 }
 
 Status RigSolver::Initialise() {
@@ -829,20 +892,39 @@ Eigen::Vector3d RigSolver::TargetPoint(std::size_t slot, int marker) const {
 
 Status RigSolver::SolveRound(int round, int rounds, ceres::Solver::Summary* summary) {
   ceres::Problem problem;
-  // Owned by the problem once a residual uses it (and freed here otherwise).
-  auto loss_owner = std::make_unique<ceres::CauchyLoss>(options_.robust_loss_px);
-  ceres::LossFunction* loss = loss_owner.get();
-  // An observation whose target lies behind its camera at the start cannot
-  // be evaluated, and Ceres gives up on a problem that fails at its initial
-  // point: such observations (a wrong identification triangulated from two
-  // cameras lands anywhere) sit this round out and are judged after it.
+  const std::vector<bool> use = RoundObservations();
+  const UsedBlocks used = AddObservationResiduals(use, &problem);
+  MOCAP_RETURN_IF_ERROR(ConfigureBlocks(used, &problem));
+  if (mode_ == Mode::kPoints) HoldScale(&problem);
+
+  ceres::Solver::Options solver = SolverOptions();
+  IterationReporter reporter(options_, round, rounds);
+  solver.callbacks.push_back(&reporter);
+  ceres::Solve(solver, &problem, summary);
+  iterations_ += static_cast<int>(summary->iterations.size());
+  if (summary->termination_type == ceres::FAILURE || !summary->IsSolutionUsable()) {
+    return NotConvergedError("bundle adjustment failed in round " + std::to_string(round) + ": " +
+                             summary->message);
+  }
+  last_termination_ = summary->termination_type == ceres::CONVERGENCE
+                          ? Termination::kConverged
+                          : Termination::kIterationLimit;
+  return Status::Ok();
+}
+
+// The observations this round solves from. An observation whose target lies
+// behind its camera at the start cannot be evaluated, and Ceres gives up on a
+// problem that fails at its initial point: such observations (a wrong
+// identification triangulated from two cameras lands anywhere) sit this round
+// out and are judged after it. Only frames where the target is seen by at
+// least two cameras (inliers) take part: one camera alone leaves the wand
+// pose badly determined.
+std::vector<bool> RigSolver::RoundObservations() {
   ComputeResiduals();
   std::vector<bool> use(observations_.size(), false);
   for (std::size_t i = 0; i < observations_.size(); ++i) {
     use[i] = inlier_[i] && residual_px_[i].allFinite();
   }
-  // Only frames where the target is seen by at least two cameras (inliers)
-  // take part: one camera alone leaves the wand pose badly determined.
   for (std::size_t s = 0; s < frames_.size(); ++s) {
     std::set<int> cams;
     for (std::size_t i : by_slot_[s]) {
@@ -850,9 +932,20 @@ Status RigSolver::SolveRound(int round, int rounds, ceres::Solver::Summary* summ
     }
     if (cams.size() < 2) targets_[s].valid = false;
   }
-  std::vector<bool> camera_used(params_.size(), false);
-  std::vector<bool> lens_used(lenses_.size(), false);
-  std::vector<bool> target_used(frames_.size(), false);
+  return use;
+}
+
+// One robustified reprojection residual per used observation of a valid
+// target.
+RigSolver::UsedBlocks RigSolver::AddObservationResiduals(const std::vector<bool>& use,
+                                                         ceres::Problem* problem) {
+  // Owned by the problem once a residual uses it (and freed here otherwise).
+  auto loss_owner = std::make_unique<ceres::CauchyLoss>(options_.robust_loss_px);
+  ceres::LossFunction* loss = loss_owner.get();
+  UsedBlocks used;
+  used.camera.assign(params_.size(), false);
+  used.lens.assign(lenses_.size(), false);
+  used.target.assign(frames_.size(), false);
   for (std::size_t i = 0; i < observations_.size(); ++i) {
     if (!use[i]) continue;
     const std::size_t s = slot_of_observation_[i];
@@ -866,72 +959,85 @@ Status RigSolver::SolveRound(int round, int rounds, ceres::Solver::Summary* summ
     if (mode_ == Mode::kWand) {
       auto* cost = new ceres::AutoDiffCostFunction<WandMarkerResidual, 2, 4, 3, 4, 5, 6>(
           new WandMarkerResidual(o.pixel_px, MarkerPosition(o.marker), lens.rational));
-      problem.AddResidualBlock(cost, loss, p.rotation_xyzw, p.translation, p.intrinsics,
-                               lens.distortion, target.pose);
+      problem->AddResidualBlock(cost, loss, p.rotation_xyzw, p.translation, p.intrinsics,
+                                lens.distortion, target.pose);
     } else {
       auto* cost = new ceres::AutoDiffCostFunction<PointResidual, 2, 4, 3, 4, 5, 3>(
           new PointResidual(o.pixel_px, lens.rational));
-      problem.AddResidualBlock(cost, loss, p.rotation_xyzw, p.translation, p.intrinsics,
-                               lens.distortion, target.pose);
+      problem->AddResidualBlock(cost, loss, p.rotation_xyzw, p.translation, p.intrinsics,
+                                lens.distortion, target.pose);
     }
-    camera_used[static_cast<std::size_t>(o.camera)] = true;
-    lens_used[lens_index] = true;
-    target_used[s] = true;
+    used.camera[static_cast<std::size_t>(o.camera)] = true;
+    used.lens[lens_index] = true;
+    used.target[s] = true;
     if (loss_owner) static_cast<void>(loss_owner.release());  // the problem frees it now
   }
+  return used;
+}
+
+// Manifolds and fixed blocks: the first camera fixes the gauge, intrinsics
+// and distortion are held unless refined, wand poses keep a unit direction.
+// Fails naming a camera left without observations.
+Status RigSolver::ConfigureBlocks(const UsedBlocks& used, ceres::Problem* problem) {
   for (std::size_t c = 0; c < params_.size(); ++c) {
-    if (!camera_used[c]) {
+    if (!used.camera[c]) {
       return FailedPreconditionError(
           fmt::format("camera {}: no observations left in frames another camera also sees",
                       cameras_[c].id.str()));
     }
     CameraParams& p = params_[c];
-    problem.SetManifold(p.rotation_xyzw, new ceres::EigenQuaternionManifold);
+    problem->SetManifold(p.rotation_xyzw, new ceres::EigenQuaternionManifold);
     if (c == 0) {
-      problem.SetParameterBlockConstant(p.rotation_xyzw);
-      problem.SetParameterBlockConstant(p.translation);
+      problem->SetParameterBlockConstant(p.rotation_xyzw);
+      problem->SetParameterBlockConstant(p.translation);
     }
-    if (!options_.refine_intrinsics) problem.SetParameterBlockConstant(p.intrinsics);
+    if (!options_.refine_intrinsics) problem->SetParameterBlockConstant(p.intrinsics);
   }
   for (std::size_t l = 0; l < lenses_.size(); ++l) {
-    if (lens_used[l] && !options_.refine_distortion)
-      problem.SetParameterBlockConstant(lenses_[l].distortion);
+    if (used.lens[l] && !options_.refine_distortion)
+      problem->SetParameterBlockConstant(lenses_[l].distortion);
   }
   if (mode_ == Mode::kWand) {
     for (std::size_t s = 0; s < frames_.size(); ++s) {
-      if (target_used[s]) {
-        problem.SetManifold(
+      if (used.target[s]) {
+        problem->SetManifold(
             targets_[s].pose,
             new ceres::ProductManifold<ceres::EuclideanManifold<3>, ceres::SphereManifold<3>>());
       }
     }
+  }
+  return Status::Ok();
+}
+
+// Without a wand the scale is free: hold one camera distance (the given
+// scale cameras', else the camera farthest from the first keeps its initial
+// distance).
+void RigSolver::HoldScale(ceres::Problem* problem) {
+  int a = 0;
+  int b = -1;
+  double distance_m = 0.0;
+  if (options_.scale_cameras) {
+    a = options_.scale_cameras->first;
+    b = options_.scale_cameras->second;
+    distance_m = options_.scale_distance_m;
   } else {
-    // Without a wand the scale is free: hold one camera distance.
-    int a = 0;
-    int b = -1;
-    double distance_m = 0.0;
-    if (options_.scale_cameras) {
-      a = options_.scale_cameras->first;
-      b = options_.scale_cameras->second;
-      distance_m = options_.scale_distance_m;
-    } else {
-      // The camera farthest from the first keeps its initial distance.
-      for (std::size_t c = 1; c < params_.size(); ++c) {
-        const double d = (params_[c].centre() - params_[0].centre()).norm();
-        if (d > distance_m) {
-          distance_m = d;
-          b = static_cast<int>(c);
-        }
+    for (std::size_t c = 1; c < params_.size(); ++c) {
+      const double d = (params_[c].centre() - params_[0].centre()).norm();
+      if (d > distance_m) {
+        distance_m = d;
+        b = static_cast<int>(c);
       }
     }
-    CameraParams& pa = params_[static_cast<std::size_t>(a)];
-    CameraParams& pb = params_[static_cast<std::size_t>(b)];
-    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<CentreDistanceResidual, 1, 4, 3, 4, 3>(
-                                 new CentreDistanceResidual(distance_m)),
-                             nullptr, pa.rotation_xyzw, pa.translation, pb.rotation_xyzw,
-                             pb.translation);
   }
+  CameraParams& pa = params_[static_cast<std::size_t>(a)];
+  CameraParams& pb = params_[static_cast<std::size_t>(b)];
+  problem->AddResidualBlock(new ceres::AutoDiffCostFunction<CentreDistanceResidual, 1, 4, 3, 4, 3>(
+                                new CentreDistanceResidual(distance_m)),
+                            nullptr, pa.rotation_xyzw, pa.translation, pb.rotation_xyzw,
+                            pb.translation);
+}
 
+ceres::Solver::Options RigSolver::SolverOptions() const {
   ceres::Solver::Options solver;
   // Few cameras, many targets: eliminate the targets (Schur) and solve the
   // small dense camera system.
@@ -945,18 +1051,7 @@ Status RigSolver::SolveRound(int round, int rounds, ceres::Solver::Summary* summ
   solver.parameter_tolerance = 1e-10;
   solver.minimizer_progress_to_stdout = false;
   solver.logging_type = ceres::SILENT;
-  IterationReporter reporter(options_, round, rounds);
-  solver.callbacks.push_back(&reporter);
-  ceres::Solve(solver, &problem, summary);
-  iterations_ += static_cast<int>(summary->iterations.size());
-  if (summary->termination_type == ceres::FAILURE || !summary->IsSolutionUsable()) {
-    return NotConvergedError("bundle adjustment failed in round " + std::to_string(round) + ": " +
-                             summary->message);
-  }
-  last_termination_ = summary->termination_type == ceres::CONVERGENCE
-                          ? Termination::kConverged
-                          : Termination::kIterationLimit;
-  return Status::Ok();
+  return solver;
 }
 
 void RigSolver::ComputeResiduals() {
@@ -1074,68 +1169,8 @@ RigCalibrationResult RigSolver::Summarise(double seconds) const {
   RigCalibrationResult result;
   result.metric = mode_ == Mode::kWand || options_.scale_cameras.has_value();
   result.residual_px = residual_px_;
-  result.outlier.assign(observations_.size(), false);
-  const std::size_t n = cameras_.size();
-  std::vector<double> sum2(n, 0.0);
-  std::vector<std::set<std::size_t>> frames(n);
-  std::vector<std::set<int>> cells(n);
-  result.cameras.resize(n);
-  double total2 = 0.0;
-  std::int64_t total = 0;
-  for (std::size_t c = 0; c < n; ++c) result.cameras[c].id = cameras_[c].id;
-  for (std::size_t i = 0; i < observations_.size(); ++i) {
-    const MarkerObservation& o = observations_[i];
-    CameraCalibrationQuality& q = result.cameras[static_cast<std::size_t>(o.camera)];
-    ++q.observations;
-    const bool judged = residual_px_[i].allFinite();
-    if (!valid_[i] || (judged && !inlier_[i])) {
-      result.outlier[i] = true;
-      ++q.outliers;
-      continue;
-    }
-    if (!inlier_[i] || !judged) continue;
-    ++q.inliers;
-    const double r2 = residual_px_[i].squaredNorm();
-    sum2[static_cast<std::size_t>(o.camera)] += r2;
-    total2 += r2;
-    ++total;
-    frames[static_cast<std::size_t>(o.camera)].insert(slot_of_observation_[i]);
-    const CameraModel& model = cameras_[static_cast<std::size_t>(o.camera)].model;
-    const int cx = CoverageCell(o.pixel_px.x(), model.width_px());
-    const int cy = CoverageCell(o.pixel_px.y(), model.height_px());
-    cells[static_cast<std::size_t>(o.camera)].insert(cy * kCoverageGrid + cx);
-  }
-  for (std::size_t c = 0; c < n; ++c) {
-    CameraCalibrationQuality& q = result.cameras[c];
-    q.frames = static_cast<std::int64_t>(frames[c].size());
-    q.rms_reprojection_px =
-        q.inliers > 0 ? std::sqrt(sum2[c] / static_cast<double>(q.inliers)) : 0.0;
-    q.coverage_fraction = static_cast<double>(cells[c].size()) / (kCoverageGrid * kCoverageGrid);
-    if (q.coverage_fraction < 0.15) {
-      result.warnings.push_back(fmt::format(
-          "camera {}: the {} covered {:.0f}% of the image; wave it through the corners too",
-          q.id.str(), mode_ == Mode::kWand ? "wand" : "marker", 100.0 * q.coverage_fraction));
-    }
-  }
-  result.rms_reprojection_px = total > 0 ? std::sqrt(total2 / static_cast<double>(total)) : 0.0;
-
-  // Ray error and free wand length from the final cameras.
-  // std::vector<bool> has no contiguous storage to view as a span.
-  const std::unique_ptr<bool[]> use(new bool[observations_.size()]);
-  for (std::size_t i = 0; i < observations_.size(); ++i) {
-    use[i] = inlier_[i] && residual_px_[i].allFinite();
-  }
-  for (std::size_t s = 0; s < frames_.size(); ++s) result.frames_used += targets_[s].valid ? 1 : 0;
-  Rig solved;
-  solved.cameras = SolvedCameras();
-  const PropFigures figures = MeasurePropFigures(
-      solved, observations_, wand_, std::span<const bool>(use.get(), observations_.size()));
-  result.mean_ray_error_mm = figures.mean_ray_error_mm;
-  if (mode_ == Mode::kWand) {
-    result.wand_length_nominal_mm = 1000.0 * wand_->length_m();
-    result.wand_length_mean_mm = figures.wand_length_mean_mm;
-    result.wand_length_std_mm = figures.wand_length_std_mm;
-  }
+  SummariseCameras(&result);
+  MeasureSolvedFigures(&result);
   result.rounds = rounds_done_;
   result.iterations = iterations_;
   result.solve_seconds = seconds;
@@ -1152,12 +1187,89 @@ RigCalibrationResult RigSolver::Summarise(double seconds) const {
         "`mocap calibrate floor` sets the scale from the L-frame");
   }
   result.warnings.insert(result.warnings.end(), warnings_.begin(), warnings_.end());
+  result.rig.cameras = SolvedCameras();
+  RecordInRig(&result);
+  return result;
+}
 
-  Rig& rig = result.rig;
-  rig.cameras = SolvedCameras();
+// Per camera: observations, inliers, outliers, RMS and coverage (warning
+// where the prop covered little of the image); the outlier flags and the
+// RMS over all inliers.
+void RigSolver::SummariseCameras(RigCalibrationResult* result) const {
+  result->outlier.assign(observations_.size(), false);
+  const std::size_t n = cameras_.size();
+  std::vector<double> sum2(n, 0.0);
+  std::vector<std::set<std::size_t>> frames(n);
+  std::vector<std::set<int>> cells(n);
+  result->cameras.resize(n);
+  double total2 = 0.0;
+  std::int64_t total = 0;
+  for (std::size_t c = 0; c < n; ++c) result->cameras[c].id = cameras_[c].id;
+  for (std::size_t i = 0; i < observations_.size(); ++i) {
+    const MarkerObservation& o = observations_[i];
+    CameraCalibrationQuality& q = result->cameras[static_cast<std::size_t>(o.camera)];
+    ++q.observations;
+    const bool judged = residual_px_[i].allFinite();
+    if (!valid_[i] || (judged && !inlier_[i])) {
+      result->outlier[i] = true;
+      ++q.outliers;
+      continue;
+    }
+    if (!inlier_[i] || !judged) continue;
+    ++q.inliers;
+    const double r2 = residual_px_[i].squaredNorm();
+    sum2[static_cast<std::size_t>(o.camera)] += r2;
+    total2 += r2;
+    ++total;
+    frames[static_cast<std::size_t>(o.camera)].insert(slot_of_observation_[i]);
+    const CameraModel& model = cameras_[static_cast<std::size_t>(o.camera)].model;
+    const int cx = CoverageCell(o.pixel_px.x(), model.width_px());
+    const int cy = CoverageCell(o.pixel_px.y(), model.height_px());
+    cells[static_cast<std::size_t>(o.camera)].insert(cy * kCoverageGrid + cx);
+  }
+  for (std::size_t c = 0; c < n; ++c) {
+    CameraCalibrationQuality& q = result->cameras[c];
+    q.frames = static_cast<std::int64_t>(frames[c].size());
+    q.rms_reprojection_px =
+        q.inliers > 0 ? std::sqrt(sum2[c] / static_cast<double>(q.inliers)) : 0.0;
+    q.coverage_fraction = static_cast<double>(cells[c].size()) / (kCoverageGrid * kCoverageGrid);
+    if (q.coverage_fraction < 0.15) {
+      result->warnings.push_back(fmt::format(
+          "camera {}: the {} covered {:.0f}% of the image; wave it through the corners too",
+          q.id.str(), mode_ == Mode::kWand ? "wand" : "marker", 100.0 * q.coverage_fraction));
+    }
+  }
+  result->rms_reprojection_px = total > 0 ? std::sqrt(total2 / static_cast<double>(total)) : 0.0;
+}
+
+// Ray error and free wand length from the final cameras; frames with a
+// solved target.
+void RigSolver::MeasureSolvedFigures(RigCalibrationResult* result) const {
+  // std::vector<bool> has no contiguous storage to view as a span.
+  const std::unique_ptr<bool[]> use(new bool[observations_.size()]);
+  for (std::size_t i = 0; i < observations_.size(); ++i) {
+    use[i] = inlier_[i] && residual_px_[i].allFinite();
+  }
+  for (std::size_t s = 0; s < frames_.size(); ++s) result->frames_used += targets_[s].valid ? 1 : 0;
+  Rig solved;
+  solved.cameras = SolvedCameras();
+  const PropFigures figures = MeasurePropFigures(
+      solved, observations_, wand_, std::span<const bool>(use.get(), observations_.size()));
+  result->mean_ray_error_mm = figures.mean_ray_error_mm;
+  if (mode_ == Mode::kWand) {
+    result->wand_length_nominal_mm = 1000.0 * wand_->length_m();
+    result->wand_length_mean_mm = figures.wand_length_mean_mm;
+    result->wand_length_std_mm = figures.wand_length_std_mm;
+  }
+}
+
+// The rig file's provenance (source, gauge, prop, scale, grade) and quality
+// figures.
+void RigSolver::RecordInRig(RigCalibrationResult* result) const {
+  Rig& rig = result->rig;
   rig.provenance["source"] =
       mode_ == Mode::kWand ? "mocap calibrate wand" : "mocap calibrate points";
-  rig.provenance["created"] = NowIsoUtc();
+  rig.provenance["created"] = ProvenanceTimestamp();
   rig.provenance["gauge"] =
       "world = camera " + cameras_[0].id.str() + " frame (until the floor is set)";
   if (mode_ == Mode::kWand) {
@@ -1174,21 +1286,20 @@ RigCalibrationResult RigSolver::Summarise(double seconds) const {
     rig.provenance["scale"] = "unknown";
   }
   rig.provenance["intrinsics"] = options_.refine_intrinsics ? "refined" : "fixed";
-  rig.provenance["grade"] = std::string(CalibrationGradeName(result.grade));
-  rig.quality["rms_reprojection_px"] = result.rms_reprojection_px;
-  rig.quality["mean_ray_error_mm"] = result.mean_ray_error_mm;
-  rig.quality["frames_used"] = static_cast<double>(result.frames_used);
-  if (result.wand_length_mean_mm) {
-    rig.quality["wand_length_mean_mm"] = *result.wand_length_mean_mm;
-    rig.quality["wand_length_std_mm"] = *result.wand_length_std_mm;
+  rig.provenance["grade"] = std::string(CalibrationGradeName(result->grade));
+  rig.quality["rms_reprojection_px"] = result->rms_reprojection_px;
+  rig.quality["mean_ray_error_mm"] = result->mean_ray_error_mm;
+  rig.quality["frames_used"] = static_cast<double>(result->frames_used);
+  if (result->wand_length_mean_mm) {
+    rig.quality["wand_length_mean_mm"] = *result->wand_length_mean_mm;
+    rig.quality["wand_length_std_mm"] = *result->wand_length_std_mm;
   }
   std::int64_t outliers = 0;
-  for (const auto& q : result.cameras) {
+  for (const auto& q : result->cameras) {
     outliers += q.outliers;
     rig.quality["rms_reprojection_px." + q.id.str()] = q.rms_reprojection_px;
   }
   rig.quality["outliers"] = static_cast<double>(outliers);
-  return result;
 }
 
 }  // namespace
@@ -1344,6 +1455,35 @@ std::vector<MarkerObservation> SingleMarkerObservations(std::span<const BlobFram
     }
   }
   return observations;
+}
+
+Result<std::vector<RigCamera>> InitialCameras(const Rig& models, std::span<const CameraId> ids,
+                                              std::string_view models_name,
+                                              bool* one_model_for_all) {
+  *one_model_for_all = false;
+  std::vector<RigCamera> cameras;
+  if (ids.empty()) {
+    cameras = models.cameras;
+  } else if (models.cameras.size() == 1 && !models.Find(ids.front())) {
+    // One lens model for every camera of the take.
+    for (const CameraId& id : ids) {
+      RigCamera camera = models.cameras.front();
+      camera.id = id;
+      cameras.push_back(camera);
+    }
+    *one_model_for_all = true;
+  } else {
+    for (const CameraId& id : ids) {
+      const RigCamera* camera = models.Find(id);
+      if (camera == nullptr) {
+        return NotFoundError(
+            fmt::format("camera {} of the take has no intrinsics in {}", id.str(), models_name));
+      }
+      cameras.push_back(*camera);
+    }
+  }
+  for (RigCamera& camera : cameras) camera.cam_from_world = RigidTransform::Identity();
+  return cameras;
 }
 
 }  // namespace mocap::calib

@@ -2,9 +2,11 @@
 #include <algorithm>
 #include <array>
 #include <cstdio>
+#include <functional>
 #include <limits>
 #include <map>
 #include <set>
+#include <string>
 #include <unordered_map>
 #include <utility>
 
@@ -434,10 +436,12 @@ Result<std::vector<CameraId>> ReadDetectionsCsvCameras(const fs::path& path) {
   MOCAP_ASSIGN_OR_RETURN(CsvReader csv, CsvReader::Open(path));
   MOCAP_ASSIGN_OR_RETURN(const int column, csv.Column(kColumnNames[kColCamera]));
   std::vector<CameraId> ids;
-  std::set<std::string_view> seen;
+  // Owned copies: a field views the reader's current line, which the next
+  // line overwrites.
+  std::set<std::string, std::less<>> seen;
   while (csv.Next()) {
     const auto field = csv.Field(column);
-    if (field.ok() && !field->empty() && seen.insert(*field).second)
+    if (field.ok() && !field->empty() && seen.emplace(*field).second)
       ids.emplace_back(std::string(*field));
   }
   return ids;

@@ -137,6 +137,47 @@ bool IsEmptyCellShade(const std::array<int, 3>& c) {
 }
 bool IsBackground(const std::array<int, 3>& c) { return c[0] < 50 && c[1] < 50 && c[2] < 50; }
 
+TEST(CalibrationReportTest, SummaryTextHasTheCameraTableFiguresGradeAndWarnings) {
+  const Sample s = MakeSample();
+  EXPECT_EQ(CalibrationSummaryText(s.result),
+            "camera            frames  inliers outliers    rms px  coverage\n"
+            "sim-0                  5        5        1    0.1234        5%\n"
+            "sim-1                  2        2        0    0.2000        3%\n"
+            "usb/1.2|x              1        1        0    0.0500        2%\n"
+            "reprojection RMS 0.1357 px, mean ray error 0.432 mm, wand length 500.041 +- 0.123 mm "
+            "(nominal 500.0)\n"
+            "grade: excellent; 1234 frames, 3 rounds, 57 iterations, 4.25 s\n"
+            "warning: camera sim-1: 2 frames only\n");
+  RigCalibrationResult points = s.result;
+  points.metric = false;
+  points.wand_length_mean_mm.reset();
+  points.grade = CalibrationGrade::kUngraded;
+  const std::string text = CalibrationSummaryText(points);
+  EXPECT_THAT(text, HasSubstr("mean ray error 0.432 mm\ngrade: ungraded (no scale);"));
+  EXPECT_THAT(text, HasSubstr("\nscale: unknown (single marker without --scale): set it with "
+                              "`mocap calibrate floor`\nwarning: "));
+}
+
+TEST(CalibrationReportTest, WandIdentificationPerCameraAsJsonAndText) {
+  WandIdentification found;
+  found.cameras.resize(2);
+  found.cameras[0] = {100, 90, 4, 3, 2, 1};
+  found.cameras[1] = {100, 80, 10, 5, 4, 1};
+  const std::vector<CameraId> ids = {CameraId("sim-0"), CameraId("sim-1")};
+  const nlohmann::json json = WandIdentificationJson(found, ids);
+  ASSERT_EQ(json.size(), 2u);
+  EXPECT_EQ(json[1]["camera"], "sim-1");
+  EXPECT_EQ(json[1]["frames"], 100);
+  EXPECT_EQ(json[1]["identified"], 80);
+  EXPECT_EQ(json[1]["too_few_blobs"], 10);
+  EXPECT_EQ(json[1]["no_wand"], 5);
+  EXPECT_EQ(json[1]["ambiguous"], 4);
+  EXPECT_EQ(json[1]["too_many_blobs"], 1);
+  EXPECT_EQ(WandIdentificationText(found, ids),
+            "camera sim-0: wand found in 90 of 100 frames (2 ambiguous, 7 without the wand)\n"
+            "camera sim-1: wand found in 80 of 100 frames (4 ambiguous, 15 without the wand)\n");
+}
+
 TEST(CalibrationReportTest, JsonHoldsTheFigures) {
   const Sample s = MakeSample();
   const nlohmann::json j = CalibrationReportJson(s.result);

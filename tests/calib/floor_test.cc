@@ -6,6 +6,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <numbers>
 #include <random>
 #include <set>
@@ -17,6 +18,7 @@ namespace mocap::calib {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
@@ -384,6 +386,94 @@ TEST(FloorTest, BadInputIsAnError) {
   LFrameGeometry two = lframe;
   two.markers_m.resize(2);
   EXPECT_FALSE(CalibrateFloor(OldRig(truth, 1.0), frames, two).ok());
+}
+
+TEST(FloorTest, ACompleteSearchConvergesAndTheSummariesSaySo) {
+  const Rig truth = TrueRig();
+  const LFrameGeometry lframe = TestLFrame();
+  const auto result = CalibrateFloor(OldRig(truth, 1.0), MakeTake(truth, lframe, {}), lframe);
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_EQ(result->termination, Termination::kConverged);
+  const std::string frames = std::to_string(result->frames_used);
+  EXPECT_THAT(result->BriefReport(),
+              ::testing::MatchesRegex("L-frame: 4 markers, " + frames +
+                                      " frames, fit RMS 0\\.[0-9]{3} mm, scale 1\\.000000 "
+                                      "\\(converged\\)"));
+
+  const FloorOptions options;
+  const std::string text = FloorSummaryText(*result, lframe, options);
+  EXPECT_THAT(text, ::testing::StartsWith("L-frame 'lframe-test' found in " + frames +
+                                          " frames: fit RMS 0."));
+  EXPECT_THAT(text, Not(HasSubstr("scale")));
+  EXPECT_THAT(text, HasSubstr(" mm\n  marker 0: ("));
+  EXPECT_THAT(text, HasSubstr("  marker 3: ("));
+  EXPECT_THAT(text, ::testing::EndsWith(" mm from the model\n"));
+  FloorOptions scaled;
+  scaled.solve_scale = true;
+  EXPECT_THAT(FloorSummaryText(*result, lframe, scaled),
+              HasSubstr(" mm, scale 1.000000 (rig had no scale)\n"));
+
+  const nlohmann::json json = FloorResultJson(*result);
+  EXPECT_EQ(json["frames_used"], result->frames_used);
+  EXPECT_EQ(json["fit_rms_mm"].get<double>(), 1000.0 * result->fit_rms_m);
+  EXPECT_EQ(json["scale"].get<double>(), result->scale);
+  ASSERT_EQ(json["marker_error_mm"].size(), 4u);
+  EXPECT_EQ(json["marker_error_mm"][3].get<double>(), 1000.0 * result->marker_error_m[3]);
+}
+
+TEST(FloorTest, ASearchStoppedAtItsBoundUsesTheBestSoFarOrDoesNotConverge) {
+  const Rig truth = TrueRig();
+  const LFrameGeometry lframe = TestLFrame();
+  LFrameGeometry with_strays = lframe;
+  with_strays.markers_m.push_back({0.35, 0.25, 0.01});
+  with_strays.markers_m.push_back({-0.3, 0.6, 0.01});
+  const std::vector<BlobFrame> frames = MakeTake(truth, with_strays, {});
+  FloorOptions options;
+  options.max_search_nodes = 1;
+  const auto none = CalibrateFloor(OldRig(truth, 1.0), frames, lframe, options);
+  ASSERT_FALSE(none.ok());
+  EXPECT_EQ(none.status().code(), ErrorCode::kNotConverged);
+  EXPECT_THAT(none.status().message(), HasSubstr("took too long"));
+
+  // Some bound stops the search after it found an assignment: that one is
+  // used and the result says the search was cut short.
+  bool stopped_with_result = false;
+  for (long bound = 2; bound < 5000 && !stopped_with_result; ++bound) {
+    options.max_search_nodes = bound;
+    const auto result = CalibrateFloor(OldRig(truth, 1.0), frames, lframe, options);
+    if (!result.ok() || result->termination != Termination::kIterationLimit) continue;
+    stopped_with_result = true;
+    EXPECT_THAT(result->BriefReport(), HasSubstr("(iteration limit)"));
+  }
+  EXPECT_TRUE(stopped_with_result);
+
+  options.max_search_nodes = 0;
+  EXPECT_EQ(CalibrateFloor(OldRig(truth, 1.0), frames, lframe, options).status().code(),
+            ErrorCode::kInvalidArgument);
+}
+
+TEST(FloorTest, OptionsForARigSolveTheScaleOnlyWhenItIsUnknown) {
+  Rig rig = TrueRig();
+  EXPECT_FALSE(FloorOptionsForRig(rig).solve_scale);
+  rig.provenance["scale"] = "wand";
+  EXPECT_FALSE(FloorOptionsForRig(rig).solve_scale);
+  rig.provenance["scale"] = "unknown";
+  EXPECT_TRUE(FloorOptionsForRig(rig).solve_scale);
+}
+
+TEST(FloorTest, SolvingTheScaleGradesTheRig) {
+  const Rig truth = TrueRig();
+  Rig old_rig = OldRig(truth, 0.37);
+  old_rig.quality["mean_ray_error_mm"] = 0.37 * 0.45;  // 0.45 mm once scaled
+  old_rig.provenance["grade"] = "ungraded (no scale)";
+  const LFrameGeometry lframe = TestLFrame();
+  FloorOptions options;
+  options.solve_scale = true;
+  const auto result =
+      CalibrateFloor(old_rig, MakeTake(truth, lframe, RealisticTake()), lframe, options);
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_EQ(result->rig.provenance.at("grade"), "excellent");
+  EXPECT_EQ(result->rig.provenance.at("scale"), "L-frame lframe-test");
 }
 
 }  // namespace

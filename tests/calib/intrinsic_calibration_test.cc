@@ -416,6 +416,12 @@ TEST_F(RenderedChessboard, RecoversKnownCamera) {
   EXPECT_LT(result->rms_px, 0.3);
   ExpectNear(result->model, camera, 0.005, 2.0);
   EXPECT_LT(MaxDistortionDifferencePx(result->model, camera), 0.5);
+  EXPECT_EQ(result->termination, Termination::kConverged);
+  EXPECT_THAT(result->BriefReport(), ::testing::StartsWith("8 of 8 views (0 rejected), RMS 0."));
+  EXPECT_THAT(result->BriefReport(), HasSubstr(" px (converged); "));
+  EXPECT_THAT(result->BriefReport(),
+              HasSubstr(std::to_string(result->model.width_px()) + "x" +
+                        std::to_string(result->model.height_px()) + " px, fx "));
 
   // The rational model solves too and says so in the coefficients it fills.
   IntrinsicOptions rational;
@@ -552,12 +558,15 @@ TEST_F(RenderedChessboard, ViewFromAnotherLensIsRejectedAndSolvedWithout) {
   // The re-solve without it recovers the camera.
   EXPECT_LT(result->rms_px, 0.3);
   ExpectNear(result->model, camera, 0.005, 2.0);
+  EXPECT_EQ(result->termination, Termination::kConverged);
+  EXPECT_THAT(result->BriefReport(), ::testing::StartsWith("8 of 9 views (1 rejected), RMS "));
 
   // Rejection that leaves too few views is an error, not a weak solve.
   IntrinsicOptions strict = options;
   strict.min_views = 9;
   const auto too_strict = CalibrateIntrinsics(images, *pattern, strict);
   ASSERT_FALSE(too_strict.ok());
+  EXPECT_EQ(too_strict.status().code(), ErrorCode::kInvalidArgument);
   EXPECT_THAT(too_strict.status().message(), HasSubstr("reprojection error above"));
   fs::remove_all(other_dir);
 }

@@ -434,6 +434,10 @@ TEST_F(RecordingTest, CsvExportThenImportReproducesTheSets) {
   }
   ASSERT_LT(expected.size(), sets.size() + 1);
   EXPECT_EQ(Diff(expected, *imported), "");
+  // The cameras the CSV names, each once (in order of first appearance).
+  const auto cameras = ReadDetectionsCsvCameras(dir_ / "det.csv");
+  ASSERT_TRUE(cameras.ok()) << cameras.status();
+  EXPECT_THAT(*cameras, ::testing::UnorderedElementsAreArray(ids));
 }
 
 TEST_F(RecordingTest, CsvImportOfOutsideDataWithoutOptionalColumns) {

@@ -6,20 +6,34 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <nlohmann/json_fwd.hpp>
 #include <span>
 #include <string>
 #include <vector>
 
-#include <nlohmann/json_fwd.hpp>
-
 #include "mocap/calib/observations.h"
 #include "mocap/calib/rig_calibration.h"
+#include "mocap/calib/wand_identification.h"
+#include "mocap/core/ids.h"
 #include "mocap/core/status.h"
 
 namespace mocap::calib {
 
 // The report's figures as JSON (what `--json` prints and report.json holds).
 nlohmann::json CalibrationReportJson(const RigCalibrationResult& result);
+
+// The summary `mocap calibrate wand|points` prints: the per-camera table
+// (frames, inliers, outliers, RMS, coverage), the figures, the grade, and a
+// line per warning.
+std::string CalibrationSummaryText(const RigCalibrationResult& result);
+
+// Per camera (`ids`, in the identification's camera order): frames,
+// identified, too_few_blobs, no_wand, ambiguous, too_many_blobs.
+nlohmann::json WandIdentificationJson(const WandIdentification& found,
+                                      std::span<const CameraId> ids);
+// "camera sim-0: wand found in 950 of 1000 frames (3 ambiguous, 47 without
+// the wand)", one line per camera.
+std::string WandIdentificationText(const WandIdentification& found, std::span<const CameraId> ids);
 
 // Markdown text of the report; `coverage_images` are file names relative to
 // the Markdown file, one per camera (empty: no pictures linked).

@@ -5,16 +5,17 @@
 // scale (single-marker mode) the L-frame also sets the scale.
 #pragma once
 
+#include <Eigen/Core>
+#include <nlohmann/json_fwd.hpp>
 #include <span>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "mocap/calib/observations.h"
 #include "mocap/calib/rig.h"
 #include "mocap/calib/wand.h"
 #include "mocap/core/status.h"
+#include "mocap/core/termination.h"
 
 namespace mocap::calib {
 
@@ -31,7 +32,15 @@ struct FloorOptions {
   // Largest accepted RMS distance between the fitted L-frame model and the
   // triangulated markers; larger means a wrong L-frame file or a moved frame.
   double max_fit_rms_m = 0.005;
+  // Bound on the search matching triangulated points to the L-frame's
+  // markers (nodes visited); at the bound the best match found so far is
+  // used (termination kIterationLimit), or none found is a NotConverged error.
+  long max_search_nodes = 2'000'000;
 };
+
+// The options for floor calibration of `rig`: solve_scale when the rig's
+// provenance says its scale is unknown (single-marker mode without a scale).
+FloorOptions FloorOptionsForRig(const Rig& rig);
 
 struct FloorResult {
   Rig rig;  // the input rig, cam_from_world now from the L-frame world, up_axis Z
@@ -45,11 +54,25 @@ struct FloorResult {
   std::vector<double> marker_error_m;
   double fit_rms_m = 0.0;
   std::int64_t frames_used = 0;
+  // kConverged: the marker identification searched every assignment;
+  // kIterationLimit: it stopped at options.max_search_nodes with the best
+  // found by then.
+  Termination termination = Termination::kConverged;
+  // "L-frame: 4 markers, 120 frames, fit RMS 0.412 mm, scale 1.000000
+  // (converged)".
+  std::string BriefReport() const;
 };
 
 // Errors name what was missing: e.g. "found 3 of the L-frame's 4 markers"
 // or "L-frame fit RMS 12.3 mm exceeds 5 mm: check the L-frame file".
 Result<FloorResult> CalibrateFloor(const Rig& rig, std::span<const BlobFrame> frames,
                                    const LFrameGeometry& lframe, const FloorOptions& options = {});
+
+// The L-frame fit and each marker's position and error, as `mocap calibrate
+// floor` prints them (the scale only when `options.solve_scale`).
+std::string FloorSummaryText(const FloorResult& result, const LFrameGeometry& lframe,
+                             const FloorOptions& options);
+// {"frames_used", "fit_rms_mm", "scale", "marker_error_mm": [...]}.
+nlohmann::json FloorResultJson(const FloorResult& result);
 
 }  // namespace mocap::calib

@@ -13,6 +13,7 @@
 
 #include "mocap/calib/camera_model.h"
 #include "mocap/core/status.h"
+#include "mocap/core/termination.h"
 
 namespace mocap::calib {
 
@@ -24,7 +25,7 @@ struct CalibrationPattern {
   int columns = 9;
   int rows = 6;
   double square_m = 0.025;
-  double marker_m = 0.0;        // ChArUco marker side; 0 = 0.75 of the square
+  double marker_m = 0.0;                   // ChArUco marker side; 0 = 0.75 of the square
   std::string dictionary = "DICT_4X4_50";  // ChArUco: an OpenCV predefined dictionary
 };
 
@@ -35,7 +36,7 @@ Result<CalibrationPattern> ParseCalibrationPattern(std::string_view text, double
 struct IntrinsicOptions {
   // cornerSubPix half window (OpenCV's winSize); OpenCV's own test uses 5.
   int corner_window_px = 5;
-  bool rational_model = false;      // k4-k6 too
+  bool rational_model = false;  // k4-k6 too
   bool fix_aspect_ratio = false;
   bool zero_tangential = false;
   // Views whose RMS error exceeds max(max_view_rms_px, view_rms_sigmas x the
@@ -49,7 +50,7 @@ struct ViewReport {
   std::filesystem::path image;
   bool pattern_found = false;
   int corners = 0;
-  double rms_px = 0.0;    // after the final solve (0 when not used)
+  double rms_px = 0.0;  // after the final solve (0 when not used)
   bool rejected = false;
   // Why not used ("no pattern", "rms 2.3 px"), or a note on a used view whose
   // corners were reordered ("corner order flipped, reordered").
@@ -58,9 +59,17 @@ struct ViewReport {
 
 struct IntrinsicResult {
   CameraModel model;
-  double rms_px = 0.0;    // OpenCV's RMS over all used views
+  double rms_px = 0.0;  // OpenCV's RMS over all used views
   int views_used = 0;
   std::vector<ViewReport> views;  // input order
+  // OpenCV's Levenberg-Marquardt stops at its tolerance or after 30
+  // iterations without saying which; a solve that gives a finite error and a
+  // valid camera counts as converged, one that does not is a NotConverged
+  // error instead of a result.
+  Termination termination = Termination::kConverged;
+  // "12 of 14 views (1 rejected), RMS 0.231 px (converged); 640x480 px,
+  // fx 600.1 fy 600.3 px".
+  std::string BriefReport() const;
 };
 
 // Reads every image (grey or colour), finds the pattern, calibrates. Fails

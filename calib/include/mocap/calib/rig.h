@@ -49,4 +49,7 @@ Result<std::string> FormatRig(const Rig& rig);
 // previous file intact.
 Status WriteRig(const Rig& rig, const std::filesystem::path& path);
 
+// Now as a provenance "created" value: UTC, ISO 8601 ("2026-01-31T12:00:00Z").
+std::string ProvenanceTimestamp();
+
 }  // namespace mocap::calib

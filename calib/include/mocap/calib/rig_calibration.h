@@ -12,6 +12,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "mocap/calib/camera_model.h"
@@ -159,5 +160,16 @@ PropFigures MeasurePropFigures(const Rig& rig, std::span<const MarkerObservation
 // Single-marker input from blob frames: one observation per camera and frame
 // where the camera saw exactly one blob (others skipped).
 std::vector<MarkerObservation> SingleMarkerObservations(std::span<const BlobFrame> frames);
+
+// The cameras to calibrate, with their initial models taken from `models`
+// (a rig file's cameras; their poses are not used: cam_from_world is set to
+// identity). With `ids` empty: every camera of `models`. Else one camera per
+// id, in order: its own model, or, when `models` holds a single camera not
+// named among the ids (from `mocap calibrate intrinsics`), that model for
+// every id (`*one_model_for_all` is then set true). A camera without a model
+// is a NotFound error naming it and `models_name` (e.g. the file).
+Result<std::vector<RigCamera>> InitialCameras(const Rig& models, std::span<const CameraId> ids,
+                                              std::string_view models_name,
+                                              bool* one_model_for_all);
 
 }  // namespace mocap::calib
