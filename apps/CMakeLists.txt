@@ -4,10 +4,19 @@ add_executable(mocap
   src/cli_args.cc
   src/cli_output.cc
   src/motion_commands.cc
+  src/info_command.cc
+  src/convert_command.cc
+  src/positions_command.cc
+  src/marker_file_commands.cc
   src/motion_input.cc
   src/analysis_io.cc
   src/analysis_commands.cc
+  src/db_build_command.cc
+  src/index_command.cc
+  src/recognize_command.cc
+  src/search_command.cc
   src/report_command.cc
+  src/figure_png.cc
   src/dtw_command.cc
   src/segment_command.cc
   src/simulate_command.cc

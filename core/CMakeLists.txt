@@ -18,6 +18,7 @@ mocap_add_library(core
     src/asf_amc.cc
     src/text.cc
     src/csv.cc
+    src/joint_csv.cc
     src/analysis/dtw.cc
     src/analysis/segmentation.cc
     src/analysis/clustering.cc
@@ -28,5 +29,8 @@ mocap_add_library(core
     src/analysis/motion_database.cc
     src/analysis/evaluation.cc
     src/analysis/point_csv.cc
+    src/analysis/listing.cc
+    src/analysis/paper_report.cc
+    src/analysis/report_figures.cc
   DEPS Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE_DEPS SQLite::SQLite3)

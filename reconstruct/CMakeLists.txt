@@ -16,6 +16,7 @@ mocap_add_library(reconstruct
     src/c3d_reader.cc
     src/c3d_writer.cc
     src/marker_files.cc
+    src/marker_file_info.cc
     src/reconstruction.cc
     src/evaluation.cc
   DEPS mocap::core mocap::calib Eigen3::Eigen

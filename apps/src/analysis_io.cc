@@ -4,6 +4,8 @@
 #include <iostream>
 #include <limits>
 
+#include "mocap/core/analysis/labels.h"
+
 namespace mocap::apps {
 
 void AddAnalysisInputOptions(CLI::App* cmd, AnalysisInputOptions* options) {
@@ -18,25 +20,25 @@ Result<analysis::MotionTrajectories> LoadAnalysisInput(const std::string& path,
                                                        const AnalysisInputOptions& options,
                                                        TrajectoryFrame frame) {
   MOCAP_ASSIGN_OR_RETURN(LoadedMotion loaded, LoadMotionInput(path, options.motion));
-  for (const std::string& w : loaded.warnings) std::cerr << "mocap: warning: " << w << "\n";
+  PrintWarnings(loaded);
   MOCAP_ASSIGN_OR_RETURN(
       analysis::MotionTrajectories t,
       analysis::ExtractTrajectories(loaded.motion, std::filesystem::path(path).stem().string(),
                                     path, frame));
-  const int last = options.end_frame < 0 ? t.num_frames - 1 : options.end_frame;
-  if (options.start_frame > last || last >= t.num_frames) {
-    return InvalidArgumentError(path + ": frame range " + std::to_string(options.start_frame) +
-                                ".." + std::to_string(last) + " is not inside 0.." +
-                                std::to_string(t.num_frames - 1));
-  }
-  if (options.start_frame > 0 || last < t.num_frames - 1) {
-    const int n = last - options.start_frame + 1;
-    for (auto& part : t.parts) {
-      if (part.rows() > 0) part = analysis::PointSequence(part.middleRows(options.start_frame, n));
-    }
-    t.num_frames = n;
-  }
+  MOCAP_RETURN_IF_ERROR(analysis::CropFrames(options.start_frame, options.end_frame, &t));
   return t;
+}
+
+Status ReadMotionLabels(const std::string& mocap6, const std::string& names, int frames_per_label,
+                        const std::string& csv, analysis::MotionTrajectories* motion) {
+  if (!mocap6.empty()) {
+    MOCAP_ASSIGN_OR_RETURN(
+        motion->labels,
+        analysis::ReadFrameLabels(mocap6, names, frames_per_label, motion->num_frames));
+  } else if (!csv.empty()) {
+    MOCAP_ASSIGN_OR_RETURN(motion->labels, analysis::ReadLabelCsv(csv, motion->num_frames));
+  }
+  return Status::Ok();
 }
 
 }  // namespace mocap::apps

@@ -1,18 +1,18 @@
 #include "motion_input.h"
-#include "cli_args.h"
 
-#include <cctype>
 #include <filesystem>
+#include <iostream>
 #include <optional>
 
+#include "cli_args.h"
 #include "mocap/core/asf_amc.h"
 #include "mocap/core/bvh.h"
+#include "mocap/core/text.h"
 
 namespace mocap::apps {
 
 void AddMotionInputOptions(CLI::App* cmd, MotionInputOptions* in) {
-  cmd->add_option("--skeleton", in->skeleton, "ASF skeleton of an AMC motion")
-      ->check(InputFile());
+  cmd->add_option("--skeleton", in->skeleton, "ASF skeleton of an AMC motion")->check(InputFile());
   cmd->add_option("--bvh-unit", in->bvh_unit,
                   "length unit of a BVH file: m, cm, mm, in or cmu (default: "
                   "guessed from the skeleton's height)")
@@ -24,8 +24,7 @@ void AddMotionInputOptions(CLI::App* cmd, MotionInputOptions* in) {
 
 Result<LoadedMotion> LoadMotionInput(const std::string& path, const MotionInputOptions& in) {
   namespace fs = std::filesystem;
-  std::string ext = fs::path(path).extension().string();
-  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  const std::string ext = text::ToLower(fs::path(path).extension().string());
   if (!in.bvh_unit.empty()) {
     if (ext != ".bvh") {
       return InvalidArgumentError("--bvh-unit applies to BVH input only, not " + path);
@@ -49,6 +48,23 @@ Result<LoadedMotion> LoadMotionInput(const std::string& path, const MotionInputO
   std::optional<fs::path> skeleton;
   if (!in.skeleton.empty()) skeleton = in.skeleton;
   return ReadMotionFile(path, skeleton);
+}
+
+void PrintWarnings(const LoadedMotion& loaded) {
+  for (const std::string& w : loaded.warnings) std::cerr << "mocap: warning: " << w << "\n";
+}
+
+void AddMotionFileArg(CLI::App* cmd, MotionFileArg* in, const char* what) {
+  cmd->add_option("input", in->path, what)->required()->check(InputFile());
+  AddMotionInputOptions(cmd, in);
+}
+
+OutputRules InputRules(const MotionFileArg& in, std::vector<std::string> extensions) {
+  OutputRules rules;
+  rules.extensions = std::move(extensions);
+  rules.inputs = {in.path};
+  if (!in.skeleton.empty()) rules.inputs.emplace_back(in.skeleton);
+  return rules;
 }
 
 }  // namespace mocap::apps

@@ -1,8 +1,5 @@
 #include "segment_command.h"
 
-#include <cmath>
-#include <cstdio>
-#include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -10,10 +7,11 @@
 
 #include "cli_args.h"
 #include "cli_output.h"
+#include "mocap/core/analysis/listing.h"
 #include "mocap/core/analysis/segmentation.h"
 #include "mocap/core/body_parts.h"
 #include "mocap/core/kinematics.h"
-#include "mocap/core/motion_file.h"
+#include "mocap/core/text.h"
 #include "motion_input.h"
 
 namespace mocap::apps {
@@ -40,55 +38,21 @@ struct SegmentArgs {
 
 constexpr std::string_view kCommand = "mocap";
 
-std::string Num(double v) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof(buffer), "%.6g", v);
-  return buffer;
-}
-
-std::string PartNames() {
-  std::string names;
-  for (int i = 0; i < kNumBodyParts; ++i) {
-    if (i > 0) names += ", ";
-    names += BodyPartName(static_cast<BodyPart>(i));
-  }
-  return names;
-}
-
-// The segment carrying `name`: a body part through the skeleton's naming
-// convention, else a segment of that name.
-Result<SegmentIndex> FindSegment(const Skeleton& skeleton, const std::string& name) {
-  if (const std::optional<BodyPart> part = ParseBodyPart(name)) {
-    const std::optional<BodyPartMap> map = DetectBodyPartMap(skeleton);
-    if (!map) {
-      // A skeleton of another convention may still name a segment so.
-      if (auto index = skeleton.Find(name)) return *index;
-      return NotFoundError("body part '" + name +
-                           "' needs a skeleton with known segment names (CMU ASF or CMU BVH); "
-                           "this one has none: give a segment name instead");
-    }
-    if (!map->Segment(*part).valid()) {
-      return NotFoundError("the skeleton (" + std::string(SkeletonConventionName(map->convention)) +
-                           ") has no segment for body part '" + name + "'");
-    }
-    return map->Segment(*part);
-  }
-  if (auto index = skeleton.Find(name)) return *index;
-  return NotFoundError("'" + name +
-                       "' is neither a body part nor a segment of the skeleton; "
-                       "body parts: " +
-                       PartNames());
-}
-
-std::string_view SpatialMatchName(SegmentationOptions::SpatialMatch match) {
-  return match == SegmentationOptions::SpatialMatch::kExact ? "exact" : "nearest";
+SegmentationOptions OptionsOf(const SegmentArgs& args) {
+  SegmentationOptions options = args.literal ? analysis::LiteralSegmentationOptions()
+                                             : analysis::DefaultSegmentationOptions();
+  if (*args.tolerance_option) options.zero_velocity_tolerance_m_per_s = args.tolerance_m_per_s;
+  if (*args.smooth_option) options.smoothing_window_frames = args.smooth_frames;
+  if (*args.variance_option) options.variance_threshold_m2 = args.variance_m2;
+  if (auto match = analysis::ParseSpatialMatch(args.spatial_match)) options.spatial_match = *match;
+  return options;
 }
 
 int RunSegment(const SegmentArgs& args) {
   auto loaded = LoadMotionInput(args.path, args.input);
   if (!loaded.ok()) return Fail(kCommand, loaded.status());
   const Motion& motion = loaded->motion;
-  auto segment = FindSegment(motion.skeleton(), args.part);
+  auto segment = FindBodyPartSegment(motion.skeleton(), args.part);
   if (!segment.ok()) return Fail(kCommand, segment.status());
   const std::string segment_name = motion.skeleton().segment(*segment).name;
   if (motion.num_frames() < 2) {
@@ -96,69 +60,34 @@ int RunSegment(const SegmentArgs& args) {
                 InvalidArgumentError(args.path + ": " + std::to_string(motion.num_frames()) +
                                      " frames; segmentation needs at least 2"));
   }
-
   auto trajectories = ComputeJointTrajectories(motion, *ParseTrajectoryFrame(args.frame));
   if (!trajectories.ok()) return Fail(kCommand, trajectories.status());
-  const int joint = segment->value();
-  const analysis::PointSequence positions_m = trajectories->positions_m.middleCols(3 * joint, 3);
-  for (Eigen::Index f = 0; f < positions_m.rows(); ++f) {
-    if (!positions_m.row(f).allFinite()) {
-      char time[32];
-      std::snprintf(time, sizeof(time), "%.3f", SampleTime(f, trajectories->frame_rate_hz).count());
-      return Fail(
-          kCommand,
-          InvalidArgumentError(
-              args.path + ": segment '" + segment_name + "' has no position at frame " +
-              std::to_string(f) + " (t = " + time +
-              " s; missing sample here or in a parent segment); fill or cut the gap first"));
-    }
-  }
-
-  SegmentationOptions options = args.literal ? analysis::LiteralSegmentationOptions()
-                                             : analysis::DefaultSegmentationOptions();
-  if (*args.tolerance_option) options.zero_velocity_tolerance_m_per_s = args.tolerance_m_per_s;
-  if (*args.smooth_option) options.smoothing_window_frames = args.smooth_frames;
-  if (*args.variance_option) options.variance_threshold_m2 = args.variance_m2;
-  if (args.spatial_match == "exact") {
-    options.spatial_match = SegmentationOptions::SpatialMatch::kExact;
-  } else if (args.spatial_match == "nearest") {
-    options.spatial_match = SegmentationOptions::SpatialMatch::kNearestBreakpoint;
-  }
-  auto result = analysis::SegmentTrajectory(positions_m, trajectories->frame_rate_hz, options);
+  auto positions_m = analysis::JointPositions(*trajectories, segment->value(), segment_name);
+  if (!positions_m.ok()) return Fail(kCommand, positions_m.status().WithContext(args.path));
+  const SegmentationOptions options = OptionsOf(args);
+  auto result = analysis::SegmentTrajectory(*positions_m, trajectories->frame_rate_hz, options);
   if (!result.ok()) return Fail(kCommand, result.status());
-  const int num_segments = static_cast<int>(result->breakpoints.size()) - 1;
-  const std::optional<BodyPart> part = ParseBodyPart(args.part);
-
+  const int frames = static_cast<int>(positions_m->rows());
   if (args.json) {
-    nlohmann::json j;
+    const std::optional<BodyPart> part = ParseBodyPart(args.part);
+    nlohmann::json j = analysis::SegmentationJson(*result, options);
+    j["options"]["preset"] = args.literal ? "literal" : "default";
     j["input"] = args.path;
     j["part"] = part ? nlohmann::json(std::string(BodyPartName(*part))) : nlohmann::json(nullptr);
     j["segment"] = segment_name;
     j["frame"] = args.frame;
-    j["frames"] = positions_m.rows();
+    j["frames"] = frames;
     j["frame_rate_hz"] = trajectories->frame_rate_hz;
-    j["breakpoints"] = result->breakpoints;
-    j["segments"] = num_segments;
-    j["velocity_candidates"] = result->num_velocity_candidates;
-    j["after_variance_check"] = result->num_after_variance_check;
-    j["options"] = {
-        {"preset", args.literal ? "literal" : "default"},
-        {"zero_velocity_tolerance_m_per_s", options.zero_velocity_tolerance_m_per_s},
-        {"smoothing_window_frames", options.smoothing_window_frames},
-        {"variance_threshold_m2", options.variance_threshold_m2},
-        {"spatial_check", options.spatial_check},
-        {"spatial_match", std::string(SpatialMatchName(options.spatial_match))},
-    };
     j["warnings"] = loaded->warnings;
     PrintJson(j, "mocap");
     return 0;
   }
-  for (const std::string& w : loaded->warnings) std::cerr << "mocap: warning: " << w << "\n";
+  PrintWarnings(*loaded);
   PrintOut(
       "%s (segment %s, %s frame): %d frames at %.6g Hz -> %d segments (%d velocity candidates, "
       "%d after variance check; %s options)\n",
-      args.part.c_str(), segment_name.c_str(), args.frame.c_str(),
-      static_cast<int>(positions_m.rows()), trajectories->frame_rate_hz, num_segments,
+      args.part.c_str(), segment_name.c_str(), args.frame.c_str(), frames,
+      trajectories->frame_rate_hz, static_cast<int>(result->breakpoints.size()) - 1,
       result->num_velocity_candidates, result->num_after_variance_check,
       args.literal ? "literal" : "default");
   PrintOut("breakpoints:");
@@ -180,7 +109,7 @@ void AddSegmentCommand(CLI::App& app, int* exit_code) {
       ->check(InputFile());
   AddMotionInputOptions(cmd, &args->input);
   cmd->add_option("--part", args->part,
-                  "body part (" + PartNames() + ") or a segment name of the skeleton")
+                  "body part (" + BodyPartNames() + ") or a segment name of the skeleton")
       ->required();
   cmd->add_option("--frame", args->frame,
                   "world: lab frame; root: body frame (root at origin, heading removed); "
@@ -193,10 +122,11 @@ void AddSegmentCommand(CLI::App& app, int* exit_code) {
                 "for 120 Hz data");
   // Help texts quote the library's defaults so that they cannot drift.
   const SegmentationOptions defaults = analysis::DefaultSegmentationOptions();
+  const auto num = [](double v) { return text::FormatSignificant(v, 6); };
   args->tolerance_option =
       cmd->add_option("--tolerance", args->tolerance_m_per_s,
                       "zero-velocity tolerance, m/s (default " +
-                          Num(defaults.zero_velocity_tolerance_m_per_s) + "; literal 0)");
+                          num(defaults.zero_velocity_tolerance_m_per_s) + "; literal 0)");
   args->smooth_option =
       cmd->add_option("--smooth", args->smooth_frames,
                       "moving-average window before differentiating, frames, odd (default " +
@@ -204,11 +134,12 @@ void AddSegmentCommand(CLI::App& app, int* exit_code) {
   args->variance_option =
       cmd->add_option("--variance", args->variance_m2,
                       "variance threshold of the variance check, m^2 (default " +
-                          Num(defaults.variance_threshold_m2) + "; literal 0)");
+                          num(defaults.variance_threshold_m2) + "; literal 0)");
   cmd->add_option("--spatial-match", args->spatial_match,
                   "when the spatial check takes the middle breakpoint to be the farthest point: "
                   "exact (the paper) or nearest (default: " +
-                      std::string(SpatialMatchName(defaults.spatial_match)) + "; literal: exact)")
+                      std::string(analysis::SpatialMatchName(defaults.spatial_match)) +
+                      "; literal: exact)")
       ->check(CLI::IsMember({"exact", "nearest"}));
   cmd->add_flag("--json", args->json, "machine-readable output");
   cmd->callback([args, exit_code] { *exit_code = RunSegment(*args); });

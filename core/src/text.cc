@@ -3,6 +3,7 @@
 #include <cctype>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 
@@ -109,6 +110,12 @@ std::string ToLower(std::string_view text) {
   std::string out(text);
   for (char& c : out) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return out;
+}
+
+std::string FormatSignificant(double value, int significant_digits) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof(buffer), "%.*g", significant_digits, value);
+  return buffer;
 }
 
 std::string Quote(std::string_view field) {

@@ -1,10 +1,10 @@
 #include "mocap/core/body_parts.h"
 
+#include <gtest/gtest.h>
+
 #include <set>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 namespace mocap {
 namespace {
@@ -35,32 +35,63 @@ Skeleton BuildSkeleton(const std::vector<std::pair<std::string, std::string>>& b
 // The CMU ASF hierarchy (as in the CMU database's .asf files).
 std::vector<std::pair<std::string, std::string>> CmuAsfBones() {
   return {{"root", ""},
-          {"lhipjoint", "root"},   {"lfemur", "lhipjoint"}, {"ltibia", "lfemur"},
-          {"lfoot", "ltibia"},     {"ltoes", "lfoot"},      {"rhipjoint", "root"},
-          {"rfemur", "rhipjoint"}, {"rtibia", "rfemur"},    {"rfoot", "rtibia"},
-          {"rtoes", "rfoot"},      {"lowerback", "root"},   {"upperback", "lowerback"},
-          {"thorax", "upperback"}, {"lowerneck", "thorax"}, {"upperneck", "lowerneck"},
-          {"head", "upperneck"},   {"lclavicle", "thorax"}, {"lhumerus", "lclavicle"},
-          {"lradius", "lhumerus"}, {"lwrist", "lradius"},   {"lhand", "lwrist"},
-          {"lfingers", "lhand"},   {"lthumb", "lhand"},     {"rclavicle", "thorax"},
-          {"rhumerus", "rclavicle"}, {"rradius", "rhumerus"}, {"rwrist", "rradius"},
-          {"rhand", "rwrist"},     {"rfingers", "rhand"},   {"rthumb", "rhand"}};
+          {"lhipjoint", "root"},
+          {"lfemur", "lhipjoint"},
+          {"ltibia", "lfemur"},
+          {"lfoot", "ltibia"},
+          {"ltoes", "lfoot"},
+          {"rhipjoint", "root"},
+          {"rfemur", "rhipjoint"},
+          {"rtibia", "rfemur"},
+          {"rfoot", "rtibia"},
+          {"rtoes", "rfoot"},
+          {"lowerback", "root"},
+          {"upperback", "lowerback"},
+          {"thorax", "upperback"},
+          {"lowerneck", "thorax"},
+          {"upperneck", "lowerneck"},
+          {"head", "upperneck"},
+          {"lclavicle", "thorax"},
+          {"lhumerus", "lclavicle"},
+          {"lradius", "lhumerus"},
+          {"lwrist", "lradius"},
+          {"lhand", "lwrist"},
+          {"lfingers", "lhand"},
+          {"lthumb", "lhand"},
+          {"rclavicle", "thorax"},
+          {"rhumerus", "rclavicle"},
+          {"rradius", "rhumerus"},
+          {"rwrist", "rradius"},
+          {"rhand", "rwrist"},
+          {"rfingers", "rhand"},
+          {"rthumb", "rhand"}};
 }
 
 // The hierarchy of CMU's BVH conversions (cgspeed / Bruce Hahne).
 std::vector<std::pair<std::string, std::string>> CmuBvhBones() {
   return {{"Hips", ""},
-          {"LHipJoint", "Hips"},        {"LeftHip", "LHipJoint"},
-          {"LeftKnee", "LeftHip"},      {"LeftAnkle", "LeftKnee"},
-          {"LeftToe", "LeftAnkle"},     {"RHipJoint", "Hips"},
-          {"RightHip", "RHipJoint"},    {"RightKnee", "RightHip"},
-          {"RightAnkle", "RightKnee"},  {"RightToe", "RightAnkle"},
-          {"LowerBack", "Hips"},        {"Spine", "LowerBack"},
-          {"Chest2", "Spine"},          {"Neck", "Chest2"},
-          {"Head", "Neck"},             {"LeftCollar", "Chest2"},
-          {"LeftShoulder", "LeftCollar"}, {"LeftElbow", "LeftShoulder"},
-          {"LeftWrist", "LeftElbow"},   {"RightCollar", "Chest2"},
-          {"RightShoulder", "RightCollar"}, {"RightElbow", "RightShoulder"},
+          {"LHipJoint", "Hips"},
+          {"LeftHip", "LHipJoint"},
+          {"LeftKnee", "LeftHip"},
+          {"LeftAnkle", "LeftKnee"},
+          {"LeftToe", "LeftAnkle"},
+          {"RHipJoint", "Hips"},
+          {"RightHip", "RHipJoint"},
+          {"RightKnee", "RightHip"},
+          {"RightAnkle", "RightKnee"},
+          {"RightToe", "RightAnkle"},
+          {"LowerBack", "Hips"},
+          {"Spine", "LowerBack"},
+          {"Chest2", "Spine"},
+          {"Neck", "Chest2"},
+          {"Head", "Neck"},
+          {"LeftCollar", "Chest2"},
+          {"LeftShoulder", "LeftCollar"},
+          {"LeftElbow", "LeftShoulder"},
+          {"LeftWrist", "LeftElbow"},
+          {"RightCollar", "Chest2"},
+          {"RightShoulder", "RightCollar"},
+          {"RightElbow", "RightShoulder"},
           {"RightWrist", "RightElbow"}};
 }
 
@@ -100,8 +131,7 @@ TEST(BodyPartTest, NamesRoundTripAndAreDistinct) {
 }
 
 TEST(BodyPartTest, ParseRejectsUnknownNames) {
-  for (const char* name : {"", "left wrist", "Left_Wrist", "left_wrist ", "wrist",
-                           "lwrist"}) {
+  for (const char* name : {"", "left wrist", "Left_Wrist", "left_wrist ", "wrist", "lwrist"}) {
     EXPECT_EQ(ParseBodyPart(name), std::nullopt) << "'" << name << "'";
   }
 }
@@ -109,9 +139,9 @@ TEST(BodyPartTest, ParseRejectsUnknownNames) {
 TEST(BodyPartTest, PaperPartsAreEightDistinctParts) {
   const std::set<BodyPart> parts(kPaperBodyParts.begin(), kPaperBodyParts.end());
   EXPECT_EQ(parts.size(), 8u);
-  for (BodyPart part : {BodyPart::kLeftWrist, BodyPart::kRightWrist, BodyPart::kLeftElbow,
-                        BodyPart::kRightElbow, BodyPart::kLeftKnee, BodyPart::kRightKnee,
-                        BodyPart::kLeftFoot, BodyPart::kRightFoot}) {
+  for (BodyPart part :
+       {BodyPart::kLeftWrist, BodyPart::kRightWrist, BodyPart::kLeftElbow, BodyPart::kRightElbow,
+        BodyPart::kLeftKnee, BodyPart::kRightKnee, BodyPart::kLeftFoot, BodyPart::kRightFoot}) {
     EXPECT_EQ(parts.count(part), 1u) << BodyPartName(part);
   }
 }
@@ -188,16 +218,13 @@ TEST(DetectBodyPartMapTest, MissingOnePaperPartGivesNullopt) {
   const std::vector<std::string> asf_paper = {"lwrist", "rwrist", "lradius", "rradius",
                                               "ltibia", "rtibia", "ltoes",   "rtoes"};
   for (const std::string& name : asf_paper) {
-    EXPECT_EQ(DetectBodyPartMap(BuildSkeleton(Without(CmuAsfBones(), name))),
-              std::nullopt)
+    EXPECT_EQ(DetectBodyPartMap(BuildSkeleton(Without(CmuAsfBones(), name))), std::nullopt)
         << "without " << name;
   }
-  const std::vector<std::string> bvh_paper = {"LeftWrist", "RightWrist", "LeftElbow",
-                                              "RightElbow", "LeftKnee",  "RightKnee",
-                                              "LeftToe",   "RightToe"};
+  const std::vector<std::string> bvh_paper = {"LeftWrist", "RightWrist", "LeftElbow", "RightElbow",
+                                              "LeftKnee",  "RightKnee",  "LeftToe",   "RightToe"};
   for (const std::string& name : bvh_paper) {
-    EXPECT_EQ(DetectBodyPartMap(BuildSkeleton(Without(CmuBvhBones(), name))),
-              std::nullopt)
+    EXPECT_EQ(DetectBodyPartMap(BuildSkeleton(Without(CmuBvhBones(), name))), std::nullopt)
         << "without " << name;
   }
 }
@@ -214,6 +241,51 @@ TEST(DetectBodyPartMapTest, NonPaperPartAloneDoesNotDecide) {
   ASSERT_TRUE(map.has_value());
   EXPECT_EQ(map->convention, SkeletonConvention::kCmuAsf);
   EXPECT_FALSE(map->Segment(BodyPart::kPelvis).valid());
+}
+
+TEST(ParseBodyPartListTest, ParsesCommaListsAndNamesTheUnknownPart) {
+  EXPECT_TRUE(ParseBodyPartList("")->empty());
+  const auto parts = ParseBodyPartList("left_wrist,right_knee");
+  ASSERT_TRUE(parts.ok()) << parts.status();
+  EXPECT_EQ(*parts, (std::vector<BodyPart>{BodyPart::kLeftWrist, BodyPart::kRightKnee}));
+  const auto bad = ParseBodyPartList("left_wrist,nose");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("unknown body part 'nose'"), std::string::npos);
+  EXPECT_NE(bad.status().message().find(BodyPartNames()), std::string::npos);
+  // No trimming, no empty names.
+  EXPECT_FALSE(ParseBodyPartList("left_wrist, right_knee").ok());
+  EXPECT_FALSE(ParseBodyPartList("left_wrist,").ok());
+}
+
+TEST(BodyPartNamesTest, ListsEveryPartInOrder) {
+  const std::string names = BodyPartNames();
+  EXPECT_EQ(names.rfind("pelvis, chest, head, ", 0), 0u);
+  EXPECT_EQ(names.substr(names.size() - std::string("right_foot").size()), "right_foot");
+  for (BodyPart part : AllParts()) {
+    EXPECT_NE(names.find(BodyPartName(part)), std::string::npos);
+  }
+}
+
+TEST(FindBodyPartSegmentTest, PartsGoThroughTheConventionAndNamesThroughTheSkeleton) {
+  const Skeleton asf = BuildSkeleton(CmuAsfBones());
+  auto wrist = FindBodyPartSegment(asf, "left_wrist");
+  ASSERT_TRUE(wrist.ok()) << wrist.status();
+  EXPECT_EQ(asf.segment(*wrist).name, "lwrist");
+  auto by_name = FindBodyPartSegment(asf, "lradius");
+  ASSERT_TRUE(by_name.ok()) << by_name.status();
+  EXPECT_EQ(asf.segment(*by_name).name, "lradius");
+  const auto unknown = FindBodyPartSegment(asf, "nose");
+  ASSERT_FALSE(unknown.ok());
+  EXPECT_EQ(unknown.status().code(), ErrorCode::kNotFound);
+  EXPECT_NE(unknown.status().message().find("neither a body part nor a segment"),
+            std::string::npos);
+  // Without a known convention a part name needs a segment of that name.
+  const Skeleton other = BuildSkeleton({{"pelvis", ""}, {"left_thigh", "pelvis"}});
+  EXPECT_TRUE(FindBodyPartSegment(other, "pelvis").ok());
+  const auto no_map = FindBodyPartSegment(other, "left_wrist");
+  ASSERT_FALSE(no_map.ok());
+  EXPECT_NE(no_map.status().message().find("needs a skeleton with known segment names"),
+            std::string::npos);
 }
 
 }  // namespace

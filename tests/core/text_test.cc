@@ -248,5 +248,14 @@ TEST_F(ReadFileBytesTest, MissingFileAndDirectory) {
   EXPECT_EQ(directory.status().code(), ErrorCode::kIoError);
 }
 
+TEST(FormatSignificantTest, PrintsSignificantDigitsNotFixedDecimals) {
+  EXPECT_EQ(FormatSignificant(0.1), "0.1");
+  EXPECT_EQ(FormatSignificant(1.5e-7), "1.5e-07");
+  EXPECT_EQ(FormatSignificant(1.0 / 3.0), "0.333333333");
+  EXPECT_EQ(FormatSignificant(1.0 / 3.0, 6), "0.333333");
+  EXPECT_EQ(FormatSignificant(120.0, 6), "120");
+  EXPECT_EQ(FormatSignificant(-2.5e10, 3), "-2.5e+10");
+}
+
 }  // namespace
 }  // namespace mocap::text

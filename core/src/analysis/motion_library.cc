@@ -53,6 +53,24 @@ Result<MotionTrajectories> ExtractTrajectories(const Motion& motion, std::string
   return out;
 }
 
+Status CropFrames(int start_frame, int end_frame, MotionTrajectories* motion) {
+  MotionTrajectories& t = *motion;
+  const int last = end_frame < 0 ? t.num_frames - 1 : end_frame;
+  if (start_frame > last || last >= t.num_frames) {
+    return InvalidArgumentError(t.source + ": frame range " + std::to_string(start_frame) + ".." +
+                                std::to_string(last) + " is not inside 0.." +
+                                std::to_string(t.num_frames - 1));
+  }
+  if (start_frame > 0 || last < t.num_frames - 1) {
+    const int n = last - start_frame + 1;
+    for (auto& part : t.parts) {
+      if (part.rows() > 0) part = PointSequence(part.middleRows(start_frame, n));
+    }
+    t.num_frames = n;
+  }
+  return Status::Ok();
+}
+
 void CountTransitions(const std::vector<int>& symbols, TransitionCounts* counts) {
   for (std::size_t k = 1; k < symbols.size(); ++k) {
     if (symbols[k - 1] != kUnknownSymbol && symbols[k] != kUnknownSymbol) {
@@ -65,10 +83,12 @@ int RepairWithTransitions(const PartModel& part, SymbolSequence* sequence) {
   std::vector<int>& s = sequence->symbols;
   // Successors of each symbol with counts, for the P -> X lookups.
   std::unordered_map<int, std::vector<std::pair<int, int>>> successors;
-  for (const auto& [arc, count] : part.transitions) successors[arc.first].push_back({arc.second, count});
+  for (const auto& [arc, count] : part.transitions)
+    successors[arc.first].push_back({arc.second, count});
   int repaired = 0;
   for (std::size_t k = 1; k + 1 < s.size(); ++k) {
-    if (s[k] != kUnknownSymbol || s[k - 1] == kUnknownSymbol || s[k + 1] == kUnknownSymbol) continue;
+    if (s[k] != kUnknownSymbol || s[k - 1] == kUnknownSymbol || s[k + 1] == kUnknownSymbol)
+      continue;
     auto it = successors.find(s[k - 1]);
     if (it == successors.end()) continue;
     int best = kUnknownSymbol;
@@ -104,7 +124,8 @@ Status ValidateLibraryOptions(const LibraryOptions& options) {
   const PointSequence probe = PointSequence::Zero(2, 3);
   MOCAP_RETURN_IF_ERROR(ValidateDtwInput(probe, probe, options.dtw));
   // The segmentation checks on a short probe trajectory.
-  const auto segmentation = SegmentTrajectory(PointSequence::Zero(3, 3), 100.0, options.segmentation);
+  const auto segmentation =
+      SegmentTrajectory(PointSequence::Zero(3, 3), 100.0, options.segmentation);
   if (!segmentation.ok()) return segmentation.status();
   return Status::Ok();
 }
@@ -144,7 +165,8 @@ void MotionLibrary::CacheSegmentPoints() {
       // The label covering most of the segment's frames.
       std::map<std::string, int> overlap;
       for (const LabelInterval& l : motions_[s.motion].labels) {
-        const int n = std::min(l.frames.end, s.frames.end) - std::max(l.frames.begin, s.frames.begin);
+        const int n =
+            std::min(l.frames.end, s.frames.end) - std::max(l.frames.begin, s.frames.begin);
         if (n > 0) overlap[l.name] += n;
       }
       int best = -1;
@@ -152,8 +174,9 @@ void MotionLibrary::CacheSegmentPoints() {
       for (const auto& [name, n] : overlap) {
         if (n > best_n) {
           best_n = n;
-          best = static_cast<int>(std::lower_bound(reference_names_.begin(), reference_names_.end(), name) -
-                                  reference_names_.begin());
+          best = static_cast<int>(
+              std::lower_bound(reference_names_.begin(), reference_names_.end(), name) -
+              reference_names_.begin());
         }
       }
       refs.push_back(best);
@@ -265,9 +288,9 @@ Result<SymbolTable> MotionLibrary::Index(const MotionTrajectories& motion) const
       return InvalidArgumentError(motion.source + ": has no " +
                                   std::string(BodyPartName(part.part)) + " trajectory");
     }
-    MOCAP_ASSIGN_OR_RETURN(Segmentation segmentation,
-                           SegmentTrajectory(trajectory, motion.frame_rate_hz,
-                                             options_.segmentation));
+    MOCAP_ASSIGN_OR_RETURN(
+        Segmentation segmentation,
+        SegmentTrajectory(trajectory, motion.frame_rate_hz, options_.segmentation));
     SymbolSequence sequence;
     sequence.part = part.part;
     for (const FrameRange& r : segmentation.Segments()) {

@@ -11,14 +11,13 @@
 #include <string>
 #include <vector>
 
+#include "mocap/core/text.h"
+#include "mocap/core/time.h"
+
 namespace mocap::analysis {
 namespace {
 
-std::string Num(double v) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof(buffer), "%.9g", v);
-  return buffer;
-}
+using text::FormatSignificant;
 
 Status Validate(const PointSequence& p, double frame_rate_hz, const SegmentationOptions& o) {
   if (p.rows() < 2) {
@@ -30,12 +29,12 @@ Status Validate(const PointSequence& p, double frame_rate_hz, const Segmentation
   }
   if (!std::isfinite(frame_rate_hz) || frame_rate_hz <= 0) {
     return InvalidArgumentError("SegmentTrajectory: frame rate must be positive and finite, got " +
-                                Num(frame_rate_hz) + " Hz");
+                                FormatSignificant(frame_rate_hz) + " Hz");
   }
   if (!std::isfinite(o.zero_velocity_tolerance_m_per_s) || o.zero_velocity_tolerance_m_per_s < 0) {
     return InvalidArgumentError(
         "SegmentTrajectory: zero_velocity_tolerance_m_per_s must be >= 0 and finite, got " +
-        Num(o.zero_velocity_tolerance_m_per_s));
+        FormatSignificant(o.zero_velocity_tolerance_m_per_s));
   }
   if (o.smoothing_window_frames < 1 || o.smoothing_window_frames % 2 == 0) {
     return InvalidArgumentError(
@@ -45,13 +44,14 @@ Status Validate(const PointSequence& p, double frame_rate_hz, const Segmentation
   if (!std::isfinite(o.variance_threshold_m2) || o.variance_threshold_m2 < 0) {
     return InvalidArgumentError(
         "SegmentTrajectory: variance_threshold_m2 must be >= 0 and finite, got " +
-        Num(o.variance_threshold_m2));
+        FormatSignificant(o.variance_threshold_m2));
   }
   for (Eigen::Index f = 0; f < p.rows(); ++f) {
     for (Eigen::Index a = 0; a < p.cols(); ++a) {
       if (!std::isfinite(p(f, a))) {
         return InvalidArgumentError("SegmentTrajectory: position at frame " + std::to_string(f) +
-                                    ", axis " + std::to_string(a) + " is " + Num(p(f, a)) +
+                                    ", axis " + std::to_string(a) + " is " +
+                                    FormatSignificant(p(f, a)) +
                                     " (missing sample); fill or cut gaps first");
       }
     }
@@ -334,6 +334,32 @@ Result<Segmentation> SegmentTrajectory(const PointSequence& positions_m, double 
   if (options.spatial_check) bp = SpatialCheck(p, std::move(bp), options.spatial_match);
   result.breakpoints = std::move(bp);
   return result;
+}
+
+std::string_view SpatialMatchName(SegmentationOptions::SpatialMatch match) {
+  return match == SegmentationOptions::SpatialMatch::kExact ? "exact" : "nearest";
+}
+
+std::optional<SegmentationOptions::SpatialMatch> ParseSpatialMatch(std::string_view name) {
+  if (name == "exact") return SegmentationOptions::SpatialMatch::kExact;
+  if (name == "nearest") return SegmentationOptions::SpatialMatch::kNearestBreakpoint;
+  return std::nullopt;
+}
+
+Result<PointSequence> JointPositions(const JointTrajectories& trajectories, int joint,
+                                     std::string_view joint_name) {
+  PointSequence positions_m = trajectories.positions_m.middleCols(3 * joint, 3);
+  for (Eigen::Index f = 0; f < positions_m.rows(); ++f) {
+    if (!positions_m.row(f).allFinite()) {
+      char time[32];
+      std::snprintf(time, sizeof(time), "%.3f", SampleTime(f, trajectories.frame_rate_hz).count());
+      return InvalidArgumentError(
+          "segment '" + std::string(joint_name) + "' has no position at frame " +
+          std::to_string(f) + " (t = " + time +
+          " s; missing sample here or in a parent segment); fill or cut the gap first");
+    }
+  }
+  return positions_m;
 }
 
 }  // namespace mocap::analysis

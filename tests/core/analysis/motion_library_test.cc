@@ -169,6 +169,26 @@ TEST(MotionLibraryTest, SearchFindsTheMatchingExercise) {
   for (std::size_t i = 1; i < hits->size(); ++i) EXPECT_LE((*hits)[i].score, (*hits)[i - 1].score);
 }
 
+TEST(MotionLibraryTest, CropFramesKeepsTheRangeOfEveryPart) {
+  MotionTrajectories m = MakeMotion("m", {{"swing", 100}}, 5);
+  const PointSequence wrist = m.parts[static_cast<int>(BodyPart::kLeftWrist)];
+  ASSERT_TRUE(CropFrames(10, 19, &m).ok());
+  EXPECT_EQ(m.num_frames, 10);
+  const PointSequence& cut = m.parts[static_cast<int>(BodyPart::kLeftWrist)];
+  ASSERT_EQ(cut.rows(), 10);
+  EXPECT_EQ(cut.row(0), wrist.row(10));
+  EXPECT_EQ(cut.row(9), wrist.row(19));
+  EXPECT_EQ(m.parts[static_cast<int>(BodyPart::kRightWrist)].rows(), 0);  // absent stays absent
+  ASSERT_TRUE(CropFrames(5, -1, &m).ok());                                // -1: to the last frame
+  EXPECT_EQ(m.num_frames, 5);
+  EXPECT_EQ(m.parts[static_cast<int>(BodyPart::kLeftWrist)].row(0), wrist.row(15));
+  const Status outside = CropFrames(2, 5, &m);
+  EXPECT_EQ(outside.code(), ErrorCode::kInvalidArgument);
+  EXPECT_EQ(outside.message(), "m.htr: frame range 2..5 is not inside 0..4");
+  EXPECT_FALSE(CropFrames(4, 3, &m).ok());
+  EXPECT_EQ(m.num_frames, 5);  // unchanged by a failure
+}
+
 TEST(MotionLibraryTest, BuildRejectsBadInput) {
   EXPECT_EQ(MotionLibrary::Build({}, WristOnly()).status().code(), ErrorCode::kInvalidArgument);
   LibraryOptions bad = WristOnly();

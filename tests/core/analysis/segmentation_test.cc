@@ -4,17 +4,17 @@
 // first and last frames are always breakpoints.
 #include "mocap/core/analysis/segmentation.h"
 
-#include <cmath>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <initializer_list>
 #include <limits>
 #include <numbers>
 #include <random>
 #include <vector>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "mocap/core/asf_amc.h"
 #include "mocap/core/body_parts.h"
@@ -410,6 +410,38 @@ TEST(SegmentationTest, RealLeftWristOfCmu13_29) {
   for (const FrameRange& r : segments) in_jumping_jacks += r.begin < 468 ? 1 : 0;
   EXPECT_GE(in_jumping_jacks, 6);
   EXPECT_LE(in_jumping_jacks, 14);
+}
+
+TEST(SegmentationTest, SpatialMatchNamesRoundTrip) {
+  for (auto match : {SegmentationOptions::SpatialMatch::kExact,
+                     SegmentationOptions::SpatialMatch::kNearestBreakpoint}) {
+    EXPECT_EQ(ParseSpatialMatch(SpatialMatchName(match)), match);
+  }
+  EXPECT_EQ(SpatialMatchName(SegmentationOptions::SpatialMatch::kNearestBreakpoint), "nearest");
+  EXPECT_EQ(ParseSpatialMatch(""), std::nullopt);
+  EXPECT_EQ(ParseSpatialMatch("Exact"), std::nullopt);
+}
+
+TEST(SegmentationTest, JointPositionsTakeTheJointsColumnsAndNameTheFirstGap) {
+  JointTrajectories t;
+  t.frame_rate_hz = 4.0;
+  t.joint_names = {"root", "knee"};
+  t.positions_m.resize(3, 6);
+  t.positions_m << 0, 0, 0, 1, 2, 3,  //
+      0, 0, 0, 4, 5, 6,               //
+      0, 0, 0, 7, 8, 9;
+  auto knee = JointPositions(t, 1, "knee");
+  ASSERT_TRUE(knee.ok()) << knee.status();
+  ASSERT_EQ(knee->rows(), 3);
+  ASSERT_EQ(knee->cols(), 3);
+  EXPECT_EQ((*knee)(2, 0), 7);
+  EXPECT_EQ((*knee)(1, 2), 6);
+  t.positions_m(2, 4) = std::numeric_limits<double>::quiet_NaN();
+  t.positions_m(1, 0) = std::numeric_limits<double>::quiet_NaN();  // another joint: no matter
+  const auto gap = JointPositions(t, 1, "knee");
+  ASSERT_FALSE(gap.ok());
+  EXPECT_THAT(gap.status().message(),
+              HasSubstr("segment 'knee' has no position at frame 2 (t = 0.500 s;"));
 }
 
 }  // namespace

@@ -6,28 +6,49 @@
 
 #include <array>
 #include <optional>
+#include <string>
 #include <string_view>
+#include <vector>
 
 #include "mocap/core/ids.h"
 #include "mocap/core/skeleton.h"
+#include "mocap/core/status.h"
 
 namespace mocap {
 
 enum class BodyPart {
-  kPelvis, kChest, kHead,
-  kLeftShoulder, kLeftElbow, kLeftWrist, kLeftHip, kLeftKnee, kLeftAnkle, kLeftFoot,
-  kRightShoulder, kRightElbow, kRightWrist, kRightHip, kRightKnee, kRightAnkle, kRightFoot,
+  kPelvis,
+  kChest,
+  kHead,
+  kLeftShoulder,
+  kLeftElbow,
+  kLeftWrist,
+  kLeftHip,
+  kLeftKnee,
+  kLeftAnkle,
+  kLeftFoot,
+  kRightShoulder,
+  kRightElbow,
+  kRightWrist,
+  kRightHip,
+  kRightKnee,
+  kRightAnkle,
+  kRightFoot,
 };
 inline constexpr int kNumBodyParts = 17;
 
 // The eight parts of the paper's tables.
 inline constexpr std::array<BodyPart, 8> kPaperBodyParts = {
-    BodyPart::kLeftWrist, BodyPart::kRightWrist, BodyPart::kLeftElbow,
-    BodyPart::kRightElbow, BodyPart::kLeftKnee, BodyPart::kRightKnee,
-    BodyPart::kLeftFoot, BodyPart::kRightFoot};
+    BodyPart::kLeftWrist, BodyPart::kRightWrist, BodyPart::kLeftElbow, BodyPart::kRightElbow,
+    BodyPart::kLeftKnee,  BodyPart::kRightKnee,  BodyPart::kLeftFoot,  BodyPart::kRightFoot};
 
 std::string_view BodyPartName(BodyPart part);  // "left_wrist", ...
 std::optional<BodyPart> ParseBodyPart(std::string_view name);
+// Every part's name in BodyPart order, ", " between them (for messages).
+std::string BodyPartNames();
+// Comma-separated part names ("left_wrist,right_knee"; no spaces); "" is
+// the empty list. InvalidArgument naming the unknown part and the valid ones.
+Result<std::vector<BodyPart>> ParseBodyPartList(std::string_view list);
 
 // Skeleton naming conventions with a known part table.
 enum class SkeletonConvention {
@@ -40,13 +61,15 @@ std::string_view SkeletonConventionName(SkeletonConvention convention);
 struct BodyPartMap {
   SkeletonConvention convention;
   std::array<SegmentIndex, kNumBodyParts> segment;  // invalid if absent
-  SegmentIndex Segment(BodyPart part) const {
-    return segment[static_cast<int>(part)];
-  }
+  SegmentIndex Segment(BodyPart part) const { return segment[static_cast<int>(part)]; }
 };
 
 // Picks the convention whose names match the skeleton (all eight paper parts
 // must be present). nullopt if none matches.
 std::optional<BodyPartMap> DetectBodyPartMap(const Skeleton& skeleton);
+
+// The segment carrying `name`: a body part through the skeleton's naming
+// convention, else a segment of that name. NotFound saying which.
+Result<SegmentIndex> FindBodyPartSegment(const Skeleton& skeleton, std::string_view name);
 
 }  // namespace mocap

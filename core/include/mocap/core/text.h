@@ -54,6 +54,11 @@ bool ParseInt(std::string_view field, long long* value);
 
 bool EqualsIgnoreCase(std::string_view a, std::string_view b);
 std::string ToLower(std::string_view text);
+// `value` with `significant_digits` digits, as printf's %.<digits>g
+// ("0.0025", "1.5e-07"): numbers in messages and help texts, where
+// std::to_string's fixed six decimals would print a small value as 0.000000.
+std::string FormatSignificant(double value, int significant_digits = 9);
+
 // Quotes a field for an error message, shortened and with control bytes
 // escaped so that binary garbage cannot mess up a terminal.
 std::string Quote(std::string_view field);

@@ -52,6 +52,11 @@ Result<MotionTrajectories> ExtractTrajectories(const Motion& motion, std::string
                                                std::string source,
                                                TrajectoryFrame frame = TrajectoryFrame::kRoot);
 
+// Keeps frames start_frame..end_frame (inclusive; end_frame -1: the last) of
+// every part; labels are left as they are. InvalidArgument naming the
+// motion's source when the range is not inside the motion.
+Status CropFrames(int start_frame, int end_frame, MotionTrajectories* motion);
+
 struct LibraryOptions {
   std::vector<BodyPart> parts{kPaperBodyParts.begin(), kPaperBodyParts.end()};
   TrajectoryFrame trajectory_frame = TrajectoryFrame::kRoot;  // recorded only
@@ -101,8 +106,8 @@ struct PartModel {
 struct SymbolSequence {
   BodyPart part = BodyPart::kLeftWrist;
   std::vector<FrameRange> segments;
-  std::vector<int> symbols;           // kUnknownSymbol where not similar
-  std::vector<double> distances;      // DTW to the nearest member
+  std::vector<int> symbols;       // kUnknownSymbol where not similar
+  std::vector<double> distances;  // DTW to the nearest member
   // Per segment, DTW to the nearest training segment of each reference
   // (ReferenceNames order; +inf where a reference has no segment).
   std::vector<std::vector<double>> reference_distances;

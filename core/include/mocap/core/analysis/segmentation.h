@@ -5,9 +5,12 @@
 // farthest point from the start or from the end.
 #pragma once
 
+#include <optional>
+#include <string_view>
 #include <vector>
 
 #include "mocap/core/analysis/point_sequence.h"
+#include "mocap/core/kinematics.h"
 #include "mocap/core/status.h"
 
 namespace mocap::analysis {
@@ -39,6 +42,10 @@ struct SegmentationOptions {
   SpatialMatch spatial_match = SpatialMatch::kExact;
 };
 
+// "exact", "nearest" (the command line's names).
+std::string_view SpatialMatchName(SegmentationOptions::SpatialMatch match);
+std::optional<SegmentationOptions::SpatialMatch> ParseSpatialMatch(std::string_view name);
+
 // Everything off: the paper's Fig. 4 as printed (with its typos read as the
 // prose and Fig. 3 mean them).
 SegmentationOptions LiteralSegmentationOptions();
@@ -65,7 +72,14 @@ struct Segmentation {
 // `positions_m`: one row per frame, one column per axis; rows with NaN are
 // not allowed (fill or cut gaps first). Error on fewer than 2 frames, NaN, a
 // non-positive frame rate or invalid options.
-Result<Segmentation> SegmentTrajectory(const PointSequence& positions_m, double frame_rate_hz,
-                                       const SegmentationOptions& options = DefaultSegmentationOptions());
+Result<Segmentation> SegmentTrajectory(
+    const PointSequence& positions_m, double frame_rate_hz,
+    const SegmentationOptions& options = DefaultSegmentationOptions());
+
+// Joint `joint`'s positions over every frame of `trajectories`, as
+// SegmentTrajectory takes them. InvalidArgument naming `joint_name`, the
+// first frame without a position and its time.
+Result<PointSequence> JointPositions(const JointTrajectories& trajectories, int joint,
+                                     std::string_view joint_name);
 
 }  // namespace mocap::analysis
