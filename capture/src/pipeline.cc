@@ -53,6 +53,9 @@ struct CapturePipeline::Impl {
     SpscQueue<DetectionsItem> detections;  // worker -> set thread
     SpscQueue<FrameDetections> recycled;   // set thread -> worker (blob storage)
     std::atomic<std::int64_t> frame_count{0};
+    // Frames passed on to the set thread or dropped: with `ended`, says that
+    // no frame of the lane is still inside a worker.
+    std::atomic<std::int64_t> frames_settled{0};
     std::atomic<std::int64_t> queue_drops{0};
     std::atomic<std::int64_t> detect_errors{0};
     std::atomic<std::int64_t> blob_total{0};
@@ -168,6 +171,7 @@ void CapturePipeline::Impl::CaptureLoop(Lane& lane) {
     if (!queued) {
       lane.queue_drops.fetch_add(1, std::memory_order_relaxed);
       lane.source->Release(item.frame);
+      lane.frames_settled.fetch_add(1, std::memory_order_release);
     }
   }
   lane.ended.store(true, std::memory_order_release);
@@ -195,6 +199,7 @@ void CapturePipeline::Impl::WorkerLoop(std::vector<Lane*> owned) {
       if (!detected.ok()) {
         lane->detect_errors.fetch_add(1, std::memory_order_relaxed);
         lane->SetError(detected);
+        lane->frames_settled.fetch_add(1, std::memory_order_release);
         continue;
       }
       lane->blob_total.fetch_add(static_cast<std::int64_t>(out.detections.blobs.size()),
@@ -205,6 +210,7 @@ void CapturePipeline::Impl::WorkerLoop(std::vector<Lane*> owned) {
         queued = lane->detections.TryPush(out);
       }
       if (!queued) lane->queue_drops.fetch_add(1, std::memory_order_relaxed);
+      lane->frames_settled.fetch_add(1, std::memory_order_release);
     }
     if (worked) continue;
     if (capture_running.load(std::memory_order_acquire) == 0) {
@@ -270,7 +276,11 @@ void CapturePipeline::Impl::SetLoop() {
     // time is where the slowest camera still delivering is.
     HostTime slowest = HostTime::max();
     for (const auto& lane : lanes) {
-      const bool done = lane->ended.load(std::memory_order_acquire) && lane->frames.size() == 0 &&
+      // A lane is done once its last frame is through detection: a frame
+      // still in a worker would otherwise come after its set was closed.
+      const bool done = lane->ended.load(std::memory_order_acquire) &&
+                        lane->frames_settled.load(std::memory_order_acquire) ==
+                            lane->frame_count.load(std::memory_order_relaxed) &&
                         lane->detections.size() == 0;
       if (!done) slowest = std::min(slowest, lane->last_arrival);
     }
