@@ -1,12 +1,12 @@
 #include "mocap/calib/camera_model.h"
 
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <initializer_list>
 #include <string>
 
-#include <Eigen/LU>
+#include "mocap/core/text.h"
 
 namespace mocap::calib {
 namespace {
@@ -83,12 +83,6 @@ bool AllFinite(std::initializer_list<double> values) {
 
 // For error messages: std::to_string's fixed 6 decimals would print a tiny
 // focal length as 0.000000.
-std::string Num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%.9g", v);
-  return buf;
-}
-
 }  // namespace
 
 bool Distortion::IsZero() const {
@@ -112,14 +106,17 @@ Status CameraModel::Validate() const {
   const PinholeIntrinsics& k = intrinsics_;
   // `!(f > 0)` also rejects NaN.
   if (!std::isfinite(k.fx_px) || !(k.fx_px > 0.0)) {
-    return InvalidArgumentError("camera model: fx_px must be finite and > 0, got " + Num(k.fx_px));
+    return InvalidArgumentError("camera model: fx_px must be finite and > 0, got " +
+                                text::FormatSignificant(k.fx_px, 9));
   }
   if (!std::isfinite(k.fy_px) || !(k.fy_px > 0.0)) {
-    return InvalidArgumentError("camera model: fy_px must be finite and > 0, got " + Num(k.fy_px));
+    return InvalidArgumentError("camera model: fy_px must be finite and > 0, got " +
+                                text::FormatSignificant(k.fy_px, 9));
   }
   if (!AllFinite({k.cx_px, k.cy_px})) {
     return InvalidArgumentError("camera model: principal point must be finite, got (" +
-                                Num(k.cx_px) + ", " + Num(k.cy_px) + ")");
+                                text::FormatSignificant(k.cx_px, 9) + ", " +
+                                text::FormatSignificant(k.cy_px, 9) + ")");
   }
   const Distortion& d = distortion_;
   const struct {
@@ -130,7 +127,7 @@ Status CameraModel::Validate() const {
   for (const auto& c : coefficients) {
     if (!std::isfinite(c.value)) {
       return InvalidArgumentError(std::string("camera model: distortion coefficient ") + c.name +
-                                  " must be finite, got " + Num(c.value));
+                                  " must be finite, got " + text::FormatSignificant(c.value, 9));
     }
   }
   return Status::Ok();

@@ -8,6 +8,8 @@
 #include <string>
 #include <utility>
 
+#include "mocap/core/text.h"
+
 namespace mocap::capture {
 namespace {
 
@@ -36,10 +38,8 @@ constexpr std::int64_t kNoKey = std::numeric_limits<std::int64_t>::min();
 bool Finite(double v) { return std::isfinite(v); }
 
 Status BadOption(const char* field, const char* requirement, double value) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof(buffer), "%g", value);
   return InvalidArgumentError(std::string("synchronizer options: ") + field + " " + requirement +
-                              ", got " + buffer);
+                              ", got " + text::FormatSignificant(value, 6));
 }
 
 // Host arrival time as a function of sensor exposure time for one camera,

@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
-#include <cstdio>
 #include <fstream>
 #include <iterator>
 #include <string>
@@ -12,26 +11,19 @@
 #include <vector>
 
 #include "mocap/core/file_io.h"
+#include "mocap/core/text.h"
 
 namespace mocap::reconstruct {
 namespace {
 
 namespace fs = std::filesystem;
 
-Result<std::string> ReadBytes(const fs::path& path) {
-  return ReadInputFile(path);
-}
+Result<std::string> ReadBytes(const fs::path& path) { return ReadInputFile(path); }
 
 std::string LowerExtension(const fs::path& path) {
   std::string ext = path.extension().string();
   for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return ext;
-}
-
-std::string Number(double v) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof(buffer), "%.9g", v);
-  return buffer;
 }
 
 // "12 analog channels (Fx1, Fy1, Fz1, ...)".
@@ -94,10 +86,11 @@ C3dTiming TimingForC3d(const LoadedMarkers& source, const std::string& out) {
     timing.rate_hz = rate_hz;
     timing.first_frame = static_cast<int>(first);
     if (rate_hz != t.frame_rate_hz) {
-      timing.warnings.push_back(out + ": the Time column steps by " + Number(1.0 / rate_hz) +
-                                " s where DataRate " + Number(t.frame_rate_hz) + " Hz steps by " +
-                                Number(1.0 / t.frame_rate_hz) + " s: the C3D is written at " +
-                                Number(rate_hz) + " Hz, keeping the times");
+      timing.warnings.push_back(
+          out + ": the Time column steps by " + text::FormatSignificant(1.0 / rate_hz, 9) +
+          " s where DataRate " + text::FormatSignificant(t.frame_rate_hz, 9) + " Hz steps by " +
+          text::FormatSignificant(1.0 / t.frame_rate_hz, 9) + " s: the C3D is written at " +
+          text::FormatSignificant(rate_hz, 9) + " Hz, keeping the times");
     }
     const std::vector<long long>& numbers = source.frame_numbers;
     for (std::size_t i = 0; i < numbers.size(); ++i) {
@@ -125,12 +118,15 @@ C3dTiming TimingForC3d(const LoadedMarkers& source, const std::string& out) {
   if (worst_s > 0.25 / timing.rate_hz) {
     timing.warnings.push_back(
         out + ": the Time column is not a regular grid that C3D can hold (" +
-        (regular ? "its first time " + Number(start) + " s is between frames"
+        (regular ? "its first time " + text::FormatSignificant(start, 9) + " s is between frames"
                  : std::string("uneven steps")) +
-        "); the C3D has frames at DataRate " + Number(timing.rate_hz) + " Hz from Frame# " +
-        std::to_string(timing.first_frame) + ", which moves row " + std::to_string(worst_row + 1) +
-        " from " + Number(times[worst_row]) + " s to " +
-        Number((timing.first_frame - 1 + static_cast<double>(worst_row)) / timing.rate_hz) + " s");
+        "); the C3D has frames at DataRate " + text::FormatSignificant(timing.rate_hz, 9) +
+        " Hz from Frame# " + std::to_string(timing.first_frame) + ", which moves row " +
+        std::to_string(worst_row + 1) + " from " + text::FormatSignificant(times[worst_row], 9) +
+        " s to " +
+        text::FormatSignificant(
+            (timing.first_frame - 1 + static_cast<double>(worst_row)) / timing.rate_hz, 9) +
+        " s");
   }
   return timing;
 }

@@ -4,11 +4,12 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <string>
 #include <utility>
+
+#include "mocap/core/text.h"
 
 namespace mocap::simulators {
 namespace {
@@ -388,25 +389,21 @@ struct CameraData {
   std::vector<StrobeSource> strobes;  // other cameras facing this one, in view
 };
 
-std::string Number(double value) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%g", value);
-  return text;
-}
-
 Status RangeError(const std::string& field, double value, const std::string& range) {
-  return InvalidArgumentError("render options: " + field + " = " + Number(value) + " must be " +
-                              range);
+  return InvalidArgumentError("render options: " + field + " = " +
+                              text::FormatSignificant(value, 6) + " must be " + range);
 }
 
 Status CheckRange(const std::string& field, double value, double low, double high) {
   if (std::isfinite(value) && value >= low && value <= high) return Status::Ok();
-  return RangeError(field, value, "in [" + Number(low) + ", " + Number(high) + "]");
+  return RangeError(
+      field, value,
+      "in [" + text::FormatSignificant(low, 6) + ", " + text::FormatSignificant(high, 6) + "]");
 }
 
 Status CheckPositive(const std::string& field, double value, double high) {
   if (std::isfinite(value) && value > 0.0 && value <= high) return Status::Ok();
-  return RangeError(field, value, "in (0, " + Number(high) + "]");
+  return RangeError(field, value, "in (0, " + text::FormatSignificant(high, 6) + "]");
 }
 
 // Noise-free: all pixels at the black level.
