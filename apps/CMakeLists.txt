@@ -1,4 +1,6 @@
 # apps: the `mocap` command line; argument parsing and wiring only.
+add_subdirectory(live)
+
 add_executable(mocap
   src/main.cc
   src/cli_args.cc
@@ -42,9 +44,13 @@ add_executable(mocap
   src/evaluate_command.cc
   src/demo_command.cc
   src/demo_runner.cc
-  src/demo_stages.cc)
+  src/demo_stages.cc
+  src/live_command.cc
+  src/live_setup.cc)
 target_include_directories(mocap PRIVATE src)
 target_link_libraries(mocap PRIVATE mocap::core mocap::calib mocap::capture
-  mocap::reconstruct mocap::simulators CLI11::CLI11 nlohmann_json::nlohmann_json
+  mocap::reconstruct mocap::simulators mocap::live CLI11::CLI11 nlohmann_json::nlohmann_json
   fmt::fmt opencv_core opencv_imgproc opencv_imgcodecs)
 target_compile_options(mocap PRIVATE ${MOCAP_WARNING_FLAGS})
+target_compile_definitions(mocap PRIVATE MOCAP_LIVE_WEB_DIR="${MOCAP_LIVE_WEB_DIR}"
+  MOCAP_LIVE_VENDOR_DIR="${MOCAP_LIVE_VENDOR_DIR}")

@@ -19,5 +19,6 @@ mocap_add_library(reconstruct
     src/marker_file_info.cc
     src/reconstruction.cc
     src/evaluation.cc
+    src/live_skeleton.cc
   DEPS mocap::core mocap::calib Eigen3::Eigen
   PRIVATE_DEPS yaml-cpp fmt::fmt Ceres::ceres)

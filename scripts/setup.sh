@@ -23,6 +23,9 @@ packages=(
   nlohmann-json3-dev     # --json output
   libfmt-dev             # text formatting
   stress-ng              # scripts/test-under-load.sh: the suite beside a busy machine
+  libcivetweb-dev        # the live console's HTTP and WebSocket server
+  chromium               # the live console's browser tests (headless, driven by puppeteer-core)
+  nodejs                 # the console page's tests; npm installs three.js from the lockfile
 )
 
 missing=()
@@ -33,20 +36,33 @@ for p in "${packages[@]}"; do
   fi
 done
 
+# npm comes with NodeSource's nodejs; Debian's nodejs needs its own package.
+if ! command -v npm >/dev/null 2>&1; then missing+=(npm); fi
+
 if [ ${#missing[@]} -eq 0 ]; then
   echo "setup: all ${#packages[@]} packages already installed"
-  exit 0
-fi
-
-sudo_cmd=()
-if [ "$(id -u)" -ne 0 ]; then
-  if command -v sudo >/dev/null 2>&1; then sudo_cmd=(sudo); else
-    echo "setup: need root (or sudo) to install: ${missing[*]}" >&2; exit 1
+else
+  sudo_cmd=()
+  if [ "$(id -u)" -ne 0 ]; then
+    if command -v sudo >/dev/null 2>&1; then sudo_cmd=(sudo); else
+      echo "setup: need root (or sudo) to install: ${missing[*]}" >&2; exit 1
+    fi
   fi
+  echo "setup: installing ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  "${sudo_cmd[@]}" apt-get update -q
+  "${sudo_cmd[@]}" apt-get install -y -q --no-install-recommends "${missing[@]}"
 fi
 
-echo "setup: installing ${missing[*]}"
-export DEBIAN_FRONTEND=noninteractive
-"${sudo_cmd[@]}" apt-get update -q
-"${sudo_cmd[@]}" apt-get install -y -q --no-install-recommends "${missing[@]}"
+# The live console's page: three.js (and puppeteer-core for its tests) at
+# the versions package-lock.json pins. npm leaves its own copy of the lock
+# in node_modules; when that matches, nothing is fetched again.
+live_dir="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)/apps/live"
+if ! cmp -s "$live_dir/package-lock.json" "$live_dir/node_modules/.mocap-lock.json" 2>/dev/null; then
+  echo "setup: npm ci (apps/live)"
+  (cd "$live_dir" && PUPPETEER_SKIP_DOWNLOAD=1 npm ci --no-audit --no-fund --loglevel=error)
+  cp "$live_dir/package-lock.json" "$live_dir/node_modules/.mocap-lock.json"
+else
+  echo "setup: apps/live node modules match package-lock.json"
+fi
 echo "setup: done"

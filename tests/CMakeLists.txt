@@ -58,6 +58,7 @@ add_subdirectory(capture)
 add_subdirectory(reconstruct)
 add_subdirectory(architecture)
 add_subdirectory(apps)
+add_subdirectory(live)
 
 # Simulated performer takes for reconstruction tests and benchmarks.
 add_library(mocap_testing_scenes STATIC testing/performer_scene.cc)

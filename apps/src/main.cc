@@ -10,6 +10,7 @@
 #include "cli_output.h"
 #include "detect_command.h"
 #include "dtw_command.h"
+#include "live_command.h"
 #include "motion_commands.h"
 #include "overlay_command.h"
 #include "reconstruct_command.h"
@@ -38,6 +39,7 @@ int main(int argc, char** argv) {
   mocap::apps::AddCalibrateCommand(app, &exit_code);
   mocap::apps::AddReconstructCommands(app, &exit_code);
   mocap::apps::AddDemoCommand(app, &exit_code);
+  mocap::apps::AddLiveCommand(app, &exit_code);
   mocap::apps::InstallSafeTerminalStreams();
   return mocap::apps::RunCommandLine(app, argc, argv, exit_code);
 }

@@ -106,11 +106,15 @@ Status CaptureSession::CreatePipeline() {
   options.sync.set_timeout_s = config_.set_timeout_s;
   options.simulated_time = config_.simulated_time;
   options.detector = config_.detector;
-  if (frames_) {
-    FrameRecorder* recorder = frames_.get();
-    const HostTime zero = config_.session.start;
-    options.frame_tap = [recorder, zero](const Frame& frame, const FrameDetections& detections) {
-      recorder->Offer(frame, zero, static_cast<int>(detections.blobs.size()));
+  options.static_masks = config_.static_masks;
+  FrameRecorder* recorder = frames_.get();
+  const HostTime zero = config_.session.start;
+  if (recorder != nullptr || config_.frame_observer) {
+    options.frame_tap = [recorder, zero, observer = config_.frame_observer](
+                            const Frame& frame, const FrameDetections& detections) {
+      if (recorder != nullptr)
+        recorder->Offer(frame, zero, static_cast<int>(detections.blobs.size()));
+      if (observer) observer(frame, detections);
     };
   }
   if (config_.real_cameras) {

@@ -23,7 +23,10 @@ const std::map<std::string, std::set<std::string>>& AllowedModules() {
       {"capture", {"core"}},
       {"reconstruct", {"core", "calib"}},
       {"simulators", {"core", "calib", "capture"}},
-      {"apps", {"core", "calib", "capture", "reconstruct", "simulators"}},
+      // apps/live (mocap::live, the console's server and station) is a part
+      // of apps: the command line's wiring, with a library of its own so it
+      // can be tested.
+      {"apps", {"core", "calib", "capture", "reconstruct", "simulators", "live"}},
   };
   return kAllowed;
 }

@@ -11,3 +11,4 @@ mocap_add_test(reconstruct marker_file_info SOURCES marker_file_info_test.cc DEP
 mocap_add_test(reconstruct reconstruction SOURCES reconstruction_test.cc DEPS ${_sim})
 mocap_add_test(reconstruct evaluation SOURCES evaluation_test.cc DEPS mocap::reconstruct)
 mocap_add_test(reconstruct marker_trajectories SOURCES marker_trajectories_test.cc DEPS mocap::reconstruct)
+mocap_add_test(reconstruct live_skeleton SOURCES live_skeleton_test.cc DEPS mocap::reconstruct)

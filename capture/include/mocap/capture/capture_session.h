@@ -47,6 +47,11 @@ struct CaptureSessionConfig {
   bool real_cameras = false;
   double exposure_us = 0.0;  // real cameras: manual exposure (0: their own)
   DetectorOptions detector;
+  std::vector<StaticMask> static_masks;  // per camera, or empty: none (the live console's "mask")
+  // Called on a detection thread with each frame and its detections before
+  // the frame's buffer goes back to the camera (thumbnails, mask learning);
+  // must not block.
+  std::function<void(const Frame&, const FrameDetections&)> frame_observer;
 };
 
 struct CaptureSessionStats {

@@ -1,0 +1,29 @@
+# The live console's library: the web server (civetweb, Debian
+# libcivetweb-dev), the station behind it and its jobs. The page itself is
+# in web/, its npm modules (three.js, puppeteer-core for the tests) in
+# node_modules/ from package-lock.json (scripts/setup.sh runs npm ci).
+# Debian's civetweb CMake package also names the civetweb server binary (a
+# package of its own), so the library is found directly.
+find_path(CIVETWEB_INCLUDE_DIR civetweb.h REQUIRED)
+find_library(CIVETWEB_LIBRARY civetweb REQUIRED)
+add_library(mocap_civetweb INTERFACE)
+target_include_directories(mocap_civetweb SYSTEM INTERFACE ${CIVETWEB_INCLUDE_DIR})
+target_link_libraries(mocap_civetweb INTERFACE ${CIVETWEB_LIBRARY})
+add_library(mocap_live STATIC
+  src/live_server.cc
+  src/coverage.cc
+  src/job.cc
+  src/frame_processor.cc
+  src/live_station.cc
+  src/station_session.cc
+  src/station_commands.cc
+  src/station_jobs.cc
+  src/station_status.cc
+  src/station_messages.cc)
+target_include_directories(mocap_live PUBLIC include PRIVATE src)
+target_link_libraries(mocap_live PUBLIC mocap::core mocap::calib mocap::capture mocap::reconstruct
+  nlohmann_json::nlohmann_json PRIVATE mocap_civetweb fmt::fmt opencv_core opencv_imgcodecs)
+target_compile_options(mocap_live PRIVATE ${MOCAP_WARNING_FLAGS})
+add_library(mocap::live ALIAS mocap_live)
+set(MOCAP_LIVE_WEB_DIR "${CMAKE_CURRENT_SOURCE_DIR}/web" PARENT_SCOPE)
+set(MOCAP_LIVE_VENDOR_DIR "${CMAKE_CURRENT_SOURCE_DIR}/node_modules" PARENT_SCOPE)

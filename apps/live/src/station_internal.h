@@ -1,0 +1,170 @@
+// LiveStation's inside, shared by its parts: the session and preview
+// (station_session.cc), the commands (station_commands.cc), the jobs
+// (station_jobs.cc) and the status (station_status.cc).
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "frame_processor.h"
+#include "mocap/capture/capture_session.h"
+#include "mocap/capture/marker_detector.h"
+#include "mocap/live/job.h"
+#include "mocap/live/live_station.h"
+#include "mocap/reconstruct/marker_set.h"
+
+namespace mocap::live {
+
+using json = nlohmann::json;
+
+enum class Mode { kPreview, kRecording };
+
+// One step of a job: a `mocap` command, what its JSON report is for.
+struct JobStep {
+  std::string what;  // "calibrate", "compare", "floor", "reconstruct"
+  std::vector<std::string> arguments;  // after the executable
+  std::filesystem::path report;        // its stdout
+};
+
+struct RunningJob {
+  std::string kind;  // "calibrate", "floor", "reconstruct"
+  std::string take;
+  std::vector<JobStep> steps;
+  std::size_t step = 0;
+  std::unique_ptr<Job> job;
+  std::string state = "running";  // "done", "failed"
+  std::string message;
+  std::vector<json> reports;  // per finished step
+};
+
+// Greyscale thumbnails and static-mask learning, fed on detection threads.
+struct FrameTaps {
+  std::mutex mutex;
+  std::vector<bool> thumbnail_wanted;  // per camera
+  struct Thumbnail {
+    int camera = 0;
+    int width_px = 0, height_px = 0;
+    std::vector<std::uint8_t> pixels;
+  };
+  std::vector<Thumbnail> thumbnails;  // taken, waiting to be sent
+  std::vector<std::optional<capture::StaticMaskLearner>> learners;  // while learning
+  int learn_frames = 0;  // per camera, to learn from
+};
+
+struct LiveStation::Impl {
+  Impl(LiveStationOptions station_options, CameraMaker maker);
+
+  Status Prepare();  // the props, the marker set and the rig file
+  void AttachServer(LiveServer* attached);
+  Status Start();
+  void Stop();
+  void Post(int client_id, std::string text);
+  void PostHello(int client_id);  // sent from the control thread
+  void SendHello(int client_id);
+  HttpResponse Api(std::string_view path);
+  StationCounters Counters() const;
+
+  // Session (station_session.cc); control thread only.
+  Status StartSession(Mode mode, const std::string& take);
+  Status StopSession();
+  Status RestartPreview();
+  // Closes the preview and keeps its take as .live/<prefix>-N (for a job).
+  Result<std::filesystem::path> KeepPreview(const std::string& prefix);
+  Status FinishRecording();
+  void SetRig(calib::Rig new_rig, const std::filesystem::path& file);
+  std::unique_ptr<FrameSetup> MakeFrameSetup() const;
+  void OnFrame(const capture::Frame& frame, const capture::FrameDetections& detections);
+  void SendThumbnails();
+  void FinishMaskLearning();
+
+  // Commands (station_commands.cc).
+  void ControlLoop();
+  void Handle(int client_id, const std::string& text);
+  Result<std::string> Run(const std::string& command, const json& message, int client_id);
+  Result<std::string> CameraCommand(const json& message);
+  Result<std::string> RecordCommand(const json& message);
+
+  // Jobs (station_jobs.cc).
+  Result<std::string> StartJob(RunningJob job);
+  void PollJob();
+  void FinishJob();
+  Result<std::string> Calibrate();
+  Result<std::string> SetFloor();
+  void PollFloor();  // a floor asked for before the L-frame was filmed long enough
+  Result<std::string> SaveRig();
+  Result<std::string> Reconstruct(const std::string& take);
+
+  // Status (station_status.cc).
+  json StatusJson();
+  json CamerasJson(const capture::PipelineStats& pipeline,
+                   std::chrono::steady_clock::time_point now, std::vector<std::string>* warnings);
+  json CoverageJson() const;
+  json JobJson() const;
+  void AddServerJson(json* status) const;
+  void BroadcastStatus();
+  void Broadcast(const json& message);
+  void AddEvent(std::string warning);  // shown among the warnings for 10 s
+  void Reply(int client_id, const json& id, bool ok, const std::string& message);
+
+  LiveStationOptions options;
+  CameraMaker make_cameras;
+  LiveServer* server = nullptr;
+  std::filesystem::path live_dir;  // sessions/.live
+  std::optional<reconstruct::MarkerSet> marker_set;
+  std::filesystem::path rig_file;  // the station's rig on disk (for jobs)
+  std::filesystem::path true_rig_file;
+  int wand_markers = 3;  // from the wand file
+
+  std::thread control;
+  std::mutex queue_mutex;
+  std::condition_variable queue_wake;
+  std::deque<std::pair<int, std::string>> queue;
+  std::vector<int> hellos;  // clients waiting for their hello
+  std::shared_ptr<const std::string> last_status_text;  // for a client that just came
+  bool stopping = false;
+  bool started = false;
+
+  FrameProcessor frames;
+  std::shared_ptr<FrameTaps> taps = std::make_shared<FrameTaps>();
+
+  // The control thread's own.
+  std::unique_ptr<capture::CaptureSession> session;
+  Mode mode = Mode::kPreview;
+  std::string scene;
+  std::string take;  // recording
+  std::chrono::steady_clock::time_point session_started;
+  std::uint32_t loop = 0;
+  int kept = 0;  // previews kept for jobs
+  capture::DetectorOptions detector;
+  double exposure_us = 0.0;
+  std::vector<capture::StaticMask> masks;
+  std::optional<std::filesystem::path> wand_rig_file, floor_rig_file;
+  bool rig_saved = false;
+  bool floor_pending = false;
+  std::optional<RunningJob> job;
+  json last_calibration, last_floor;
+  std::vector<std::int64_t> last_frames;  // per camera, at the last status
+  std::vector<std::int64_t> last_clock_jumps;
+  std::vector<std::int64_t> last_late;
+  std::vector<double> fps;
+  std::chrono::steady_clock::time_point last_status;
+  std::vector<std::string> events;  // warnings that stay a while (clock jump)
+  std::chrono::steady_clock::time_point events_until;
+
+  std::atomic<std::int64_t> commands{0}, bad_commands{0}, preview_restarts{0};
+  mutable std::mutex rig_mutex;  // rig and hello, read by the server's threads
+  calib::Rig rig;
+};
+
+}  // namespace mocap::live

@@ -1,0 +1,26 @@
+mocap_add_test(live live_server SOURCES live_server_test.cc DEPS mocap::live)
+mocap_add_test(live coverage SOURCES coverage_test.cc DEPS mocap::live)
+mocap_add_test(live job SOURCES job_test.cc DEPS mocap::live)
+mocap_add_test(live live_station SOURCES live_station_test.cc DEPS mocap::live mocap::simulators)
+
+# The page and the server from outside, with Node.js (NodeSource's or
+# Debian's nodejs): the page's own unit tests, the server under bad clients
+# (Node's WebSocket and raw sockets), and the console in headless Chromium
+# (puppeteer-core from apps/live/node_modules). Exit 77 = skipped (no node,
+# no chromium, or node_modules not installed: run bash scripts/setup.sh).
+find_program(MOCAP_NODE node)
+if(MOCAP_NODE)
+  set(_web ${CMAKE_SOURCE_DIR}/apps/live/web)
+  add_test(NAME live.web_unit COMMAND ${MOCAP_NODE} --test ${_web}/test/)
+  add_test(NAME live.server_clients
+    COMMAND ${MOCAP_NODE} --experimental-websocket ${CMAKE_CURRENT_SOURCE_DIR}/server_clients_test.mjs
+      $<TARGET_FILE:mocap>)
+  add_test(NAME live.console_browser
+    COMMAND ${MOCAP_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/console_browser_test.mjs $<TARGET_FILE:mocap>)
+  set_tests_properties(live.web_unit live.server_clients live.console_browser PROPERTIES
+    LABELS "live;node" SKIP_RETURN_CODE 77)
+  # Real-time simulation and a browser: alone, so the 2-core CI keeps up.
+  set_tests_properties(live.server_clients live.console_browser PROPERTIES RUN_SERIAL TRUE)
+else()
+  message(STATUS "node not found: the live console's page and browser tests are skipped")
+endif()
