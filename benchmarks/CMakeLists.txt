@@ -9,3 +9,6 @@ mocap_add_benchmark(marker_detection SOURCES marker_detection_benchmark.cc DEPS 
 mocap_add_benchmark(capture_pipeline SOURCES capture_pipeline_benchmark.cc DEPS mocap::capture mocap::simulators)
 mocap_add_benchmark(calibration SOURCES calibration_benchmark.cc DEPS mocap::calib mocap::simulators)
 mocap_add_benchmark(reconstruction SOURCES reconstruction_benchmark.cc DEPS mocap::reconstruct mocap::simulators mocap_testing_scenes)
+mocap_add_benchmark(live_console SOURCES live_console_benchmark.cc DEPS mocap::live mocap::simulators)
+# The console's frame thread is internal to apps/live.
+target_include_directories(live_console_benchmark PRIVATE ${CMAKE_SOURCE_DIR}/apps/live/src)

@@ -70,7 +70,12 @@ mkdir -p "$work/seed_json_text"
 printf '\x01PathFileType\t4\t(X/Y/Z)\tw\xe9.trc\nDataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n100\t100\t1\t1\tmm\t100\t1\t1\nFrame#\tTime\tM\xe9\n\t\tX1\tY1\tZ1\n1\t0\t1\t2\t3\n' \
   > "$work/seed_json_text/trc"
 printf '\x02caf\xc3\xa9\x00w\xe9.c3d\x00\x1b[31m\x00\xf0\x9f\x98\x80' > "$work/seed_json_text/raw"
-for target in htr bvh asf_amc label_csv detections calib_files trc c3d marker_set ps3eye_payload json_text; do
+# Live console requests: a query with a token, a path, a take name.
+mkdir -p "$work/seed_live_request"
+printf 'a=1&token=abc%%20d' > "$work/seed_live_request/query"
+printf 'view/markers.js' > "$work/seed_live_request/path"
+printf 'take_01-b.2' > "$work/seed_live_request/take"
+for target in htr bvh asf_amc label_csv detections calib_files trc c3d marker_set ps3eye_payload json_text live_request; do
   exe="$build/fuzz/${target}_fuzzer"
   mkdir -p "$work/corpus_$target"
   echo "-- $target: $runs runs, seed $fuzz_seed"

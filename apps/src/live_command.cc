@@ -60,7 +60,8 @@ void AddLiveCommand(CLI::App& app, int* exit_code) {
       "(cameras, 3-D markers and skeleton, guided calibration, takes, health). Prints the "
       "address to open; every asset is served locally. Ctrl-C stops (a take being recorded is "
       "closed first).");
-  auto* rig = cmd->add_option("--rig", args->capture.rig_path, "rig file (YAML)")->check(InputFile());
+  auto* rig =
+      cmd->add_option("--rig", args->capture.rig_path, "rig file (YAML)")->check(InputFile());
   auto* default_rig =
       cmd->add_flag("--default-rig", args->capture.default_rig, "the built-in six-camera rig");
   rig->excludes(default_rig);
@@ -99,7 +100,8 @@ void AddLiveCommand(CLI::App& app, int* exit_code) {
       ->check(CLI::Range(20, 1000000))
       ->capture_default_str();
   cmd->add_option("--wand", args->wand, "wand file (simulator: its own)")->check(InputFile());
-  cmd->add_option("--lframe", args->lframe, "L-frame file (simulator: its own)")->check(InputFile());
+  cmd->add_option("--lframe", args->lframe, "L-frame file (simulator: its own)")
+      ->check(InputFile());
   cmd->add_option("--markerset", args->markerset,
                   "the performer's marker set, for labels and the skeleton (simulator: its own)")
       ->check(InputFile());

@@ -1,10 +1,10 @@
 #include "live_setup.h"
 
+#include <fmt/format.h>
+
 #include <cstdlib>
 #include <filesystem>
 #include <random>
-
-#include <fmt/format.h>
 
 #include "mocap/core/text.h"
 #include "mocap/simulators/virtual_rig.h"
@@ -87,8 +87,8 @@ Result<live::LiveStationOptions> StationOptions(const LiveArgs& args, const std:
 }
 
 live::CameraMaker CameraMakerFor(const LiveArgs& args) {
-  return [args](const std::string& scene, std::uint32_t loop)
-             -> Result<std::vector<std::unique_ptr<capture::FrameSource>>> {
+  return [args](const std::string& scene,
+                std::uint32_t loop) -> Result<std::vector<std::unique_ptr<capture::FrameSource>>> {
     CaptureArgs capture = args.capture;
     capture.scene = scene;
     capture.seed = args.capture.seed + loop;  // each pass of the wand is another path

@@ -21,7 +21,7 @@ struct LiveArgs {
   std::string web_dir;     // "" = the installed page
   std::string vendor_dir;  // "" = the installed node_modules
   std::string wand, lframe, markerset;
-  double wand_s = 60.0;  // simulator: seconds of wand wave before it starts again
+  double wand_s = 60.0;    // simulator: seconds of wand wave before it starts again
   int wand_frames = 1500;  // wand frames each camera needs before "Calibrate"
 };
 

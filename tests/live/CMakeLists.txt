@@ -15,12 +15,17 @@ if(MOCAP_NODE)
   add_test(NAME live.server_clients
     COMMAND ${MOCAP_NODE} --experimental-websocket ${CMAKE_CURRENT_SOURCE_DIR}/server_clients_test.mjs
       $<TARGET_FILE:mocap>)
-  add_test(NAME live.console_browser
-    COMMAND ${MOCAP_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/console_browser_test.mjs $<TARGET_FILE:mocap>)
-  set_tests_properties(live.web_unit live.server_clients live.console_browser PROPERTIES
-    LABELS "live;node" SKIP_RETURN_CODE 77)
-  # Real-time simulation and a browser: alone, so the 2-core CI keeps up.
-  set_tests_properties(live.server_clients live.console_browser PROPERTIES RUN_SERIAL TRUE)
+  set_tests_properties(live.web_unit live.server_clients PROPERTIES
+    LABELS "live;node" SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
+  # The browser flow films the simulator in real time for about a minute;
+  # under the sanitizers (several times slower) it would mostly measure
+  # them, so it runs in the plain build (the server's own checks run in both).
+  if(NOT MOCAP_SANITIZE)
+    add_test(NAME live.console_browser
+      COMMAND ${MOCAP_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/console_browser_test.mjs $<TARGET_FILE:mocap>)
+    set_tests_properties(live.console_browser PROPERTIES
+      LABELS "live;node;browser" SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
+  endif()
 else()
   message(STATUS "node not found: the live console's page and browser tests are skipped")
 endif()

@@ -18,9 +18,9 @@ TEST(CoverageGridTest, CountsOnlyFramesWithEveryWandMarker) {
   EXPECT_EQ(grid.samples(0), 1);
   EXPECT_EQ(grid.samples(1), 1);
   const auto cells = grid.cells(0);
-  EXPECT_EQ(cells[0], 1);                 // top-left
-  EXPECT_EQ(cells[63], 1);                // bottom-right
-  EXPECT_EQ(cells[4 * 8 + 4], 1);         // the centre falls in cell (4, 4)
+  EXPECT_EQ(cells[0], 1);          // top-left
+  EXPECT_EQ(cells[63], 1);         // bottom-right
+  EXPECT_EQ(cells[4 * 8 + 4], 1);  // the centre falls in cell (4, 4)
   EXPECT_DOUBLE_EQ(grid.filled_fraction(0), 3.0 / 64);
   // Camera 1 is smaller: (639, 479) is beyond it and clamps to the corner.
   EXPECT_EQ(grid.cells(1)[63], 2);
@@ -33,7 +33,7 @@ TEST(CoverageGridTest, WildCentroidsClampAndResetClears) {
   grid.Add(0, wild);
   EXPECT_EQ(grid.samples(0), 1);
   EXPECT_EQ(grid.cells(0)[7 * 8 + 0], 1);  // bottom-left; the infinite one is skipped
-  grid.Add(5, wild);                        // no such camera: ignored
+  grid.Add(5, wild);                       // no such camera: ignored
   grid.Reset();
   EXPECT_EQ(grid.samples(0), 0);
   EXPECT_DOUBLE_EQ(grid.filled_fraction(0), 0.0);

@@ -21,6 +21,8 @@ export function startLive(extraArgs = [], { sessions } = {}) {
     '--sessions', dir, ...extraArgs], { stdio: ['ignore', 'pipe', 'pipe'] });
   let stderr = '';
   child.stderr.on('data', (d) => { stderr += d; });
+  // However the test ends (a failed check, an exception), the station goes too.
+  process.on('exit', () => { if (child.exitCode === null) child.kill('SIGKILL'); });
   return new Promise((resolve, reject) => {
     let stdout = '';
     const timer = setTimeout(() => reject(new Error('mocap live printed no address:\n' + stderr)),

@@ -31,8 +31,9 @@ std::string ReadAll(const fs::path& path) {
 TEST(JobTest, KeepsStdoutProgressAndExitStatus) {
   const fs::path dir = fs::path(::testing::TempDir()) / "job_test";
   fs::create_directories(dir);
-  auto job = Job::Start({"/bin/sh", "-c", "echo '{\"a\":1}'; echo 'round 1/4' >&2; "
-                                          "printf 'round 3/4\\r' >&2; echo done >&2; exit 3"},
+  auto job = Job::Start({"/bin/sh", "-c",
+                         "echo '{\"a\":1}'; echo 'round 1/4' >&2; "
+                         "printf 'round 3/4\\r' >&2; echo done >&2; exit 3"},
                         dir / "out.json", dir / "out.log");
   ASSERT_TRUE(job.ok()) << job.status();
   ASSERT_TRUE(WaitUntilDone(**job));
@@ -61,7 +62,7 @@ TEST(JobTest, ProgressFraction) {
   EXPECT_DOUBLE_EQ(ProgressFraction("frame 10 / 10"), 1.0);
   EXPECT_DOUBLE_EQ(ProgressFraction("7/0"), -1.0);
   EXPECT_DOUBLE_EQ(ProgressFraction("no ratio here"), -1.0);
-  EXPECT_DOUBLE_EQ(ProgressFraction("9/3"), 1.0);  // clamped
+  EXPECT_DOUBLE_EQ(ProgressFraction("9/3"), 1.0);                         // clamped
   EXPECT_DOUBLE_EQ(ProgressFraction(std::string(400, '9') + "/1"), 1.0);  // no overflow throw
 }
 

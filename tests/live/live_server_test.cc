@@ -37,8 +37,8 @@ TEST(LiveServerTextTest, OriginMustBeThisServer) {
 TEST(LiveServerTextTest, SafeRelativePathStaysInside) {
   EXPECT_EQ(SafeRelativePath("main.js"), "main.js");
   EXPECT_EQ(SafeRelativePath("view/scene.js"), "view/scene.js");
-  for (const char* bad : {"", "/etc/passwd", "../x", "a/../../x", "a//b", "./a", "a\\b", "c:x",
-                          "a/"}) {
+  for (const char* bad :
+       {"", "/etc/passwd", "../x", "a/../../x", "a//b", "./a", "a\\b", "c:x", "a/"}) {
     EXPECT_EQ(SafeRelativePath(bad), "") << bad;
   }
   EXPECT_EQ(SafeRelativePath(std::string_view("a\0b", 3)), "");
@@ -75,8 +75,9 @@ class RawClient {
   bool connected() const { return connected_; }
   // The status line of the answer to a request for `path`.
   std::string Request(const std::string& path, const std::string& extra_headers, int port) {
-    const std::string request = "GET " + path + " HTTP/1.1\r\nHost: 127.0.0.1:" +
-                                std::to_string(port) + "\r\n" + extra_headers + "\r\n";
+    const std::string request = "GET " + path +
+                                " HTTP/1.1\r\nHost: 127.0.0.1:" + std::to_string(port) + "\r\n" +
+                                extra_headers + "\r\n";
     if (send(fd_, request.data(), request.size(), 0) < 0) return "";
     std::string answer;
     char buffer[512];

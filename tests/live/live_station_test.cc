@@ -31,11 +31,12 @@ std::unique_ptr<LiveStation> MakeStation(const fs::path& sessions, const calib::
   options.sessions_dir = sessions;
   options.mocap_binary = "/bin/false";
   options.scene = scene;
-  CameraMaker cameras = [rig](const std::string& filmed, std::uint32_t loop)
-      -> Result<std::vector<std::unique_ptr<capture::FrameSource>>> {
+  CameraMaker cameras =
+      [rig](const std::string& filmed,
+            std::uint32_t loop) -> Result<std::vector<std::unique_ptr<capture::FrameSource>>> {
     simulators::SimulatedCaptureOptions sim;
-    sim.scene = filmed == "lframe" ? simulators::StandardScene::kLFrame
-                                  : simulators::StandardScene::kWand;
+    sim.scene =
+        filmed == "lframe" ? simulators::StandardScene::kLFrame : simulators::StandardScene::kWand;
     sim.duration_s = filmed == "wand" ? 1.0 : 600.0;  // the wand short: the preview must loop
     sim.seed = 1 + loop;
     sim.real_time = true;
@@ -83,7 +84,8 @@ TEST(LiveStationTest, PreviewLoopsAndRecordsATake) {
   // Bad commands: counted, nothing made.
   const std::int64_t bad = station->Counters().bad_commands;
   for (const char* message :
-       {"not json", R"({"type":"command"})", R"({"type":"command","command":"record","take":"../escaped_take_zz"})",
+       {"not json", R"({"type":"command"})",
+        R"({"type":"command","command":"record","take":"../escaped_take_zz"})",
         R"({"type":"command","command":"record","take":"a/b"})",
         R"({"type":"command","command":"record","take":"t1"})",  // exists
         R"({"type":"command","command":"record","take":7})",

@@ -13,12 +13,15 @@ MarkerSet ThreeSegments() {
   set.name = "test";
   Segment hips{"Hips", SegmentIndex(), RigidTransform::FromTranslation({0, 0, 1}), 0.3};
   const SegmentIndex h = *set.skeleton.AddSegment(hips);
-  const SegmentIndex c = *set.skeleton.AddSegment(
-      {"Chest", h, RigidTransform::FromTranslation({0, 0, 0.3}), 0.3});
+  const SegmentIndex c =
+      *set.skeleton.AddSegment({"Chest", h, RigidTransform::FromTranslation({0, 0, 0.3}), 0.3});
   (void)*set.skeleton.AddSegment({"Head", c, RigidTransform::FromTranslation({0, 0, 0.3}), 0.2});
-  set.markers = {{"H1", h, {0.1, 0, 0}, 0.014},   {"H2", h, {-0.1, 0, 0}, 0.014},
-                 {"H3", h, {0, 0.1, 0}, 0.014},   {"C1", c, {0.1, 0, 0.1}, 0.014},
-                 {"C2", c, {-0.1, 0, 0.1}, 0.014}, {"C3", c, {0, -0.1, 0}, 0.014},
+  set.markers = {{"H1", h, {0.1, 0, 0}, 0.014},
+                 {"H2", h, {-0.1, 0, 0}, 0.014},
+                 {"H3", h, {0, 0.1, 0}, 0.014},
+                 {"C1", c, {0.1, 0, 0.1}, 0.014},
+                 {"C2", c, {-0.1, 0, 0.1}, 0.014},
+                 {"C3", c, {0, -0.1, 0}, 0.014},
                  {"HEAD", SegmentIndex(2), {0, 0, 0.1}, 0.014}};
   return set;
 }
@@ -60,8 +63,8 @@ TEST(LiveSkeletonTest, UnlabelledOrTooFewMarkersLeaveSegmentsUnsolved) {
   std::vector<std::optional<Eigen::Vector3d>> joints;
   skeleton.Solve(frame, &joints);
   EXPECT_FALSE(joints[0].has_value());
-  EXPECT_TRUE(joints[1].has_value());  // the chest has its own three
-  EXPECT_TRUE(joints[2].has_value());  // and the head follows it
+  EXPECT_TRUE(joints[1].has_value());            // the chest has its own three
+  EXPECT_TRUE(joints[2].has_value());            // and the head follows it
   frame.labels.assign(frame.labels.size(), 99);  // labels out of range: ignored
   skeleton.Solve(frame, &joints);
   for (const auto& joint : joints) EXPECT_FALSE(joint.has_value());

@@ -45,8 +45,7 @@ double CoverageGrid::filled_fraction(int camera) const {
          (kCells * kCells);
 }
 
-StaticBlobFilter::StaticBlobFilter(int cameras, double radius_px, int static_frames,
-                                   int max_places)
+StaticBlobFilter::StaticBlobFilter(int cameras, double radius_px, int static_frames, int max_places)
     : radius_px_(radius_px),
       static_frames_(static_frames),
       max_places_(static_cast<std::size_t>(max_places)),

@@ -2,17 +2,18 @@
 
 #include <fmt/format.h>
 
-#include <nlohmann/json.hpp>
-
 #include <algorithm>
 #include <chrono>
+#include <nlohmann/json.hpp>
 
 namespace mocap::live {
 namespace {
 
 constexpr std::size_t kLatencyWindow = 1024;
 
-double Micros(HostClock::duration d) { return std::chrono::duration<double, std::micro>(d).count(); }
+double Micros(HostClock::duration d) {
+  return std::chrono::duration<double, std::micro>(d).count();
+}
 
 // Centroids to 2 decimals of a pixel and positions to 0.1 mm: what a view
 // can show, and a third of the full digits' bytes.
@@ -108,7 +109,8 @@ void FrameProcessor::Run() {
       if (pending_setup_) {
         setup_ = std::move(pending_setup_);
         quoted_ids_.clear();
-        for (const std::string& id : setup_->camera_ids) quoted_ids_.push_back(nlohmann::json(id).dump());
+        for (const std::string& id : setup_->camera_ids)
+          quoted_ids_.push_back(nlohmann::json(id).dump());
         std::lock_guard stats(stats_mutex_);
         coverage_.emplace(setup_->image_sizes_px, setup_->wand_markers);
         static_filter_.emplace(static_cast<int>(setup_->camera_ids.size()));
@@ -144,7 +146,11 @@ void FrameProcessor::Process(const Slot& slot) {
   }
   {
     std::lock_guard lock(stats_mutex_);
-    if (reset_coverage_.exchange(false) && coverage_) coverage_->Reset();
+    if (reset_coverage_.exchange(false) && coverage_) {
+      coverage_->Reset();
+      // Set indices start again at 0 with each session.
+      static_filter_.emplace(static_cast<int>(setup_->camera_ids.size()));
+    }
     for (std::size_t c = 0; c < n; ++c) {
       if (!slot.present[c]) continue;
       if (coverage_ && static_filter_ && coverage_active_.load()) {
@@ -191,8 +197,8 @@ void FrameProcessor::Encode(const Slot& slot) {
   out += R"(,"cameras":[)";
   for (std::size_t c = 0; c < slot.present.size() && c < setup_->camera_ids.size(); ++c) {
     if (c > 0) out += ',';
-    fmt::format_to(std::back_inserter(out), R"({{"id":{},"present":{},"blobs":[)",
-                   quoted_ids_[c], slot.present[c] ? "true" : "false");
+    fmt::format_to(std::back_inserter(out), R"({{"id":{},"present":{},"blobs":[)", quoted_ids_[c],
+                   slot.present[c] ? "true" : "false");
     for (std::size_t b = 0; b < slot.blobs_px[c].size(); ++b) {
       if (b > 0) out += ',';
       out += '[';
@@ -212,7 +218,8 @@ void FrameProcessor::Encode(const Slot& slot) {
       AppendNumber(out, at[k], 4);
       out += ',';
     }
-    fmt::format_to(std::back_inserter(out), "{}]", p < labelled_.labels.size() ? labelled_.labels[p] : -1);
+    fmt::format_to(std::back_inserter(out), "{}]",
+                   p < labelled_.labels.size() ? labelled_.labels[p] : -1);
   }
   out += R"(],"joints":[)";
   for (std::size_t j = 0; j < joints_.size(); ++j) {

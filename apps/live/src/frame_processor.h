@@ -33,7 +33,7 @@ struct FrameSetup {
   int wand_markers = 3;
 };
 
-struct CameraLive {  // per camera, from the recent sets
+struct CameraLive {         // per camera, from the recent sets
   double latency_us = 0.0;  // its frame's arrival to the set being ready
   double skew_us = 0.0;
   double blobs = 0.0;
@@ -112,8 +112,8 @@ class FrameProcessor {
   std::vector<Eigen::Vector2d> moving_;
   std::vector<CameraLive> cameras_;
   std::vector<std::string> quoted_ids_;  // camera ids as JSON strings
-  std::vector<double> latencies_us_;  // ring of the recent ones
-  std::vector<double> totals_us_;     // the same sets, from the last frame's arrival
+  std::vector<double> latencies_us_;     // ring of the recent ones
+  std::vector<double> totals_us_;        // the same sets, from the last frame's arrival
   std::size_t latency_next_ = 0;
   std::atomic<std::int64_t> sets_seen_{0}, sets_dropped_{0}, frames_sent_{0};
 };

@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 #include <fstream>
 #include <mutex>
@@ -54,10 +55,9 @@ struct Job::Impl {
     int status = 0;
     while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
     }
-    {
-      std::lock_guard lock(mutex);
-      exit_status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    }
+    std::lock_guard lock(mutex);  // with Kill: no signal to a reused pid
+    exit_status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    pid = -1;
     running.store(false);
   }
 };
@@ -98,6 +98,14 @@ Job::Job(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 
 Job::~Job() {
   Kill();
+  // A child that ignores SIGTERM gets SIGKILL after 2 s.
+  for (int i = 0; i < 200 && impl_->running.load(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  {
+    std::lock_guard lock(impl_->mutex);
+    if (impl_->pid > 0) kill(impl_->pid, SIGKILL);
+  }
   if (impl_->reader.joinable()) impl_->reader.join();
 }
 
@@ -119,7 +127,8 @@ std::string Job::log_tail() const {
 }
 
 void Job::Kill() {
-  if (impl_->running.load() && impl_->pid > 0) kill(impl_->pid, SIGTERM);
+  std::lock_guard lock(impl_->mutex);
+  if (impl_->pid > 0) kill(impl_->pid, SIGTERM);
 }
 
 double ProgressFraction(const std::string& line) {

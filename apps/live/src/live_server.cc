@@ -101,8 +101,8 @@ std::string UrlDecode(std::string_view text) {
   for (std::size_t i = 0; i < text.size(); ++i) {
     if (text[i] == '+') {
       out += ' ';
-    } else if (text[i] == '%' && i + 2 < text.size() &&
-               HexValue(text[i + 1]) >= 0 && HexValue(text[i + 2]) >= 0) {
+    } else if (text[i] == '%' && i + 2 < text.size() && HexValue(text[i + 1]) >= 0 &&
+               HexValue(text[i + 2]) >= 0) {
       out += static_cast<char>(HexValue(text[i + 1]) * 16 + HexValue(text[i + 2]));
       i += 2;
     } else {
@@ -154,6 +154,7 @@ struct LiveServer::Impl {
   mutable std::mutex clients_mutex;
   std::map<int, std::shared_ptr<Client>> clients;
   int next_id = 1;
+  int reserved = 0;  // WebSockets accepted at handshake and not yet closed
   std::atomic<std::int64_t> connections{0};
   std::atomic<std::int64_t> refused{0};
   std::atomic<std::int64_t> bad_messages{0};
@@ -196,7 +197,9 @@ LiveServer::Impl* ImplOf(const mg_connection* conn) {
 void SendError(mg_connection* conn, int status, const std::string& message) {
   const std::string body = message + "\n";
   const std::string head = "HTTP/1.1 " + std::to_string(status) +
-                           (status == 403 ? " Forbidden" : status == 404 ? " Not Found" : " Error") +
+                           (status == 403   ? " Forbidden"
+                            : status == 404 ? " Not Found"
+                                            : " Error") +
                            "\r\nContent-Type: text/plain; charset=utf-8\r\nContent-Length: " +
                            std::to_string(body.size()) + "\r\nConnection: close\r\n\r\n";
   mg_write(conn, head.data(), head.size());
@@ -219,9 +222,12 @@ int OnWebSocketConnect(const mg_connection* const_conn, void*) {
     }
   }
   if (refusal.empty()) {
+    // Reserved now, not at Ready: handshakes at once cannot pass the limit.
     std::lock_guard lock(impl->clients_mutex);
-    if (static_cast<int>(impl->clients.size()) >= impl->options.max_clients) {
+    if (impl->reserved >= impl->options.max_clients) {
       refusal = "too many clients";
+    } else {
+      impl->reserved++;
     }
   }
   if (refusal.empty()) return 0;
@@ -287,7 +293,11 @@ int OnWebSocketData(mg_connection* conn, int bits, char* data, std::size_t lengt
 void OnWebSocketClose(const mg_connection* conn, void*) {
   LiveServer::Impl* impl = ImplOf(conn);
   auto* raw = static_cast<Client*>(mg_get_user_connection_data(conn));
-  if (raw == nullptr) return;
+  if (raw == nullptr) {  // accepted at the handshake but never ready: its slot is free
+    std::lock_guard lock(impl->clients_mutex);
+    if (impl->reserved > static_cast<int>(impl->clients.size())) impl->reserved--;
+    return;
+  }
   std::shared_ptr<Client> client;
   {
     std::lock_guard lock(impl->clients_mutex);
@@ -295,9 +305,13 @@ void OnWebSocketClose(const mg_connection* conn, void*) {
     if (it == impl->clients.end()) return;
     client = it->second;
     impl->clients.erase(it);
+    impl->reserved--;
   }
   client->Close();  // joins the sender before civetweb frees the connection
-  impl->dropped_by_gone.fetch_add(client->dropped.load());
+  {
+    std::lock_guard lock(impl->clients_mutex);  // with Stats' sum
+    impl->dropped_by_gone.fetch_add(client->dropped.load());
+  }
   if (impl->handlers.disconnected) impl->handlers.disconnected(client->id);
 }
 
@@ -317,8 +331,13 @@ int LiveServer::Impl::HandleRequest(mg_connection* conn) {
   const std::string uri = info->local_uri_raw ? info->local_uri_raw : "";
   // civetweb's workers have small stacks (Debian's build): the file reading
   // and the API's parsing run on a thread of the usual size.
-  HttpResponse response =
-      std::async(std::launch::async, [this, &uri] { return Respond(uri); }).get();
+  HttpResponse response = std::async(std::launch::async, [this, &uri] {
+                            try {
+                              return Respond(uri);
+                            } catch (const std::exception& e) {  // bad_alloc, json
+                              return TextResponse(500, e.what());
+                            }
+                          }).get();
   if (uri == "/" && !options.token.empty()) {
     // The page's module imports cannot carry ?token=: a cookie does, for
     // this site only.
@@ -341,7 +360,8 @@ HttpResponse LiveServer::Impl::Respond(const std::string& uri) const {
 HttpResponse LiveServer::Impl::FileResponse(const fs::path& root, std::string_view relative) {
   const std::string safe = SafeRelativePath(relative);
   std::error_code error;
-  if (safe.empty() || !fs::is_regular_file(root / safe, error)) return TextResponse(404, "not found");
+  if (safe.empty() || !fs::is_regular_file(root / safe, error))
+    return TextResponse(404, "not found");
   const Result<std::string> body = ReadInputFile(root / safe, "page file");
   if (!body.ok()) return TextResponse(500, body.status().message());
   HttpResponse response;
@@ -381,8 +401,7 @@ Status ValidateLiveServerOptions(const LiveServerOptions& options) {
     return InvalidArgumentError("live server: queue, client and message limits must be positive");
   }
   if (!fs::is_regular_file(options.web_dir / "index.html")) {
-    return NotFoundError("live console page: no index.html in '" + options.web_dir.string() +
-                         "'");
+    return NotFoundError("live console page: no index.html in '" + options.web_dir.string() + "'");
   }
   if (!fs::is_regular_file(options.vendor_dir / "three" / "build" / "three.module.js")) {
     return NotFoundError("live console: three.js is not installed in '" +

@@ -6,9 +6,8 @@
 #include <condition_variable>
 #include <deque>
 #include <mutex>
-#include <thread>
-
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "frame_processor.h"
 #include "mocap/core/file_io.h"

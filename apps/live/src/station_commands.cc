@@ -46,9 +46,12 @@ Status LiveStation::Impl::Start() {
   frames.Start();
   {
     std::lock_guard lock(taps->mutex);
-    taps->thumbnail_wanted.assign(rig.cameras.size(), false);
+    taps->thumbnail_for.assign(rig.cameras.size(), -1);
   }
-  MOCAP_RETURN_IF_ERROR(StartSession(Mode::kPreview, ""));
+  if (Status s = StartSession(Mode::kPreview, ""); !s.ok()) {
+    frames.Stop();
+    return s;
+  }
   started = true;
   control = std::thread([this] { ControlLoop(); });
   return Status::Ok();
@@ -65,7 +68,7 @@ void LiveStation::Impl::Stop() {
   if (job && job->job) job->job->Kill();
   job.reset();
   if (mode == Mode::kRecording) {
-    (void)FinishRecording();  // the take is closed and summarised
+    (void)FinishRecording(/*restart_preview=*/false);  // the take is closed and summarised
   }
   (void)StopSession();
   frames.Stop();
@@ -143,7 +146,7 @@ void LiveStation::Impl::ControlLoop() {
 void LiveStation::Impl::Handle(int client_id, const std::string& text) {
   commands.fetch_add(1);
   const json message = json::parse(text, nullptr, false);
-  if (!message.is_object() || message.value("type", "") != "command" ||
+  if (!message.is_object() || !message.contains("type") || message["type"] != "command" ||
       !message.contains("command") || !message["command"].is_string()) {
     bad_commands.fetch_add(1);
     Reply(client_id, nullptr, false,
@@ -151,7 +154,12 @@ void LiveStation::Impl::Handle(int client_id, const std::string& text) {
     return;
   }
   const json id = message.contains("id") ? message["id"] : json(nullptr);
-  Result<std::string> done = Run(message["command"].get<std::string>(), message, client_id);
+  Result<std::string> done = InternalError("command failed");
+  try {
+    done = Run(message["command"].get<std::string>(), message, client_id);
+  } catch (const json::exception& e) {  // a field of the wrong type
+    done = InvalidArgumentError(std::string("malformed command: ") + e.what());
+  }
   if (!done.ok()) bad_commands.fetch_add(1);
   Reply(client_id, id, done.ok(), done.ok() ? *done : done.status().message());
 }
@@ -161,8 +169,7 @@ Result<std::string> LiveStation::Impl::Run(const std::string& command, const jso
   if (command == "scene") {
     if (!options.simulator) return FailedPreconditionError("scene: only the simulator has scenes");
     const json value = message.value("scene", json());
-    if (!value.is_string() ||
-        (value != "wand" && value != "lframe" && value != "performer")) {
+    if (!value.is_string() || (value != "wand" && value != "lframe" && value != "performer")) {
       return InvalidArgumentError("scene: wand, lframe or performer");
     }
     if (mode == Mode::kRecording) return FailedPreconditionError("scene: stop the recording first");
@@ -180,8 +187,9 @@ Result<std::string> LiveStation::Impl::Run(const std::string& command, const jso
   }
   if (command == "takes") {
     if (server) {
-      server->Send(client_id, std::make_shared<const std::string>(
-                                  DumpJson({{"type", "takes"}, {"takes", TakesJson(options.sessions_dir)}})));
+      server->Send(client_id,
+                   std::make_shared<const std::string>(
+                       DumpJson({{"type", "takes"}, {"takes", TakesJson(options.sessions_dir)}})));
     }
     return std::string("takes");
   }
@@ -190,35 +198,37 @@ Result<std::string> LiveStation::Impl::Run(const std::string& command, const jso
     std::lock_guard lock(taps->mutex);
     for (std::size_t c = 0; c < rig.cameras.size(); ++c) {
       if (camera.is_string() && rig.cameras[c].id.str() == camera.get<std::string>()) {
-        taps->thumbnail_wanted[c] = true;
+        taps->thumbnail_for[c] = client_id;
         return "thumbnail of " + rig.cameras[c].id.str() + " on its way";
       }
     }
-    return NotFoundError("thumbnail: no camera " + camera.dump());
+    return NotFoundError("thumbnail: no camera " + DumpJson(camera));
   }
   if (command == "mask") {
     if (mode == Mode::kRecording) return FailedPreconditionError("mask: stop the recording first");
     std::lock_guard lock(taps->mutex);
     taps->learners.clear();
     for (const calib::RigCamera& camera : rig.cameras) {
-      MOCAP_ASSIGN_OR_RETURN(auto learner, capture::StaticMaskLearner::Create(
-                                               {camera.model.width_px(), camera.model.height_px(),
-                                                capture::PixelFormat::kGrey8,
-                                                camera.model.width_px()},
-                                               detector));
+      MOCAP_ASSIGN_OR_RETURN(auto learner,
+                             capture::StaticMaskLearner::Create(
+                                 {camera.model.width_px(), camera.model.height_px(),
+                                  capture::PixelFormat::kGrey8, camera.model.width_px()},
+                                 detector));
       taps->learners.emplace_back(std::move(learner));
     }
     taps->learn_frames = static_cast<int>(options.frame_rate_hz);  // about a second
     return std::string("learning the static reflections for 1 s: keep the volume empty");
   }
   if (command == "clear_mask") {
-    if (mode == Mode::kRecording) return FailedPreconditionError("clear_mask: stop the recording first");
+    if (mode == Mode::kRecording)
+      return FailedPreconditionError("clear_mask: stop the recording first");
     masks.clear();
     MOCAP_RETURN_IF_ERROR(RestartPreview());
     return std::string("masks cleared");
   }
   if (command == "reset_coverage") {
-    if (mode == Mode::kRecording) return FailedPreconditionError("reset_coverage: stop the recording first");
+    if (mode == Mode::kRecording)
+      return FailedPreconditionError("reset_coverage: stop the recording first");
     MOCAP_RETURN_IF_ERROR(RestartPreview());  // the wave starts again in a new preview take
     return std::string("coverage reset");
   }
@@ -262,11 +272,13 @@ Result<std::string> LiveStation::Impl::CameraCommand(const json& message) {
     exposure_us = e.get<double>();
     changed += fmt::format(" exposure {:g} us", exposure_us);
   }
-  if (changed.empty()) return InvalidArgumentError("camera: nothing to change (threshold, exposure_us)");
+  if (changed.empty())
+    return InvalidArgumentError("camera: nothing to change (threshold, exposure_us)");
   MOCAP_RETURN_IF_ERROR(RestartPreview());
-  return "every camera:" + changed + (options.simulator && message.contains("exposure_us")
-                                          ? " (the simulator's cameras ignore exposure)"
-                                          : "");
+  return "every camera:" + changed +
+         (options.simulator && message.contains("exposure_us")
+              ? " (the simulator's cameras ignore exposure)"
+              : "");
 }
 
 Result<std::string> LiveStation::Impl::RecordCommand(const json& message) {
@@ -278,6 +290,10 @@ Result<std::string> LiveStation::Impl::RecordCommand(const json& message) {
   std::error_code error;
   if (fs::exists(options.sessions_dir / take_name, error)) {
     return FailedPreconditionError("record: take '" + take_name + "' exists; choose another name");
+  }
+  {
+    std::lock_guard lock(taps->mutex);
+    taps->learners.clear();  // a mask is learnt from the preview, not a take
   }
   MOCAP_RETURN_IF_ERROR(StopSession());
   if (Status s = StartSession(Mode::kRecording, take_name); !s.ok()) {
@@ -298,11 +314,13 @@ void LiveStation::Impl::SendThumbnails() {
     const cv::Mat image(thumb.height_px, thumb.width_px, CV_8UC1, thumb.pixels.data());
     std::vector<unsigned char> png;
     if (!cv::imencode(".png", image, png)) continue;
-    Broadcast({{"type", "thumbnail"},
-               {"camera", rig.cameras[thumb.camera].id.str()},
-               {"width_px", thumb.width_px},
-               {"height_px", thumb.height_px},
-               {"png_base64", Base64(png)}});
+    if (server == nullptr) continue;
+    server->Send(thumb.client, std::make_shared<const std::string>(
+                                   DumpJson({{"type", "thumbnail"},
+                                             {"camera", rig.cameras[thumb.camera].id.str()},
+                                             {"width_px", thumb.width_px},
+                                             {"height_px", thumb.height_px},
+                                             {"png_base64", Base64(png)}})));
   }
 }
 
@@ -326,6 +344,7 @@ void LiveStation::Impl::FinishMaskLearning() {
     taps->learners.clear();
   }
   masks = std::move(learned);
+  if (mode == Mode::kRecording) return;  // applied when the preview starts again
   if (const Status s = RestartPreview(); !s.ok()) AddEvent("mask: " + s.message());
 }
 
@@ -355,7 +374,7 @@ HttpResponse LiveStation::Impl::Api(std::string_view path) {
   HttpResponse response;
   const auto fail = [&](int status, const std::string& message) {
     response.status = status;
-    response.body = json{{"error", message}}.dump();
+    response.body = DumpJson({{"error", message}});
     return response;
   };
   if (path.starts_with("calibration/")) {  // the last wand solve's coverage pictures
@@ -363,7 +382,8 @@ HttpResponse LiveStation::Impl::Api(std::string_view path) {
     if (file.empty() || file.find('/') != std::string::npos || !file.ends_with(".png")) {
       return fail(404, "not found");
     }
-    Result<std::string> body = ReadInputFile(live_dir / "rig_wand_report" / file, "coverage picture");
+    Result<std::string> body =
+        ReadInputFile(live_dir / "rig_wand_report" / file, "coverage picture");
     if (!body.ok()) return fail(404, body.status().message());
     response.content_type = "image/png";
     response.body = std::move(*body);
@@ -404,6 +424,8 @@ StationCounters LiveStation::Impl::Counters() const {
   c.commands = commands.load();
   c.bad_commands = bad_commands.load();
   c.preview_restarts = preview_restarts.load();
+  c.pipeline_frames = pipeline_frames.load();
+  c.pipeline_drops = pipeline_drops.load();
   frames.Latency(&c.console_latency_median_us, &c.console_latency_p99_us);
   return c;
 }

@@ -10,12 +10,11 @@
 #include <filesystem>
 #include <memory>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "frame_processor.h"
 #include "mocap/capture/capture_session.h"
@@ -32,7 +31,7 @@ enum class Mode { kPreview, kRecording };
 
 // One step of a job: a `mocap` command, what its JSON report is for.
 struct JobStep {
-  std::string what;  // "calibrate", "compare", "floor", "reconstruct"
+  std::string what;                    // "calibrate", "compare", "floor", "reconstruct"
   std::vector<std::string> arguments;  // after the executable
   std::filesystem::path report;        // its stdout
 };
@@ -51,15 +50,16 @@ struct RunningJob {
 // Greyscale thumbnails and static-mask learning, fed on detection threads.
 struct FrameTaps {
   std::mutex mutex;
-  std::vector<bool> thumbnail_wanted;  // per camera
+  std::vector<int> thumbnail_for;  // per camera: the client that asked, or -1
   struct Thumbnail {
     int camera = 0;
+    int client = -1;
     int width_px = 0, height_px = 0;
     std::vector<std::uint8_t> pixels;
   };
-  std::vector<Thumbnail> thumbnails;  // taken, waiting to be sent
+  std::vector<Thumbnail> thumbnails;                                // taken, waiting to be sent
   std::vector<std::optional<capture::StaticMaskLearner>> learners;  // while learning
-  int learn_frames = 0;  // per camera, to learn from
+  int learn_frames = 0;                                             // per camera, to learn from
 };
 
 struct LiveStation::Impl {
@@ -81,7 +81,7 @@ struct LiveStation::Impl {
   Status RestartPreview();
   // Closes the preview and keeps its take as .live/<prefix>-N (for a job).
   Result<std::filesystem::path> KeepPreview(const std::string& prefix);
-  Status FinishRecording();
+  Status FinishRecording(bool restart_preview = true);
   void SetRig(calib::Rig new_rig, const std::filesystem::path& file);
   std::unique_ptr<FrameSetup> MakeFrameSetup() const;
   void OnFrame(const capture::Frame& frame, const capture::FrameDetections& detections);
@@ -130,7 +130,7 @@ struct LiveStation::Impl {
   std::mutex queue_mutex;
   std::condition_variable queue_wake;
   std::deque<std::pair<int, std::string>> queue;
-  std::vector<int> hellos;  // clients waiting for their hello
+  std::vector<int> hellos;                              // clients waiting for their hello
   std::shared_ptr<const std::string> last_status_text;  // for a client that just came
   bool stopping = false;
   bool started = false;
@@ -159,10 +159,14 @@ struct LiveStation::Impl {
   std::vector<std::int64_t> last_late;
   std::vector<double> fps;
   std::chrono::steady_clock::time_point last_status;
-  std::vector<std::string> events;  // warnings that stay a while (clock jump)
+  std::chrono::steady_clock::time_point last_fps_at;  // the frame counts' instant
+  std::vector<std::string> events;                    // warnings that stay a while (clock jump)
   std::chrono::steady_clock::time_point events_until;
 
   std::atomic<std::int64_t> commands{0}, bad_commands{0}, preview_restarts{0};
+  // Pipeline totals: sessions before this one, and this one as of the last status.
+  std::int64_t frames_before = 0, drops_before = 0;
+  std::atomic<std::int64_t> pipeline_frames{0}, pipeline_drops{0};
   mutable std::mutex rig_mutex;  // rig and hello, read by the server's threads
   calib::Rig rig;
 };

@@ -29,8 +29,8 @@ Result<std::string> LiveStation::Impl::StartJob(RunningJob next) {
   std::vector<std::string> argv = {options.mocap_binary.string()};
   const JobStep& step = next.steps[next.step];
   argv.insert(argv.end(), step.arguments.begin(), step.arguments.end());
-  MOCAP_ASSIGN_OR_RETURN(next.job,
-                         Job::Start(argv, step.report, fs::path(step.report).replace_extension(".log")));
+  MOCAP_ASSIGN_OR_RETURN(
+      next.job, Job::Start(argv, step.report, fs::path(step.report).replace_extension(".log")));
   const std::string what = next.kind + (next.take.empty() ? "" : " " + next.take);
   job = std::move(next);
   BroadcastStatus();
@@ -69,7 +69,13 @@ void LiveStation::Impl::PollJob() {
   }
   job->state = "done";
   job->job.reset();
-  FinishJob();
+  try {
+    FinishJob();
+  } catch (const json::exception& e) {  // a report of an unexpected shape
+    job->state = "failed";
+    job->message = std::string("unreadable job report: ") + e.what();
+    BroadcastStatus();
+  }
 }
 
 // The job's report for the page, and what the station keeps of it.
@@ -87,10 +93,11 @@ void LiveStation::Impl::FinishJob() {
       report["frames_used"] = solve.value("frames_used", 0);
       report["cameras"] = json::array();
       for (const json& camera : solve.value("cameras", json::array())) {
-        report["cameras"].push_back({{"id", camera.value("id", "")},
-                                     {"rms_px", camera.value("rms_reprojection_px", 0.0)},
-                                     {"observations", camera.value("observations", 0)},
-                                     {"coverage_fraction", camera.value("coverage_fraction", 0.0)}});
+        report["cameras"].push_back(
+            {{"id", camera.value("id", "")},
+             {"rms_px", camera.value("rms_reprojection_px", 0.0)},
+             {"observations", camera.value("observations", 0)},
+             {"coverage_fraction", camera.value("coverage_fraction", 0.0)}});
       }
       report["coverage_images"] = json::array();
       std::error_code error;
@@ -101,15 +108,15 @@ void LiveStation::Impl::FinishJob() {
         }
       }
       if (done.reports.size() > 1 && done.reports[1].is_object()) {
-        report["vs_truth"] = {
-            {"position_mm", done.reports[1].value("worst_centre_error_mm", 0.0)},
-            {"rotation_deg", done.reports[1].value("worst_angle_error_deg", 0.0)},
-            {"alignment", done.reports[1].value("alignment", "")}};
+        report["vs_truth"] = {{"position_mm", done.reports[1].value("worst_centre_error_mm", 0.0)},
+                              {"rotation_deg", done.reports[1].value("worst_angle_error_deg", 0.0)},
+                              {"alignment", done.reports[1].value("alignment", "")}};
       } else {
         report["vs_truth"] = nullptr;
       }
-      report["text"] = fmt::format("{}: {:.3f} px RMS over {} frames", report["grade"].get<std::string>(),
-                                   report["rms_px"].get<double>(), report["frames_used"].get<int>());
+      report["text"] =
+          fmt::format("{}: {:.3f} px RMS over {} frames", report["grade"].get<std::string>(),
+                      report["rms_px"].get<double>(), report["frames_used"].get<int>());
       wand_rig_file = live_dir / "rig_wand.yaml";
       floor_rig_file.reset();
       rig_saved = false;
@@ -126,14 +133,13 @@ void LiveStation::Impl::FinishJob() {
       report["fit_rms_mm"] = floor.value("fit_rms_mm", 0.0);
       report["frames_used"] = floor.value("frames_used", 0);
       if (done.reports.size() > 1 && done.reports[1].is_object()) {
-        report["vs_truth"] = {
-            {"position_mm", done.reports[1].value("worst_centre_error_mm", 0.0)},
-            {"rotation_deg", done.reports[1].value("worst_angle_error_deg", 0.0)},
-            {"alignment", "none"}};
+        report["vs_truth"] = {{"position_mm", done.reports[1].value("worst_centre_error_mm", 0.0)},
+                              {"rotation_deg", done.reports[1].value("worst_angle_error_deg", 0.0)},
+                              {"alignment", "none"}};
       }
-      report["text"] = fmt::format("floor set: L-frame fit {:.3f} mm RMS over {} frames",
-                                   report["fit_rms_mm"].get<double>(),
-                                   report["frames_used"].get<int>());
+      report["text"] =
+          fmt::format("floor set: L-frame fit {:.3f} mm RMS over {} frames",
+                      report["fit_rms_mm"].get<double>(), report["frames_used"].get<int>());
       floor_rig_file = live_dir / "rig_floor.yaml";
       rig_saved = false;
       done.message = report["text"];
@@ -156,14 +162,15 @@ Result<std::string> LiveStation::Impl::Calibrate() {
   std::vector<std::string> short_of;
   for (int c = 0; coverage && c < coverage->cameras(); ++c) {
     if (coverage->samples(c) < options.coverage_samples_needed) {
-      short_of.push_back(fmt::format("{} ({} of {})", rig.cameras[c].id.str(),
-                                     coverage->samples(c), options.coverage_samples_needed));
+      short_of.push_back(fmt::format("{} ({} of {})", rig.cameras[c].id.str(), coverage->samples(c),
+                                     options.coverage_samples_needed));
     }
   }
   if (!coverage || !short_of.empty()) {
     return FailedPreconditionError("calibrate: keep waving; too few wand frames for " +
-                                   (short_of.empty() ? std::string("every camera")
-                                                     : fmt::format("{}", fmt::join(short_of, ", "))));
+                                   (short_of.empty()
+                                        ? std::string("every camera")
+                                        : fmt::format("{}", fmt::join(short_of, ", "))));
   }
   MOCAP_ASSIGN_OR_RETURN(const fs::path take_dir, KeepPreview("wand"));
   RunningJob next;
@@ -185,7 +192,8 @@ Result<std::string> LiveStation::Impl::Calibrate() {
 
 Result<std::string> LiveStation::Impl::SetFloor() {
   if (job && job->state == "running") return FailedPreconditionError("floor: a job is running");
-  if (options.lframe_file.empty()) return FailedPreconditionError("floor: no L-frame file (--lframe)");
+  if (options.lframe_file.empty())
+    return FailedPreconditionError("floor: no L-frame file (--lframe)");
   if (mode == Mode::kRecording) return FailedPreconditionError("floor: stop the recording first");
   if (options.simulator && scene != "lframe") {
     scene = "lframe";
@@ -227,8 +235,8 @@ void LiveStation::Impl::PollFloor() {
   const Result<std::string> solving = SetFloor();
   if (!solving.ok()) {
     floor_pending = false;
-    const json report = {{"type", "report"}, {"kind", "floor"}, {"ok", false},
-                         {"text", solving.status().message()}};
+    const json report = {
+        {"type", "report"}, {"kind", "floor"}, {"ok", false}, {"text", solving.status().message()}};
     last_floor = report;
     Broadcast(report);
   }
@@ -237,10 +245,11 @@ void LiveStation::Impl::PollFloor() {
 Result<std::string> LiveStation::Impl::SaveRig() {
   const std::optional<fs::path> from = floor_rig_file ? floor_rig_file : wand_rig_file;
   if (!from) return FailedPreconditionError("save_rig: calibrate first (and set the floor)");
+  if (mode == Mode::kRecording)
+    return FailedPreconditionError("save_rig: stop the recording first");
   MOCAP_ASSIGN_OR_RETURN(calib::Rig solved, calib::ReadRig(*from));
   const fs::path saved = options.sessions_dir / "rig.yaml";
   MOCAP_RETURN_IF_ERROR(calib::WriteRig(solved, saved));
-  if (mode == Mode::kRecording) return FailedPreconditionError("save_rig: stop the recording first");
   SetRig(std::move(solved), saved);
   rig_saved = true;
   MOCAP_RETURN_IF_ERROR(RestartPreview());  // takes from now on carry the new rig
@@ -250,7 +259,8 @@ Result<std::string> LiveStation::Impl::SaveRig() {
 }
 
 Result<std::string> LiveStation::Impl::Reconstruct(const std::string& take_name) {
-  if (job && job->state == "running") return FailedPreconditionError("reconstruct: a job is running");
+  if (job && job->state == "running")
+    return FailedPreconditionError("reconstruct: a job is running");
   MOCAP_RETURN_IF_ERROR(ValidateTakeName(take_name));
   if (!marker_set) return FailedPreconditionError("reconstruct: no marker set (--markerset)");
   const fs::path dir = options.sessions_dir / take_name;
@@ -265,12 +275,12 @@ Result<std::string> LiveStation::Impl::Reconstruct(const std::string& take_name)
   next.kind = "reconstruct";
   next.take = take_name;
   // The take's own rig: what it was captured with.
-  next.steps.push_back({"reconstruct",
-                        {"reconstruct", "--take", dir.string(), "--rig", (dir / "rig.yaml").string(),
-                         "--markerset", options.markerset_file.string(), "-o",
-                         (dir / "take.htr").string(), "--c3d", (dir / "take.c3d").string(), "--trc",
-                         (dir / "take.trc").string(), "--json"},
-                        dir / "reconstruct.json"});
+  next.steps.push_back(
+      {"reconstruct",
+       {"reconstruct", "--take", dir.string(), "--rig", (dir / "rig.yaml").string(), "--markerset",
+        options.markerset_file.string(), "-o", (dir / "take.htr").string(), "--c3d",
+        (dir / "take.c3d").string(), "--trc", (dir / "take.trc").string(), "--json"},
+       dir / "reconstruct.json"});
   return StartJob(std::move(next));
 }
 

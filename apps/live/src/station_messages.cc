@@ -112,7 +112,7 @@ Result<std::string> PlaybackJson(const fs::path& take_dir, const std::string& ta
     }
     frames.push_back(std::move(row));
   }
-  return j.dump();
+  return DumpJson(j);
 }
 
 nlohmann::json LatencyHistogramJson(const std::vector<double>& latencies_us) {

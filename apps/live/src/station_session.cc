@@ -71,8 +71,8 @@ void LiveStation::Impl::SetRig(calib::Rig new_rig, const fs::path& file) {
 }
 
 Status LiveStation::Impl::StartSession(Mode new_mode, const std::string& take_name) {
-  const fs::path dir = new_mode == Mode::kRecording ? options.sessions_dir / take_name
-                                                    : live_dir / "preview";
+  const fs::path dir =
+      new_mode == Mode::kRecording ? options.sessions_dir / take_name : live_dir / "preview";
   if (new_mode == Mode::kPreview) {
     std::error_code error;
     fs::remove_all(dir, error);  // the preview is scratch: only kept takes matter
@@ -101,15 +101,14 @@ Status LiveStation::Impl::StartSession(Mode new_mode, const std::string& take_na
     OnFrame(frame, detections);
   };
   MOCAP_RETURN_IF_ERROR(next->Configure(std::move(config)));
-  MOCAP_RETURN_IF_ERROR(next->AddConsumer([this](const capture::FrameSet& set) {
-    frames.Offer(set, HostClock::now());
-  }));
+  MOCAP_RETURN_IF_ERROR(next->AddConsumer(
+      [this](const capture::FrameSet& set) { frames.Offer(set, HostClock::now()); }));
   MOCAP_RETURN_IF_ERROR(next->Start());
   session = std::move(next);
   mode = new_mode;
   take = take_name;
   session_started = std::chrono::steady_clock::now();
-  last_frames.clear();
+  last_frames.clear();  // fps counts from this session's start
   frames.ResetCoverage();
   return Status::Ok();
 }
@@ -117,6 +116,14 @@ Status LiveStation::Impl::StartSession(Mode new_mode, const std::string& take_na
 Status LiveStation::Impl::StopSession() {
   if (!session) return Status::Ok();
   Status closed = session->Stop();
+  const capture::PipelineStats last = session->Statistics().pipeline;
+  for (const auto& camera : last.cameras) {
+    frames_before += camera.frames;
+    drops_before += camera.queue_drops;
+  }
+  for (const auto& sync : last.sync.cameras) drops_before += sync.dropped;
+  pipeline_frames.store(frames_before);
+  pipeline_drops.store(drops_before);
   session.reset();
   return closed;
 }
@@ -136,6 +143,12 @@ Result<fs::path> LiveStation::Impl::KeepPreview(const std::string& prefix) {
   const fs::path kept_dir = live_dir / fmt::format("{}-{}", prefix, ++kept);
   std::error_code error;
   fs::remove_all(kept_dir, error);
+  // Only the last two kept takes stay: each is a whole wave or L-frame.
+  if (kept > 2) {
+    for (const char* old : {"wand", "lframe"}) {
+      fs::remove_all(live_dir / fmt::format("{}-{}", old, kept - 2), error);
+    }
+  }
   fs::rename(live_dir / "preview", kept_dir, error);
   const Status restarted = RestartPreview();
   if (error) return InternalError("cannot keep the preview take: " + error.message());
@@ -143,7 +156,7 @@ Result<fs::path> LiveStation::Impl::KeepPreview(const std::string& prefix) {
   return kept_dir;
 }
 
-Status LiveStation::Impl::FinishRecording() {
+Status LiveStation::Impl::FinishRecording(bool restart_preview) {
   if (mode != Mode::kRecording || !session) return FailedPreconditionError("not recording");
   const capture::CaptureSessionStats stats = session->Statistics();
   const double seconds =
@@ -156,9 +169,9 @@ Status LiveStation::Impl::FinishRecording() {
                         {"seconds", std::round(seconds * 100) / 100},
                         {"scene", options.simulator ? scene : options.source},
                         {"drops", drops}};
-  const Status written =
-      WriteFileAtomically(options.sessions_dir / finished / "console.json", summary.dump(2) + "\n");
-  const Status preview = RestartPreview();
+  const Status written = WriteFileAtomically(options.sessions_dir / finished / "console.json",
+                                             DumpJson(summary) + "\n");
+  const Status preview = restart_preview ? RestartPreview() : Status::Ok();
   Broadcast({{"type", "takes"}, {"takes", TakesJson(options.sessions_dir)}});
   MOCAP_RETURN_IF_ERROR(closed);
   MOCAP_RETURN_IF_ERROR(written);
@@ -170,17 +183,19 @@ void LiveStation::Impl::OnFrame(const capture::Frame& frame, const capture::Fram
   std::unique_lock lock(taps->mutex, std::try_to_lock);
   if (!lock.owns_lock()) return;  // the control thread is busy with them: skip this frame
   const std::size_t c = static_cast<std::size_t>(frame.camera);
-  if (c < taps->thumbnail_wanted.size() && taps->thumbnail_wanted[c] &&
+  if (c < taps->thumbnail_for.size() && taps->thumbnail_for[c] >= 0 &&
       frame.format.pixel_format == capture::PixelFormat::kGrey8) {
-    taps->thumbnail_wanted[c] = false;
     // Every 4th pixel of every 4th row: 160x120 from 640x480.
     FrameTaps::Thumbnail thumb;
     thumb.camera = frame.camera;
+    thumb.client = taps->thumbnail_for[c];
+    taps->thumbnail_for[c] = -1;
     thumb.width_px = frame.format.width_px / 4;
     thumb.height_px = frame.format.height_px / 4;
     thumb.pixels.resize(static_cast<std::size_t>(thumb.width_px) * thumb.height_px);
     for (int y = 0; y < thumb.height_px; ++y) {
-      const std::uint8_t* row = frame.pixels.data() + static_cast<std::size_t>(y) * 4 * frame.format.stride_bytes;
+      const std::uint8_t* row =
+          frame.pixels.data() + static_cast<std::size_t>(y) * 4 * frame.format.stride_bytes;
       for (int x = 0; x < thumb.width_px; ++x) thumb.pixels[y * thumb.width_px + x] = row[x * 4];
     }
     taps->thumbnails.push_back(std::move(thumb));

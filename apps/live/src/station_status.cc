@@ -43,12 +43,16 @@ json LiveStation::Impl::StatusJson() {
                        {"frames_sent", counters.frames_sent},
                        {"latency_median_us", counters.console_latency_median_us},
                        {"latency_p99_us", counters.console_latency_p99_us}};
-  std::int64_t late = 0, jumps = 0, drops = 0;
+  std::int64_t late = 0, jumps = 0, drops = 0, gaps = 0, delivered = 0;
   for (const auto& sync : pipeline.sync.cameras) {
     late += sync.late;
     jumps += sync.clock_jumps;
+    gaps += sync.dropped;
   }
+  for (const auto& camera : pipeline.cameras) delivered += camera.frames;
   for (const auto& camera : pipeline.cameras) drops += camera.queue_drops;
+  pipeline_frames.store(frames_before + delivered);
+  pipeline_drops.store(drops_before + drops + gaps);
   status["sync"] = {{"complete", pipeline.sync.sets_completed},
                     {"partial", pipeline.sync.partial_sets},
                     {"discarded", pipeline.sync.sets_discarded},
@@ -90,8 +94,12 @@ json LiveStation::Impl::CamerasJson(const capture::PipelineStats& pipeline,
                                     std::chrono::steady_clock::time_point now,
                                     std::vector<std::string>* warnings) {
   const std::vector<CameraLive> live = frames.Cameras();
-  const double period_s = std::chrono::duration<double>(now - last_status).count();
+  const double period_s = std::chrono::duration<double>(now - last_fps_at).count();
   const bool first = last_frames.size() != pipeline.cameras.size();
+  // A status soon after another (a command's) keeps the last rates: fps
+  // over 0.2 s or more.
+  const bool measure = first || period_s >= 0.2;
+  if (measure) last_fps_at = now;
   if (first) {
     last_frames.assign(pipeline.cameras.size(), 0);
     last_clock_jumps.assign(pipeline.cameras.size(), 0);
@@ -105,8 +113,10 @@ json LiveStation::Impl::CamerasJson(const capture::PipelineStats& pipeline,
     const capture::CameraPipelineStats& camera = pipeline.cameras[c];
     const capture::CameraSyncStats sync =
         c < pipeline.sync.cameras.size() ? pipeline.sync.cameras[c] : capture::CameraSyncStats{};
-    if (!first && period_s > 0) fps[c] = (camera.frames - last_frames[c]) / period_s;
-    last_frames[c] = camera.frames;
+    if (measure) {
+      if (!first) fps[c] = (camera.frames - last_frames[c]) / period_s;
+      last_frames[c] = camera.frames;
+    }
     const std::string id = rig.cameras[c].id.str();
     // Late frames since the last status: the camera's frames miss their sets.
     const std::string state =
@@ -146,10 +156,11 @@ json LiveStation::Impl::CoverageJson() const {
   if (const std::optional<CoverageGrid> grid = frames.Coverage()) {
     for (int c = 0; c < grid->cameras() && c < static_cast<int>(rig.cameras.size()); ++c) {
       const auto cells = grid->cells(c);
-      coverage["cameras"].push_back({{"id", rig.cameras[c].id.str()},
-                                     {"samples", grid->samples(c)},
-                                     {"filled", grid->filled_fraction(c)},
-                                     {"cells", std::vector<std::int64_t>(cells.begin(), cells.end())}});
+      coverage["cameras"].push_back(
+          {{"id", rig.cameras[c].id.str()},
+           {"samples", grid->samples(c)},
+           {"filled", grid->filled_fraction(c)},
+           {"cells", std::vector<std::int64_t>(cells.begin(), cells.end())}});
     }
   }
   return coverage;
@@ -161,9 +172,8 @@ json LiveStation::Impl::JobJson() const {
   const double fraction = job->state != "running" ? 1.0 : ProgressFraction(line);
   const std::string step =
       job->steps.empty() ? "" : job->steps[std::min(job->step, job->steps.size() - 1)].what;
-  return {{"kind", job->kind},    {"take", job->take},   {"state", job->state},
-          {"step", step},         {"progress", line},    {"fraction", fraction},
-          {"message", job->message}};
+  return {{"kind", job->kind}, {"take", job->take},    {"state", job->state},    {"step", step},
+          {"progress", line},  {"fraction", fraction}, {"message", job->message}};
 }
 
 void LiveStation::Impl::AddServerJson(json* status) const {
@@ -198,8 +208,8 @@ void LiveStation::Impl::Broadcast(const json& message) {
 
 void LiveStation::Impl::Reply(int client_id, const json& id, bool ok, const std::string& message) {
   if (server == nullptr) return;
-  server->Send(client_id, std::make_shared<const std::string>(
-                              DumpJson({{"type", "reply"}, {"id", id}, {"ok", ok}, {"message", message}})));
+  server->Send(client_id, std::make_shared<const std::string>(DumpJson(
+                              {{"type", "reply"}, {"id", id}, {"ok", ok}, {"message", message}})));
 }
 
 }  // namespace mocap::live

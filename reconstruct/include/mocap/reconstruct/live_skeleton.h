@@ -5,10 +5,9 @@
 // what a take's HTR comes from; this only draws the bones while capturing.
 #pragma once
 
+#include <Eigen/Core>
 #include <optional>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "mocap/core/rigid_transform.h"
 #include "mocap/reconstruct/marker_set.h"
@@ -37,7 +36,7 @@ class LiveSkeleton {
   std::vector<std::pair<int, int>> bones_;
   std::vector<std::optional<RigidTransform>> world_from_segment_;  // scratch
   std::vector<Eigen::Vector3d> model_, seen_;                      // scratch
-  std::vector<int> point_of_marker_;                                // scratch
+  std::vector<int> point_of_marker_;                               // scratch
 };
 
 }  // namespace mocap::reconstruct

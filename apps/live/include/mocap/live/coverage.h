@@ -4,11 +4,10 @@
 // and turns a camera green when it has enough.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <span>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace mocap::live {
 

@@ -27,8 +27,8 @@ namespace mocap::live {
 struct LiveServerOptions {
   std::string listen_address = "127.0.0.1";  // an IPv4 address; 0.0.0.0 = every interface
   int port = 8080;                           // 0: a free port (see LiveServer::port)
-  std::string token;  // when not empty, required as ?token= on every request
-  std::filesystem::path web_dir;     // the page: index.html and its modules (/app/...)
+  std::string token;                         // when not empty, required as ?token= on every request
+  std::filesystem::path web_dir;             // the page: index.html and its modules (/app/...)
   std::filesystem::path vendor_dir;  // node_modules: /vendor/three/... -> vendor_dir/three/...
   int client_queue_messages = 64;    // messages waiting per client before drops
   int max_clients = 32;              // WebSockets at once; more are refused
@@ -44,13 +44,13 @@ struct ClientStats {
 };
 
 struct ServerStats {
-  std::int64_t connections = 0;  // WebSockets accepted so far
-  std::int64_t refused = 0;      // WebSockets and requests refused (origin, token, host, limit)
-  std::int64_t bad_messages = 0; // from clients: binary, oversized, fragmented
+  std::int64_t connections = 0;   // WebSockets accepted so far
+  std::int64_t refused = 0;       // WebSockets and requests refused (origin, token, host, limit)
+  std::int64_t bad_messages = 0;  // from clients: binary, oversized, fragmented
   // Clients whose socket stopped taking data (gone, or not reading until the
   // send timeout): disconnected.
   std::int64_t write_failures = 0;
-  std::int64_t dropped_total = 0;  // messages dropped, every client so far
+  std::int64_t dropped_total = 0;    // messages dropped, every client so far
   std::vector<ClientStats> clients;  // connected now
 };
 

@@ -24,9 +24,9 @@
 namespace mocap::live {
 
 struct LiveStationOptions {
-  bool simulator = true;       // scenes can be switched (wand, lframe, performer)
-  std::string source = "sim";  // as given to --source, for the page
-  calib::Rig rig;              // what reconstruction uses until a new rig is saved
+  bool simulator = true;               // scenes can be switched (wand, lframe, performer)
+  std::string source = "sim";          // as given to --source, for the page
+  calib::Rig rig;                      // what reconstruction uses until a new rig is saved
   std::optional<calib::Rig> true_rig;  // simulator: the rig it films, to grade calibration
   std::filesystem::path sessions_dir;  // takes, the preview and the rigs live here
   std::filesystem::path mocap_binary;  // runs the calibration and reconstruction jobs
@@ -52,12 +52,17 @@ using CameraMaker = std::function<Result<std::vector<std::unique_ptr<capture::Fr
 Status ValidateTakeName(std::string_view name);
 
 struct StationCounters {
-  std::int64_t sets_seen = 0;       // frame sets handed to the console
-  std::int64_t sets_dropped = 0;    // left out: the console's reconstruction was behind
-  std::int64_t frames_sent = 0;     // frame messages broadcast
-  std::int64_t commands = 0;        // handled, good or bad
+  std::int64_t sets_seen = 0;     // frame sets handed to the console
+  std::int64_t sets_dropped = 0;  // left out: the console's reconstruction was behind
+  std::int64_t frames_sent = 0;   // frame messages broadcast
+  std::int64_t commands = 0;      // handled, good or bad
   std::int64_t bad_commands = 0;
   std::int64_t preview_restarts = 0;
+  // The capture pipeline's, summed over cameras and sessions so far (as of
+  // the last status): frames delivered, and frames dropped (detection
+  // behind, or lost on the way: sequence gaps).
+  std::int64_t pipeline_frames = 0;
+  std::int64_t pipeline_drops = 0;
   // From a set leaving the pipeline to its frame message being queued for
   // the browsers, recent sets, microseconds.
   double console_latency_median_us = 0.0;
