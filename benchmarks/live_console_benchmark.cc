@@ -8,6 +8,7 @@
 //    time at 120 fps with one browser-like client reading every message:
 //    frames the capture pipeline dropped, sets the console skipped.
 #include <arpa/inet.h>
+#include <benchmark/benchmark.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -21,8 +22,6 @@
 #include <map>
 #include <mutex>
 #include <thread>
-
-#include <benchmark/benchmark.h>
 
 #include "frame_processor.h"
 #include "mocap/capture/pipeline.h"
@@ -106,12 +105,14 @@ class ReadingClient {
         std::size_t length = static_cast<unsigned char>(buffer[1]) & 0x7f, header = 2;
         if (length == 126) {
           if (buffer.size() < 4) break;
-          length = (static_cast<unsigned char>(buffer[2]) << 8) | static_cast<unsigned char>(buffer[3]);
+          length =
+              (static_cast<unsigned char>(buffer[2]) << 8) | static_cast<unsigned char>(buffer[3]);
           header = 4;
         } else if (length == 127) {
           if (buffer.size() < 10) break;
           length = 0;
-          for (int i = 0; i < 8; ++i) length = (length << 8) | static_cast<unsigned char>(buffer[2 + i]);
+          for (int i = 0; i < 8; ++i)
+            length = (length << 8) | static_cast<unsigned char>(buffer[2 + i]);
           header = 10;
         }
         if (buffer.size() < header + length) break;
@@ -184,8 +185,7 @@ void BM_FrameSetToMessage(benchmark::State& state) {
     state.SkipWithError("no routine");
     return;
   }
-  auto performer =
-      simulators::MakePerformer(routine->motion.skeleton(), routine->motion.up_axis());
+  auto performer = simulators::MakePerformer(routine->motion.skeleton(), routine->motion.up_axis());
   const std::vector<capture::FrameSet> sets = CaptureSets(rig, 3.0);
   if (sets.empty() || !performer.ok()) {
     state.SkipWithError("no frame sets");
@@ -197,7 +197,8 @@ void BM_FrameSetToMessage(benchmark::State& state) {
     return;
   }
   ReadingClient client((*server)->port());
-  while ((*server)->Stats().clients.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  while ((*server)->Stats().clients.empty())
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
   live::FrameProcessor frames(8, 1e6);  // every set becomes a message
   frames.set_server(server->get());
   auto setup = std::make_unique<live::FrameSetup>();
@@ -217,7 +218,8 @@ void BM_FrameSetToMessage(benchmark::State& state) {
     const HostTime ready = HostClock::now();
     frames.Offer(frame_set, ready);
     const auto arrival = client.ArrivalOf(frame_set.index);
-    if (arrival) latencies_us.push_back(std::chrono::duration<double, std::micro>(*arrival - ready).count());
+    if (arrival)
+      latencies_us.push_back(std::chrono::duration<double, std::micro>(*arrival - ready).count());
     if (next % sets.size() == 0) break;  // one pass: set indices stay unique
   }
   frames.Stop();

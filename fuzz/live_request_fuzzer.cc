@@ -1,10 +1,10 @@
 // The live console's parsers of what a browser sends: query strings,
 // cookies, Origin/Host, request paths and take names. Besides not crashing,
 // what they accept must stay inside the served folders and be a name.
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
-#include <algorithm>
 #include <string>
 #include <string_view>
 

@@ -12,18 +12,19 @@ find_program(MOCAP_NODE node)
 if(MOCAP_NODE)
   set(_web ${CMAKE_SOURCE_DIR}/apps/live/web)
   add_test(NAME live.web_unit COMMAND ${MOCAP_NODE} --test ${_web}/test/)
-  add_test(NAME live.server_clients
-    COMMAND ${MOCAP_NODE} --experimental-websocket ${CMAKE_CURRENT_SOURCE_DIR}/server_clients_test.mjs
-      $<TARGET_FILE:mocap>)
-  set_tests_properties(live.web_unit live.server_clients PROPERTIES
-    LABELS "live;node" SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
-  # The browser flow films the simulator in real time for about a minute;
-  # under the sanitizers (several times slower) it would mostly measure
-  # them, so it runs in the plain build (the server's own checks run in both).
+  set_tests_properties(live.web_unit PROPERTIES LABELS "live;node" SKIP_RETURN_CODE 77)
+  # Both run `mocap live` for real: the server under bad clients, and the
+  # browser flow (the simulator filmed in real time for about a minute).
+  # Not under the sanitizers: Debian's civetweb gives its workers 100 KB
+  # stacks, which its own handshake printf overflows with AddressSanitizer's
+  # larger frames (tests/live/live_server_test.cc covers the server there).
   if(NOT MOCAP_SANITIZE)
+    add_test(NAME live.server_clients
+      COMMAND ${MOCAP_NODE} --experimental-websocket
+        ${CMAKE_CURRENT_SOURCE_DIR}/server_clients_test.mjs $<TARGET_FILE:mocap>)
     add_test(NAME live.console_browser
       COMMAND ${MOCAP_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/console_browser_test.mjs $<TARGET_FILE:mocap>)
-    set_tests_properties(live.console_browser PROPERTIES
+    set_tests_properties(live.server_clients live.console_browser PROPERTIES
       LABELS "live;node;browser" SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
   endif()
 else()

@@ -131,6 +131,10 @@ TEST(LiveServerTest, TokenNeededBeyondLoopback) {
   LiveServerOptions options = TestOptions("server_token");
   options.listen_address = "0.0.0.0";
   EXPECT_FALSE(ValidateLiveServerOptions(options).ok());  // no token: refused to start
+  LiveServerOptions typo = options;
+  typo.listen_address = "999.1.1.1";  // civetweb would listen everywhere
+  typo.token = "t";
+  EXPECT_FALSE(ValidateLiveServerOptions(typo).ok());
   options.token = "s3cret";
   auto server = LiveServer::Start(options, {});
   ASSERT_TRUE(server.ok()) << server.status();

@@ -1,5 +1,6 @@
 #include "mocap/live/live_server.h"
 
+#include <arpa/inet.h>
 #include <civetweb.h>
 #include <unistd.h>
 
@@ -391,6 +392,13 @@ void LiveServer::Impl::Reply(mg_connection* conn, const HttpResponse& response) 
 Status ValidateLiveServerOptions(const LiveServerOptions& options) {
   if (options.port < 0 || options.port > 65535) {
     return InvalidArgumentError("--port: " + std::to_string(options.port) + " is not 0..65535");
+  }
+  // civetweb takes an address it cannot parse as "every interface": never
+  // let a typo open the station to the network.
+  in_addr parsed{};
+  if (inet_pton(AF_INET, options.listen_address.c_str(), &parsed) != 1) {
+    return InvalidArgumentError("--listen " + options.listen_address +
+                                ": not an IPv4 address (e.g. 127.0.0.1, 192.168.1.20, 0.0.0.0)");
   }
   if (options.listen_address != "127.0.0.1" && options.token.empty()) {
     return InvalidArgumentError("--listen " + options.listen_address +

@@ -249,6 +249,16 @@ Result<std::string> LiveStation::Impl::SaveRig() {
     return FailedPreconditionError("save_rig: stop the recording first");
   MOCAP_ASSIGN_OR_RETURN(calib::Rig solved, calib::ReadRig(*from));
   const fs::path saved = options.sessions_dir / "rig.yaml";
+  // An earlier saved rig is kept (rig.1.yaml, rig.2.yaml, ...), never overwritten.
+  std::error_code error;
+  if (fs::exists(saved, error)) {
+    int n = 1;
+    while (fs::exists(options.sessions_dir / fmt::format("rig.{}.yaml", n), error)) ++n;
+    fs::rename(saved, options.sessions_dir / fmt::format("rig.{}.yaml", n), error);
+    if (error)
+      return InternalError("save_rig: cannot keep the earlier " + saved.string() + ": " +
+                           error.message());
+  }
   MOCAP_RETURN_IF_ERROR(calib::WriteRig(solved, saved));
   SetRig(std::move(solved), saved);
   rig_saved = true;
