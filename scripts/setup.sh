@@ -25,6 +25,7 @@ packages=(
   stress-ng              # scripts/test-under-load.sh: the suite beside a busy machine
   libcivetweb-dev        # the live console's HTTP and WebSocket server
   chromium               # the live console's browser tests (headless, driven by puppeteer-core)
+  fonts-liberation libgl1-mesa-dri  # chromium's recommends that its headless WebGL and text use
   nodejs                 # the console page's tests; npm installs three.js from the lockfile
 )
 

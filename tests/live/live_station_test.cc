@@ -100,6 +100,24 @@ TEST(LiveStationTest, PreviewLoopsAndRecordsATake) {
   station->Stop();
 }
 
+// The other cameras' IR strobes stay put in every frame: the mask learns
+// them, and clearing it brings them back.
+TEST(LiveStationTest, MaskLearnsStaticReflections) {
+  const fs::path sessions = fs::path(::testing::TempDir()) / "station_mask";
+  fs::remove_all(sessions);
+  auto station = MakeStation(sessions, SmallRig(), "lframe");
+  ASSERT_NE(station, nullptr);
+  ASSERT_TRUE(station->Start().ok());
+  const std::int64_t restarts = station->Counters().preview_restarts;
+  station->OnMessage(1, R"({"type":"command","id":1,"command":"mask"})");
+  ASSERT_TRUE(WaitFor([&] { return station->Counters().masked_px > 0; }));
+  ASSERT_TRUE(WaitFor([&] { return station->Counters().preview_restarts > restarts; }));
+  station->OnMessage(1, R"({"type":"command","id":2,"command":"clear_mask"})");
+  ASSERT_TRUE(WaitFor([&] { return station->Counters().masked_px == 0; }));
+  EXPECT_EQ(station->Counters().bad_commands, 0);
+  station->Stop();
+}
+
 TEST(LiveStationTest, StopClosesATakeBeingRecorded) {
   const fs::path sessions = fs::path(::testing::TempDir()) / "station_stop";
   fs::remove_all(sessions);

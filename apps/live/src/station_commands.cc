@@ -223,6 +223,7 @@ Result<std::string> LiveStation::Impl::Run(const std::string& command, const jso
     if (mode == Mode::kRecording)
       return FailedPreconditionError("clear_mask: stop the recording first");
     masks.clear();
+    masked_px.store(0);
     MOCAP_RETURN_IF_ERROR(RestartPreview());
     return std::string("masks cleared");
   }
@@ -344,6 +345,9 @@ void LiveStation::Impl::FinishMaskLearning() {
     taps->learners.clear();
   }
   masks = std::move(learned);
+  std::int64_t hidden = 0;
+  for (const capture::StaticMask& mask : masks) hidden += mask.masked_count();
+  masked_px.store(hidden);
   if (mode == Mode::kRecording) return;  // applied when the preview starts again
   if (const Status s = RestartPreview(); !s.ok()) AddEvent("mask: " + s.message());
 }
@@ -426,6 +430,7 @@ StationCounters LiveStation::Impl::Counters() const {
   c.preview_restarts = preview_restarts.load();
   c.pipeline_frames = pipeline_frames.load();
   c.pipeline_drops = pipeline_drops.load();
+  c.masked_px = masked_px.load();
   frames.Latency(&c.console_latency_median_us, &c.console_latency_p99_us);
   return c;
 }

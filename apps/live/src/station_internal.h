@@ -167,6 +167,7 @@ struct LiveStation::Impl {
   // Pipeline totals: sessions before this one, and this one as of the last status.
   std::int64_t frames_before = 0, drops_before = 0;
   std::atomic<std::int64_t> pipeline_frames{0}, pipeline_drops{0};
+  std::atomic<std::int64_t> masked_px{0};
   mutable std::mutex rig_mutex;  // rig and hello, read by the server's threads
   calib::Rig rig;
 };

@@ -63,6 +63,7 @@ struct StationCounters {
   // behind, or lost on the way: sequence gaps).
   std::int64_t pipeline_frames = 0;
   std::int64_t pipeline_drops = 0;
+  std::int64_t masked_px = 0;  // pixels the static masks hide, all cameras
   // From a set leaving the pipeline to its frame message being queued for
   // the browsers, recent sets, microseconds.
   double console_latency_median_us = 0.0;
