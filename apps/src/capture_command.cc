@@ -68,12 +68,7 @@ void AddCaptureCommand(CLI::App& app, int* exit_code) {
                   "(the frames of a take folder: mocap simulate's, or mocap capture --frames'), "
                   "or real cameras named by the rig's camera ids: v4l2, ps3eye, or auto (each "
                   "camera by the kind its id names)")
-      ->check([](const std::string& value) {
-        return value == "sim" || IsHardware(value) ||
-                       (value.rfind("replay:", 0) == 0 && value.size() > 7)
-                   ? std::string()
-                   : std::string("expected sim, replay:DIR, v4l2, ps3eye or auto");
-      })
+      ->check(CheckSource)
       ->capture_default_str();
   cmd->add_flag("--frames", args->frames,
                 "also record the raw frames (PNG; frames the encoder cannot keep up with are "

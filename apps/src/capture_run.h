@@ -42,6 +42,8 @@ inline constexpr std::string_view kCaptureCommand = "mocap capture";
 
 // --source names real cameras (v4l2, ps3eye, auto).
 bool IsHardware(const std::string& source);
+// CLI11 check of --source: "" for sim, replay:DIR, v4l2, ps3eye or auto, else why not.
+std::string CheckSource(const std::string& source);
 // "mocap capture: warning: ..." on stderr.
 void CaptureWarning(const std::string& warning);
 

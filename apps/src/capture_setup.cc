@@ -72,6 +72,13 @@ bool IsHardware(const std::string& source) {
   return source == "v4l2" || source == "ps3eye" || source == "auto";
 }
 
+std::string CheckSource(const std::string& source) {
+  const bool replay = source.rfind("replay:", 0) == 0 && source.size() > 7;
+  return source == "sim" || IsHardware(source) || replay
+             ? std::string()
+             : std::string("expected sim, replay:DIR, v4l2, ps3eye or auto");
+}
+
 void CaptureWarning(const std::string& warning) {
   std::cerr << kCaptureCommand << ": warning: " << warning << "\n";
 }

@@ -68,12 +68,7 @@ void AddLiveCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--source", args->capture.source,
                   "sim (the simulator; scenes switch from the page), replay:DIR, v4l2, ps3eye "
                   "or auto")
-      ->check([](const std::string& value) {
-        return value == "sim" || IsHardware(value) ||
-                       (value.rfind("replay:", 0) == 0 && value.size() > 7)
-                   ? std::string()
-                   : std::string("expected sim, replay:DIR, v4l2, ps3eye or auto");
-      })
+      ->check(CheckSource)
       ->capture_default_str();
   cmd->add_option("--scene", args->capture.scene, "simulator: the first scene")
       ->check(CLI::IsMember({"wand", "lframe", "performer"}))
