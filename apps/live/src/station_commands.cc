@@ -118,6 +118,12 @@ void LiveStation::Impl::ControlLoop() {
     for (int client : greet) {
       SendHello(client);
       if (last_status_text) server->Send(client, last_status_text);
+      // A page opened (or reloaded) after a solve still shows its reports.
+      for (const json* report : {&last_calibration, &last_floor}) {
+        if (report->is_object()) {
+          server->Send(client, std::make_shared<const std::string>(DumpJson(*report)));
+        }
+      }
     }
     if (next) Handle(next->first, next->second);
     // A finite source (the simulator's scene, a replay) has ended: a

@@ -78,77 +78,85 @@ void LiveStation::Impl::PollJob() {
   }
 }
 
+namespace {
+
+// The compare step's worst camera against the simulator's true rig, or
+// null without one.
+json VsTruthJson(const std::vector<json>& reports) {
+  if (reports.size() < 2 || !reports[1].is_object()) return nullptr;
+  return {{"position_mm", reports[1].value("worst_centre_error_mm", 0.0)},
+          {"rotation_deg", reports[1].value("worst_angle_error_deg", 0.0)},
+          {"alignment", reports[1].value("alignment", "")}};
+}
+
+// `mocap calibrate wand --json` as the page's calibration report.
+json CalibrationReportJson(const json& solve, const std::vector<json>& reports,
+                           const fs::path& report_dir) {
+  json report = {{"grade", solve.value("grade", "")},
+                 {"rms_px", solve.value("rms_reprojection_px", 0.0)},
+                 {"frames_used", solve.value("frames_used", 0)},
+                 {"cameras", json::array()},
+                 {"coverage_images", json::array()},
+                 {"vs_truth", VsTruthJson(reports)}};
+  for (const json& camera : solve.value("cameras", json::array())) {
+    report["cameras"].push_back({{"id", camera.value("id", "")},
+                                 {"rms_px", camera.value("rms_reprojection_px", 0.0)},
+                                 {"observations", camera.value("observations", 0)},
+                                 {"coverage_fraction", camera.value("coverage_fraction", 0.0)}});
+  }
+  std::error_code error;
+  for (const auto& entry : fs::directory_iterator(report_dir, error)) {
+    if (entry.path().extension() == ".png") {
+      report["coverage_images"].push_back("/api/calibration/" + entry.path().filename().string());
+    }
+  }
+  report["text"] =
+      fmt::format("{}: {:.3f} px RMS over {} frames", report["grade"].get<std::string>(),
+                  report["rms_px"].get<double>(), report["frames_used"].get<int>());
+  return report;
+}
+
+// `mocap calibrate floor --json` as the page's floor report.
+json FloorReportJson(const json& floor, const std::vector<json>& reports) {
+  json report = {{"fit_rms_mm", floor.value("fit_rms_mm", 0.0)},
+                 {"frames_used", floor.value("frames_used", 0)},
+                 {"vs_truth", VsTruthJson(reports)}};
+  report["text"] =
+      fmt::format("floor set: L-frame fit {:.3f} mm RMS over {} frames",
+                  report["fit_rms_mm"].get<double>(), report["frames_used"].get<int>());
+  return report;
+}
+
+}  // namespace
+
 // The job's report for the page, and what the station keeps of it.
 void LiveStation::Impl::FinishJob() {
   RunningJob& done = *job;
   if (done.kind == "reconstruct") {
     if (done.state == "done") done.message = "reconstructed " + done.take;
     Broadcast({{"type", "takes"}, {"takes", TakesJson(options.sessions_dir)}});
-  } else if (done.kind == "calibrate") {
-    json report = {{"type", "report"}, {"kind", "calibrate"}, {"ok", done.state == "done"}};
-    if (done.state == "done" && !done.reports.empty() && done.reports[0].is_object()) {
-      const json& solve = done.reports[0];
-      report["grade"] = solve.value("grade", "");
-      report["rms_px"] = solve.value("rms_reprojection_px", 0.0);
-      report["frames_used"] = solve.value("frames_used", 0);
-      report["cameras"] = json::array();
-      for (const json& camera : solve.value("cameras", json::array())) {
-        report["cameras"].push_back(
-            {{"id", camera.value("id", "")},
-             {"rms_px", camera.value("rms_reprojection_px", 0.0)},
-             {"observations", camera.value("observations", 0)},
-             {"coverage_fraction", camera.value("coverage_fraction", 0.0)}});
-      }
-      report["coverage_images"] = json::array();
-      std::error_code error;
-      for (const auto& entry : fs::directory_iterator(live_dir / "rig_wand_report", error)) {
-        if (entry.path().extension() == ".png") {
-          report["coverage_images"].push_back("/api/calibration/" +
-                                              entry.path().filename().string());
-        }
-      }
-      if (done.reports.size() > 1 && done.reports[1].is_object()) {
-        report["vs_truth"] = {{"position_mm", done.reports[1].value("worst_centre_error_mm", 0.0)},
-                              {"rotation_deg", done.reports[1].value("worst_angle_error_deg", 0.0)},
-                              {"alignment", done.reports[1].value("alignment", "")}};
-      } else {
-        report["vs_truth"] = nullptr;
-      }
-      report["text"] =
-          fmt::format("{}: {:.3f} px RMS over {} frames", report["grade"].get<std::string>(),
-                      report["rms_px"].get<double>(), report["frames_used"].get<int>());
-      wand_rig_file = live_dir / "rig_wand.yaml";
-      floor_rig_file.reset();
-      rig_saved = false;
-      done.message = report["text"];
-    } else {
-      report["text"] = done.message;
-    }
-    last_calibration = report;
-    Broadcast(report);
-  } else if (done.kind == "floor") {
-    json report = {{"type", "report"}, {"kind", "floor"}, {"ok", done.state == "done"}};
-    if (done.state == "done" && !done.reports.empty() && done.reports[0].is_object()) {
-      const json& floor = done.reports[0];
-      report["fit_rms_mm"] = floor.value("fit_rms_mm", 0.0);
-      report["frames_used"] = floor.value("frames_used", 0);
-      if (done.reports.size() > 1 && done.reports[1].is_object()) {
-        report["vs_truth"] = {{"position_mm", done.reports[1].value("worst_centre_error_mm", 0.0)},
-                              {"rotation_deg", done.reports[1].value("worst_angle_error_deg", 0.0)},
-                              {"alignment", "none"}};
-      }
-      report["text"] =
-          fmt::format("floor set: L-frame fit {:.3f} mm RMS over {} frames",
-                      report["fit_rms_mm"].get<double>(), report["frames_used"].get<int>());
-      floor_rig_file = live_dir / "rig_floor.yaml";
-      rig_saved = false;
-      done.message = report["text"];
-    } else {
-      report["text"] = done.message;
-    }
-    last_floor = report;
-    Broadcast(report);
+    BroadcastStatus();
+    return;
   }
+  const bool solved = done.state == "done" && !done.reports.empty() && done.reports[0].is_object();
+  json report = {{"text", done.message}};
+  if (solved && done.kind == "calibrate") {
+    report = CalibrationReportJson(done.reports[0], done.reports, live_dir / "rig_wand_report");
+    wand_rig_file = live_dir / "rig_wand.yaml";
+    floor_rig_file.reset();
+  } else if (solved && done.kind == "floor") {
+    report = FloorReportJson(done.reports[0], done.reports);
+    floor_rig_file = live_dir / "rig_floor.yaml";
+  }
+  if (solved) {
+    rig_saved = false;
+    done.message = report["text"];
+  }
+  report["type"] = "report";
+  report["kind"] = done.kind;
+  report["ok"] = solved;
+  (done.kind == "calibrate" ? last_calibration : last_floor) = report;
+  Broadcast(report);
   BroadcastStatus();
 }
 
