@@ -20,5 +20,8 @@ mocap_add_library(reconstruct
     src/reconstruction.cc
     src/evaluation.cc
     src/live_skeleton.cc
+    src/rigid_body.cc
+    src/rigid_body_tracker.cc
+    src/rigid_body_take.cc
   DEPS mocap::core mocap::calib Eigen3::Eigen
   PRIVATE_DEPS yaml-cpp fmt::fmt Ceres::ceres)

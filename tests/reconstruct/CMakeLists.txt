@@ -12,3 +12,5 @@ mocap_add_test(reconstruct reconstruction SOURCES reconstruction_test.cc DEPS ${
 mocap_add_test(reconstruct evaluation SOURCES evaluation_test.cc DEPS mocap::reconstruct)
 mocap_add_test(reconstruct marker_trajectories SOURCES marker_trajectories_test.cc DEPS mocap::reconstruct)
 mocap_add_test(reconstruct live_skeleton SOURCES live_skeleton_test.cc DEPS mocap::reconstruct)
+mocap_add_test(reconstruct rigid_body SOURCES rigid_body_test.cc DEPS mocap::reconstruct)
+mocap_add_test(reconstruct rigid_body_tracker SOURCES rigid_body_tracker_test.cc DEPS ${_sim})
