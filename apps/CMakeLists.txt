@@ -41,6 +41,7 @@ add_executable(mocap
   src/reconstruct_command.cc
   src/reconstruct_steps.cc
   src/reconstruct_json.cc
+  src/reconstruct_rigid_bodies.cc
   src/evaluate_command.cc
   src/demo_command.cc
   src/demo_runner.cc

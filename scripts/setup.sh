@@ -24,6 +24,8 @@ packages=(
   libfmt-dev             # text formatting
   stress-ng              # scripts/test-under-load.sh: the suite beside a busy machine
   libcivetweb-dev        # the live console's HTTP and WebSocket server
+  liblo-dev liblo-tools  # the OSC stream output (liblo), and oscdump for its client test
+  cppzmq-dev libzmq3-dev python3-zmq  # the ZeroMQ stream output, and pyzmq for its client test
   chromium               # the live console's browser tests (headless, driven by puppeteer-core)
   fonts-liberation libgl1-mesa-dri  # chromium's recommends that its headless WebGL and text use
   nodejs                 # the console page's tests; npm installs three.js from the lockfile

@@ -8,6 +8,7 @@ mocap_add_library(simulators
     src/performer.cc
     src/calisthenics.cc
     src/props.cc
+    src/rigid_props.cc
     src/ir_renderer.cc
     src/frame_source.cc
     src/take_writer.cc

@@ -61,7 +61,7 @@ add_subdirectory(apps)
 add_subdirectory(live)
 
 # Simulated performer takes for reconstruction tests and benchmarks.
-add_library(mocap_testing_scenes STATIC testing/performer_scene.cc)
+add_library(mocap_testing_scenes STATIC testing/performer_scene.cc testing/props_scene.cc)
 target_include_directories(mocap_testing_scenes PUBLIC testing/include)
 target_link_libraries(mocap_testing_scenes PUBLIC mocap::reconstruct mocap::simulators)
 target_compile_options(mocap_testing_scenes PRIVATE ${MOCAP_WARNING_FLAGS})

@@ -9,6 +9,10 @@ find_library(CIVETWEB_LIBRARY civetweb REQUIRED)
 add_library(mocap_civetweb INTERFACE)
 target_include_directories(mocap_civetweb SYSTEM INTERFACE ${CIVETWEB_INCLUDE_DIR})
 target_link_libraries(mocap_civetweb INTERFACE ${CIVETWEB_LIBRARY})
+# The real-time streams (stream.h): OSC over UDP with liblo (Debian
+# liblo-dev, pkg-config only) and ZeroMQ with cppzmq (cppzmq-dev, libzmq3-dev).
+pkg_check_modules(LIBLO REQUIRED IMPORTED_TARGET GLOBAL liblo)
+find_package(cppzmq REQUIRED)
 add_library(mocap_live STATIC
   src/live_server.cc
   src/coverage.cc
@@ -19,10 +23,15 @@ add_library(mocap_live STATIC
   src/station_commands.cc
   src/station_jobs.cc
   src/station_status.cc
-  src/station_messages.cc)
+  src/station_messages.cc
+  src/station_rigid_bodies.cc
+  src/stream_output.cc
+  src/stream_osc.cc
+  src/stream_zmq.cc)
 target_include_directories(mocap_live PUBLIC include PRIVATE src)
 target_link_libraries(mocap_live PUBLIC mocap::core mocap::calib mocap::capture mocap::reconstruct
-  nlohmann_json::nlohmann_json PRIVATE mocap_civetweb fmt::fmt opencv_core opencv_imgcodecs)
+  nlohmann_json::nlohmann_json PRIVATE mocap_civetweb fmt::fmt opencv_core opencv_imgcodecs
+  PkgConfig::LIBLO cppzmq)
 target_compile_options(mocap_live PRIVATE ${MOCAP_WARNING_FLAGS})
 add_library(mocap::live ALIAS mocap_live)
 set(MOCAP_LIVE_WEB_DIR "${CMAKE_CURRENT_SOURCE_DIR}/web" PARENT_SCOPE)

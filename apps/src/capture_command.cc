@@ -73,8 +73,10 @@ void AddCaptureCommand(CLI::App& app, int* exit_code) {
   cmd->add_flag("--frames", args->frames,
                 "also record the raw frames (PNG; frames the encoder cannot keep up with are "
                 "left out and counted)");
-  cmd->add_option("--scene", args->scene, "simulated scene: wand, lframe or performer")
-      ->check(CLI::IsMember({"wand", "lframe", "performer"}))
+  cmd->add_option("--scene", args->scene,
+                  "simulated scene: wand, lframe, props (three drones), props-twins (and a "
+                  "near-identical pair) or performer")
+      ->check(CLI::IsMember({"wand", "lframe", "props", "props-twins", "performer"}))
       ->capture_default_str();
   cmd->add_option("--duration", args->duration_s, "seconds to capture")
       ->check(CLI::Range(0.01, 86400.0))

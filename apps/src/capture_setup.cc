@@ -53,9 +53,11 @@ Result<Cameras> MakeCameras(const CaptureArgs& args, const std::string& replay_d
         args.fast ? capture::ReplayPacing::kAsFastAsPossible : capture::ReplayPacing::kRealTime);
   }
   simulators::SimulatedCaptureOptions sim;
-  sim.scene = args.scene == "wand"     ? simulators::StandardScene::kWand
-              : args.scene == "lframe" ? simulators::StandardScene::kLFrame
-                                       : simulators::StandardScene::kPerformer;
+  sim.scene = args.scene == "wand"          ? simulators::StandardScene::kWand
+              : args.scene == "lframe"      ? simulators::StandardScene::kLFrame
+              : args.scene == "props"       ? simulators::StandardScene::kProps
+              : args.scene == "props-twins" ? simulators::StandardScene::kPropsTwins
+                                            : simulators::StandardScene::kPerformer;
   sim.duration_s = args.duration_s;
   sim.frame_rate_hz = args.fps;
   sim.sync =

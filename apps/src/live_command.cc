@@ -50,6 +50,19 @@ int RunLive(const LiveArgs& args, const std::string& self) {
   return kExitOk;
 }
 
+// Rigid bodies and the streams they go out on (docs/streams.md).
+void AddStreamOptions(CLI::App* cmd, LiveArgs* args) {
+  cmd->add_option("--rigid-bodies", args->rigid_bodies,
+                  "rigid bodies to track (rigidbodies.yaml; default: <sessions>/rigidbodies.yaml, "
+                  "on the simulator its props)")
+      ->check(InputFile());
+  cmd->add_option("--osc", args->osc,
+                  "stream every frame set as OSC bundles over UDP to HOST:PORT (docs/streams.md)");
+  cmd->add_option("--zmq", args->zmq,
+                  "stream every frame set on a ZeroMQ PUB socket bound here, e.g. "
+                  "tcp://127.0.0.1:5555 (docs/streams.md)");
+}
+
 }  // namespace
 
 void AddLiveCommand(CLI::App& app, int* exit_code) {
@@ -71,7 +84,7 @@ void AddLiveCommand(CLI::App& app, int* exit_code) {
       ->check(CheckSource)
       ->capture_default_str();
   cmd->add_option("--scene", args->capture.scene, "simulator: the first scene")
-      ->check(CLI::IsMember({"wand", "lframe", "performer"}))
+      ->check(CLI::IsMember({"wand", "lframe", "props", "props-twins", "performer"}))
       ->capture_default_str();
   cmd->add_option("--port", args->port, "HTTP port (0: any free one)")
       ->check(CLI::Range(0, 65535))
@@ -100,6 +113,7 @@ void AddLiveCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--markerset", args->markerset,
                   "the performer's marker set, for labels and the skeleton (simulator: its own)")
       ->check(InputFile());
+  AddStreamOptions(cmd, args.get());
   cmd->add_option("--exposure-us", args->capture.exposure_us,
                   "real cameras: exposure in microseconds (0: the camera's own)")
       ->check(CLI::Range(0.0, 1e6));

@@ -60,6 +60,9 @@ Result<live::LiveStationOptions> StationOptions(const LiveArgs& args, const std:
   options.wand_file = args.wand;
   options.lframe_file = args.lframe;
   options.markerset_file = args.markerset;
+  options.rigid_bodies_file = args.rigid_bodies;
+  options.osc_target = args.osc;
+  options.zmq_endpoint = args.zmq;
   CaptureArgs probe = args.capture;  // the rig as `mocap capture` would load it
   probe.duration_s = 0.1;
   probe.fast = true;
@@ -83,6 +86,10 @@ Result<live::LiveStationOptions> StationOptions(const LiveArgs& args, const std:
     MOCAP_RETURN_IF_ERROR(SimulateProps(self, args, "performer", live / "props_performer"));
     options.markerset_file = live / "props_performer" / "markerset.yaml";
   }
+  // The drones of the props scene, tracked in every scene (they are only
+  // in that one).
+  MOCAP_RETURN_IF_ERROR(SimulateProps(self, args, "props", live / "props_props"));
+  options.default_rigid_bodies_file = live / "props_props" / "rigidbodies.yaml";
   return options;
 }
 
@@ -92,7 +99,13 @@ live::CameraMaker CameraMakerFor(const LiveArgs& args) {
     CaptureArgs capture = args.capture;
     capture.scene = scene;
     capture.seed = args.capture.seed + loop;  // each pass of the wand is another path
-    capture.duration_s = scene == "wand" ? args.wand_s : scene == "lframe" ? 30.0 : 1000.0;
+    // The drones' flight is planned whole (and held in memory): a minute
+    // a pass, each pass another path.
+    const bool props = scene == "props" || scene == "props-twins";
+    capture.duration_s = scene == "wand"     ? args.wand_s
+                         : scene == "lframe" ? 30.0
+                         : props             ? 60.0
+                                             : 1000.0;
     capture.fast = false;  // the console is live: the simulator runs in real time
     MOCAP_ASSIGN_OR_RETURN(CaptureSetup setup, SetUpCapture(capture));
     return std::move(setup.cameras);

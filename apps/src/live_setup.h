@@ -21,8 +21,10 @@ struct LiveArgs {
   std::string web_dir;     // "" = the installed page
   std::string vendor_dir;  // "" = the installed node_modules
   std::string wand, lframe, markerset;
-  double wand_s = 60.0;    // simulator: seconds of wand wave before it starts again
-  int wand_frames = 1500;  // wand frames each camera needs before "Calibrate"
+  std::string rigid_bodies;  // "": <sessions>/rigidbodies.yaml, else the simulator's props
+  std::string osc, zmq;      // stream targets, "" for none
+  double wand_s = 60.0;      // simulator: seconds of wand wave before it starts again
+  int wand_frames = 1500;    // wand frames each camera needs before "Calibrate"
 };
 
 inline constexpr std::string_view kLiveCommand = "mocap live";

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -14,6 +15,7 @@
 #include "mocap/reconstruct/marker_set.h"
 #include "mocap/reconstruct/reconstruction.h"
 #include "reconstruct_json.h"
+#include "reconstruct_rigid_bodies.h"
 #include "reconstruct_steps.h"
 #include "take_detections.h"
 
@@ -24,50 +26,108 @@ namespace fs = std::filesystem;
 
 constexpr std::string_view kCommand = "mocap reconstruct";
 
-int RunReconstruct(const ReconstructArgs& args) {
-  fs::path rig_path;
-  fs::path set_path;
-  if (Status s = ResolveInputs(args, &rig_path, &set_path); !s.ok()) return Fail(kCommand, s);
-  auto rig = calib::ReadRig(rig_path);
-  if (!rig.ok()) return Fail(kCommand, rig.status());
-  if (!fs::exists(set_path)) {
-    return Fail(kCommand, NotFoundError("no marker set: pass --markerset SET.yaml (" +
-                                        set_path.string() + " does not exist)"));
+struct Inputs {
+  fs::path rig_path, set_path, bodies_path;
+  calib::Rig rig;
+  std::optional<reconstruct::MarkerSet> set;
+  std::optional<reconstruct::RigidBodySet> bodies;
+};
+
+// The rig, and the performer's marker set or rigid bodies or both: one of
+// them is needed.
+Result<Inputs> ReadInputs(const ReconstructArgs& args) {
+  Inputs in;
+  MOCAP_RETURN_IF_ERROR(ResolveInputs(args, &in.rig_path, &in.set_path));
+  MOCAP_ASSIGN_OR_RETURN(in.rig, calib::ReadRig(in.rig_path));
+  MOCAP_ASSIGN_OR_RETURN(in.bodies, LoadRigidBodies(args, &in.bodies_path));
+  const bool explicit_set = !args.marker_set.empty();
+  if (explicit_set || fs::exists(in.set_path)) {
+    MOCAP_ASSIGN_OR_RETURN(in.set, reconstruct::ReadMarkerSet(in.set_path));
+  } else if (!in.bodies) {
+    return NotFoundError("no marker set: pass --markerset SET.yaml (" + in.set_path.string() +
+                         " does not exist), or --rigid-bodies BODIES.yaml");
   }
-  auto set = reconstruct::ReadMarkerSet(set_path);
-  if (!set.ok()) return Fail(kCommand, set.status());
+  if (!in.set && !args.out_htr.empty()) {
+    return FailedPreconditionError("-o " + args.out_htr +
+                                   ": a skeleton needs the performer's marker set (--markerset)");
+  }
+  return in;
+}
+
+// The performer's markers and the bodies' in one file.
+Result<reconstruct::ReconstructionResult> Merge(std::optional<reconstruct::ReconstructionResult> r,
+                                                const std::optional<RigidBodyRun>& bodies) {
+  if (!r) {
+    reconstruct::ReconstructionResult only;
+    only.trajectories = bodies->take.markers;
+    return only;
+  }
+  if (!bodies) return std::move(*r);
+  reconstruct::MarkerTrajectories body_markers = bodies->take.markers;
+  body_markers.first_frame_number = r->trajectories.first_frame_number;
+  body_markers.first_time_s = r->trajectories.first_time_s;
+  MOCAP_ASSIGN_OR_RETURN(r->trajectories,
+                         reconstruct::AppendMarkers(r->trajectories, body_markers));
+  return std::move(*r);
+}
+
+void Report(const ReconstructArgs& args, const Inputs& in,
+            const simulators::TakeDetections& detections, std::size_t sets, double rate,
+            const std::optional<reconstruct::ReconstructionResult>& r,
+            const std::optional<RigidBodyRun>& bodies) {
+  if (args.json) {
+    nlohmann::json j = r ? SummaryJson(r->summary) : nlohmann::json::object();
+    j["take"] = args.take;
+    j["detections"] = detections.source;
+    j["recording_warnings"] = detections.warnings;
+    j["rig"] = in.rig_path.string();
+    j["marker_set"] = in.set ? in.set_path.string() : "";
+    j["frame_rate_hz"] = rate;
+    j["outputs"] = {
+        {"htr", args.out_htr}, {"trc", args.trc}, {"c3d", args.c3d}, {"poses", args.poses_csv}};
+    if (bodies) j["rigid_bodies"] = RigidBodyJson(*bodies, in.bodies_path);
+    PrintJson(j, "mocap");
+    return;
+  }
+  std::cout << fmt::format("reconstructed {} ({} frame sets at {:g} Hz", args.take, sets, rate);
+  if (in.set)
+    std::cout << fmt::format(", {} markers in {}", in.set->num_markers(), in.set_path.string());
+  std::cout << ")\n";
+  if (r) std::cout << r->summary.Report() << "\n";
+  if (bodies) std::cout << RigidBodyText(*bodies, in.bodies_path);
+}
+
+int RunReconstruct(const ReconstructArgs& args) {
+  auto in = ReadInputs(args);
+  if (!in.ok()) return Fail(kCommand, in.status());
   auto detections = LoadTakeDetections(args.take);
   if (!detections.ok()) return Fail(kCommand, detections.status());
   PrintTakeWarnings(*detections, "mocap reconstruct");
   std::vector<CameraId> rig_ids;
-  for (const auto& camera : rig.value().cameras) rig_ids.push_back(camera.id);
+  for (const auto& camera : in->rig.cameras) rig_ids.push_back(camera.id);
   auto frames = ToBlobFrames(detections.value(), rig_ids);
-  if (!frames.ok()) return Fail(kCommand, frames.status().WithContext(rig_path.string()));
+  if (!frames.ok()) return Fail(kCommand, frames.status().WithContext(in->rig_path.string()));
   auto rate = simulators::TakeRateHz(detections.value());
   if (!rate.ok()) return Fail(kCommand, rate.status());
-  auto result = reconstruct::ReconstructTake(rig.value(), set.value(), frames.value(),
-                                             simulators::SetTimesS(*detections), rate.value(),
-                                             OptionsOf(args));
-  if (!result.ok()) return Fail(kCommand, result.status());
-  const reconstruct::ReconstructionResult& r = result.value();
-  if (Status s = CheckLabelling(r, set_path); !s.ok()) return Fail(kCommand, s);
-  if (Status s = WriteOutputs(args, r); !s.ok()) return Fail(kCommand, s);
-  if (args.json) {
-    nlohmann::json j = SummaryJson(r.summary);
-    j["take"] = args.take;
-    j["detections"] = detections.value().source;
-    j["recording_warnings"] = detections.value().warnings;
-    j["rig"] = rig_path.string();
-    j["marker_set"] = set_path.string();
-    j["frame_rate_hz"] = rate.value();
-    j["outputs"] = {{"htr", args.out_htr}, {"trc", args.trc}, {"c3d", args.c3d}};
-    PrintJson(j, "mocap");
-  } else {
-    std::cout << fmt::format("reconstructed {} ({} frame sets at {:g} Hz, {} markers in {})\n",
-                             args.take, frames.value().size(), rate.value(),
-                             set.value().num_markers(), set_path.string())
-              << r.summary.Report() << "\n";
+  const std::vector<double> times = simulators::SetTimesS(*detections);
+  std::optional<reconstruct::ReconstructionResult> performer;
+  if (in->set) {
+    auto result =
+        reconstruct::ReconstructTake(in->rig, *in->set, *frames, times, *rate, OptionsOf(args));
+    if (!result.ok()) return Fail(kCommand, result.status());
+    if (Status s = CheckLabelling(*result, in->set_path); !s.ok()) return Fail(kCommand, s);
+    performer = std::move(*result);
   }
+  std::optional<RigidBodyRun> bodies;
+  if (in->bodies) {
+    auto run = TrackTakeRigidBodies(in->rig, *in->bodies, *frames, times, *rate, args);
+    if (!run.ok()) return Fail(kCommand, run.status().WithContext(in->bodies_path.string()));
+    bodies = std::move(*run);
+  }
+  Report(args, *in, *detections, frames->size(), *rate, performer, bodies);
+  auto merged = Merge(performer, bodies);
+  if (!merged.ok()) return Fail(kCommand, merged.status());
+  if (Status s = WriteOutputs(args, *merged); !s.ok()) return Fail(kCommand, s);
   return 0;
 }
 
@@ -85,6 +145,10 @@ void AddReconstructCommands(CLI::App& app, int* exit_code) {
   cmd->add_option("-o,--out", args->out_htr, "solved skeleton, HTR");
   cmd->add_option("--trc", args->trc, "labelled markers, TRC");
   cmd->add_option("--c3d", args->c3d, "labelled markers, C3D");
+  cmd->add_option("--rigid-bodies", args->rigid_bodies,
+                  "rigid bodies to track (default: the take's rigidbodies.yaml, if any)");
+  cmd->add_option("--poses", args->poses_csv,
+                  "the rigid bodies' poses, CSV (docs/rigid-bodies.md)");
   cmd->add_option("--gate-mm", args->gate_mm, "ray residual gate, mm")
       ->capture_default_str()
       ->check(CLI::Range(0.5, 100.0));
@@ -100,9 +164,11 @@ void AddReconstructCommands(CLI::App& app, int* exit_code) {
   cmd->add_flag("--no-skeleton", args->no_skeleton, "markers only");
   cmd->add_flag("--json", args->json, "machine-readable summary");
   cmd->callback([args, exit_code] {
-    if (args->out_htr.empty() && args->trc.empty() && args->c3d.empty()) {
-      *exit_code = Fail("mocap reconstruct",
-                        InvalidArgumentError("nothing to write: give -o OUT.htr, --trc or --c3d"));
+    if (args->out_htr.empty() && args->trc.empty() && args->c3d.empty() &&
+        args->poses_csv.empty()) {
+      *exit_code =
+          Fail("mocap reconstruct", InvalidArgumentError("nothing to write: give -o "
+                                                         "OUT.htr, --trc, --c3d or --poses"));
       return;
     }
     *exit_code = RunReconstruct(*args);

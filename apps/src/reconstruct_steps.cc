@@ -32,10 +32,11 @@ Status ResolveInputs(const ReconstructArgs& args, fs::path* rig_path, fs::path* 
   if (set_path->empty()) *set_path = take / "markerset.yaml";
   OutputRules rules;
   rules.inputs = {*rig_path, *set_path};
+  if (!args.rigid_bodies.empty()) rules.inputs.push_back(args.rigid_bodies);
   rules.input_folders = {take};
   for (const auto& [option, path, ext] :
        {std::tuple{"-o", &args.out_htr, ".htr"}, std::tuple{"--trc", &args.trc, ".trc"},
-        std::tuple{"--c3d", &args.c3d, ".c3d"}}) {
+        std::tuple{"--c3d", &args.c3d, ".c3d"}, std::tuple{"--poses", &args.poses_csv, ".csv"}}) {
     if (path->empty()) continue;
     rules.extensions = {ext};
     if (Status s = CheckOutputPath(*path, rules, option); !s.ok()) return s;

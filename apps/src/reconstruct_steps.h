@@ -18,6 +18,8 @@ struct ReconstructArgs {
   std::string out_htr;
   std::string trc;
   std::string c3d;
+  std::string rigid_bodies;  // "": the take's rigidbodies.yaml, if any
+  std::string poses_csv;     // the rigid bodies' poses
   double gate_mm = 8.0;
   double lowpass_hz = 10.0;
   int max_gap_frames = 24;

@@ -28,10 +28,11 @@ void AddRigOptions(CLI::App* cmd, SimulateArgs* args, SimulateOptionHandles* han
 
 void AddSceneOptions(CLI::App* cmd, SimulateArgs* args) {
   cmd->add_option("--scene", args->scene,
-                  "what is filmed: wand, marker (one waved marker, for `calibrate points`), lframe "
-                  "or performer")
+                  "what is filmed: wand, marker (one waved marker, for `calibrate points`), "
+                  "lframe, props (three drones flying, for rigid-body tracking), props-twins "
+                  "(the drones and two near-identical ones) or performer")
       ->required()
-      ->check(CLI::IsMember({"wand", "marker", "lframe", "performer"}));
+      ->check(CLI::IsMember({"wand", "marker", "lframe", "props", "props-twins", "performer"}));
   auto* motion = cmd->add_option("--motion", args->motion_path,
                                  "performer: drive it with this motion (.htr, .bvh, .amc with "
                                  "--skeleton); it is stood upright and centred in the volume")

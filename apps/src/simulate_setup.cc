@@ -8,6 +8,7 @@
 #include <system_error>
 #include <utility>
 
+#include "mocap/reconstruct/rigid_body.h"
 #include "mocap/simulators/virtual_rig.h"
 #include "motion_input.h"
 #include "performer_marker_set.h"
@@ -57,6 +58,16 @@ Result<Scene> MakeScene(const SimulateArgs& args) {
   // skeleton of (the subject as the simulator dressed it).
   request.format_marker_set = [](const Performer& performer, Axis up_axis) {
     return reconstruct::FormatMarkerSet(MarkerSetOfPerformer(performer, up_axis));
+  };
+  // The props' rigid-body definitions, for rigid-body tracking.
+  request.format_rigid_bodies =
+      [](const std::vector<RigidPropDefinition>& props) -> Result<std::string> {
+    reconstruct::RigidBodySet set;
+    for (const RigidPropDefinition& prop : props) {
+      set.bodies.push_back({prop.name, prop.markers_in_body_m});
+    }
+    MOCAP_RETURN_IF_ERROR(reconstruct::ValidateRigidBodies(set).WithContext("rigidbodies.yaml"));
+    return reconstruct::FormatRigidBodies(set);
   };
   if (args.scene == "performer" && !args.motion_path.empty()) {
     MOCAP_ASSIGN_OR_RETURN(LoadedMotion loaded,

@@ -4,6 +4,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <Eigen/Geometry>
+#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -208,20 +209,31 @@ Result<RigidBodyDefinition> DefineRigidBody(std::string name,
 namespace internal {
 
 double FitRms(std::span<const Eigen::Vector3d> from, std::span<const Eigen::Vector3d> to,
-              RigidTransform* to_from_from) {
-  const int n = static_cast<int>(from.size());
-  Eigen::Matrix3Xd a(3, n), b(3, n);
-  for (int i = 0; i < n; ++i) {
-    a.col(i) = from[static_cast<std::size_t>(i)];
-    b.col(i) = to[static_cast<std::size_t>(i)];
+              RigidTransform* to_from_from, std::span<const double> weights) {
+  const std::size_t n = from.size();
+  const auto w = [&](std::size_t i) { return weights.empty() ? 1.0 : weights[i]; };
+  double total = 0.0;
+  Eigen::Vector3d ca = Eigen::Vector3d::Zero(), cb = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < n; ++i) {
+    total += w(i);
+    ca += w(i) * from[i];
+    cb += w(i) * to[i];
   }
-  const Eigen::Matrix4d t = Eigen::umeyama(a, b, false);
-  const Eigen::Matrix3d r = t.topLeftCorner<3, 3>();
-  const Eigen::Vector3d p = t.topRightCorner<3, 1>();
+  if (n == 0 || !(total > 0.0)) return 0.0;
+  ca /= total;
+  cb /= total;
+  Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
+  for (std::size_t i = 0; i < n; ++i) h += w(i) * (to[i] - cb) * (from[i] - ca).transpose();
+  // Kabsch: the proper rotation nearest the weighted cross-covariance.
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
+  d(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1.0 : 1.0;
+  const Eigen::Matrix3d r = svd.matrixU() * d * svd.matrixV().transpose();
+  const Eigen::Vector3d p = cb - r * ca;
   if (to_from_from != nullptr) *to_from_from = RigidTransform(r, p);
   double sum = 0.0;
-  for (int i = 0; i < n; ++i) sum += (r * a.col(i) + p - b.col(i)).squaredNorm();
-  return n > 0 ? std::sqrt(sum / n) : 0.0;
+  for (std::size_t i = 0; i < n; ++i) sum += (r * from[i] + p - to[i]).squaredNorm();
+  return std::sqrt(sum / static_cast<double>(n));
 }
 
 // Depth-first over injective maps of `a`'s markers into `b`'s, pruned by
@@ -234,7 +246,6 @@ class ShapeMatcher {
       : a_(a),
         b_(b),
         skip_identity_(skip_identity),
-        bound_(bound),
         slack_(2.0 * std::sqrt(static_cast<double>(a.size())) * bound) {}
 
   double Best() {
@@ -281,7 +292,6 @@ class ShapeMatcher {
   const std::vector<Eigen::Vector3d>& a_;
   const std::vector<Eigen::Vector3d>& b_;
   bool skip_identity_;
-  double bound_;
   double slack_;
   std::vector<int> map_;
   std::vector<bool> used_;

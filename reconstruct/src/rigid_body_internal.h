@@ -9,10 +9,11 @@
 
 namespace mocap::reconstruct::internal {
 
-// The proper rigid fit of `from` onto `to` (same order, same size >= 3):
-// its RMS marker distance, and the transform when asked.
+// The proper rigid fit of `from` onto `to` (same order, same size >= 3),
+// each pair weighted (none: equally): its RMS marker distance, and the
+// transform when asked.
 double FitRms(std::span<const Eigen::Vector3d> from, std::span<const Eigen::Vector3d> to,
-              RigidTransform* to_from_from);
+              RigidTransform* to_from_from, std::span<const double> weights = {});
 
 // The smallest aligned RMS over all maps of the smaller shape's markers
 // onto distinct markers of the other (the identity skipped when asked, for

@@ -7,6 +7,8 @@
 #include <limits>
 
 #include "mocap/core/file_io.h"
+#include "mocap/reconstruct/gap_filling.h"
+#include "rigid_body_internal.h"
 
 namespace mocap::reconstruct {
 namespace {
@@ -14,6 +16,7 @@ namespace {
 constexpr double kSeenWithinM = 0.005;  // a point this close to a true marker saw it
 constexpr double kWrongPoseM = 0.010;
 constexpr double kRadToDeg = 180.0 / M_PI;
+constexpr double kAxisM = 0.1;
 
 std::vector<std::string> BodyMarkerNames(const RigidBodySet& bodies) {
   std::vector<std::string> names;
@@ -58,15 +61,15 @@ std::string RigidBodyTake::Report() const {
 Result<RigidBodyTake> TrackRigidBodiesInTake(const calib::Rig& rig, RigidBodySet bodies,
                                              std::span<const calib::BlobFrame> frames,
                                              std::span<const double> times_s, double frame_rate_hz,
-                                             const TrackerOptions& tracker_options,
-                                             const RigidBodyTrackerOptions& options,
+                                             const RigidBodyTakeOptions& options,
                                              const RigidBodyObserver& observer) {
   if (frames.size() != times_s.size()) {
     return InvalidArgumentError("rigid bodies: one time per frame set is needed");
   }
   if (!(frame_rate_hz > 0.0)) return InvalidArgumentError("rigid bodies: frame rate must be > 0");
-  MOCAP_ASSIGN_OR_RETURN(MarkerTracker markers, MarkerTracker::Create(rig, tracker_options));
-  MOCAP_ASSIGN_OR_RETURN(RigidBodyTracker tracker, RigidBodyTracker::Create(bodies, options));
+  MOCAP_ASSIGN_OR_RETURN(MarkerTracker markers, MarkerTracker::Create(rig, options.tracker));
+  MOCAP_ASSIGN_OR_RETURN(RigidBodyTracker tracker,
+                         RigidBodyTracker::Create(bodies, options.bodies));
   RigidBodyTake take;
   take.bodies = std::move(bodies);
   take.frame_rate_hz = frame_rate_hz;
@@ -101,7 +104,39 @@ Result<RigidBodyTake> TrackRigidBodiesInTake(const calib::Rig& rig, RigidBodySet
     if (observer) observer(row, times_s[i], points, poses);
   }
   take.stats = tracker.stats();
+  if (options.lowpass_cutoff_hz > 0.0) {
+    MOCAP_RETURN_IF_ERROR(SmoothRigidBodyPoses(take, options.lowpass_cutoff_hz));
+  }
   return take;
+}
+
+// Each body's fitted frame as four points (its origin and 0.1 m along each
+// axis) low-passed like markers, and the pose fitted back to them.
+Status SmoothRigidBodyPoses(RigidBodyTake& take, double cutoff_hz) {
+  const std::size_t n = take.bodies.bodies.size();
+  const std::vector<Eigen::Vector3d> axes = {
+      {0, 0, 0}, {kAxisM, 0, 0}, {0, kAxisM, 0}, {0, 0, kAxisM}};
+  for (std::size_t b = 0; b < n; ++b) {
+    MarkerTrajectories frame =
+        MakeEmptyTrajectories({"o", "x", "y", "z"}, take.frame_rate_hz, take.num_frames);
+    for (int f = 0; f < take.num_frames; ++f) {
+      const RigidBodyPose& pose = take.poses[static_cast<std::size_t>(f) * n + b];
+      if (pose.state != RigidBodyState::kTracked && pose.state != RigidBodyState::kTwoMarkers) {
+        continue;
+      }
+      for (int k = 0; k < 4; ++k) frame.At(f, k) = pose.world_from_body_raw * axes[k];
+    }
+    MOCAP_RETURN_IF_ERROR(LowPassFilter(frame, cutoff_hz));
+    std::vector<Eigen::Vector3d> smoothed(4);
+    for (int f = 0; f < take.num_frames; ++f) {
+      if (!frame.Present(f, 0)) continue;
+      for (int k = 0; k < 4; ++k) smoothed[k] = frame.At(f, k);
+      RigidTransform fit;
+      internal::FitRms(axes, smoothed, &fit);
+      take.poses[static_cast<std::size_t>(f) * n + b].world_from_body = fit;
+    }
+  }
+  return Status::Ok();
 }
 
 std::string FormatRigidBodyPosesCsv(const RigidBodyTake& take) {
@@ -161,30 +196,38 @@ Result<MarkerTrajectories> AppendMarkers(const MarkerTrajectories& a, const Mark
 RigidBodyEvaluator::RigidBodyEvaluator(RigidBodySet bodies)
     : bodies_(std::move(bodies)), sums_(bodies_.bodies.size()) {}
 
-void RigidBodyEvaluator::Add(std::span<const TrackedPoint> points,
+std::vector<int> RigidBodyEvaluator::MarkersSeen(
+    std::span<const TrackedPoint> points,
+    std::span<const std::optional<RigidTransform>> truth) const {
+  std::vector<int> seen(sums_.size(), 0);
+  for (std::size_t b = 0; b < sums_.size() && b < truth.size(); ++b) {
+    if (!truth[b]) continue;
+    for (const Eigen::Vector3d& marker : bodies_.bodies[b].markers_in_body_m) {
+      const Eigen::Vector3d at = (*truth[b]) * marker;
+      for (const TrackedPoint& p : points) {
+        if ((p.position_in_world_m - at).norm() < kSeenWithinM) {
+          ++seen[b];
+          break;
+        }
+      }
+    }
+  }
+  return seen;
+}
+
+void RigidBodyEvaluator::Add(std::span<const int> markers_seen,
                              std::span<const RigidBodyPose> poses,
                              std::span<const std::optional<RigidTransform>> truth) {
   for (std::size_t b = 0; b < sums_.size() && b < poses.size() && b < truth.size(); ++b) {
     if (!truth[b]) continue;
     Sums& s = sums_[b];
     ++s.counts.frames;
-    int seen = 0;
-    for (const Eigen::Vector3d& marker : bodies_.bodies[b].markers_in_body_m) {
-      const Eigen::Vector3d at = (*truth[b]) * marker;
-      for (const TrackedPoint& p : points) {
-        if ((p.position_in_world_m - at).norm() < kSeenWithinM) {
-          ++seen;
-          break;
-        }
-      }
-    }
     const RigidBodyPose& pose = poses[b];
-    const bool reported = pose.state != RigidBodyState::kLost;
-    if (seen >= 3) {
+    if (b < markers_seen.size() && markers_seen[b] >= 3) {
       ++s.counts.frames_seen;
       s.counts.frames_seen_tracked += pose.state == RigidBodyState::kTracked;
     }
-    if (!reported) continue;
+    if (pose.state == RigidBodyState::kLost) continue;
     const double error = (pose.world_from_body.translation_m() - truth[b]->translation_m()).norm();
     if (error > kWrongPoseM) {
       ++s.counts.wrong_poses;

@@ -129,6 +129,7 @@ struct RigidBodyTracker::Impl {
   std::vector<bool> claimed;
   std::vector<std::tuple<double, int, int, int>> candidates;  // cost, body, marker, point
   std::vector<Eigen::Vector3d> model_scratch, seen_scratch;
+  std::vector<double> weight_scratch;
 
   void FindAmbiguousTriples();
   void Predict(Body& body, double time_s) const;
@@ -301,12 +302,16 @@ bool RigidBodyTracker::Impl::FitMatches(Body& body, RigidTransform* fit, double*
   for (;;) {
     model_scratch.clear();
     seen_scratch.clear();
+    weight_scratch.clear();
     for (const Match& match : body.matches) {
+      const TrackedPoint& point = points[static_cast<std::size_t>(match.point)];
       model_scratch.push_back(
           body.definition.markers_in_body_m[static_cast<std::size_t>(match.marker)]);
-      seen_scratch.push_back(points[static_cast<std::size_t>(match.point)].position_in_world_m);
+      seen_scratch.push_back(point.position_in_world_m);
+      // A marker seen by more cameras is better placed.
+      weight_scratch.push_back(std::max(1, point.ray_count));
     }
-    *rms = internal::FitRms(model_scratch, seen_scratch, fit);
+    *rms = internal::FitRms(model_scratch, seen_scratch, fit, weight_scratch);
     std::size_t worst = 0;
     double worst_d = -1.0;
     for (std::size_t i = 0; i < body.matches.size(); ++i) {
@@ -368,10 +373,12 @@ void RigidBodyTracker::Impl::Measure(Body& body, const RigidTransform& fit, doub
   const double p2 = options.position_noise_m * options.position_noise_m * variance_scale;
   const double r2 = options.orientation_noise_rad * options.orientation_noise_rad * variance_scale;
   const Eigen::Vector3d position_innovation = fit.translation_m() - body.position_m;
+  if (position_innovation.norm() > options.manoeuvre_m) body.position_filter.covariance *= 100.0;
   const Eigen::Vector2d kp = body.position_filter.Update(p2);
   body.position_m += kp[0] * position_innovation;
   body.velocity_m_per_s += kp[1] * position_innovation;
   const Eigen::Vector3d turn = Log(fit.rotation() * body.orientation.conjugate());
+  if (turn.norm() > options.manoeuvre_rad) body.orientation_filter.covariance *= 100.0;
   const Eigen::Vector2d kr = body.orientation_filter.Update(r2);
   body.orientation = (Exp(kr[0] * turn) * body.orientation).normalized();
   body.angular_velocity_rad_per_s += kr[1] * turn;

@@ -39,6 +39,25 @@ Result<Scene> BuildPropScene(const SceneRequest& request) {
   return scene;
 }
 
+// Drones flying (and the twins, for "props-twins"), their poses the truth.
+Result<Scene> BuildRigidPropsScene(const SceneRequest& request) {
+  RigidPropsOptions options;
+  options.twins = request.kind == "props-twins";
+  options.duration_s = request.seconds > 0 ? request.seconds : 30.0;
+  options.seed = request.seed;
+  MOCAP_ASSIGN_OR_RETURN(RigidPropsScene props, MakeRigidPropsScene(options));
+  Scene scene;
+  scene.truth.description =
+      options.twins ? "three drones and two near-identical twins flying" : "three drones flying";
+  if (request.format_rigid_bodies) {
+    MOCAP_ASSIGN_OR_RETURN(std::string bodies, request.format_rigid_bodies(props.truth.props));
+    scene.truth.extra_files.emplace_back("rigidbodies.yaml", std::move(bodies));
+  }
+  scene.track = std::move(props.track);
+  scene.truth.rigid_props = std::move(props.truth);
+  return scene;
+}
+
 // The performer's motion (the request's, else the routine's, with its
 // labels) and where it stands in the world.
 Status PerformerMotion(SceneRequest& request, Motion* motion, RigidTransform* world_from_motion,
@@ -175,6 +194,8 @@ Result<Scene> BuildScene(SceneRequest request) {
   if (request.kind == "wand" || request.kind == "marker" || request.kind == "lframe") {
     return BuildPropScene(request);
   }
+  if (request.kind == "props" || request.kind == "props-twins")
+    return BuildRigidPropsScene(request);
   return BuildPerformerScene(std::move(request));
 }
 

@@ -1,11 +1,13 @@
 #include "mocap/simulators/simulated_capture.h"
 
 #include <algorithm>
+#include <utility>
 
 #include "mocap/simulators/calisthenics.h"
 #include "mocap/simulators/frame_source.h"
 #include "mocap/simulators/performer.h"
 #include "mocap/simulators/props.h"
+#include "mocap/simulators/rigid_props.h"
 #include "mocap/simulators/simulated_camera.h"
 
 namespace mocap::simulators {
@@ -21,6 +23,14 @@ Result<SceneTrack> MakeStandardScene(StandardScene scene, double duration_s, std
     LFrameOptions lframe;
     lframe.duration_s = duration_s;
     return MakeLFrameTrack(lframe);
+  }
+  if (scene == StandardScene::kProps || scene == StandardScene::kPropsTwins) {
+    RigidPropsOptions props;
+    props.twins = scene == StandardScene::kPropsTwins;
+    props.duration_s = duration_s;
+    props.seed = seed;
+    MOCAP_ASSIGN_OR_RETURN(RigidPropsScene made, MakeRigidPropsScene(props));
+    return std::move(made.track);
   }
   RoutineOptions routine_options;
   routine_options.seed = seed;

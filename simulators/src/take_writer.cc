@@ -317,10 +317,20 @@ Status WriteMarkersCsv(const fs::path& dir, const SimulatedFrameSource& source) 
   return WriteFileAtomically(dir / "markers.csv", text);
 }
 
-// markers.csv, motion.htr, labels.csv and repetitions.csv.
+// markers.csv, motion.htr, labels.csv, repetitions.csv and props_truth.csv.
 Status WriteTruthFiles(const fs::path& dir, const SimulatedFrameSource& source,
                        const SceneTruth& truth) {
   MOCAP_RETURN_IF_ERROR(WriteMarkersCsv(dir, source));
+  if (truth.rigid_props) {
+    // At the frame instants k / frame rate (not mid-exposure as markers.csv):
+    // one pose per frame is enough to judge a tracker, and RigidPropsTruth's
+    // PoseAt interpolates it to any instant; the scene's own rate (480 Hz)
+    // would make the file several times larger for nothing.
+    const RigidPropsTruth at_frames =
+        ResampleRigidPropsTruth(*truth.rigid_props, source.options().timing.frame_rate_hz);
+    MOCAP_RETURN_IF_ERROR(
+        WriteFileAtomically(dir / "props_truth.csv", FormatRigidPropsTruth(at_frames)));
+  }
   if (truth.motion) MOCAP_RETURN_IF_ERROR(WriteHtr(*truth.motion, dir / "motion.htr"));
   if (!truth.labels.empty()) {
     MOCAP_RETURN_IF_ERROR(WriteFileAtomically(dir / "labels.csv", FormatLabels(truth.labels)));
@@ -498,6 +508,7 @@ nlohmann::json FilesJson(const SceneTruth& truth, const TakeProps& props, bool d
   if (truth.motion) files["motion"] = "motion.htr";
   if (!truth.labels.empty()) files["labels"] = "labels.csv";
   if (!truth.repetitions.empty()) files["repetitions"] = "repetitions.csv";
+  if (truth.rigid_props) files["props_truth"] = "props_truth.csv";
   if (props.wand) files["wand"] = "wand.yaml";
   if (props.lframe) files["lframe"] = "lframe.yaml";
   if (detections) files["detections"] = "detections.csv";

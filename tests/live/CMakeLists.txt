@@ -26,7 +26,33 @@ if(MOCAP_NODE)
       COMMAND ${MOCAP_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/console_browser_test.mjs $<TARGET_FILE:mocap>)
     set_tests_properties(live.server_clients live.console_browser PROPERTIES
       LABELS "live;node;browser" SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
+    # Rigid bodies in the console: the props scene's drones, and a body
+    # defined from a picked L-frame marker and removed again.
+    add_test(NAME live.rigid_bodies_browser
+      COMMAND ${MOCAP_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/rigid_bodies_browser_test.mjs $<TARGET_FILE:mocap>)
+    set_tests_properties(live.rigid_bodies_browser PROPERTIES
+      LABELS "live;node;browser" SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
   endif()
 else()
   message(STATUS "node not found: the live console's page and browser tests are skipped")
+endif()
+
+# The real-time streams: encodings and outputs in-process (stream_test.cc),
+# then real independent clients: pyzmq and liblo's oscdump reading what
+# stream_publisher sends (stream_clients_test.py). Debian's python3 is the
+# one with python3-zmq; exit 77 = skipped (no pyzmq or no oscdump).
+find_package(cppzmq REQUIRED)
+mocap_add_test(live stream SOURCES stream_test.cc DEPS mocap::live PkgConfig::LIBLO cppzmq)
+add_executable(live_stream_publisher stream_publisher.cc)
+target_link_libraries(live_stream_publisher PRIVATE mocap::live CLI11::CLI11)
+target_compile_options(live_stream_publisher PRIVATE ${MOCAP_WARNING_FLAGS})
+find_program(MOCAP_SYSTEM_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(MOCAP_SYSTEM_PYTHON3)
+  add_test(NAME live.stream_clients
+    COMMAND ${MOCAP_SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/stream_clients_test.py
+      $<TARGET_FILE:live_stream_publisher>)
+  set_tests_properties(live.stream_clients PROPERTIES
+    LABELS "live;python" SKIP_RETURN_CODE 77 TIMEOUT 300)
+else()
+  message(STATUS "/usr/bin/python3 not found: live.stream_clients is skipped")
 endif()

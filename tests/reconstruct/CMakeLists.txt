@@ -14,3 +14,9 @@ mocap_add_test(reconstruct marker_trajectories SOURCES marker_trajectories_test.
 mocap_add_test(reconstruct live_skeleton SOURCES live_skeleton_test.cc DEPS mocap::reconstruct)
 mocap_add_test(reconstruct rigid_body SOURCES rigid_body_test.cc DEPS mocap::reconstruct)
 mocap_add_test(reconstruct rigid_body_tracker SOURCES rigid_body_tracker_test.cc DEPS ${_sim})
+mocap_add_test(reconstruct rigid_body_take SOURCES rigid_body_take_test.cc DEPS ${_sim})
+# Not a test: the sweep that chose the rigid-body tracker's defaults
+# (scripts/rigid-body-sweep.sh, docs/rigid-bodies.md).
+add_executable(reconstruct_rigid_body_sweep rigid_body_sweep.cc)
+target_link_libraries(reconstruct_rigid_body_sweep PRIVATE mocap_testing_scenes)
+target_compile_options(reconstruct_rigid_body_sweep PRIVATE ${MOCAP_WARNING_FLAGS})

@@ -259,3 +259,40 @@ TEST(RigidBodyTracker, RefusesBadOptionsAndBodies) {
 
 }  // namespace
 }  // namespace mocap::reconstruct
+
+namespace mocap::reconstruct {
+namespace {
+
+// A body flying at 3 m/s turns back in 0.1 s (60 m/s^2) and spins up: the
+// filter, tuned for smooth flight, follows at once instead of lagging.
+TEST(RigidBodyTracker, FollowsAManoeuvreWithoutLag) {
+  Scenario scenario;
+  scenario.set.bodies.resize(1);
+  scenario.pose = [](int, double t) {
+    // x: +3 m/s until 1 s, then -3 m/s after a 0.1 s reversal.
+    const double x = t < 1.0   ? 3.0 * t
+                     : t < 1.1 ? 3.0 - 15.0 * 0.0 + 3.0 * (t - 1.0) - 30.0 * (t - 1.0) * (t - 1.0)
+                               : 3.3 - 30.0 * 0.01 - 3.0 * (t - 1.1);
+    const double yaw = t < 1.0 ? 0.0 : 6.0 * (t - 1.0) * (t - 1.0);
+    return RigidTransform(Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ())),
+                          Eigen::Vector3d(x - 1.5, 0.0, 1.0));
+  };
+  auto tracker = RigidBodyTracker::Create(scenario.set);
+  ASSERT_TRUE(tracker.ok());
+  std::vector<RigidBodyPose> poses;
+  double worst_m = 0.0, worst_rad = 0.0;
+  for (int f = 0; f < 240; ++f) {
+    tracker->Process(scenario.Frame(f), {}, f / kRate, poses);
+    ASSERT_EQ(poses[0].state, RigidBodyState::kTracked) << f;
+    const RigidTransform truth = scenario.pose(0, f / kRate);
+    if (f < 10) continue;
+    worst_m = std::max(worst_m,
+                       (poses[0].world_from_body.translation_m() - truth.translation_m()).norm());
+    worst_rad = std::max(worst_rad, RotationDistanceRad(poses[0].world_from_body, truth));
+  }
+  EXPECT_LT(worst_m, 0.004);
+  EXPECT_LT(worst_rad, 0.02);
+}
+
+}  // namespace
+}  // namespace mocap::reconstruct

@@ -5,6 +5,7 @@ mocap_add_test(simulators performer SOURCES performer_test.cc DEPS mocap::simula
 mocap_add_test(simulators calisthenics SOURCES calisthenics_test.cc DEPS mocap::simulators)
 mocap_add_test(simulators ir_renderer SOURCES ir_renderer_test.cc DEPS mocap::simulators)
 mocap_add_test(simulators props SOURCES props_test.cc DEPS mocap::simulators)
+mocap_add_test(simulators rigid_props SOURCES rigid_props_test.cc DEPS mocap::simulators)
 mocap_add_test(simulators frame_source SOURCES frame_source_test.cc DEPS mocap::simulators)
 mocap_add_test(simulators take_writer SOURCES take_writer_test.cc DEPS mocap::simulators
   nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs)

@@ -28,6 +28,58 @@ reconstruct::MarkerSet MarkerSetFromPerformer(const simulators::Performer& perfo
   return set;
 }
 
+Result<std::vector<FilmedSet>> FilmTrack(const calib::Rig& rig, const simulators::SceneTrack& track,
+                                         const FilmOptions& options) {
+  simulators::SimulationOptions sim;
+  sim.timing.frame_rate_hz = options.fps;
+  sim.timing.sync =
+      options.free_running ? capture::SyncMode::kFreeRunning : capture::SyncMode::kHardwareTrigger;
+  sim.timing.seed = options.seed;
+  sim.render_images = false;
+  sim.duration_s = options.start_s + options.seconds;
+  auto source = simulators::SimulatedFrameSource::Create(rig, track, sim);
+  if (!source.ok()) return source.status();
+  // Group frames into sets by exposure slot (as detections.csv does).
+  struct View {
+    int camera;
+    double mid_s;
+    std::vector<simulators::MarkerTruth2d> markers;
+  };
+  std::map<std::int64_t, std::vector<View>> slots;
+  simulators::SimulatedFrame frame;
+  while (source.value()->Next(frame)) {
+    if (frame.mid_exposure_host_s < options.start_s) continue;
+    const auto slot =
+        static_cast<std::int64_t>(std::llround(frame.mid_exposure_host_s * options.fps));
+    slots[slot].push_back({frame.timing.camera, frame.mid_exposure_host_s, frame.truth.markers});
+  }
+  std::mt19937 rng(options.seed);
+  std::normal_distribution<double> noise(0.0, options.noise_px);
+  std::vector<FilmedSet> sets;
+  for (auto& [slot, views] : slots) {
+    std::sort(views.begin(), views.end(),
+              [](const View& a, const View& b) { return a.camera < b.camera; });
+    FilmedSet& set = sets.emplace_back();
+    set.slot = slot;
+    for (const View& v : views) set.instant_s += v.mid_s;
+    set.instant_s /= static_cast<double>(views.size());
+    set.frame.frame = static_cast<std::int64_t>(sets.size() - 1);
+    for (const View& v : views) {
+      calib::CameraBlobs blobs;
+      blobs.camera = v.camera;
+      blobs.time_offset_s = v.mid_s - set.instant_s;
+      std::vector<int> of_blob;
+      for (const auto& m : v.markers) {
+        blobs.blobs_px.push_back(m.centre_px + Eigen::Vector2d(noise(rng), noise(rng)));
+        of_blob.push_back(m.marker);
+      }
+      set.frame.views.push_back(std::move(blobs));
+      set.blob_marker.push_back(std::move(of_blob));
+    }
+  }
+  return sets;
+}
+
 Result<PerformerScene> MakePerformerScene(const PerformerSceneOptions& options) {
   PerformerScene scene;
   auto rig = simulators::MakeVirtualRig();
@@ -49,72 +101,36 @@ Result<PerformerScene> MakePerformerScene(const PerformerSceneOptions& options) 
   if (!track.ok()) return track.status();
   const simulators::SceneTrack full_track = track.value();
 
-  simulators::SimulationOptions sim;
-  sim.timing.frame_rate_hz = options.fps;
-  sim.timing.sync = options.free_running ? capture::SyncMode::kFreeRunning
-                                         : capture::SyncMode::kHardwareTrigger;
-  sim.timing.seed = options.seed;
-  sim.render_images = false;
-  sim.duration_s = options.start_s + options.seconds;
-  auto source = simulators::SimulatedFrameSource::Create(scene.rig, full_track, sim);
-  if (!source.ok()) return source.status();
-
-  // Group frames into sets by exposure slot (as detections.csv does).
-  struct View {
-    int camera;
-    double mid_s;
-    std::vector<simulators::MarkerTruth2d> markers;
-  };
-  std::map<std::int64_t, std::vector<View>> slots;
-  simulators::SimulatedFrame frame;
-  while (source.value()->Next(frame)) {
-    if (frame.mid_exposure_host_s < options.start_s) continue;
-    const auto slot = static_cast<std::int64_t>(std::llround(frame.mid_exposure_host_s * options.fps));
-    slots[slot].push_back({frame.timing.camera, frame.mid_exposure_host_s, frame.truth.markers});
-  }
-
-  std::mt19937 rng(options.seed);
-  std::normal_distribution<double> noise(0.0, options.noise_px);
+  FilmOptions film;
+  film.start_s = options.start_s;
+  film.seconds = options.seconds;
+  film.fps = options.fps;
+  film.noise_px = options.noise_px;
+  film.free_running = options.free_running;
+  film.seed = options.seed;
+  auto sets = FilmTrack(scene.rig, full_track, film);
+  if (!sets.ok()) return sets.status();
   const int num_markers = scene.marker_set.num_markers();
   std::vector<std::string> names;
   for (const auto& m : scene.marker_set.markers) names.push_back(m.name);
-  scene.truth = reconstruct::MakeEmptyTrajectories(names, options.fps,
-                                                   static_cast<int>(slots.size()));
-  scene.truth.first_time_s = slots.empty() ? 0.0 : slots.begin()->first / options.fps;
+  scene.truth =
+      reconstruct::MakeEmptyTrajectories(names, options.fps, static_cast<int>(sets->size()));
+  scene.truth.first_time_s = sets->empty() ? 0.0 : sets->front().slot / options.fps;
   simulators::SceneSnapshot snapshot;
-  int row = 0;
-  for (auto& [slot, views] : slots) {
-    std::sort(views.begin(), views.end(),
-              [](const View& a, const View& b) { return a.camera < b.camera; });
-    double instant = 0.0;
-    for (const View& v : views) instant += v.mid_s;
-    instant /= static_cast<double>(views.size());
-    calib::BlobFrame blob_frame;
-    blob_frame.frame = row;
+  for (FilmedSet& set : *sets) {
+    const int row = static_cast<int>(set.frame.frame);
     std::vector<int> seeing(static_cast<std::size_t>(num_markers), 0);
-    std::vector<std::vector<int>> markers_of_blobs;
-    for (const View& v : views) {
-      calib::CameraBlobs blobs;
-      blobs.camera = v.camera;
-      blobs.time_offset_s = v.mid_s - instant;
-      std::vector<int> of_blob;
-      for (const auto& m : v.markers) {
-        blobs.blobs_px.push_back(m.centre_px + Eigen::Vector2d(noise(rng), noise(rng)));
-        of_blob.push_back(m.marker);
-        ++seeing[static_cast<std::size_t>(m.marker)];
-      }
-      blob_frame.views.push_back(std::move(blobs));
-      markers_of_blobs.push_back(std::move(of_blob));
+    for (const auto& of_blob : set.blob_marker) {
+      for (int m : of_blob) ++seeing[static_cast<std::size_t>(m)];
     }
-    full_track.SnapshotAt(instant, snapshot);
+    full_track.SnapshotAt(set.instant_s, snapshot);
     for (int m = 0; m < num_markers; ++m) {
       scene.truth.At(row, m) = snapshot.marker_in_world_m[static_cast<std::size_t>(m)];
     }
-    scene.frames.push_back(std::move(blob_frame));
-    scene.times_s.push_back(instant);
+    scene.frames.push_back(std::move(set.frame));
+    scene.times_s.push_back(set.instant_s);
     scene.cameras_seeing.push_back(std::move(seeing));
-    scene.blob_marker.push_back(std::move(markers_of_blobs));
-    ++row;
+    scene.blob_marker.push_back(std::move(set.blob_marker));
   }
   return scene;
 }

@@ -1,7 +1,9 @@
 // The console's frame thread: frame sets copied off the pipeline's set
 // thread into a small ring (full: the set is dropped for the console and
-// counted, never waited for), then reconstructed in real time, added to the
-// wand coverage, and encoded as `frame` messages for the browsers.
+// counted, never waited for), then reconstructed in real time (markers,
+// skeleton, rigid bodies), added to the wand coverage, published on the
+// streams (OSC, ZeroMQ) and encoded as `frame` messages for the browsers
+// and WebSocket data clients.
 #pragma once
 
 #include <atomic>
@@ -19,8 +21,10 @@
 #include "mocap/core/time.h"
 #include "mocap/live/coverage.h"
 #include "mocap/live/live_server.h"
+#include "mocap/live/stream.h"
 #include "mocap/reconstruct/live_skeleton.h"
 #include "mocap/reconstruct/reconstruction.h"
+#include "mocap/reconstruct/rigid_body_tracker.h"
 
 namespace mocap::live {
 
@@ -28,9 +32,23 @@ namespace mocap::live {
 struct FrameSetup {
   std::vector<std::string> camera_ids;
   std::vector<Eigen::Vector2i> image_sizes_px;
-  std::optional<reconstruct::RealtimeReconstructor> reconstructor;  // none: blobs only
+  std::optional<reconstruct::RealtimeReconstructor> reconstructor;  // the performer's
+  std::optional<reconstruct::MarkerTracker> tracker;  // no marker set: markers unlabelled
   std::optional<reconstruct::LiveSkeleton> skeleton;
+  std::optional<reconstruct::RigidBodyTracker> rigid_bodies;
+  std::shared_ptr<const StreamDescription> description = std::make_shared<StreamDescription>();
   int wand_markers = 3;
+};
+
+// Markers of one object held still: each cluster point's mean position
+// over a number of sets, for a new rigid body.
+struct StaticCapture {
+  Eigen::Vector3d centre_m = Eigen::Vector3d::Zero();
+  double radius_m = 0.0;
+  int sets_wanted = 0;
+  int sets = 0;
+  std::vector<Eigen::Vector3d> sums_m;  // per marker of the first set
+  std::vector<int> counts;
 };
 
 struct CameraLive {         // per camera, from the recent sets
@@ -57,6 +75,16 @@ class FrameProcessor {
   // search per blob).
   void SetCoverageActive(bool active) { coverage_active_.store(active); }
   void ResetCoverage();
+  // The streams every set goes out on; before Start.
+  void SetOutputs(std::vector<std::unique_ptr<StreamOutput>> outputs) {
+    outputs_ = std::move(outputs);
+  }
+  std::vector<std::pair<std::string, StreamCounters>> OutputCounters() const;
+  // The markers within `radius_m` of `centre_m`, averaged over `sets`
+  // frame sets; TakeStaticCapture gives them once done (in the first set's
+  // order; markers seen in under half of the sets left out).
+  void StartStaticCapture(const Eigen::Vector3d& centre_m, double radius_m, int sets);
+  std::optional<std::vector<Eigen::Vector3d>> TakeStaticCapture();
 
   // Snapshots for the status message.
   std::vector<CameraLive> Cameras() const;
@@ -73,6 +101,7 @@ class FrameProcessor {
   struct Slot {
     std::int64_t index = 0;
     double time_s = 0.0;
+    HostTime exposure;  // the set's instant
     HostTime ready;
     std::vector<bool> present;
     std::vector<std::vector<Eigen::Vector2d>> blobs_px;
@@ -80,7 +109,11 @@ class FrameProcessor {
   };
   void Run();
   void Process(const Slot& slot);
-  void Encode(const Slot& slot);
+  void Reconstruct(const Slot& slot);
+  void AddToStaticCapture();
+  void Publish(const Slot& slot);
+  void Encode(const Slot& slot, bool display);
+  void EncodeBodies();
 
   LiveServer* server_ = nullptr;
   double message_period_s_;
@@ -103,8 +136,16 @@ class FrameProcessor {
   calib::BlobFrame blob_frame_;
   reconstruct::LabelledFrame labelled_;
   std::vector<std::optional<Eigen::Vector3d>> joints_;
+  std::vector<bool> exclude_;  // performer's markers, for the rigid bodies
+  std::vector<reconstruct::RigidBodyPose> poses_;
+  std::vector<int> point_body_;  // per point: its rigid body, or -1
+  std::vector<std::unique_ptr<StreamOutput>> outputs_;
   double last_sent_s_ = -1e9;
   std::string buffer_;
+
+  std::mutex static_mutex_;
+  std::optional<StaticCapture> static_capture_;
+  std::optional<std::vector<Eigen::Vector3d>> static_result_;
 
   mutable std::mutex stats_mutex_;
   std::optional<CoverageGrid> coverage_;

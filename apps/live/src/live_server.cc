@@ -31,6 +31,7 @@ struct Client {
   std::condition_variable wake;
   std::deque<Message> queue;
   bool closing = false;
+  std::atomic<bool> every_frame{false};  // the data API: every frame set, not display rate
   std::atomic<std::int64_t> sent{0};
   std::atomic<std::int64_t> dropped{0};
   std::atomic<std::int64_t>* write_failures = nullptr;  // the server's count
@@ -486,6 +487,31 @@ void LiveServer::Broadcast(const Message& message) {
     for (auto& [id, client] : impl_->clients) clients.push_back(client);
   }
   for (auto& client : clients) client->Offer(message);
+}
+
+void LiveServer::BroadcastFrame(const Message& message, bool display) {
+  std::vector<std::shared_ptr<Client>> clients;
+  {
+    std::lock_guard lock(impl_->clients_mutex);
+    for (auto& [id, client] : impl_->clients) {
+      if (display || client->every_frame.load(std::memory_order_relaxed)) clients.push_back(client);
+    }
+  }
+  for (auto& client : clients) client->Offer(message);
+}
+
+void LiveServer::SetEveryFrame(int client_id, bool every) {
+  std::lock_guard lock(impl_->clients_mutex);
+  auto it = impl_->clients.find(client_id);
+  if (it != impl_->clients.end()) it->second->every_frame.store(every);
+}
+
+bool LiveServer::WantsEveryFrame() const {
+  std::lock_guard lock(impl_->clients_mutex);
+  for (const auto& [id, client] : impl_->clients) {
+    if (client->every_frame.load(std::memory_order_relaxed)) return true;
+  }
+  return false;
 }
 
 void LiveServer::Send(int client_id, const Message& message) {

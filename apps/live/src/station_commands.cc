@@ -2,6 +2,8 @@
 // time; the preview loop; the status twice a second; the jobs.
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <iterator>
 #include <opencv2/imgcodecs.hpp>
 
 #include "mocap/core/file_io.h"
@@ -16,6 +18,19 @@ namespace {
 
 constexpr auto kStatusPeriod = std::chrono::milliseconds(500);
 constexpr std::size_t kMaxQueuedCommands = 256;
+// The simulator's scenes, as the page offers them.
+const char* const kSimulatorScenes[] = {"wand", "lframe", "props", "props-twins", "performer"};
+
+json SimulatorScenes() {
+  json scenes = json::array();
+  for (const char* scene : kSimulatorScenes) scenes.push_back(scene);
+  return scenes;
+}
+
+bool IsSimulatorScene(const json& value) {
+  return value.is_string() && std::find(std::begin(kSimulatorScenes), std::end(kSimulatorScenes),
+                                        value.get<std::string>()) != std::end(kSimulatorScenes);
+}
 
 std::string Base64(const std::vector<unsigned char>& bytes) {
   static constexpr char kAlphabet[] =
@@ -139,6 +154,7 @@ void LiveStation::Impl::ControlLoop() {
     }
     PollJob();
     PollFloor();
+    PollStaticCapture();
     SendThumbnails();
     FinishMaskLearning();
     const auto now = std::chrono::steady_clock::now();
@@ -170,21 +186,23 @@ void LiveStation::Impl::Handle(int client_id, const std::string& text) {
   Reply(client_id, id, done.ok(), done.ok() ? *done : done.status().message());
 }
 
+Result<std::string> LiveStation::Impl::SceneCommand(const json& message) {
+  if (!options.simulator) return FailedPreconditionError("scene: only the simulator has scenes");
+  const json value = message.value("scene", json());
+  if (!IsSimulatorScene(value)) {
+    return InvalidArgumentError("scene: wand, lframe, props, props-twins or performer");
+  }
+  if (mode == Mode::kRecording) return FailedPreconditionError("scene: stop the recording first");
+  scene = value.get<std::string>();
+  floor_pending = false;
+  MOCAP_RETURN_IF_ERROR(RestartPreview());
+  BroadcastStatus();
+  return "scene " + scene;
+}
+
 Result<std::string> LiveStation::Impl::Run(const std::string& command, const json& message,
                                            int client_id) {
-  if (command == "scene") {
-    if (!options.simulator) return FailedPreconditionError("scene: only the simulator has scenes");
-    const json value = message.value("scene", json());
-    if (!value.is_string() || (value != "wand" && value != "lframe" && value != "performer")) {
-      return InvalidArgumentError("scene: wand, lframe or performer");
-    }
-    if (mode == Mode::kRecording) return FailedPreconditionError("scene: stop the recording first");
-    scene = value.get<std::string>();
-    floor_pending = false;
-    MOCAP_RETURN_IF_ERROR(RestartPreview());
-    BroadcastStatus();
-    return "scene " + scene;
-  }
+  if (command == "scene") return SceneCommand(message);
   if (command == "camera") return CameraCommand(message);
   if (command == "record") return RecordCommand(message);
   if (command == "stop") {
@@ -238,6 +256,9 @@ Result<std::string> LiveStation::Impl::Run(const std::string& command, const jso
       return FailedPreconditionError("reset_coverage: stop the recording first");
     MOCAP_RETURN_IF_ERROR(RestartPreview());  // the wave starts again in a new preview take
     return std::string("coverage reset");
+  }
+  if (command == "subscribe" || command == "define_rigid_body" || command == "remove_rigid_body") {
+    return RigidBodyCommand(command, message, client_id);
   }
   if (command == "calibrate") return Calibrate();
   if (command == "floor") return SetFloor();
@@ -366,10 +387,12 @@ void LiveStation::Impl::SendHello(int client_id) {
              {"version", 1},
              {"source", options.source},
              {"scene", scene},
-             {"scenes", options.simulator ? json{"wand", "lframe", "performer"} : json::array()},
+             {"scenes", options.simulator ? SimulatorScenes() : json::array()},
              {"rig", RigJson(rig)}};
   }
   AddMarkerSetJson(marker_set ? &*marker_set : nullptr, &hello);
+  hello["rigid_bodies"] = RigidBodiesJson();
+  hello["schema"] = kStreamSchemaVersion;
   if (server == nullptr) return;
   auto text = std::make_shared<const std::string>(DumpJson(hello));
   if (client_id < 0) {

@@ -22,6 +22,7 @@
 #include "mocap/live/job.h"
 #include "mocap/live/live_station.h"
 #include "mocap/reconstruct/marker_set.h"
+#include "mocap/reconstruct/rigid_body.h"
 
 namespace mocap::live {
 
@@ -93,6 +94,7 @@ struct LiveStation::Impl {
   void Handle(int client_id, const std::string& text);
   Result<std::string> Run(const std::string& command, const json& message, int client_id);
   Result<std::string> CameraCommand(const json& message);
+  Result<std::string> SceneCommand(const json& message);
   Result<std::string> RecordCommand(const json& message);
 
   // Jobs (station_jobs.cc).
@@ -104,6 +106,16 @@ struct LiveStation::Impl {
   void PollFloor();  // a floor asked for before the L-frame was filmed long enough
   Result<std::string> SaveRig();
   Result<std::string> Reconstruct(const std::string& take);
+
+  // Rigid bodies and streams (station_rigid_bodies.cc).
+  Status PrepareRigidBodies();
+  void AddRigidBodySetup(FrameSetup* setup) const;
+  json RigidBodiesJson() const;
+  Result<std::string> RigidBodyCommand(const std::string& command, const json& message,
+                                       int client_id);
+  void PollStaticCapture();
+  Status SaveRigidBodies(reconstruct::RigidBodySet next);
+  json StreamsJson() const;
 
   // Status (station_status.cc).
   json StatusJson();
@@ -122,6 +134,11 @@ struct LiveStation::Impl {
   LiveServer* server = nullptr;
   std::filesystem::path live_dir;  // sessions/.live
   std::optional<reconstruct::MarkerSet> marker_set;
+  reconstruct::RigidBodySet rigid_bodies;  // control thread
+  std::vector<std::string> rigid_body_problems;
+  std::filesystem::path rigid_bodies_path;  // <sessions>/rigidbodies.yaml
+  std::optional<std::string> defining;      // a body being captured
+  int defining_client = -1;
   std::filesystem::path rig_file;  // the station's rig on disk (for jobs)
   std::filesystem::path true_rig_file;
   int wand_markers = 3;  // from the wand file

@@ -42,7 +42,7 @@ Status LiveStation::Impl::Prepare() {
                            calib::ReadWandGeometry(options.wand_file));
     wand_markers = static_cast<int>(wand.marker_positions_m.size());
   }
-  return Status::Ok();
+  return PrepareRigidBodies();
 }
 
 std::unique_ptr<FrameSetup> LiveStation::Impl::MakeFrameSetup() const {
@@ -57,6 +57,7 @@ std::unique_ptr<FrameSetup> LiveStation::Impl::MakeFrameSetup() const {
     if (reconstructor.ok()) setup->reconstructor.emplace(std::move(*reconstructor));
     setup->skeleton.emplace(*marker_set);
   }
+  AddRigidBodySetup(setup.get());
   return setup;
 }
 
@@ -169,8 +170,13 @@ Status LiveStation::Impl::FinishRecording(bool restart_preview) {
                         {"seconds", std::round(seconds * 100) / 100},
                         {"scene", options.simulator ? scene : options.source},
                         {"drops", drops}};
-  const Status written = WriteFileAtomically(options.sessions_dir / finished / "console.json",
-                                             DumpJson(summary) + "\n");
+  Status written = WriteFileAtomically(options.sessions_dir / finished / "console.json",
+                                       DumpJson(summary) + "\n");
+  // The bodies the take was tracked with: `mocap reconstruct` finds them.
+  if (written.ok() && !rigid_bodies.bodies.empty()) {
+    written = reconstruct::WriteRigidBodies(options.sessions_dir / finished / "rigidbodies.yaml",
+                                            rigid_bodies);
+  }
   const Status preview = restart_preview ? RestartPreview() : Status::Ok();
   Broadcast({{"type", "takes"}, {"takes", TakesJson(options.sessions_dir)}});
   MOCAP_RETURN_IF_ERROR(closed);

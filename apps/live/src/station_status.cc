@@ -43,6 +43,7 @@ json LiveStation::Impl::StatusJson() {
                        {"frames_sent", counters.frames_sent},
                        {"latency_median_us", counters.console_latency_median_us},
                        {"latency_p99_us", counters.console_latency_p99_us}};
+  status["streams"] = StreamsJson();
   std::int64_t late = 0, jumps = 0, drops = 0, gaps = 0, delivered = 0;
   for (const auto& sync : pipeline.sync.cameras) {
     late += sync.late;

@@ -38,12 +38,25 @@ using RigidBodyObserver =
     std::function<void(int row, double time_s, std::span<const TrackedPoint> points,
                        std::span<const RigidBodyPose> poses)>;
 
+struct RigidBodyTakeOptions {
+  TrackerOptions tracker;
+  RigidBodyTrackerOptions bodies;
+  // Offline, the poses are smoothed with no lag: the fitted poses of each
+  // run of frames low-passed forwards and backwards (as the performer's
+  // markers are), Hz; 0 keeps the real-time filter's poses.
+  double lowpass_cutoff_hz = 6.0;
+};
+
+// `observer` sees each set's real-time poses (before the offline smoothing).
 Result<RigidBodyTake> TrackRigidBodiesInTake(const calib::Rig& rig, RigidBodySet bodies,
                                              std::span<const calib::BlobFrame> frames,
                                              std::span<const double> times_s, double frame_rate_hz,
-                                             const TrackerOptions& tracker = {},
-                                             const RigidBodyTrackerOptions& options = {},
+                                             const RigidBodyTakeOptions& options = {},
                                              const RigidBodyObserver& observer = {});
+
+// The zero-phase smoothing above, on its own: world_from_body of every
+// tracked or two-marker frame from the low-passed fits.
+Status SmoothRigidBodyPoses(RigidBodyTake& take, double cutoff_hz);
 
 // frame,time_s,body,state,x_m,y_m,z_m,qw,qx,qy,qz,residual_mm,markers and
 // the raw fit's x..qz (raw_x_m ...); rows of every body every frame.
@@ -76,9 +89,13 @@ struct RigidBodyAccuracy {
 class RigidBodyEvaluator {
  public:
   explicit RigidBodyEvaluator(RigidBodySet bodies);
-  // One frame: its points, the poses and each body's true pose (none: the
-  // truth does not cover this frame, it is skipped).
-  void Add(std::span<const TrackedPoint> points, std::span<const RigidBodyPose> poses,
+  // Per body: its markers triangulated this frame (a point within 5 mm of
+  // where the truth puts the marker); 0 where the truth is none.
+  std::vector<int> MarkersSeen(std::span<const TrackedPoint> points,
+                               std::span<const std::optional<RigidTransform>> truth) const;
+  // One frame: the markers seen, the poses and each body's true pose (none:
+  // the truth does not cover this frame, it is skipped).
+  void Add(std::span<const int> markers_seen, std::span<const RigidBodyPose> poses,
            std::span<const std::optional<RigidTransform>> truth);
   RigidBodyAccuracy Overall() const;
   RigidBodyAccuracy Body(int body) const;

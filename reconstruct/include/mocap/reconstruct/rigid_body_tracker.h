@@ -40,11 +40,17 @@ struct RigidBodyTrackerOptions {
   int max_predicted_frames = 10;
   // Kalman filter: white-noise acceleration (m/s^2) and angular
   // acceleration (rad/s^2) spectral densities, and the measurement noise of
-  // the fitted pose (m, rad). Defaults: docs/rigid-bodies.md.
-  double acceleration_noise_m_per_s2 = 3.0;
-  double angular_acceleration_noise_rad_per_s2 = 6.0;
+  // the fitted pose (m, rad). Defaults chosen on simulated flights
+  // (tests/reconstruct/rigid_body_sweep.cc, docs/rigid-bodies.md).
+  double acceleration_noise_m_per_s2 = 0.3;
+  double angular_acceleration_noise_rad_per_s2 = 0.1;
   double position_noise_m = 0.0002;
   double orientation_noise_rad = 0.0015;
+  // A fit this far from the prediction is a manoeuvre the filter did not
+  // expect: its uncertainty is raised so it follows at once instead of
+  // lagging (metres, radians).
+  double manoeuvre_m = 0.003;
+  double manoeuvre_rad = 0.03;
 };
 Status ValidateRigidBodyTrackerOptions(const RigidBodyTrackerOptions& options);
 

@@ -1,7 +1,7 @@
 // What a simulated take films, from a few choices: the sensor-noise level
-// and image size as text, the scene (wand, single marker, L-frame or
-// performer) with its length, and the performer's motion cut to length and
-// stood in the rig's world. `mocap simulate` is its user.
+// and image size as text, the scene (wand, single marker, L-frame, rigid
+// props or performer) with its length, and the performer's motion cut to
+// length and stood in the rig's world. `mocap simulate` is its user.
 #pragma once
 
 #include <cstdint>
@@ -18,6 +18,7 @@
 #include "mocap/simulators/frame_source.h"
 #include "mocap/simulators/ir_renderer.h"
 #include "mocap/simulators/performer.h"
+#include "mocap/simulators/rigid_props.h"
 #include "mocap/simulators/scene.h"
 #include "mocap/simulators/take_writer.h"
 #include "mocap/simulators/virtual_rig.h"
@@ -50,10 +51,12 @@ Motion MotionInWorld(const Motion& motion, const RigidTransform& world_from_moti
 int FramesCovering(double seconds, double frame_rate_hz, int num_frames);
 
 struct SceneRequest {
-  std::string kind;        // "wand", "marker" (one waved marker), "lframe" or "performer"
+  // "wand", "marker" (one waved marker), "lframe", "props" (three drones),
+  // "props-twins" (the drones and a near-identical pair) or "performer".
+  std::string kind;
   double seconds = 0.0;    // length to film; 0 = the scene's default (wand 20 s, L-frame 1 s,
-                           // performer the whole motion)
-  std::uint32_t seed = 1;  // wand path and routine
+                           // props 30 s, performer the whole motion)
+  std::uint32_t seed = 1;  // wand path, props' flights and routine
   // Performer: the motion to drive it with (stood upright and centred in
   // the volume) and its name for messages and the take's description; none
   // = the built-in calisthenics routine at this rate and height.
@@ -64,11 +67,14 @@ struct SceneRequest {
   // Performer: the marker-set file (markerset.yaml) for the performer as
   // dressed, whose format another module owns; none = no such file.
   std::function<Result<std::string>(const Performer&, Axis up_axis)> format_marker_set;
+  // Props: the rigid-body definitions file (rigidbodies.yaml) for the
+  // props' layouts, whose format another module owns; none = no such file.
+  std::function<Result<std::string>(const std::vector<RigidPropDefinition>&)> format_rigid_bodies;
 };
 
 struct Scene {
   SceneTrack track;
-  SceneTruth truth;  // description, props or motion and labels, extra files
+  SceneTruth truth;  // description, props (and their poses) or motion and labels, extra files
 };
 
 // The scene of `request`. Errors name the scene part that failed (the

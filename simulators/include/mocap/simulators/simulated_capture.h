@@ -1,7 +1,7 @@
 // The cameras of a simulated capture session: the virtual rig filming one of
-// the standard scenes (a wand wave, an L-frame on the floor, the performer
-// doing the calisthenics routine), as `mocap capture --source sim` and
-// `mocap demo` capture them.
+// the standard scenes (a wand wave, an L-frame on the floor, drones flying,
+// the performer doing the calisthenics routine), as `mocap capture --source
+// sim` and `mocap demo` capture them.
 #pragma once
 
 #include <cstdint>
@@ -16,9 +16,10 @@
 
 namespace mocap::simulators {
 
-enum class StandardScene { kWand, kLFrame, kPerformer };
+// kProps: three drones (MakeRigidPropsScene); kPropsTwins: and the twins.
+enum class StandardScene { kWand, kLFrame, kProps, kPropsTwins, kPerformer };
 
-// The scene's track: `duration_s` of wand wave or L-frame; the performer's
+// The scene's track: `duration_s` of wand wave, L-frame or props; the performer's
 // routine is as long as it is. Deterministic for `seed`.
 Result<SceneTrack> MakeStandardScene(StandardScene scene, double duration_s, std::uint32_t seed);
 

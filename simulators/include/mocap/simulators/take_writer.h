@@ -2,7 +2,7 @@
 // truth, optionally the rendered frames as PNG and simulated 2-D detections,
 // the 3-D marker truth, and whatever the scene knows (the performer's true
 // motion as HTR, exercise labels, the L-frame's pose and geometry file, the
-// wand's geometry file). The layout is listed in
+// wand's geometry file, the rigid props' poses). The layout is listed in
 // docs/formats.md ("Simulated take folder"). take.json is written last, so a folder
 // without it is an unfinished take.
 #pragma once
@@ -20,6 +20,7 @@
 #include "mocap/core/rigid_transform.h"
 #include "mocap/core/status.h"
 #include "mocap/simulators/frame_source.h"
+#include "mocap/simulators/rigid_props.h"
 
 namespace mocap::simulators {
 
@@ -38,6 +39,9 @@ struct SceneTruth {
   // holds the lifted centres.
   double lframe_marker_lift_m = 0.0;
   std::vector<double> wand_marker_positions_m;
+  // The rigid props' true poses, written as props_truth.csv
+  // (FormatRigidPropsTruth) at the take's frame instants k / frame rate.
+  std::optional<RigidPropsTruth> rigid_props;
   // Further files written into the take as they are (name relative to the
   // folder, no sub-folders; e.g. the marker-set model "markerset.yaml", whose
   // format the simulator does not own), listed in take.json under "files"

@@ -93,6 +93,11 @@ class LiveServer {
   // Queue a text message for every client / one client; never blocks.
   void Broadcast(const std::shared_ptr<const std::string>& message);
   void Send(int client_id, const std::shared_ptr<const std::string>& message);
+  // Frame messages: one for display (`display`) goes to every client, the
+  // others only to clients that asked for every frame set (the data API).
+  void BroadcastFrame(const std::shared_ptr<const std::string>& message, bool display);
+  void SetEveryFrame(int client_id, bool every);
+  bool WantsEveryFrame() const;  // some client takes every frame set
   ServerStats Stats() const;
 
   struct Impl;

@@ -33,6 +33,13 @@ struct LiveStationOptions {
   // The props and the performer's marker set ("": none; the simulator's
   // are written by `mocap simulate` at start when empty).
   std::filesystem::path wand_file, lframe_file, markerset_file;
+  // Rigid bodies: this file, else <sessions>/rigidbodies.yaml (where bodies
+  // defined in the console are saved), else the default (the simulator's
+  // props); "" for none.
+  std::filesystem::path rigid_bodies_file, default_rigid_bodies_file;
+  // Streams (docs/streams.md): OSC to HOST:PORT, ZeroMQ PUB at an endpoint;
+  // "" for none.
+  std::string osc_target, zmq_endpoint;
   double frame_rate_hz = 120.0;
   std::string scene = "performer";  // the simulator's first scene
   // Wand frames (every wand marker seen) a camera needs before "Calibrate".

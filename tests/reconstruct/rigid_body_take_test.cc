@@ -1,0 +1,137 @@
+#include "mocap/reconstruct/rigid_body_take.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+
+#include "mocap/testing/props_scene.h"
+
+namespace mocap::reconstruct {
+namespace {
+
+struct Tracked {
+  RigidBodyTake take;
+  RigidBodyAccuracy live;      // the real-time filter's poses
+  RigidBodyAccuracy smoothed;  // the take's, smoothed offline
+  std::vector<RigidBodyAccuracy> bodies;  // smoothed, per body
+};
+
+Tracked TrackScene(const testing::PropsScene& scene, const RigidBodyTakeOptions& options = {}) {
+  RigidBodyEvaluator live(scene.bodies), offline(scene.bodies);
+  const std::size_t n = scene.bodies.bodies.size();
+  std::vector<std::vector<std::optional<RigidTransform>>> truth(scene.frames.size());
+  std::vector<std::vector<int>> seen(scene.frames.size());
+  auto take = TrackRigidBodiesInTake(
+      scene.rig, scene.bodies, scene.frames, scene.times_s, 120.0, options,
+      [&](int row, double, std::span<const TrackedPoint> points,
+          std::span<const RigidBodyPose> poses) {
+        const auto r = static_cast<std::size_t>(row);
+        for (std::size_t b = 0; b < n; ++b) {
+          truth[r].push_back(scene.truth.PoseAt(scene.times_s[r], static_cast<int>(b)));
+        }
+        seen[r] = live.MarkersSeen(points, truth[r]);
+        live.Add(seen[r], poses, truth[r]);
+      });
+  EXPECT_TRUE(take.ok()) << take.status().ToString();
+  for (std::size_t r = 0; r < scene.frames.size(); ++r) {
+    offline.Add(seen[r], std::span(take->poses).subspan(r * n, n), truth[r]);
+  }
+  Tracked out{std::move(*take), live.Overall(), offline.Overall(), {}};
+  for (std::size_t b = 0; b < n; ++b) out.bodies.push_back(offline.Body(static_cast<int>(b)));
+  return out;
+}
+
+const testing::PropsScene& Scene(std::uint32_t seed) {
+  static std::map<std::uint32_t, testing::PropsScene> cache;
+  auto it = cache.find(seed);
+  if (it == cache.end()) {
+    testing::PropsSceneOptions options;
+    options.film.seconds = 12.0;
+    options.film.seed = seed;
+    options.flight_seed = seed;
+    auto scene = testing::MakePropsScene(options);
+    EXPECT_TRUE(scene.ok()) << scene.status().ToString();
+    it = cache.emplace(seed, std::move(*scene)).first;
+  }
+  return it->second;
+}
+
+// The aims, on two flights (the sweep in docs/rigid-bodies.md runs
+// more), for the real-time poses and the take's smoothed ones: position
+// RMS < 0.3 mm, orientation RMS < 0.1 deg, no identity swap, 99.5% of the
+// frames with 3+ markers seen tracked.
+TEST(RigidBodyTake, DronesTrackedToTheAimsOnTheSimulator) {
+  for (std::uint32_t seed : {1u, 2u}) {
+    const Tracked t = TrackScene(Scene(seed));
+    std::printf("seed %u live: %s\nseed %u offline: %s\n", seed, t.live.Report().c_str(), seed,
+                t.smoothed.Report().c_str());
+    EXPECT_LT(t.live.position_rms_m, 0.0003) << seed;
+    EXPECT_LT(t.live.orientation_rms_deg, 0.1) << seed;
+    EXPECT_EQ(t.live.identity_swaps, 0) << seed;
+    EXPECT_LT(t.smoothed.position_rms_m, 0.0003) << seed;
+    EXPECT_LT(t.smoothed.orientation_rms_deg, 0.1) << seed;
+    EXPECT_EQ(t.smoothed.identity_swaps, 0) << seed;
+    EXPECT_EQ(t.smoothed.wrong_poses, 0) << seed;
+    EXPECT_GE(t.smoothed.TrackedShare(), 0.995) << seed;
+    EXPECT_GT(t.smoothed.frames_seen, 3 * 1400) << seed;  // most of 3 x 1440 frames
+    for (const auto& body : t.bodies) EXPECT_GT(body.frames_seen_tracked, 1000) << seed;
+  }
+}
+
+TEST(RigidBodyTake, PosesCsvHasARowPerBodyAndFrame) {
+  const testing::PropsScene& scene = Scene(1);
+  const Tracked t = TrackScene(scene);
+  const std::string csv = FormatRigidBodyPosesCsv(t.take);
+  std::size_t rows = 0;
+  for (char c : csv) rows += c == '\n';
+  EXPECT_EQ(rows, 1 + static_cast<std::size_t>(t.take.num_frames) * 3);
+  EXPECT_EQ(csv.rfind("frame,time_s,body,state,x_m", 0), 0u);
+  EXPECT_NE(csv.find(",drone2,tracked,"), std::string::npos);
+  // The markers are the measured points: each within a few mm of the truth.
+  const int m = t.take.markers.FindMarker("drone2-0");
+  ASSERT_GE(m, 0);
+  int present = 0;
+  for (int f = 0; f < t.take.num_frames; ++f) {
+    if (!t.take.markers.Present(f, m)) continue;
+    ++present;
+    const Eigen::Vector3d truth =
+        scene.truth.PoseAt(scene.times_s[static_cast<std::size_t>(f)], 1) *
+        scene.bodies.bodies[1].markers_in_body_m[0];
+    EXPECT_LT((t.take.markers.At(f, m) - truth).norm(), 0.003) << f;
+  }
+  EXPECT_GT(present, t.take.num_frames / 2);
+}
+
+TEST(RigidBodyTake, TwinsAreFlaggedByTheGeometryCheck) {
+  simulators::RigidPropsOptions options;
+  options.twins = true;
+  options.duration_s = 1.0;
+  auto made = simulators::MakeRigidPropsScene(options);
+  ASSERT_TRUE(made.ok());
+  const RigidBodySet bodies = testing::BodiesOfProps(made->truth.props);
+  const auto problems = CheckRigidBodyGeometry(bodies, 0.004);
+  ASSERT_EQ(problems.size(), 1u);
+  EXPECT_NE(problems[0].message.find("'twin1' and 'twin2'"), std::string::npos)
+      << problems[0].message;
+  RigidBodySet drones = bodies;
+  drones.bodies.resize(3);
+  EXPECT_TRUE(CheckRigidBodyGeometry(drones).empty());
+}
+
+TEST(RigidBodyTake, AppendMarkersKeepsBothAndRefusesClashes) {
+  MarkerTrajectories a = MakeEmptyTrajectories({"a"}, 100.0, 3);
+  MarkerTrajectories b = MakeEmptyTrajectories({"b", "c"}, 100.0, 3);
+  a.At(1, 0) = {1, 2, 3};
+  b.At(2, 1) = {4, 5, 6};
+  auto merged = AppendMarkers(a, b);
+  ASSERT_TRUE(merged.ok());
+  EXPECT_EQ(merged->num_markers(), 3);
+  EXPECT_EQ(merged->At(1, 0), Eigen::Vector3d(1, 2, 3));
+  EXPECT_EQ(merged->At(2, 2), Eigen::Vector3d(4, 5, 6));
+  EXPECT_FALSE(merged->Present(0, 1));
+  EXPECT_FALSE(AppendMarkers(a, a).ok());
+  EXPECT_FALSE(AppendMarkers(a, MakeEmptyTrajectories({"x"}, 100.0, 4)).ok());
+}
+
+}  // namespace
+}  // namespace mocap::reconstruct
