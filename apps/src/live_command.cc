@@ -30,6 +30,7 @@ int RunLive(const LiveArgs& args, const std::string& self) {
   live::LiveServerHandlers handlers;
   handlers.connected = [raw](int client) { raw->OnConnect(client); };
   handlers.message = [raw](int client, std::string_view text) { raw->OnMessage(client, text); };
+  handlers.disconnected = [raw](int client) { raw->OnDisconnect(client); };
   handlers.api = [raw](std::string_view path) { return raw->Api(path); };
   auto server = live::LiveServer::Start(*server_options, std::move(handlers));
   if (!server.ok()) return Fail(kLiveCommand, server.status());

@@ -67,26 +67,25 @@ Result<RigidBodyRun> TrackTakeRigidBodies(const calib::Rig& rig, reconstruct::Ri
   const auto observe = [&](int row, double, std::span<const reconstruct::TrackedPoint> points,
                            std::span<const reconstruct::RigidBodyPose> poses) {
     if (!live) return;
-    // A set's index is its mid-exposure instant times the rate.
-    const double t = static_cast<double>(first + row) / frame_rate_hz;
+    // Sample k of the truth is frame set k's mid-exposure.
+    const std::int64_t sample = first + row;
     const auto r = static_cast<std::size_t>(row);
     if (truth_at.size() <= r) {
       truth_at.resize(r + 1, std::vector<std::optional<RigidTransform>>(n));
       seen_at.resize(r + 1);
     }
     for (std::size_t p = 0; p < body_of_prop.size(); ++p) {
-      if (body_of_prop[p] >= 0) {
+      if (body_of_prop[p] >= 0 && sample < truth->num_samples) {
         truth_at[r][static_cast<std::size_t>(body_of_prop[p])] =
-            truth->PoseAt(t, static_cast<int>(p));
+            truth->PoseAtSample(static_cast<int>(sample), static_cast<int>(p));
       }
     }
     seen_at[r] = live->MarkersSeen(points, truth_at[r]);
     live->Add(seen_at[r], poses, truth_at[r]);
   };
-  MOCAP_ASSIGN_OR_RETURN(run.take,
-                         reconstruct::TrackRigidBodiesInTake(rig, std::move(bodies), frames,
-                                                             times_s, frame_rate_hz, options,
-                                                             observe));
+  MOCAP_ASSIGN_OR_RETURN(
+      run.take, reconstruct::TrackRigidBodiesInTake(rig, std::move(bodies), frames, times_s,
+                                                    frame_rate_hz, options, observe));
   if (live) {
     reconstruct::RigidBodyEvaluator offline(run.take.bodies);
     for (std::size_t r = 0; r < truth_at.size(); ++r) {

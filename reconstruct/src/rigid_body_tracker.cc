@@ -107,6 +107,7 @@ struct RigidBodyTracker::Impl {
     // The filter's state.
     RigidBodyState state = RigidBodyState::kLost;
     double time_s = 0.0;
+    double dt_s = 0.0;  // from the last frame
     Eigen::Vector3d position_m = Eigen::Vector3d::Zero();
     Eigen::Vector3d velocity_m_per_s = Eigen::Vector3d::Zero();
     Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();
@@ -247,6 +248,7 @@ void RigidBodyTracker::Impl::FindAmbiguousTriples() {
 void RigidBodyTracker::Impl::Predict(Body& body, double time_s) const {
   const double dt = std::max(0.0, time_s - body.time_s);
   body.time_s = time_s;
+  body.dt_s = dt;
   body.position_m += body.velocity_m_per_s * dt;
   body.orientation = (Exp(body.angular_velocity_rad_per_s * dt) * body.orientation).normalized();
   body.position_filter.Predict(dt, options.acceleration_noise_m_per_s2);
@@ -373,16 +375,33 @@ void RigidBodyTracker::Impl::Measure(Body& body, const RigidTransform& fit, doub
   const double p2 = options.position_noise_m * options.position_noise_m * variance_scale;
   const double r2 = options.orientation_noise_rad * options.orientation_noise_rad * variance_scale;
   const Eigen::Vector3d position_innovation = fit.translation_m() - body.position_m;
-  if (position_innovation.norm() > options.manoeuvre_m) body.position_filter.covariance *= 100.0;
-  const Eigen::Vector2d kp = body.position_filter.Update(p2);
-  body.position_m += kp[0] * position_innovation;
-  body.velocity_m_per_s += kp[1] * position_innovation;
   const Eigen::Vector3d turn = Log(fit.rotation() * body.orientation.conjugate());
-  if (turn.norm() > options.manoeuvre_rad) body.orientation_filter.covariance *= 100.0;
-  const Eigen::Vector2d kr = body.orientation_filter.Update(r2);
-  body.orientation = (Exp(kr[0] * turn) * body.orientation).normalized();
-  body.angular_velocity_rad_per_s += kr[1] * turn;
   body.predicted_frames = 0;
+  // A fit far from the prediction (a manoeuvre, or a prediction that drifted
+  // while the body was seen by 2 markers or none): the filter starts again
+  // from the fit, its rates kept but uncertain, instead of lagging.
+  // The rates take what the jump implies (over the last frame interval).
+  const double dt = std::max(body.dt_s, 1e-4);
+  if (position_innovation.norm() > options.manoeuvre_m) {
+    body.position_m = fit.translation_m();
+    body.velocity_m_per_s += position_innovation / dt;
+    body.position_filter.covariance << p2, 0.0, 0.0,
+        std::max(1.0, body.position_filter.covariance(1, 1));
+  } else {
+    const Eigen::Vector2d kp = body.position_filter.Update(p2);
+    body.position_m += kp[0] * position_innovation;
+    body.velocity_m_per_s += kp[1] * position_innovation;
+  }
+  if (turn.norm() > options.manoeuvre_rad) {
+    body.orientation = fit.rotation();
+    body.angular_velocity_rad_per_s += turn / dt;
+    body.orientation_filter.covariance << r2, 0.0, 0.0,
+        std::max(10.0, body.orientation_filter.covariance(1, 1));
+  } else {
+    const Eigen::Vector2d kr = body.orientation_filter.Update(r2);
+    body.orientation = (Exp(kr[0] * turn) * body.orientation).normalized();
+    body.angular_velocity_rad_per_s += kr[1] * turn;
+  }
 }
 
 // A tracked body's fit this frame: 3 or more markers near the prediction;

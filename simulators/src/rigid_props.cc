@@ -519,7 +519,8 @@ RigidTransform RigidPropsTruth::PoseAt(double time_s, int prop) const {
               "PoseAt: prop " + std::to_string(prop) + " of " + std::to_string(num_props()) + ", " +
                   std::to_string(num_samples) + " samples");
   if (num_samples == 1 || !(sample_rate_hz > 0.0)) return PoseAtSample(0, prop);
-  const double x = std::clamp(time_s * sample_rate_hz, 0.0, static_cast<double>(num_samples - 1));
+  const double x = std::clamp((time_s - first_time_s) * sample_rate_hz, 0.0,
+                              static_cast<double>(num_samples - 1));
   const int s0 = std::min(static_cast<int>(std::floor(x)), num_samples - 2);
   const double w = x - s0;
   const RigidTransform& a = PoseAtSample(s0, prop);
@@ -549,7 +550,7 @@ std::string FormatRigidPropsTruth(const RigidPropsTruth& truth) {
       const Eigen::Quaterniond& q = pose.rotation();
       const Eigen::Vector3d& t = pose.translation_m();
       text += fmt::format("{},{:.9f},{},{:.6f},{:.6f},{:.6f},{:.9f},{:.9f},{:.9f},{:.9f}\n", s,
-                          s > 0 ? s / truth.sample_rate_hz : 0.0,
+                          truth.first_time_s + (s > 0 ? s / truth.sample_rate_hz : 0.0),
                           truth.props[static_cast<std::size_t>(p)].name, t.x(), t.y(), t.z(), q.w(),
                           q.x(), q.y(), q.z());
     }
@@ -633,14 +634,19 @@ Result<RigidPropsTruth> AssembleTruth(const std::vector<TruthRow>& rows,
   RigidPropsTruth truth;
   for (std::string& name : names) truth.props.push_back({std::move(name), {}});
   truth.num_samples = static_cast<int>(last + 1);
-  truth.sample_rate_hz = last > 0 ? static_cast<double>(last) / last_row->time_s : 0.0;
+  for (const TruthRow& row : rows) {
+    if (row.sample == 0) truth.first_time_s = row.time_s;
+  }
+  truth.sample_rate_hz =
+      last > 0 ? static_cast<double>(last) / (last_row->time_s - truth.first_time_s) : 0.0;
   if (last > 0 && !(truth.sample_rate_hz > 0.0 && std::isfinite(truth.sample_rate_hz))) {
     return ParseError(file, last_row->line, "time_s must grow with the sample");
   }
   truth.world_from_prop.resize(rows.size());
   std::vector<int> line_of(rows.size(), 0);
   for (const TruthRow& row : rows) {
-    const double expected_s = last > 0 ? row.sample / truth.sample_rate_hz : 0.0;
+    const double expected_s =
+        truth.first_time_s + (last > 0 ? row.sample / truth.sample_rate_hz : 0.0);
     if (std::abs(row.time_s - expected_s) > 1e-6) {
       return ParseError(file, row.line,
                         fmt::format("time_s {} is not sample {} at {} Hz (expected {:.9f})",
@@ -684,19 +690,23 @@ Result<RigidPropsTruth> ParseRigidPropsTruth(std::string text, std::string file_
   return ReadTruthRows(std::move(reader));
 }
 
-RigidPropsTruth ResampleRigidPropsTruth(const RigidPropsTruth& truth, double rate_hz) {
+RigidPropsTruth ResampleRigidPropsTruth(const RigidPropsTruth& truth, double rate_hz,
+                                        double first_time_s) {
   MOCAP_CHECK(rate_hz > 0.0 && truth.num_samples >= 1,
               "ResampleRigidPropsTruth: empty truth or rate <= 0");
   RigidPropsTruth out;
   out.props = truth.props;
   out.sample_rate_hz = rate_hz;
-  const double span_s =
-      truth.num_samples > 1 ? (truth.num_samples - 1) / truth.sample_rate_hz : 0.0;
-  out.num_samples = static_cast<int>(std::floor(span_s * rate_hz + 1e-9)) + 1;
+  out.first_time_s = first_time_s;
+  const double end_s =
+      truth.first_time_s +
+      (truth.num_samples > 1 ? (truth.num_samples - 1) / truth.sample_rate_hz : 0.0);
+  out.num_samples =
+      std::max(1, static_cast<int>(std::floor((end_s - first_time_s) * rate_hz + 1e-9)) + 1);
   out.world_from_prop.reserve(static_cast<std::size_t>(out.num_samples) * truth.props.size());
   for (int s = 0; s < out.num_samples; ++s) {
     for (int p = 0; p < truth.num_props(); ++p)
-      out.world_from_prop.push_back(truth.PoseAt(s / rate_hz, p));
+      out.world_from_prop.push_back(truth.PoseAt(first_time_s + s / rate_hz, p));
   }
   return out;
 }

@@ -322,12 +322,14 @@ Status WriteTruthFiles(const fs::path& dir, const SimulatedFrameSource& source,
                        const SceneTruth& truth) {
   MOCAP_RETURN_IF_ERROR(WriteMarkersCsv(dir, source));
   if (truth.rigid_props) {
-    // At the frame instants k / frame rate (not mid-exposure as markers.csv):
-    // one pose per frame is enough to judge a tracker, and RigidPropsTruth's
-    // PoseAt interpolates it to any instant; the scene's own rate (480 Hz)
-    // would make the file several times larger for nothing.
-    const RigidPropsTruth at_frames =
-        ResampleRigidPropsTruth(*truth.rigid_props, source.options().timing.frame_rate_hz);
+    // At each frame's mid-exposure, k / frame rate + exposure / 2 (what the
+    // cameras see, as markers.csv): sample k is frame set k. One pose per
+    // frame is enough to judge a tracker, and PoseAt interpolates it to any
+    // instant; the scene's own rate (480 Hz) would make the file several
+    // times larger for nothing.
+    const auto& timing = source.options().timing;
+    const RigidPropsTruth at_frames = ResampleRigidPropsTruth(
+        *truth.rigid_props, timing.frame_rate_hz, 0.5 * timing.exposure_us * 1e-6);
     MOCAP_RETURN_IF_ERROR(
         WriteFileAtomically(dir / "props_truth.csv", FormatRigidPropsTruth(at_frames)));
   }

@@ -53,6 +53,20 @@ if(MOCAP_SYSTEM_PYTHON3)
       $<TARGET_FILE:live_stream_publisher>)
   set_tests_properties(live.stream_clients PROPERTIES
     LABELS "live;python" SKIP_RETURN_CODE 77 TIMEOUT 300)
+  # The same clients against `mocap live` on the simulator's drones: poses
+  # against the truth, every frame set, and bad clients beside a take. Not
+  # under the sanitizers (civetweb's small stacks, as above).
+  if(NOT MOCAP_SANITIZE)
+    add_test(NAME live.stream_ws
+      COMMAND ${MOCAP_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/stream_ws_test.mjs $<TARGET_FILE:mocap>)
+    set_tests_properties(live.stream_ws PROPERTIES
+      LABELS "live;node" SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
+    add_test(NAME live.stream_live
+      COMMAND ${MOCAP_SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/stream_live_test.py
+        $<TARGET_FILE:mocap>)
+    set_tests_properties(live.stream_live PROPERTIES
+      LABELS "live;python" SKIP_RETURN_CODE 77 TIMEOUT 600 RUN_SERIAL TRUE)
+  endif()
 else()
   message(STATUS "/usr/bin/python3 not found: live.stream_clients is skipped")
 endif()

@@ -47,8 +47,7 @@ std::pair<Score, Score> Evaluate(const testing::PropsScene& scene,
     offline.Add(seen[r], std::span(take->poses).subspan(r * n, n), truth[r]);
   }
   const auto score = [](const RigidBodyAccuracy& a) {
-    return Score{a.position_rms_m * 1e3, a.orientation_rms_deg, a.TrackedShare(),
-                 a.identity_swaps};
+    return Score{a.position_rms_m * 1e3, a.orientation_rms_deg, a.TrackedShare(), a.identity_swaps};
   };
   return {score(live.Overall()), score(offline.Overall())};
 }
@@ -89,8 +88,9 @@ int main(int argc, char** argv) {
     scenes.push_back(std::move(*scene));
   }
   const int half = seeds / 2;
-  std::printf("%d flights of %g s at 0.5, 1, 1.5 and 2 m/s; choose on seeds 1-%d, report on %d-%d\n\n",
-              seeds, seconds, half, half + 1, seeds);
+  std::printf(
+      "%d flights of %g s at 0.5, 1, 1.5 and 2 m/s; choose on seeds 1-%d, report on %d-%d\n\n",
+      seeds, seconds, half, half + 1, seeds);
   std::printf("| accel m/s^2 | ang. accel rad/s^2 | pos mm (choose) | orient deg (choose) |\n");
   std::printf("|---|---|---|---|\n");
   double best_cost = 1e300;
@@ -132,8 +132,9 @@ int main(int argc, char** argv) {
   }
   std::printf("\nchosen cut-off: %g Hz\n\nheld-out seeds, chosen settings and the defaults:\n",
               best_cutoff);
-  std::printf("| seed | speed m/s | settings | live pos mm | live orient deg | offline pos mm | offline "
-              "orient deg | tracked | swaps |\n|---|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "| seed | speed m/s | settings | live pos mm | live orient deg | offline pos mm | offline "
+      "orient deg | tracked | swaps |\n|---|---|---|---|---|---|---|---|---|\n");
   for (int s = half; s < seeds; ++s) {
     for (int which = 0; which < 2; ++which) {
       RigidBodyTakeOptions options;

@@ -11,8 +11,8 @@ namespace {
 
 struct Tracked {
   RigidBodyTake take;
-  RigidBodyAccuracy live;      // the real-time filter's poses
-  RigidBodyAccuracy smoothed;  // the take's, smoothed offline
+  RigidBodyAccuracy live;                 // the real-time filter's poses
+  RigidBodyAccuracy smoothed;             // the take's, smoothed offline
   std::vector<RigidBodyAccuracy> bodies;  // smoothed, per body
 };
 

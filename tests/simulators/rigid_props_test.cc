@@ -399,13 +399,17 @@ TEST(RigidPropsTest, BuildSceneAndTheTakeCarryTheTruth) {
   ASSERT_TRUE(read.ok()) << read.status();
   EXPECT_EQ(read->num_props(), 5);
   EXPECT_NEAR(read->sample_rate_hz, 100.0, 1e-6);
-  EXPECT_EQ(read->num_samples, 51);  // the scene's 0.5 s at the frame rate
+  // Sample k is frame k's mid-exposure: k / rate + exposure / 2, over the
+  // scene's 0.5 s.
+  const double mid_s = 0.5 * options.timing.exposure_us * 1e-6;
+  EXPECT_NEAR(read->first_time_s, mid_s, 1e-9);
+  EXPECT_EQ(read->num_samples, 50);
   for (int s = 0; s < read->num_samples; s += 10) {
     for (int p = 0; p < 5; ++p) {
-      EXPECT_LT(
-          (read->PoseAtSample(s, p).translation_m() - truth.PoseAt(s / 100.0, p).translation_m())
-              .norm(),
-          1e-6);
+      EXPECT_LT((read->PoseAtSample(s, p).translation_m() -
+                 truth.PoseAt(mid_s + s / 100.0, p).translation_m())
+                    .norm(),
+                1e-6);
     }
   }
   std::ifstream take(dir / "take.json");

@@ -21,7 +21,8 @@ Result<PropsScene> MakePropsScene(const PropsSceneOptions& options) {
   MOCAP_ASSIGN_OR_RETURN(simulators::RigidPropsScene made, simulators::MakeRigidPropsScene(props));
   scene.bodies = BodiesOfProps(made.truth.props);
   scene.truth = std::move(made.truth);
-  MOCAP_ASSIGN_OR_RETURN(std::vector<FilmedSet> sets, FilmTrack(scene.rig, made.track, options.film));
+  MOCAP_ASSIGN_OR_RETURN(std::vector<FilmedSet> sets,
+                         FilmTrack(scene.rig, made.track, options.film));
   for (FilmedSet& set : sets) {
     scene.frames.push_back(std::move(set.frame));
     scene.times_s.push_back(set.instant_s);

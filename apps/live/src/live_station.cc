@@ -66,6 +66,10 @@ void LiveStation::OnConnect(int client_id) { impl_->PostHello(client_id); }
 void LiveStation::OnMessage(int client_id, std::string_view text) {
   impl_->Post(client_id, std::string(text));
 }
+void LiveStation::OnDisconnect(int client_id) {
+  std::lock_guard lock(impl_->queue_mutex);
+  impl_->budgets.erase(client_id);
+}
 HttpResponse LiveStation::Api(std::string_view path) { return impl_->Api(path); }
 StationCounters LiveStation::Counters() const { return impl_->Counters(); }
 

@@ -18,6 +18,8 @@ namespace {
 
 constexpr auto kStatusPeriod = std::chrono::milliseconds(500);
 constexpr std::size_t kMaxQueuedCommands = 256;
+constexpr double kCommandsPerSecond = 50.0;  // per client; a person clicks far fewer
+constexpr double kCommandBurst = 100.0;
 // The simulator's scenes, as the page offers them.
 const char* const kSimulatorScenes[] = {"wand", "lframe", "props", "props-twins", "performer"};
 
@@ -91,16 +93,33 @@ void LiveStation::Impl::Stop() {
 }
 
 void LiveStation::Impl::Post(int client_id, std::string text) {
+  bool refused = false, tell = false;
   {
     std::lock_guard lock(queue_mutex);
-    if (queue.size() < kMaxQueuedCommands) {
+    // A client flooding commands is refused, not queued: a command budget
+    // per client that refills at kCommandsPerSecond, and a bound on all.
+    CommandBudget& budget = budgets[client_id];
+    const auto now = std::chrono::steady_clock::now();
+    budget.tokens = std::min(
+        kCommandBurst, budget.tokens + kCommandsPerSecond *
+                                           std::chrono::duration<double>(now - budget.at).count());
+    budget.at = now;
+    if (budget.tokens >= 1.0 && queue.size() < kMaxQueuedCommands) {
+      budget.tokens -= 1.0;
       queue.emplace_back(client_id, std::move(text));
-      text.clear();
+    } else {
+      refused = true;
+      tell = now - budget.told >= std::chrono::seconds(1);  // one reply a second, not one each
+      if (tell) budget.told = now;
     }
   }
-  if (!text.empty()) {  // a client flooding commands: refused, not queued
+  if (refused) {
     bad_commands.fetch_add(1);
-    Reply(client_id, nullptr, false, "too many commands waiting");
+    if (tell) {
+      Reply(client_id, nullptr, false,
+            fmt::format("too many commands: at most {:g} a second, the rest refused",
+                        kCommandsPerSecond));
+    }
     return;
   }
   queue_wake.notify_one();
@@ -410,6 +429,16 @@ HttpResponse LiveStation::Impl::Api(std::string_view path) {
     response.body = DumpJson({{"error", message}});
     return response;
   };
+  if (path == "status") {  // the last status message, for programs that do not keep a WebSocket
+    std::shared_ptr<const std::string> text;
+    {
+      std::lock_guard lock(status_mutex);
+      text = last_status_text;
+    }
+    if (!text) return fail(503, "no status yet");
+    response.body = *text;
+    return response;
+  }
   if (path.starts_with("calibration/")) {  // the last wand solve's coverage pictures
     const std::string file = SafeRelativePath(path.substr(12));
     if (file.empty() || file.find('/') != std::string::npos || !file.ends_with(".png")) {

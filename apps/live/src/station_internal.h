@@ -8,6 +8,7 @@
 #include <condition_variable>
 #include <deque>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -147,8 +148,17 @@ struct LiveStation::Impl {
   std::mutex queue_mutex;
   std::condition_variable queue_wake;
   std::deque<std::pair<int, std::string>> queue;
-  std::vector<int> hellos;                              // clients waiting for their hello
-  std::shared_ptr<const std::string> last_status_text;  // for a client that just came
+  struct CommandBudget {  // per client, under queue_mutex
+    double tokens = 100.0;
+    std::chrono::steady_clock::time_point at = std::chrono::steady_clock::now();
+    std::chrono::steady_clock::time_point told;
+  };
+  std::map<int, CommandBudget> budgets;
+  std::vector<int> hellos;  // clients waiting for their hello
+  // The last status, for a client that just came and GET /api/status (the
+  // server's threads read it).
+  mutable std::mutex status_mutex;
+  std::shared_ptr<const std::string> last_status_text;
   bool stopping = false;
   bool started = false;
 

@@ -92,7 +92,8 @@ Result<std::string> LiveStation::Impl::RigidBodyCommand(const std::string& comma
     const json every = message.value("every_frame", json());
     if (!every.is_boolean()) return InvalidArgumentError("subscribe: needs \"every_frame\": BOOL");
     if (server) server->SetEveryFrame(client_id, every.get<bool>());
-    return std::string(every.get<bool>() ? "every frame set" : "frames at the display rate");
+    return fmt::format("client {}: {}", client_id,
+                       every.get<bool>() ? "every frame set" : "frames at the display rate");
   }
   if (command == "remove_rigid_body") {
     const json name = message.value("name", json());

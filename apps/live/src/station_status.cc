@@ -41,6 +41,8 @@ json LiveStation::Impl::StatusJson() {
   status["console"] = {{"sets_seen", counters.sets_seen},
                        {"sets_dropped", counters.sets_dropped},
                        {"frames_sent", counters.frames_sent},
+                       {"commands", counters.commands},
+                       {"bad_commands", counters.bad_commands},
                        {"latency_median_us", counters.console_latency_median_us},
                        {"latency_p99_us", counters.console_latency_p99_us}};
   status["streams"] = StreamsJson();
@@ -199,8 +201,12 @@ void LiveStation::Impl::AddEvent(std::string warning) {
 }
 
 void LiveStation::Impl::BroadcastStatus() {
-  last_status_text = std::make_shared<const std::string>(DumpJson(StatusJson()));
-  if (server != nullptr) server->Broadcast(last_status_text);
+  auto text = std::make_shared<const std::string>(DumpJson(StatusJson()));
+  {
+    std::lock_guard lock(status_mutex);
+    last_status_text = text;
+  }
+  if (server != nullptr) server->Broadcast(text);
 }
 
 void LiveStation::Impl::Broadcast(const json& message) {

@@ -12,6 +12,7 @@ import { createCalibration } from './ui/calibration.js';
 import { createTakes } from './ui/takes.js';
 import { createHealth } from './ui/health.js';
 import { createPlayer } from './ui/player.js';
+import { createRigidBodies } from './ui/rigid_bodies.js';
 import { createView } from './view/view3d.js';
 
 const state = createState();
@@ -60,18 +61,20 @@ const ctx = {
   apiUrl: (path) => apiUrl(path, search),
   startPlayback: (take) => player.start(take),
 };
-const view = createView($('#view3d'), state);
+const view = createView($('#view3d'), state, { onSelect: (sel) => rigidBodies.onSelection(sel) });
 const topbar = createTopbar(ctx);
 const tiles = createCameraTiles($('#camera-tiles'), ctx);
 const calibration = createCalibration(ctx);
 const takes = createTakes(ctx);
 const health = createHealth(ctx);
 const player = createPlayer(ctx, view);
+const rigidBodies = createRigidBodies(ctx, view);
 
 function onConnection(c) {
   state.connection = { state: c.state, retryInMs: c.retryInMs };
   state.connected = c.state === 'open';
   topbar.onConnection(c);
+  rigidBodies.onConnection(c);
   if (state.connected) command('takes');
 }
 
@@ -83,13 +86,16 @@ function dispatch(msg, commandName) {
       tiles.onHello(msg);
       view.onHello(msg);
       calibration.onHello(msg);
+      rigidBodies.onHello(msg);
       break;
     case 'frame':
       state.framesReceived++;
       state.framesDropped += msg.dropped;
+      state.bodiesDropped += msg.bodies_dropped;
       state.lastFrame = msg;
       tiles.onFrame(msg);
       view.onFrame(msg);
+      rigidBodies.onFrame(msg);
       latestLatencyUs = msg.latency_us;
       break;
     case 'status':
@@ -107,6 +113,10 @@ function dispatch(msg, commandName) {
     case 'report':
       state.lastReport[msg.kind] = msg;
       calibration.onReport(msg);
+      break;
+    case 'rigid_body_defined':
+      state.lastRigidBodyDefined = msg;
+      rigidBodies.onDefined(msg);
       break;
     case 'thumbnail':
       tiles.onThumbnail(msg);
@@ -153,7 +163,8 @@ function loop(now) {
     fpsSince = now;
     topbar.onView(state.view.fps, latestLatencyUs);
     const v = state.view;
-    setText($('#view-stats'), `${v.markersShown} markers · ${v.labelledShown} labelled · ${v.bonesShown} bones · ${v.trailsShown} trails`);
+    setText($('#view-stats'), `${v.markersShown} markers · ${v.labelledShown} labelled · ${v.bonesShown} bones · ` +
+      `${v.trailsShown} trails` + (v.bodiesShown ? ` · ${v.bodiesShown} bodies` : ''));
   }
   requestAnimationFrame(loop);
 }
@@ -162,4 +173,8 @@ requestAnimationFrame(loop);
 window.mocapConsole = state;
 // For tests: the raw command, resolving to the server's reply (ok or not).
 state.send = (name, args) => conn.send(name, args);
+// For tests: select a point as a click on a marker there would ([x, y, z] in
+// metres, or null to clear); and where a world point is on the page.
+state.selectPoint = (p) => view.select(p);
+state.projectPoint = (p) => view.projectPoint(p);
 conn.start();

@@ -9,6 +9,7 @@ const isObj = (v) => v !== null && typeof v === 'object' && !Array.isArray(v);
 const isNum = (v) => typeof v === 'number' && Number.isFinite(v);
 const isStr = (v) => typeof v === 'string';
 const num = (v, d = null) => (isNum(v) ? v : d);
+const integer = (v, d = null) => (Number.isInteger(v) ? v : d);
 const str = (v, d = '') => (isStr(v) ? v : d);
 const bool = (v) => v === true;
 const strings = (v) => (Array.isArray(v) ? v.filter(isStr) : []);
@@ -54,6 +55,27 @@ function rigCamera(c, i) {
   };
 }
 
+// Rigid bodies as the station defined them: name and markers in the body
+// frame (mm). One bad body is dropped and counted, never the hello.
+function rigidBodies(v) {
+  const out = { bodies: [], problems: [], dropped: 0 };
+  if (v === undefined || v === null) return out;
+  if (!isObj(v)) { out.dropped++; return out; }
+  out.problems = strings(v.problems);
+  if (v.bodies === undefined || v.bodies === null) return out;
+  if (!Array.isArray(v.bodies)) { out.dropped++; return out; }
+  const names = new Set();
+  for (const b of v.bodies) {
+    const ok = isObj(b) && isStr(b.name) && b.name !== '' && !names.has(b.name) &&
+      Array.isArray(b.markers_mm) && b.markers_mm.every((p) => numbers(p, 3));
+    if (!ok) { out.dropped++; continue; }
+    names.add(b.name);
+    out.bodies.push({ name: b.name, markers_mm: b.markers_mm.map((p) => p.slice(0, 3)) });
+  }
+  return out;
+}
+
+
 function hello(m) {
   need(isObj(m.rig) && Array.isArray(m.rig.cameras), 'hello has no rig.cameras');
   const cameras = m.rig.cameras.map(rigCamera);
@@ -71,6 +93,36 @@ function hello(m) {
     marker_names: strings(m.marker_names),
     bones: bones.map((b) => [b[0], b[1]]),
     segment_names: strings(m.segment_names),
+    schema: integer(m.schema),
+    rigid_bodies: rigidBodies(m.rigid_bodies),
+  };
+}
+
+export const BODY_STATES = ['tracked', 'two_markers', 'predicted', 'lost'];
+
+// One rigid body's pose in a frame. A lost body may come without a pose; any
+// other needs a position and a usable quaternion (normalised here).
+function frameBody(b) {
+  if (!isObj(b) || !Number.isInteger(b.id) || b.id < 0 || !isStr(b.state)) return null;
+  const lost = b.state === 'lost';
+  let p = null;
+  let q = null;
+  if (numbers(b.p, 3) && numbers(b.q, 4)) {
+    const n = Math.hypot(b.q[0], b.q[1], b.q[2], b.q[3]);
+    if (n > 1e-6) {
+      p = b.p.slice(0, 3);
+      q = [b.q[0] / n, b.q[1] / n, b.q[2] / n, b.q[3] / n];
+    }
+  }
+  if (!p && !lost) return null;
+  return {
+    id: b.id,
+    name: str(b.name),
+    state: b.state,
+    markers: Number.isInteger(b.markers) && b.markers >= 0 ? b.markers : 0,
+    p,
+    q,
+    residual_mm: num(b.residual_mm),
   };
 }
 
@@ -87,18 +139,33 @@ function frame(m) {
   for (const mk of optArray(m, 'markers')) {
     if (!numbers(mk, 3)) { dropped++; continue; }
     const label = Number.isInteger(mk[3]) && mk[3] >= 0 ? mk[3] : -1;
-    markers.push([mk[0], mk[1], mk[2], label]);
+    const body = Number.isInteger(mk[4]) && mk[4] >= 0 ? mk[4] : -1;
+    markers.push([mk[0], mk[1], mk[2], label, body]);
   }
   const joints = optArray(m, 'joints').map((j) => (numbers(j, 3) ? j : null));
+  const bodies = [];
+  let bodiesDropped = 0;
+  for (const b of optArray(m, 'bodies')) {
+    const body = frameBody(b);
+    if (body) bodies.push(body);
+    else bodiesDropped++;
+  }
   return {
     type: 'frame',
+    schema: integer(m.schema),
     frame: m.frame,
     time_s: num(m.time_s),
     latency_us: num(m.latency_us),
+    // host CLOCK_MONOTONIC, microseconds: exposure, set complete, message sent
+    exposure_us: num(m.exposure_us),
+    complete_us: num(m.complete_us),
+    sent_us: num(m.sent_us),
     cameras,
     markers,
     joints,
+    bodies,
     dropped,
+    bodies_dropped: bodiesDropped,
   };
 }
 
@@ -151,6 +218,14 @@ function status(m) {
       message: str(job.message),
     },
     clients: optArray(m, 'clients').filter(isObj),
+    // the OSC / ZeroMQ outputs (--osc, --zmq)
+    streams: optArray(m, 'streams').filter((x) => isObj(x) && isStr(x.name) && x.name !== '').map((x) => ({
+      name: x.name,
+      published: num(x.published, 0),
+      sent: num(x.sent, 0),
+      dropped: num(x.dropped, 0),
+      errors: num(x.errors, 0),
+    })),
     console: isObj(m.console) ? m.console : null, // the server's view of the console feed
     warnings: strings(m.warnings),
   };
@@ -214,7 +289,16 @@ function reply(m) {
   return { type: 'reply', id: m.id, ok: m.ok, message: str(m.message) };
 }
 
-const NORMALISERS = { hello, frame, status, takes, report, thumbnail, reply };
+// The end of a define_rigid_body capture, to the client that asked.
+function rigidBodyDefined(m) {
+  need(isStr(m.name), 'rigid_body_defined has no name');
+  need(typeof m.ok === 'boolean', 'rigid_body_defined has no ok');
+  return { type: 'rigid_body_defined', name: m.name, ok: m.ok, message: str(m.message), problems: strings(m.problems) };
+}
+
+const NORMALISERS = {
+  hello, frame, status, takes, report, thumbnail, reply, rigid_body_defined: rigidBodyDefined,
+};
 
 // Returns {ok:true, msg} or {ok:false, error, unknown}; `unknown` marks a type
 // this page does not know (a newer server), which is not the server's fault.

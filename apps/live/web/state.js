@@ -15,12 +15,18 @@ export function createState() {
     takes: [],
     lastReport: { calibrate: null, floor: null },
     cameraTiles: [],
-    view: { markersShown: 0, labelledShown: 0, bonesShown: 0, trailsShown: 0, trailSegments: 0, fps: 0 },
+    view: {
+      markersShown: 0, labelledShown: 0, bodyMarkersShown: 0, bonesShown: 0, trailsShown: 0, trailSegments: 0,
+      bodiesShown: 0, bodiesTracked: 0, fps: 0,
+    },
+    selection: null, // {position_m: [x, y, z], body}: the marker picked in the 3-D view
+    lastRigidBodyDefined: null, // the last rigid_body_defined message
     playback: { take: null, frame: 0, frames: 0, playing: false },
     replies: [],
     errors: [],
     framesReceived: 0,
     framesDropped: 0, // marker entries the page rejected (protocol.js)
+    bodiesDropped: 0, // rigid body entries of frames the page rejected
   };
 }
 

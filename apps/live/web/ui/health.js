@@ -1,5 +1,6 @@
 // Health: pipeline latency histogram, per-camera drops and sync, the frame
-// synchroniser's counts, and what each connected client lost.
+// synchroniser's counts, what each connected client lost, and the OSC /
+// ZeroMQ streams' counts.
 
 import { $, el, setText } from './dom.js';
 import { histogramBars } from '../histogram.js';
@@ -70,10 +71,16 @@ export function createHealth(ctx) {
     const clients = $('#client-health tbody');
     clients.replaceChildren(...s.clients.map((c) => el('tr', {},
       cell(String(c.id ?? '?')), cell(formatNumber(c.sent)), cell(formatNumber(c.dropped), c.dropped > 0 ? 'bad' : ''))));
+    const streams = $('#stream-health');
+    streams.hidden = s.streams.length === 0;
+    streams.querySelector('tbody').replaceChildren(...s.streams.map((x) => el('tr', { dataset: { stream: x.name } },
+      cell(x.name), cell(formatNumber(x.sent)), cell(formatNumber(x.dropped), x.dropped > 0 ? 'bad' : ''),
+      cell(formatNumber(x.errors), x.errors > 0 ? 'bad' : ''))));
     const feed = s.console;
     setText($('#console-feed'), feed ? `console feed: ${formatNumber(feed.frames_sent)} frames sent, ` +
       `${formatNumber(feed.sets_dropped)} of ${formatNumber(feed.sets_seen)} sets dropped` : '');
-    setText($('#page-drops'), `this page rejected ${ctx.state.framesDropped} marker entries, ${ctx.state.errors.length} errors`);
+    setText($('#page-drops'), `this page rejected ${ctx.state.framesDropped} marker entries, ` +
+      `${ctx.state.bodiesDropped} rigid body entries, ${ctx.state.errors.length} errors`);
   }
 
   return { onStatus };

@@ -5,10 +5,12 @@
 import * as THREE from 'three';
 import { CSS2DObject } from 'three/addons/renderers/CSS2DRenderer.js';
 import { TrailBuffer } from '../trails.js';
+import { bodyColor } from './bodies.js';
 
 const MARKER_RADIUS_M = 0.012;
 const TRAIL_FRAMES = 30;
 const UNLABELLED = new THREE.Color(0x8b9099);
+const BODY_MARKER_SCALE = 1.3; // a rigid body's markers: its colour, a little larger
 
 // Distinct, stable colour per label index (golden-angle hues).
 export function labelColor(i, out = new THREE.Color()) {
@@ -42,7 +44,7 @@ export class MarkerLayer {
     this.setNames([]);
     this.setBones([]);
     this.show = { labels: true, trails: true, bones: true };
-    this.stats = { markersShown: 0, labelledShown: 0, bonesShown: 0, trailsShown: 0, trailSegments: 0 };
+    this.stats = { markersShown: 0, labelledShown: 0, bodyMarkersShown: 0, bonesShown: 0, trailsShown: 0, trailSegments: 0 };
   }
 
   // Grows (rarely: doubling) when a frame carries more markers than ever.
@@ -109,21 +111,32 @@ export class MarkerLayer {
     this.trailBuf.clear();
   }
 
-  // flat: [x, y, z, label] * count; joints: [[x,y,z] | null] or null.
-  update(flat, count, joints) {
+  // flat: [x, y, z, label] * count; joints: [[x,y,z] | null] or null;
+  // bodyOf: per marker its rigid body's index or -1 (null: none, a playback).
+  // A performer's labelled marker keeps its label's colour; an unlabelled one
+  // that a rigid body uses takes the body's.
+  update(flat, count, joints, bodyOf = null) {
     this.ensureCapacity(count);
     const mesh = this.mesh;
     let labelled = 0;
+    let ofBodies = 0;
     for (const l of this.labels) l.visible = false;
     for (let i = 0; i < count; i++) {
       const x = flat[i * 4];
       const y = flat[i * 4 + 1];
       const z = flat[i * 4 + 2];
       const label = flat[i * 4 + 3];
-      this.matrix.makeTranslation(x, y, z);
-      mesh.setMatrixAt(i, this.matrix);
       const named = label >= 0 && label < this.names.length;
-      mesh.setColorAt(i, named ? labelColor(label, this.color) : UNLABELLED);
+      const body = bodyOf && !named ? bodyOf[i] : -1;
+      if (body >= 0) {
+        this.matrix.makeScale(BODY_MARKER_SCALE, BODY_MARKER_SCALE, BODY_MARKER_SCALE).setPosition(x, y, z);
+        mesh.setColorAt(i, bodyColor(body, this.color));
+        ofBodies++;
+      } else {
+        this.matrix.makeTranslation(x, y, z);
+        mesh.setColorAt(i, named ? labelColor(label, this.color) : UNLABELLED);
+      }
+      mesh.setMatrixAt(i, this.matrix);
       if (named) {
         labelled++;
         const l = this.labels[label];
@@ -159,6 +172,7 @@ export class MarkerLayer {
     const st = this.stats;
     st.markersShown = count;
     st.labelledShown = labelled;
+    st.bodyMarkersShown = ofBodies;
     st.bonesShown = bones;
     st.trailsShown = this.show.trails ? this.trailBuf.trails : 0;
     st.trailSegments = segs;

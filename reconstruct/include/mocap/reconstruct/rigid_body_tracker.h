@@ -47,8 +47,8 @@ struct RigidBodyTrackerOptions {
   double position_noise_m = 0.0002;
   double orientation_noise_rad = 0.0015;
   // A fit this far from the prediction is a manoeuvre the filter did not
-  // expect: its uncertainty is raised so it follows at once instead of
-  // lagging (metres, radians).
+  // expect (or a prediction that drifted): the filter starts again from the
+  // fit instead of lagging (metres, radians).
   double manoeuvre_m = 0.003;
   double manoeuvre_rad = 0.03;
 };

@@ -45,8 +45,9 @@ struct RigidPropsTruth {
   std::vector<RigidPropDefinition> props;
   double sample_rate_hz = 0.0;
   int num_samples = 0;
+  double first_time_s = 0.0;  // sample 0's instant
   // Sample-major: world_from_prop[s * props.size() + p], sample s at
-  // s / sample_rate_hz seconds.
+  // first_time_s + s / sample_rate_hz seconds.
   std::vector<RigidTransform> world_from_prop;
 
   int num_props() const { return static_cast<int>(props.size()); }
@@ -78,13 +79,15 @@ Result<RigidPropsScene> MakeRigidPropsScene(const RigidPropsOptions& options = {
 // props_truth.csv: a header row then one row per sample and prop,
 //   sample,time_s,prop,x_m,y_m,z_m,qw,qx,qy,qz
 // (world_from_prop: translation in metres, rotation as a unit quaternion),
-// samples 0, 1, ... at time_s = sample / rate. Errors name file:line.
+// samples 0, 1, ... at time_s = first + sample / rate. Errors name file:line.
 std::string FormatRigidPropsTruth(const RigidPropsTruth& truth);
 Result<RigidPropsTruth> ReadRigidPropsTruth(const std::filesystem::path& csv);
 Result<RigidPropsTruth> ParseRigidPropsTruth(std::string text, std::string file_name);
 
-// The truth resampled at `rate_hz` over the same span (PoseAt at
-// s / rate_hz), for writing at a take's frame rate.
-RigidPropsTruth ResampleRigidPropsTruth(const RigidPropsTruth& truth, double rate_hz);
+// The truth resampled at `rate_hz` from `first_time_s` to the end of its
+// span (PoseAt at first_time_s + s / rate_hz), for writing at a take's
+// frame instants.
+RigidPropsTruth ResampleRigidPropsTruth(const RigidPropsTruth& truth, double rate_hz,
+                                        double first_time_s = 0.0);
 
 }  // namespace mocap::simulators

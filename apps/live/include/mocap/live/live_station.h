@@ -96,6 +96,7 @@ class LiveStation {
   // From the server's threads.
   void OnConnect(int client_id);
   void OnMessage(int client_id, std::string_view text);
+  void OnDisconnect(int client_id);
   HttpResponse Api(std::string_view path);
 
   StationCounters Counters() const;

@@ -23,11 +23,11 @@ struct PropsSceneOptions {
 };
 
 struct PropsScene {
-  calib::Rig rig;                      // the default virtual rig
-  reconstruct::RigidBodySet bodies;    // the props' layouts
-  simulators::RigidPropsTruth truth;   // poses at the scene's samples
+  calib::Rig rig;                     // the default virtual rig
+  reconstruct::RigidBodySet bodies;   // the props' layouts
+  simulators::RigidPropsTruth truth;  // poses at the scene's samples
   std::vector<calib::BlobFrame> frames;
-  std::vector<double> times_s;         // each set's instant
+  std::vector<double> times_s;  // each set's instant
 };
 
 Result<PropsScene> MakePropsScene(const PropsSceneOptions& options = {});
