@@ -75,7 +75,13 @@ mkdir -p "$work/seed_live_request"
 printf 'a=1&token=abc%%20d' > "$work/seed_live_request/query"
 printf 'view/markers.js' > "$work/seed_live_request/path"
 printf 'take_01-b.2' > "$work/seed_live_request/take"
-for target in htr bvh asf_amc label_csv detections calib_files trc c3d marker_set ps3eye_payload json_text live_request; do
+# Rigid bodies: byte 0 = 0 a rigidbodies.yaml, 1 a props_truth.csv.
+mkdir -p "$work/seed_rigid_bodies"
+printf '\x00rigid_bodies:\n  - name: drone1\n    markers_mm:\n      - [0, 0, 30]\n      - [150, 0, 35]\n      - [20, 110, 30]\n      - [-70, 200, 40]\n' \
+  > "$work/seed_rigid_bodies/bodies"
+printf '\x01sample,time_s,prop,x_m,y_m,z_m,qw,qx,qy,qz\n0,0.00025,drone1,1,0,1,1,0,0,0\n1,0.00858333,drone1,1.01,0,1,1,0,0,0\n' \
+  > "$work/seed_rigid_bodies/truth"
+for target in htr bvh asf_amc label_csv detections calib_files trc c3d marker_set rigid_bodies ps3eye_payload json_text live_request; do
   exe="$build/fuzz/${target}_fuzzer"
   mkdir -p "$work/corpus_$target"
   echo "-- $target: $runs runs, seed $fuzz_seed"

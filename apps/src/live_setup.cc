@@ -68,6 +68,17 @@ Result<live::LiveStationOptions> StationOptions(const LiveArgs& args, const std:
   probe.fast = true;
   MOCAP_ASSIGN_OR_RETURN(CaptureSetup setup, SetUpCapture(probe));
   options.rig = setup.rig;
+  // A replayed take is tracked with the bodies it was recorded with.
+  const std::string replay =
+      args.capture.source.rfind("replay:", 0) == 0 ? args.capture.source.substr(7) : std::string();
+  std::error_code exists_error;
+  if (!replay.empty() && fs::exists(fs::path(replay) / "rigidbodies.yaml", exists_error)) {
+    options.default_rigid_bodies_file = fs::path(replay) / "rigidbodies.yaml";
+  }
+  // A replay decodes every camera's images as it goes: a frame set waits
+  // longer for its last camera than live cameras' would (a slow machine
+  // then lags behind real time instead of losing cameras from sets).
+  if (!replay.empty()) options.set_timeout_s = 0.05;
   if (!options.simulator) return options;
   options.true_rig = setup.rig;
   std::error_code error;

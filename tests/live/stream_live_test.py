@@ -189,6 +189,31 @@ def osc_bodies(dump_lines, truth, rate, errors):
     return list(by_frame), stats
 
 
+def readme_script(endpoint):
+    """The README's ten-line client prints the drones' poses by name."""
+    script = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "docs",
+                          "examples", "print_poses.py")
+    lines = len(open(script).read().strip().split("\n"))
+    client = subprocess.Popen([sys.executable, script, endpoint], stdout=subprocess.PIPE, text=True)
+    out = Lines(client)
+    named = set()
+    deadline = time.monotonic() + DEADLINE_S
+    # Ids until the description (every second) names them.
+    while not set(BODIES) <= named and time.monotonic() < deadline:
+        line = out.next(1.0)
+        if line and " state 1: " in line:
+            named.add(line.split()[1])
+    client.kill()
+    client.wait()
+    errors = [] if set(BODIES) <= named else [f"print_poses.py printed bodies {named}"]
+    if lines > 10:
+        errors.append(f"print_poses.py has {lines} lines, the README says ten")
+    readme = open(os.path.join(os.path.dirname(script), "..", "..", "README.md")).read()
+    if open(script).read().strip() not in readme:
+        errors.append("the README's ten lines are not docs/examples/print_poses.py")
+    return errors
+
+
 def percentile(values, p):
     s = sorted(values)
     return s[min(len(s) - 1, int(len(s) * p / 100))] if s else 0
@@ -205,6 +230,7 @@ def good_clients(mocap, zmq, oscdump, tmp, truth, rate):
                            ["--zmq", f"tcp://127.0.0.1:{zmq_port}", "--osc", f"127.0.0.1:{osc_port}"])
     try:
         frames, stats, latency = receive_zmq(zmq, f"tcp://127.0.0.1:{zmq_port}", truth, rate, errors)
+        errors += readme_script(f"tcp://127.0.0.1:{zmq_port}")
         s = status(url)
     finally:
         code = stop(live)

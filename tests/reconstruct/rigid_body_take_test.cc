@@ -4,6 +4,7 @@
 
 #include <cstdio>
 
+#include "mocap/reconstruct/reconstruction.h"
 #include "mocap/testing/props_scene.h"
 
 namespace mocap::reconstruct {
@@ -131,6 +132,63 @@ TEST(RigidBodyTake, AppendMarkersKeepsBothAndRefusesClashes) {
   EXPECT_FALSE(merged->Present(0, 1));
   EXPECT_FALSE(AppendMarkers(a, a).ok());
   EXPECT_FALSE(AppendMarkers(a, MakeEmptyTrajectories({"x"}, 100.0, 4)).ok());
+}
+
+}  // namespace
+}  // namespace mocap::reconstruct
+
+namespace mocap::reconstruct {
+namespace {
+
+// The drones fly around the performer doing the routine: the performer is
+// still labelled, the drones tracked, and no performer marker is taken for
+// a drone's.
+TEST(RigidBodyTake, AlongsideThePerformerInTheSameTake) {
+  testing::PropsSceneOptions options;
+  options.film.seconds = 6.0;
+  options.with_performer = true;
+  auto scene = testing::MakePropsScene(options);
+  ASSERT_TRUE(scene.ok()) << scene.status().ToString();
+  ASSERT_TRUE(scene->marker_set);
+  const Tracked t = TrackScene(*scene);
+  std::printf("with the performer, live: %s\n", t.live.Report().c_str());
+  EXPECT_LT(t.live.position_rms_m, 0.0004);
+  EXPECT_LT(t.smoothed.position_rms_m, 0.0003);
+  EXPECT_LT(t.smoothed.orientation_rms_deg, 0.1);
+  EXPECT_EQ(t.live.identity_swaps + t.smoothed.identity_swaps, 0);
+  EXPECT_EQ(t.live.wrong_poses, 0);
+  EXPECT_GE(t.live.TrackedShare(), 0.99);
+  // Every marker a drone took is its own (within 5 mm of where the truth
+  // puts it), none of the performer's.
+  int col = 0;
+  for (std::size_t b = 0; b < scene->bodies.bodies.size(); ++b) {
+    for (std::size_t k = 0; k < scene->bodies.bodies[b].markers_in_body_m.size(); ++k, ++col) {
+      for (int f = 0; f < t.take.num_frames; ++f) {
+        if (!t.take.markers.Present(f, col)) continue;
+        const Eigen::Vector3d truth =
+            scene->truth.PoseAt(scene->times_s[static_cast<std::size_t>(f)], static_cast<int>(b)) *
+            scene->bodies.bodies[b].markers_in_body_m[k];
+        ASSERT_LT((t.take.markers.At(f, col) - truth).norm(), 0.005) << b << " " << k << " " << f;
+      }
+    }
+  }
+  // And the performer is labelled as without the drones.
+  auto performer =
+      ReconstructTake(scene->rig, *scene->marker_set, scene->frames, scene->times_s, 120.0);
+  ASSERT_TRUE(performer.ok()) << performer.status().ToString();
+  const auto& s = performer->summary;
+  std::printf("performer: %lld of %lld points labelled\n",
+              static_cast<long long>(s.labelled_points), static_cast<long long>(s.points));
+  // The points that are not the drones' are the performer's: 99% of them
+  // labelled, and no drone marker labelled as the performer's.
+  std::int64_t drone_points = 0;
+  for (int f = 0; f < t.take.num_frames; ++f) {
+    for (int m = 0; m < t.take.markers.num_markers(); ++m)
+      drone_points += t.take.markers.Present(f, m);
+  }
+  const double performer_points = static_cast<double>(s.points - drone_points);
+  EXPECT_GT(static_cast<double>(s.labelled_points), 0.99 * performer_points);
+  EXPECT_LE(static_cast<double>(s.labelled_points), performer_points + 0.001 * drone_points);
 }
 
 }  // namespace

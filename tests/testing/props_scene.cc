@@ -1,5 +1,7 @@
 #include "mocap/testing/props_scene.h"
 
+#include "mocap/simulators/calisthenics.h"
+#include "mocap/simulators/performer.h"
 #include "mocap/simulators/virtual_rig.h"
 
 namespace mocap::testing {
@@ -10,6 +12,35 @@ reconstruct::RigidBodySet BodiesOfProps(const std::vector<simulators::RigidPropD
   return set;
 }
 
+namespace {
+
+// Both scenes' markers and capsules, sample by sample (the same rate).
+simulators::SceneTrack Merge(const simulators::SceneTrack& a, const simulators::SceneTrack& b) {
+  simulators::SceneTrack out;
+  out.kind = "props+performer";
+  out.sample_rate_hz = a.sample_rate_hz;
+  out.num_samples = std::min(a.num_samples, b.num_samples);
+  out.num_capsules = a.num_capsules + b.num_capsules;
+  out.marker_names = a.marker_names;
+  out.marker_names.insert(out.marker_names.end(), b.marker_names.begin(), b.marker_names.end());
+  out.marker_diameter_m = a.marker_diameter_m;
+  out.marker_diameter_m.insert(out.marker_diameter_m.end(), b.marker_diameter_m.begin(),
+                               b.marker_diameter_m.end());
+  for (int s = 0; s < out.num_samples; ++s) {
+    for (int m = 0; m < a.num_markers(); ++m) out.marker_in_world_m.push_back(a.MarkerAt(s, m));
+    for (int m = 0; m < b.num_markers(); ++m) out.marker_in_world_m.push_back(b.MarkerAt(s, m));
+    for (int c = 0; c < a.num_capsules; ++c) {
+      out.capsules.push_back(a.capsules[static_cast<std::size_t>(s * a.num_capsules + c)]);
+    }
+    for (int c = 0; c < b.num_capsules; ++c) {
+      out.capsules.push_back(b.capsules[static_cast<std::size_t>(s * b.num_capsules + c)]);
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
 Result<PropsScene> MakePropsScene(const PropsSceneOptions& options) {
   PropsScene scene;
   MOCAP_ASSIGN_OR_RETURN(scene.rig, simulators::MakeVirtualRig());
@@ -18,7 +49,19 @@ Result<PropsScene> MakePropsScene(const PropsSceneOptions& options) {
   props.seed = options.flight_seed;
   props.speed_m_per_s = options.speed_m_per_s;
   props.duration_s = options.film.start_s + options.film.seconds + 0.1;
+  std::optional<simulators::SceneTrack> performer;
+  if (options.with_performer) {
+    MOCAP_ASSIGN_OR_RETURN(simulators::Routine routine, simulators::MakeCalisthenicsRoutine({}));
+    const Motion& motion = routine.motion;
+    MOCAP_ASSIGN_OR_RETURN(simulators::Performer dressed,
+                           simulators::MakePerformer(motion.skeleton(), motion.up_axis()));
+    scene.marker_set = MarkerSetFromPerformer(dressed, motion.up_axis());
+    MOCAP_ASSIGN_OR_RETURN(
+        performer, simulators::MakePerformerTrack(dressed, motion, RigidTransform::Identity()));
+    props.sample_rate_hz = performer->sample_rate_hz;
+  }
   MOCAP_ASSIGN_OR_RETURN(simulators::RigidPropsScene made, simulators::MakeRigidPropsScene(props));
+  if (performer) made.track = Merge(made.track, *performer);
   scene.bodies = BodiesOfProps(made.truth.props);
   scene.truth = std::move(made.truth);
   MOCAP_ASSIGN_OR_RETURN(std::vector<FilmedSet> sets,

@@ -4,11 +4,13 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "mocap/calib/observations.h"
 #include "mocap/calib/rig.h"
 #include "mocap/core/status.h"
+#include "mocap/reconstruct/marker_set.h"
 #include "mocap/reconstruct/rigid_body.h"
 #include "mocap/simulators/rigid_props.h"
 #include "mocap/testing/performer_scene.h"
@@ -20,6 +22,8 @@ struct PropsSceneOptions {
   bool twins = false;
   std::uint32_t flight_seed = 1;  // the paths
   double speed_m_per_s = 1.0;     // typical speed of a drone
+  // The calisthenics performer in the same take, among the drones.
+  bool with_performer = false;
 };
 
 struct PropsScene {
@@ -27,7 +31,8 @@ struct PropsScene {
   reconstruct::RigidBodySet bodies;   // the props' layouts
   simulators::RigidPropsTruth truth;  // poses at the scene's samples
   std::vector<calib::BlobFrame> frames;
-  std::vector<double> times_s;  // each set's instant
+  std::vector<double> times_s;                       // each set's instant
+  std::optional<reconstruct::MarkerSet> marker_set;  // with_performer
 };
 
 Result<PropsScene> MakePropsScene(const PropsSceneOptions& options = {});
