@@ -73,7 +73,7 @@ Result<live::LiveStationOptions> StationOptions(const LiveArgs& args, const std:
       args.capture.source.rfind("replay:", 0) == 0 ? args.capture.source.substr(7) : std::string();
   std::error_code exists_error;
   if (!replay.empty() && fs::exists(fs::path(replay) / "rigidbodies.yaml", exists_error)) {
-    options.default_rigid_bodies_file = fs::path(replay) / "rigidbodies.yaml";
+    options.take_rigid_bodies_file = fs::path(replay) / "rigidbodies.yaml";
   }
   // A replay decodes every camera's images as it goes: a frame set waits
   // longer for its last camera than live cameras' would (a slow machine

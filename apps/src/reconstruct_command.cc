@@ -149,6 +149,10 @@ void AddReconstructCommands(CLI::App& app, int* exit_code) {
                   "rigid bodies to track (default: the take's rigidbodies.yaml, if any)");
   cmd->add_option("--poses", args->poses_csv,
                   "the rigid bodies' poses, CSV (docs/rigid-bodies.md)");
+  cmd->add_option("--body-lowpass-hz", args->body_lowpass_hz,
+                  "the rigid bodies' zero-phase low-pass cut-off, Hz (0 = the real-time poses)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1000.0));
   cmd->add_option("--gate-mm", args->gate_mm, "ray residual gate, mm")
       ->capture_default_str()
       ->check(CLI::Range(0.5, 100.0));

@@ -63,7 +63,7 @@ Result<RigidBodyRun> TrackTakeRigidBodies(const calib::Rig& rig, reconstruct::Ri
   reconstruct::RigidBodyTakeOptions options;
   options.tracker.triangulation.ray_gate_m = args.gate_mm * 1e-3;
   options.tracker.compensate_time_offsets = !args.no_skew_compensation;
-  options.lowpass_cutoff_hz = args.lowpass_hz;
+  options.lowpass_cutoff_hz = args.body_lowpass_hz;
   const auto observe = [&](int row, double, std::span<const reconstruct::TrackedPoint> points,
                            std::span<const reconstruct::RigidBodyPose> poses) {
     if (!live) return;

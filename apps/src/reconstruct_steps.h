@@ -18,8 +18,9 @@ struct ReconstructArgs {
   std::string out_htr;
   std::string trc;
   std::string c3d;
-  std::string rigid_bodies;  // "": the take's rigidbodies.yaml, if any
-  std::string poses_csv;     // the rigid bodies' poses
+  std::string rigid_bodies;      // "": the take's rigidbodies.yaml, if any
+  std::string poses_csv;         // the rigid bodies' poses
+  double body_lowpass_hz = 6.0;  // the rigid bodies' offline smoothing (docs/rigid-bodies.md)
   double gate_mm = 8.0;
   double lowpass_hz = 10.0;
   int max_gap_frames = 24;

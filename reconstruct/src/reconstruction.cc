@@ -9,6 +9,8 @@
 #include <unordered_map>
 #include <vector>
 
+#include "take_checks.h"
+
 namespace mocap::reconstruct {
 
 Status ValidateReconstructionOptions(const ReconstructionOptions& options) {
@@ -93,7 +95,7 @@ std::string ReconstructionSummary::Report() const {
   return text;
 }
 
-namespace {
+namespace internal {
 
 Status CheckTake(const calib::Rig& rig, std::span<const calib::BlobFrame> frames,
                  std::span<const double> times_s, double frame_rate_hz) {
@@ -123,6 +125,10 @@ Status CheckTake(const calib::Rig& rig, std::span<const calib::BlobFrame> frames
   }
   return Status::Ok();
 }
+
+}  // namespace internal
+
+namespace {
 
 // A point of the take, with its row, for the offline passes.
 struct StoredPoint {
@@ -237,7 +243,7 @@ Result<ReconstructionResult> ReconstructTake(const calib::Rig& rig, const Marker
                                              std::span<const double> times_s, double frame_rate_hz,
                                              const ReconstructionOptions& options) {
   const auto started = std::chrono::steady_clock::now();
-  MOCAP_RETURN_IF_ERROR(CheckTake(rig, frames, times_s, frame_rate_hz));
+  MOCAP_RETURN_IF_ERROR(internal::CheckTake(rig, frames, times_s, frame_rate_hz));
   auto created = RealtimeReconstructor::Create(rig, set, options);
   if (!created.ok()) return created.status();
   RealtimeReconstructor& reconstructor = created.value();

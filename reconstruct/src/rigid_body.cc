@@ -6,8 +6,10 @@
 #include <Eigen/Geometry>
 #include <Eigen/SVD>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <set>
 
 #include "mocap/core/file_io.h"
@@ -21,6 +23,7 @@ constexpr double kMaxCoordinateMm = 1e5;  // 100 m: anything further is a typo
 constexpr double kMinMarkerSpacingM = 0.005;
 constexpr int kMinMarkers = 3;
 constexpr int kMaxMarkers = 32;
+constexpr std::size_t kMaxBodies = 64;
 
 Status YamlError(std::string_view file, const YAML::Mark& mark, const std::string& what) {
   return ParseError(file, mark.line >= 0 ? mark.line + 1 : 0, what);
@@ -34,6 +37,10 @@ bool IsNameChar(char c) {
 Status ValidateBodyName(std::string_view name) {
   if (name.empty() || name.size() > 64) {
     return InvalidArgumentError("a rigid body name must have 1 to 64 characters");
+  }
+  if (name.front() == '-' || name.front() == '.') {
+    return InvalidArgumentError(
+        fmt::format("rigid body name '{}' must not start with '-' or '.'", name));
   }
   if (!std::all_of(name.begin(), name.end(), IsNameChar)) {
     return InvalidArgumentError(fmt::format(
@@ -118,6 +125,11 @@ Result<RigidBodySet> ParseRoot(const YAML::Node& root, std::string_view file) {
   if (!list || !list.IsSequence()) {
     return YamlError(file, root.Mark(), "missing 'rigid_bodies' (a list of bodies)");
   }
+  if (list.size() > kMaxBodies) {
+    return YamlError(
+        file, list.Mark(),
+        fmt::format("{} rigid bodies: at most {} are tracked", list.size(), kMaxBodies));
+  }
   RigidBodySet set;
   for (std::size_t b = 0; b < list.size(); ++b) {
     MOCAP_ASSIGN_OR_RETURN(RigidBodyDefinition body, ParseBody(list[b], static_cast<int>(b), file));
@@ -145,6 +157,10 @@ int RigidBodySet::Find(std::string_view name) const {
 }
 
 Status ValidateRigidBodies(const RigidBodySet& set) {
+  if (set.bodies.size() > kMaxBodies) {
+    return InvalidArgumentError(
+        fmt::format("{} rigid bodies: at most {} are tracked", set.bodies.size(), kMaxBodies));
+  }
   std::set<std::string> names;
   for (const RigidBodyDefinition& body : set.bodies) {
     MOCAP_RETURN_IF_ERROR(ValidateBody(body));
@@ -181,7 +197,7 @@ std::string FormatRigidBodies(const RigidBodySet& set) {
   for (const RigidBodyDefinition& body : set.bodies) {
     out += "  - name: " + body.name + "\n    markers_mm:\n";
     for (const Eigen::Vector3d& m : body.markers_in_body_m) {
-      out += fmt::format("      - [{:.3f}, {:.3f}, {:.3f}]\n", m.x() * kMmPerM, m.y() * kMmPerM,
+      out += fmt::format("      - [{:.6f}, {:.6f}, {:.6f}]\n", m.x() * kMmPerM, m.y() * kMmPerM,
                          m.z() * kMmPerM);
     }
   }
@@ -190,7 +206,10 @@ std::string FormatRigidBodies(const RigidBodySet& set) {
 
 Status WriteRigidBodies(const std::filesystem::path& path, const RigidBodySet& set) {
   MOCAP_RETURN_IF_ERROR(ValidateRigidBodies(set));
-  return WriteFileAtomically(path, FormatRigidBodies(set));
+  const std::string text = FormatRigidBodies(set);
+  // What is written must read back (never a file the station then refuses).
+  MOCAP_RETURN_IF_ERROR(ParseRigidBodies(text, path.string()).status());
+  return WriteFileAtomically(path, text);
 }
 
 Result<RigidBodyDefinition> DefineRigidBody(std::string name,
@@ -307,9 +326,51 @@ double ShapeSeparation(const std::vector<Eigen::Vector3d>& a, const std::vector<
 
 }  // namespace internal
 
+namespace {
+
+std::array<double, 3> SortedSides(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                                  const Eigen::Vector3d& c) {
+  std::array<double, 3> s{(a - b).norm(), (b - c).norm(), (a - c).norm()};
+  std::sort(s.begin(), s.end());
+  return s;
+}
+
+// A 3-marker body is found by its one triangle: one that another body's
+// triangle also fits (as the tracker's search tolerates) is never found.
+std::optional<GeometryProblem> TriangleAlike(const RigidBodySet& set, std::size_t i) {
+  constexpr double kTriangleToleranceM = 0.008;  // twice the search's distance tolerance
+  const auto& a = set.bodies[i].markers_in_body_m;
+  const std::array<double, 3> mine = SortedSides(a[0], a[1], a[2]);
+  for (std::size_t j = 0; j < set.bodies.size(); ++j) {
+    const auto& m = set.bodies[j].markers_in_body_m;
+    if (j == i) continue;
+    for (std::size_t x = 0; x < m.size(); ++x)
+      for (std::size_t y = x + 1; y < m.size(); ++y)
+        for (std::size_t z = y + 1; z < m.size(); ++z) {
+          const std::array<double, 3> theirs = SortedSides(m[x], m[y], m[z]);
+          double worst = 0.0;
+          for (int k = 0; k < 3; ++k) worst = std::max(worst, std::abs(mine[k] - theirs[k]));
+          if (worst < kTriangleToleranceM) {
+            return GeometryProblem{
+                fmt::format("rigid body '{}' has 3 markers, and its triangle matches one of '{}' "
+                            "to {:.1f} mm: it is never found by its shape (add a marker)",
+                            set.bodies[i].name, set.bodies[j].name, worst * kMmPerM),
+                worst};
+          }
+        }
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
 std::vector<GeometryProblem> CheckRigidBodyGeometry(const RigidBodySet& set,
                                                     double min_separation_m) {
   std::vector<GeometryProblem> problems;
+  for (std::size_t i = 0; i < set.bodies.size(); ++i) {
+    if (set.bodies[i].markers_in_body_m.size() != 3) continue;
+    if (auto problem = TriangleAlike(set, i)) problems.push_back(std::move(*problem));
+  }
   const double mm = kMmPerM;
   for (std::size_t i = 0; i < set.bodies.size(); ++i) {
     const RigidBodyDefinition& a = set.bodies[i];

@@ -9,6 +9,7 @@
 #include "mocap/core/file_io.h"
 #include "mocap/reconstruct/gap_filling.h"
 #include "rigid_body_internal.h"
+#include "take_checks.h"
 
 namespace mocap::reconstruct {
 namespace {
@@ -17,6 +18,7 @@ constexpr double kSeenWithinM = 0.005;  // a point this close to a true marker s
 constexpr double kWrongPoseM = 0.010;
 constexpr double kRadToDeg = 180.0 / M_PI;
 constexpr double kAxisM = 0.1;
+constexpr std::int64_t kMaxPoseRows = 10'000'000;  // rows x bodies: about 2 GB of poses
 
 std::vector<std::string> BodyMarkerNames(const RigidBodySet& bodies) {
   std::vector<std::string> names;
@@ -63,18 +65,23 @@ Result<RigidBodyTake> TrackRigidBodiesInTake(const calib::Rig& rig, RigidBodySet
                                              std::span<const double> times_s, double frame_rate_hz,
                                              const RigidBodyTakeOptions& options,
                                              const RigidBodyObserver& observer) {
-  if (frames.size() != times_s.size()) {
-    return InvalidArgumentError("rigid bodies: one time per frame set is needed");
+  MOCAP_RETURN_IF_ERROR(internal::CheckTake(rig, frames, times_s, frame_rate_hz));
+  // A row per frame of the range, a pose per body in each.
+  const std::int64_t span = frames.back().frame - frames.front().frame + 1;
+  if (span * static_cast<std::int64_t>(std::max<std::size_t>(1, bodies.bodies.size())) >
+      kMaxPoseRows) {
+    return InvalidArgumentError(
+        fmt::format("rigid bodies: frame sets {} to {} with {} bodies: too long a range",
+                    frames.front().frame, frames.back().frame, bodies.bodies.size()));
   }
-  if (!(frame_rate_hz > 0.0)) return InvalidArgumentError("rigid bodies: frame rate must be > 0");
   MOCAP_ASSIGN_OR_RETURN(MarkerTracker markers, MarkerTracker::Create(rig, options.tracker));
   MOCAP_ASSIGN_OR_RETURN(RigidBodyTracker tracker,
                          RigidBodyTracker::Create(bodies, options.bodies));
   RigidBodyTake take;
   take.bodies = std::move(bodies);
   take.frame_rate_hz = frame_rate_hz;
-  const std::int64_t first = frames.empty() ? 0 : frames.front().frame;
-  take.num_frames = frames.empty() ? 0 : static_cast<int>(frames.back().frame - first + 1);
+  const std::int64_t first = frames.front().frame;
+  take.num_frames = static_cast<int>(frames.back().frame - first + 1);
   const std::size_t n = take.bodies.bodies.size();
   take.poses.assign(static_cast<std::size_t>(take.num_frames) * n, RigidBodyPose{});
   take.markers =
@@ -88,7 +95,6 @@ Result<RigidBodyTake> TrackRigidBodiesInTake(const calib::Rig& rig, RigidBodySet
   std::vector<RigidBodyPose> poses;
   for (std::size_t i = 0; i < frames.size(); ++i) {
     const int row = static_cast<int>(frames[i].frame - first);
-    if (row < 0 || row >= take.num_frames) continue;  // out of order: skipped
     markers.Process(frames[i], times_s[i], points);
     tracker.Process(points, {}, times_s[i], poses);
     for (std::size_t b = 0; b < n; ++b) {

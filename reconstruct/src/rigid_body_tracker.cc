@@ -12,7 +12,10 @@
 namespace mocap::reconstruct {
 namespace {
 
-constexpr int kSearchNodeBudget = 50000;
+// Nodes one body's signature search may visit, and all of a frame set's
+// searches together: a lost body costs bounded time (rigid_body_benchmark).
+constexpr long kSearchNodeBudget = 50000;
+constexpr long kFrameSearchNodes = 200000;
 
 // A constant-velocity Kalman filter for three independent axes with the
 // same dynamics and noise, so the three share one 2x2 covariance.
@@ -82,6 +85,9 @@ Status ValidateRigidBodyTrackerOptions(const RigidBodyTrackerOptions& o) {
     return InvalidArgumentError(
         "rigid bodies: max_residual_m and max_marker_error_m must be in (0, 0.1] m");
   }
+  if (!positive(o.manoeuvre_m) || !positive(o.manoeuvre_rad)) {
+    return InvalidArgumentError("rigid bodies: manoeuvre_m and manoeuvre_rad must be positive");
+  }
   if (o.min_identify_markers < 3 || o.min_identify_markers > 32) {
     return InvalidArgumentError("rigid bodies: min_identify_markers must be in [3, 32]");
   }
@@ -131,6 +137,7 @@ struct RigidBodyTracker::Impl {
   std::vector<std::tuple<double, int, int, int>> candidates;  // cost, body, marker, point
   std::vector<Eigen::Vector3d> model_scratch, seen_scratch;
   std::vector<double> weight_scratch;
+  long frame_search_nodes = 0;  // this frame set's search budget left
 
   void FindAmbiguousTriples();
   void Predict(Body& body, double time_s) const;
@@ -154,8 +161,12 @@ namespace {
 class SignatureSearch {
  public:
   SignatureSearch(const Eigen::MatrixXd& distances, std::span<const TrackedPoint> points,
-                  const std::vector<bool>& claimed, double tolerance)
-      : distances_(distances), points_(points), claimed_(claimed), tolerance_(tolerance) {
+                  const std::vector<bool>& claimed, double tolerance, long* frame_nodes_left)
+      : distances_(distances),
+        points_(points),
+        claimed_(claimed),
+        tolerance_(tolerance),
+        frame_nodes_left_(frame_nodes_left) {
     const int n = static_cast<int>(distances.rows());
     map_.assign(static_cast<std::size_t>(n), -1);
     used_.assign(points.size(), false);
@@ -170,7 +181,7 @@ class SignatureSearch {
  private:
   template <typename Found>
   void Search(int marker, int missing, Found& found) {
-    if (++nodes_ > kSearchNodeBudget) return;
+    if (++nodes_ > kSearchNodeBudget || --*frame_nodes_left_ < 0) return;
     if (marker == static_cast<int>(map_.size())) {
       found(map_);
       return;
@@ -201,6 +212,7 @@ class SignatureSearch {
   std::span<const TrackedPoint> points_;
   const std::vector<bool>& claimed_;
   double tolerance_;
+  long* frame_nodes_left_;
   std::vector<int> map_;
   std::vector<bool> used_;
   int max_missing_ = 0;
@@ -229,18 +241,25 @@ void RigidBodyTracker::Impl::FindAmbiguousTriples() {
         for (int k = j + 1; k < n; ++k)
           triples.push_back({b, {i, j, k}, SortedSides(bodies[b].distances_m, i, j, k)});
   }
+  // Sorted by the shortest side, a triple's look-alikes are its neighbours
+  // within the tolerance: no comparison of every pair.
   const double tol = 2.0 * options.distance_tolerance_m;
+  std::sort(triples.begin(), triples.end(),
+            [](const Triple& a, const Triple& b) { return a.sides[0] < b.sides[0]; });
+  std::vector<bool> ambiguous(triples.size(), false);
   for (std::size_t t = 0; t < triples.size(); ++t) {
-    for (std::size_t u = 0; u < triples.size(); ++u) {
-      if (t == u) continue;
-      bool alike = true;
-      for (int s = 0; s < 3; ++s)
-        alike = alike && std::abs(triples[t].sides[s] - triples[u].sides[s]) < tol;
-      if (alike) {
-        bodies[static_cast<std::size_t>(triples[t].body)].ambiguous_triples.push_back(
-            triples[t].markers);
-        break;
+    for (std::size_t u = t + 1;
+         u < triples.size() && triples[u].sides[0] - triples[t].sides[0] < tol; ++u) {
+      if (std::abs(triples[t].sides[1] - triples[u].sides[1]) < tol &&
+          std::abs(triples[t].sides[2] - triples[u].sides[2]) < tol) {
+        ambiguous[t] = ambiguous[u] = true;
       }
+    }
+  }
+  for (std::size_t t = 0; t < triples.size(); ++t) {
+    if (ambiguous[t]) {
+      bodies[static_cast<std::size_t>(triples[t].body)].ambiguous_triples.push_back(
+          triples[t].markers);
     }
   }
 }
@@ -376,15 +395,18 @@ void RigidBodyTracker::Impl::Measure(Body& body, const RigidTransform& fit, doub
   const double r2 = options.orientation_noise_rad * options.orientation_noise_rad * variance_scale;
   const Eigen::Vector3d position_innovation = fit.translation_m() - body.position_m;
   const Eigen::Vector3d turn = Log(fit.rotation() * body.orientation.conjugate());
-  body.predicted_frames = 0;
   // A fit far from the prediction (a manoeuvre, or a prediction that drifted
   // while the body was seen by 2 markers or none): the filter starts again
-  // from the fit, its rates kept but uncertain, instead of lagging.
-  // The rates take what the jump implies (over the last frame interval).
-  const double dt = std::max(body.dt_s, 1e-4);
+  // from the fit instead of lagging. Only a body fitted in the frame set
+  // before, an interval ago, gets the rate the jump implies; one coming
+  // back from a drifted prediction keeps its rates, made uncertain.
+  const bool continuous =
+      body.state == RigidBodyState::kTracked && body.predicted_frames == 0 && body.dt_s > 1e-4;
+  const double rate_from_jump = continuous ? 1.0 / body.dt_s : 0.0;
+  body.predicted_frames = 0;
   if (position_innovation.norm() > options.manoeuvre_m) {
     body.position_m = fit.translation_m();
-    body.velocity_m_per_s += position_innovation / dt;
+    body.velocity_m_per_s += position_innovation * rate_from_jump;
     body.position_filter.covariance << p2, 0.0, 0.0,
         std::max(1.0, body.position_filter.covariance(1, 1));
   } else {
@@ -394,7 +416,7 @@ void RigidBodyTracker::Impl::Measure(Body& body, const RigidTransform& fit, doub
   }
   if (turn.norm() > options.manoeuvre_rad) {
     body.orientation = fit.rotation();
-    body.angular_velocity_rad_per_s += turn / dt;
+    body.angular_velocity_rad_per_s += turn * rate_from_jump;
     body.orientation_filter.covariance << r2, 0.0, 0.0,
         std::max(10.0, body.orientation_filter.covariance(1, 1));
   } else {
@@ -453,7 +475,8 @@ bool RigidBodyTracker::Impl::SearchBody(int b, std::size_t min_markers, std::vec
   const Body& body = bodies[static_cast<std::size_t>(b)];
   std::size_t best_count = 0;
   *best_rms = std::numeric_limits<double>::infinity();
-  SignatureSearch search(body.distances_m, points, claimed, options.distance_tolerance_m);
+  SignatureSearch search(body.distances_m, points, claimed, options.distance_tolerance_m,
+                         &frame_search_nodes);
   search.Run([&](const std::vector<int>& map) {
     std::vector<Match> matches;
     for (int m = 0; m < static_cast<int>(map.size()); ++m) {
@@ -487,39 +510,59 @@ bool RigidBodyTracker::Impl::SearchBody(int b, std::size_t min_markers, std::vec
 }
 
 // Lost bodies among the free points, the best-found first (most markers,
-// then the smallest residual), each taking its points out of the search.
+// then the smallest residual), each taking its points out of the search;
+// a body whose candidate lost a point to another is searched again. The
+// searches share a budget per frame set (frame_search_nodes).
 void RigidBodyTracker::Impl::Identify(double time_s) {
-  std::vector<int> lost;
+  struct Candidate {
+    int body;
+    std::vector<Match> matches;
+    double rms = 0.0;
+    bool found = false;
+  };
+  std::vector<Candidate> lost;
   for (int b = 0; b < static_cast<int>(bodies.size()); ++b) {
-    if (bodies[static_cast<std::size_t>(b)].state == RigidBodyState::kLost) lost.push_back(b);
+    if (bodies[static_cast<std::size_t>(b)].state == RigidBodyState::kLost)
+      lost.push_back({b, {}, 0.0, false});
   }
-  while (!lost.empty()) {
-    int chosen = -1;
-    std::vector<Match> chosen_matches;
-    double chosen_rms = 0.0;
-    for (int b : lost) {
-      std::vector<Match> matches;
-      double rms = 0.0;
-      const std::size_t markers =
-          bodies[static_cast<std::size_t>(b)].definition.markers_in_body_m.size();
-      const std::size_t needed = std::min<std::size_t>(
-          markers, static_cast<std::size_t>(std::max(3, options.min_identify_markers)));
-      if (!SearchBody(b, needed, &matches, &rms)) continue;
-      if (chosen < 0 || matches.size() > chosen_matches.size() ||
-          (matches.size() == chosen_matches.size() && rms < chosen_rms)) {
-        chosen = b;
-        chosen_matches = std::move(matches);
-        chosen_rms = rms;
+  const auto search = [&](Candidate& c) {
+    const std::size_t markers =
+        bodies[static_cast<std::size_t>(c.body)].definition.markers_in_body_m.size();
+    const std::size_t needed = std::min<std::size_t>(
+        markers, static_cast<std::size_t>(std::max(3, options.min_identify_markers)));
+    c.matches.clear();
+    c.found = SearchBody(c.body, needed, &c.matches, &c.rms);
+  };
+  for (Candidate& c : lost) search(c);
+  for (;;) {
+    Candidate* best = nullptr;
+    for (Candidate& c : lost) {
+      if (!c.found) continue;
+      if (best == nullptr || c.matches.size() > best->matches.size() ||
+          (c.matches.size() == best->matches.size() && c.rms < best->rms)) {
+        best = &c;
       }
     }
-    if (chosen < 0) return;
-    Body& body = bodies[static_cast<std::size_t>(chosen)];
-    body.matches = std::move(chosen_matches);
+    if (best == nullptr) return;
+    Body& body = bodies[static_cast<std::size_t>(best->body)];
+    body.matches = std::move(best->matches);
+    best->found = false;  // tried: found now, or not at all this frame set
     for (const Match& match : body.matches) claimed[static_cast<std::size_t>(match.point)] = true;
-    body.measured = FitMatches(body, &body.raw, &body.rms_m);
+    if (!FitMatches(body, &body.raw, &body.rms_m)) {
+      for (const Match& match : body.matches)
+        claimed[static_cast<std::size_t>(match.point)] = false;
+      body.matches.clear();
+      continue;
+    }
+    body.measured = true;
     Start(body, body.raw, time_s);
     ++stats.identifications;
-    lost.erase(std::find(lost.begin(), lost.end(), chosen));
+    for (Candidate& c : lost) {
+      const bool stolen = std::any_of(c.matches.begin(), c.matches.end(), [&](const Match& m) {
+        return claimed[static_cast<std::size_t>(m.point)];
+      });
+      if (c.found && stolen) search(c);
+    }
   }
 }
 
@@ -585,6 +628,7 @@ void RigidBodyTracker::Process(std::span<const TrackedPoint> points,
   ++s.stats.frames;
   s.points = points;
   s.claimed.assign(points.size(), false);
+  s.frame_search_nodes = kFrameSearchNodes;
   for (std::size_t p = 0; p < points.size() && p < exclude.size(); ++p) s.claimed[p] = exclude[p];
   for (Impl::Body& body : s.bodies) {
     if (body.state != RigidBodyState::kLost) s.Predict(body, time_s);

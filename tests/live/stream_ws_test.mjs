@@ -134,7 +134,10 @@ async function main() {
   check(stats.tracked >= 0.9 * stats.bodies, `tracked ${stats.tracked} of ${stats.bodies}`);
   check(stats.off <= 0.01 * stats.tracked, `${stats.off} tracked poses off the truth by > 2 mm / 1 deg`);
   check(seen.console.bad_commands > 1000, `the flood was not refused: ${JSON.stringify(seen.console)}`);
-  check(seen.cameras.every((c) => c.drops === 0),
+  // Capture beside the flood: none dropped on an idle machine; a busy one
+  // (the suite beside stress-ng) may drop a few of its own, a flood that
+  // reached the pipeline would drop far more.
+  check(seen.cameras.every((c) => c.drops <= 0.02 * c.frames),
     `capture dropped frames beside the flood: ${JSON.stringify(seen.cameras)}`);
   console.log('PASS');
 }

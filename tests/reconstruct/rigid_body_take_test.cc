@@ -193,3 +193,23 @@ TEST(RigidBodyTake, AlongsideThePerformerInTheSameTake) {
 
 }  // namespace
 }  // namespace mocap::reconstruct
+
+namespace mocap::reconstruct {
+namespace {
+
+TEST(RigidBodyTake, RefusesBadTakesWithoutCrashing) {
+  const testing::PropsScene& scene = Scene(1);
+  std::vector<calib::BlobFrame> frames(scene.frames.begin(), scene.frames.begin() + 3);
+  std::vector<double> times(scene.times_s.begin(), scene.times_s.begin() + 3);
+  std::swap(frames[1], frames[2]);
+  EXPECT_FALSE(TrackRigidBodiesInTake(scene.rig, scene.bodies, frames, times, 120.0).ok());
+  std::swap(frames[1], frames[2]);
+  frames[2].frame = 3'000'000'000;  // a range no memory holds
+  auto far = TrackRigidBodiesInTake(scene.rig, scene.bodies, frames, times, 120.0);
+  ASSERT_FALSE(far.ok());
+  EXPECT_NE(far.status().message().find("too long"), std::string::npos) << far.status().ToString();
+  EXPECT_FALSE(TrackRigidBodiesInTake(scene.rig, scene.bodies, {}, {}, 120.0).ok());
+}
+
+}  // namespace
+}  // namespace mocap::reconstruct

@@ -153,3 +153,38 @@ TEST(RigidBodyGeometry, ASymmetricBodyIsFlagged) {
 
 }  // namespace
 }  // namespace mocap::reconstruct
+
+namespace mocap::reconstruct {
+namespace {
+
+TEST(RigidBodyGeometry, AThreeMarkerBodyWhoseTriangleAnotherHasIsFlagged) {
+  RigidBodySet set;
+  set.bodies = {{"four", {{0, 0, 0}, {0.15, 0, 0.02}, {0.02, 0.11, 0.01}, {-0.07, 0.2, 0.04}}},
+                {"three", {{1, 1, 1}, {1.15, 1.0, 1.02}, {1.02, 1.11, 1.01}}}};  // four's 0, 1, 2
+  const auto problems = CheckRigidBodyGeometry(set);
+  bool found = false;
+  for (const auto& p : problems)
+    found = found || p.message.find("'three' has 3 markers") != std::string::npos;
+  EXPECT_TRUE(found);
+}
+
+TEST(RigidBodyFile, NamesAndCountsThatCouldNotBeReadBackAreRefused) {
+  EXPECT_FALSE(
+      DefineRigidBody("-", std::vector<Eigen::Vector3d>{{0, 0, 0}, {0.1, 0, 0}, {0, 0.1, 0}}).ok());
+  EXPECT_FALSE(
+      DefineRigidBody(".x", std::vector<Eigen::Vector3d>{{0, 0, 0}, {0.1, 0, 0}, {0, 0.1, 0}})
+          .ok());
+  RigidBodySet many;
+  for (int b = 0; b < 65; ++b) {
+    many.bodies.push_back({"b" + std::to_string(b), {{0, 0, 0}, {0.1, 0, 0}, {0, 0.1, 0}}});
+  }
+  EXPECT_FALSE(ValidateRigidBodies(many).ok());
+  // Markers 5.0004 mm apart write and read back (the file keeps 6 decimals).
+  RigidBodySet close;
+  close.bodies = {{"c", {{0, 0, 0}, {0.0050004, 0, 0}, {0, 0.1, 0}}}};
+  auto again = ParseRigidBodies(FormatRigidBodies(close), "c.yaml");
+  EXPECT_TRUE(again.ok()) << again.status().ToString();
+}
+
+}  // namespace
+}  // namespace mocap::reconstruct

@@ -293,6 +293,10 @@ void FrameProcessor::Reconstruct(const Slot& slot) {
     setup_->tracker->Process(blob_frame_, slot.time_s, labelled_.points);
     labelled_.labels.assign(labelled_.points.size(), -1);
   }
+  // The performer's markers are never a rigid body's, whatever the view
+  // shows.
+  exclude_.assign(labelled_.points.size(), false);
+  for (std::size_t p = 0; p < labelled_.labels.size(); ++p) exclude_[p] = labelled_.labels[p] >= 0;
   if (!show_labels_.load()) std::fill(labelled_.labels.begin(), labelled_.labels.end(), -1);
   if (setup_->skeleton && show_labels_.load()) {
     setup_->skeleton->Solve(labelled_, &joints_);
@@ -302,8 +306,6 @@ void FrameProcessor::Reconstruct(const Slot& slot) {
   point_body_.assign(labelled_.points.size(), -1);
   poses_.clear();
   if (!setup_->rigid_bodies) return;
-  exclude_.assign(labelled_.points.size(), false);
-  for (std::size_t p = 0; p < labelled_.labels.size(); ++p) exclude_[p] = labelled_.labels[p] >= 0;
   setup_->rigid_bodies->Process(labelled_.points, exclude_, slot.time_s, poses_);
   for (std::size_t b = 0; b < poses_.size(); ++b) {
     for (const int p : poses_[b].point_of_marker) {

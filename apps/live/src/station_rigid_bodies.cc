@@ -32,10 +32,14 @@ Result<Eigen::Vector3d> VectorField(const json& message, const char* key) {
 }  // namespace
 
 Status LiveStation::Impl::PrepareRigidBodies() {
-  rigid_bodies_path = options.sessions_dir / "rigidbodies.yaml";
+  // Saved where the user pointed, else beside the takes; a replayed take's
+  // own file is read, never written.
+  const fs::path sessions_file = options.sessions_dir / "rigidbodies.yaml";
+  rigid_bodies_path = options.rigid_bodies_file.empty() ? sessions_file : options.rigid_bodies_file;
   std::error_code error;
   fs::path file = options.rigid_bodies_file;
-  if (file.empty() && fs::exists(rigid_bodies_path, error)) file = rigid_bodies_path;
+  if (file.empty()) file = options.take_rigid_bodies_file;
+  if (file.empty() && fs::exists(sessions_file, error)) file = sessions_file;
   if (file.empty()) file = options.default_rigid_bodies_file;
   if (!file.empty()) {
     MOCAP_ASSIGN_OR_RETURN(rigid_bodies, reconstruct::ReadRigidBodies(file));
@@ -94,6 +98,9 @@ Result<std::string> LiveStation::Impl::RigidBodyCommand(const std::string& comma
     if (server) server->SetEveryFrame(client_id, every.get<bool>());
     return fmt::format("client {}: {}", client_id,
                        every.get<bool>() ? "every frame set" : "frames at the display rate");
+  }
+  if (mode == Mode::kRecording) {  // a take is tracked with one set of bodies
+    return FailedPreconditionError(command + ": stop the recording first");
   }
   if (command == "remove_rigid_body") {
     const json name = message.value("name", json());

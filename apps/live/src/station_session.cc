@@ -105,6 +105,14 @@ Status LiveStation::Impl::StartSession(Mode new_mode, const std::string& take_na
   MOCAP_RETURN_IF_ERROR(next->AddConsumer(
       [this](const capture::FrameSet& set) { frames.Offer(set, HostClock::now()); }));
   MOCAP_RETURN_IF_ERROR(next->Start());
+  // The bodies the take is tracked with, from its first set (a take cut
+  // short still has them): `mocap reconstruct` finds them there.
+  if (new_mode == Mode::kRecording && !rigid_bodies.bodies.empty()) {
+    if (Status s = reconstruct::WriteRigidBodies(dir / "rigidbodies.yaml", rigid_bodies); !s.ok()) {
+      (void)next->Stop();
+      return s;
+    }
+  }
   session = std::move(next);
   mode = new_mode;
   take = take_name;
@@ -170,13 +178,8 @@ Status LiveStation::Impl::FinishRecording(bool restart_preview) {
                         {"seconds", std::round(seconds * 100) / 100},
                         {"scene", options.simulator ? scene : options.source},
                         {"drops", drops}};
-  Status written = WriteFileAtomically(options.sessions_dir / finished / "console.json",
-                                       DumpJson(summary) + "\n");
-  // The bodies the take was tracked with: `mocap reconstruct` finds them.
-  if (written.ok() && !rigid_bodies.bodies.empty()) {
-    written = reconstruct::WriteRigidBodies(options.sessions_dir / finished / "rigidbodies.yaml",
-                                            rigid_bodies);
-  }
+  const Status written = WriteFileAtomically(options.sessions_dir / finished / "console.json",
+                                             DumpJson(summary) + "\n");
   const Status preview = restart_preview ? RestartPreview() : Status::Ok();
   Broadcast({{"type", "takes"}, {"takes", TakesJson(options.sessions_dir)}});
   MOCAP_RETURN_IF_ERROR(closed);

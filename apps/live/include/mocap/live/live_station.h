@@ -33,10 +33,11 @@ struct LiveStationOptions {
   // The props and the performer's marker set ("": none; the simulator's
   // are written by `mocap simulate` at start when empty).
   std::filesystem::path wand_file, lframe_file, markerset_file;
-  // Rigid bodies: this file, else <sessions>/rigidbodies.yaml (where bodies
-  // defined in the console are saved), else the default (the simulator's
-  // props); "" for none.
-  std::filesystem::path rigid_bodies_file, default_rigid_bodies_file;
+  // Rigid bodies, the first there is of: rigid_bodies_file (given by the
+  // user: bodies defined or removed in the console are saved to it), a
+  // replayed take's own (read only), <sessions>/rigidbodies.yaml (where they
+  // are saved otherwise), the default (the simulator's props); "" for none.
+  std::filesystem::path rigid_bodies_file, take_rigid_bodies_file, default_rigid_bodies_file;
   // Streams (docs/streams.md): OSC to HOST:PORT, ZeroMQ PUB at an endpoint;
   // "" for none.
   std::string osc_target, zmq_endpoint;
