@@ -50,7 +50,7 @@ add_executable(mocap
   src/live_setup.cc)
 target_include_directories(mocap PRIVATE src)
 target_link_libraries(mocap PRIVATE mocap::core mocap::calib mocap::capture
-  mocap::reconstruct mocap::simulators mocap::live CLI11::CLI11 nlohmann_json::nlohmann_json
+  mocap::reconstruct mocap::simulators mocap::live mocap::live_streams CLI11::CLI11 nlohmann_json::nlohmann_json
   fmt::fmt opencv_core opencv_imgproc opencv_imgcodecs)
 target_compile_options(mocap PRIVATE ${MOCAP_WARNING_FLAGS})
 target_compile_definitions(mocap PRIVATE MOCAP_LIVE_WEB_DIR="${MOCAP_LIVE_WEB_DIR}"

@@ -12,4 +12,4 @@ mocap_add_benchmark(reconstruction SOURCES reconstruction_benchmark.cc DEPS moca
 mocap_add_benchmark(live_console SOURCES live_console_benchmark.cc DEPS mocap::live mocap::simulators)
 # The console's frame thread is internal to apps/live.
 target_include_directories(live_console_benchmark PRIVATE ${CMAKE_SOURCE_DIR}/apps/live/src)
-mocap_add_benchmark(rigid_body SOURCES rigid_body_benchmark.cc DEPS mocap::reconstruct mocap::live mocap_testing_scenes)
+mocap_add_benchmark(rigid_body SOURCES rigid_body_benchmark.cc DEPS mocap::reconstruct mocap::live_streams mocap_testing_scenes)

@@ -25,14 +25,20 @@ add_library(mocap_live STATIC
   src/station_status.cc
   src/station_messages.cc
   src/station_rigid_bodies.cc
-  src/stream_output.cc
-  src/stream_osc.cc
-  src/stream_zmq.cc)
+  src/stream_output.cc)
 target_include_directories(mocap_live PUBLIC include PRIVATE src)
 target_link_libraries(mocap_live PUBLIC mocap::core mocap::calib mocap::capture mocap::reconstruct
-  nlohmann_json::nlohmann_json PRIVATE mocap_civetweb fmt::fmt opencv_core opencv_imgcodecs
-  PkgConfig::LIBLO cppzmq)
+  nlohmann_json::nlohmann_json PRIVATE mocap_civetweb fmt::fmt opencv_core opencv_imgcodecs)
 target_compile_options(mocap_live PRIVATE ${MOCAP_WARNING_FLAGS})
 add_library(mocap::live ALIAS mocap_live)
+# The OSC and ZeroMQ outputs in a library of their own: only what streams
+# links liblo and libzmq (libzmq's libsodium, once loaded, leaves civetweb's
+# small worker stacks too little under AddressSanitizer: live.live_server).
+add_library(mocap_live_streams STATIC src/stream_osc.cc src/stream_zmq.cc)
+target_include_directories(mocap_live_streams PRIVATE src)
+target_link_libraries(mocap_live_streams PUBLIC mocap_live PRIVATE fmt::fmt nlohmann_json::nlohmann_json
+  PkgConfig::LIBLO cppzmq)
+target_compile_options(mocap_live_streams PRIVATE ${MOCAP_WARNING_FLAGS})
+add_library(mocap::live_streams ALIAS mocap_live_streams)
 set(MOCAP_LIVE_WEB_DIR "${CMAKE_CURRENT_SOURCE_DIR}/web" PARENT_SCOPE)
 set(MOCAP_LIVE_VENDOR_DIR "${CMAKE_CURRENT_SOURCE_DIR}/node_modules" PARENT_SCOPE)

@@ -7,6 +7,7 @@
 #include <random>
 
 #include "mocap/core/text.h"
+#include "mocap/live/stream.h"
 #include "mocap/simulators/virtual_rig.h"
 
 #ifndef MOCAP_LIVE_WEB_DIR
@@ -61,8 +62,14 @@ Result<live::LiveStationOptions> StationOptions(const LiveArgs& args, const std:
   options.lframe_file = args.lframe;
   options.markerset_file = args.markerset;
   options.rigid_bodies_file = args.rigid_bodies;
-  options.osc_target = args.osc;
-  options.zmq_endpoint = args.zmq;
+  if (!args.osc.empty()) {
+    MOCAP_ASSIGN_OR_RETURN(auto osc, live::MakeOscOutput(args.osc));
+    options.outputs.push_back(std::move(osc));
+  }
+  if (!args.zmq.empty()) {
+    MOCAP_ASSIGN_OR_RETURN(auto zmq, live::MakeZmqOutput(args.zmq));
+    options.outputs.push_back(std::move(zmq));
+  }
   CaptureArgs probe = args.capture;  // the rig as `mocap capture` would load it
   probe.duration_s = 0.1;
   probe.fast = true;

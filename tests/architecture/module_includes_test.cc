@@ -23,10 +23,11 @@ const std::map<std::string, std::set<std::string>>& AllowedModules() {
       {"capture", {"core"}},
       {"reconstruct", {"core", "calib"}},
       {"simulators", {"core", "calib", "capture"}},
-      // apps/live (mocap::live, the console's server and station) is a part
-      // of apps: the command line's wiring, with a library of its own so it
-      // can be tested.
-      {"apps", {"core", "calib", "capture", "reconstruct", "simulators", "live"}},
+      // apps/live (mocap::live, the console's server and station, and
+      // mocap::live_streams, its OSC and ZeroMQ outputs) is a part of apps:
+      // the command line's wiring, with libraries of its own so it can be
+      // tested.
+      {"apps", {"core", "calib", "capture", "reconstruct", "simulators", "live", "live_streams"}},
   };
   return kAllowed;
 }

@@ -42,9 +42,9 @@ endif()
 # stream_publisher sends (stream_clients_test.py). Debian's python3 is the
 # one with python3-zmq; exit 77 = skipped (no pyzmq or no oscdump).
 find_package(cppzmq REQUIRED)
-mocap_add_test(live stream SOURCES stream_test.cc DEPS mocap::live PkgConfig::LIBLO cppzmq)
+mocap_add_test(live stream SOURCES stream_test.cc DEPS mocap::live_streams PkgConfig::LIBLO cppzmq)
 add_executable(live_stream_publisher stream_publisher.cc)
-target_link_libraries(live_stream_publisher PRIVATE mocap::live CLI11::CLI11)
+target_link_libraries(live_stream_publisher PRIVATE mocap::live_streams CLI11::CLI11)
 target_compile_options(live_stream_publisher PRIVATE ${MOCAP_WARNING_FLAGS})
 find_program(MOCAP_SYSTEM_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
 if(MOCAP_SYSTEM_PYTHON3)

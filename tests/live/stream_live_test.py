@@ -292,8 +292,9 @@ def bad_clients(mocap, zmq, tmp):
         errors.append(f"osc to a closed port counted no send errors: {streams}")
     summary = json.load(open(os.path.join(sessions, "take1", "console.json")))
     # None dropped on an idle machine; a busy one (the suite beside
-    # stress-ng) may drop a few of its own, a client holding capture far more.
-    if summary["drops"] > 0.02 * 6 * summary["sets"] or summary["sets"] < 0.5 * 6 * FPS:
+    # stress-ng) may drop a few of its own (2% seen beside a clang build), a client holding
+    # capture would drop most.
+    if summary["drops"] > 0.1 * 6 * summary["sets"] or summary["sets"] < 0.5 * 6 * FPS:
         errors.append(f"the take recorded beside the bad clients: {summary}")
     print(f"bad clients: streams {streams}; take {summary}")
     return errors

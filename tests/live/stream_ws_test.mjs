@@ -135,9 +135,9 @@ async function main() {
   check(stats.off <= 0.01 * stats.tracked, `${stats.off} tracked poses off the truth by > 2 mm / 1 deg`);
   check(seen.console.bad_commands > 1000, `the flood was not refused: ${JSON.stringify(seen.console)}`);
   // Capture beside the flood: none dropped on an idle machine; a busy one
-  // (the suite beside stress-ng) may drop a few of its own, a flood that
-  // reached the pipeline would drop far more.
-  check(seen.cameras.every((c) => c.drops <= 0.02 * c.frames),
+  // (the suite beside stress-ng) may drop a few of its own (2% seen beside a
+  // clang build), a flood that held the pipeline would drop most.
+  check(seen.cameras.every((c) => c.drops <= 0.1 * c.frames),
     `capture dropped frames beside the flood: ${JSON.stringify(seen.cameras)}`);
   console.log('PASS');
 }

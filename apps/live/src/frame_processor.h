@@ -76,7 +76,7 @@ class FrameProcessor {
   void SetCoverageActive(bool active) { coverage_active_.store(active); }
   void ResetCoverage();
   // The streams every set goes out on; before Start.
-  void SetOutputs(std::vector<std::unique_ptr<StreamOutput>> outputs) {
+  void SetOutputs(std::vector<std::shared_ptr<StreamOutput>> outputs) {
     outputs_ = std::move(outputs);
   }
   std::vector<std::pair<std::string, StreamCounters>> OutputCounters() const;
@@ -139,7 +139,7 @@ class FrameProcessor {
   std::vector<bool> exclude_;  // performer's markers, for the rigid bodies
   std::vector<reconstruct::RigidBodyPose> poses_;
   std::vector<int> point_body_;  // per point: its rigid body, or -1
-  std::vector<std::unique_ptr<StreamOutput>> outputs_;
+  std::vector<std::shared_ptr<StreamOutput>> outputs_;
   double last_sent_s_ = -1e9;
   std::string buffer_;
 

@@ -47,16 +47,7 @@ Status LiveStation::Impl::PrepareRigidBodies() {
   for (const auto& problem : reconstruct::CheckRigidBodyGeometry(rigid_bodies)) {
     rigid_body_problems.push_back(problem.message);
   }
-  std::vector<std::unique_ptr<StreamOutput>> outputs;
-  if (!options.osc_target.empty()) {
-    MOCAP_ASSIGN_OR_RETURN(auto osc, MakeOscOutput(options.osc_target));
-    outputs.push_back(std::move(osc));
-  }
-  if (!options.zmq_endpoint.empty()) {
-    MOCAP_ASSIGN_OR_RETURN(auto zmq, MakeZmqOutput(options.zmq_endpoint));
-    outputs.push_back(std::move(zmq));
-  }
-  frames.SetOutputs(std::move(outputs));
+  frames.SetOutputs(options.outputs);
   return Status::Ok();
 }
 

@@ -20,6 +20,7 @@
 #include "mocap/capture/frame_source.h"
 #include "mocap/core/status.h"
 #include "mocap/live/live_server.h"
+#include "mocap/live/stream.h"
 
 namespace mocap::live {
 
@@ -38,9 +39,9 @@ struct LiveStationOptions {
   // replayed take's own (read only), <sessions>/rigidbodies.yaml (where they
   // are saved otherwise), the default (the simulator's props); "" for none.
   std::filesystem::path rigid_bodies_file, take_rigid_bodies_file, default_rigid_bodies_file;
-  // Streams (docs/streams.md): OSC to HOST:PORT, ZeroMQ PUB at an endpoint;
-  // "" for none.
-  std::string osc_target, zmq_endpoint;
+  // Where every frame set goes out besides the console (docs/streams.md):
+  // OSC, ZeroMQ (MakeOscOutput, MakeZmqOutput, in mocap_live_streams).
+  std::vector<std::shared_ptr<StreamOutput>> outputs;
   double frame_rate_hz = 120.0;
   std::string scene = "performer";  // the simulator's first scene
   // Wand frames (every wand marker seen) a camera needs before "Calibrate".
