@@ -191,9 +191,8 @@ Result<RigidBodySet> ReadRigidBodies(const std::filesystem::path& path) {
 }
 
 std::string FormatRigidBodies(const RigidBodySet& set) {
-  std::string out =
-      "# mocap rigid bodies: each body's markers in its own frame, millimetres.\n"
-      "rigid_bodies:\n";
+  std::string out = "# mocap rigid bodies: each body's markers in its own frame, millimetres.\n";
+  out += set.bodies.empty() ? "rigid_bodies: []\n" : "rigid_bodies:\n";
   for (const RigidBodyDefinition& body : set.bodies) {
     out += "  - name: " + body.name + "\n    markers_mm:\n";
     for (const Eigen::Vector3d& m : body.markers_in_body_m) {

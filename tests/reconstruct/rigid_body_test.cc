@@ -188,3 +188,16 @@ TEST(RigidBodyFile, NamesAndCountsThatCouldNotBeReadBackAreRefused) {
 
 }  // namespace
 }  // namespace mocap::reconstruct
+
+namespace mocap::reconstruct {
+namespace {
+
+// Found by the fuzzer: an empty set must write a file that reads back.
+TEST(RigidBodyFile, AnEmptySetRoundTrips) {
+  auto read = ParseRigidBodies(FormatRigidBodies({}), "empty.yaml");
+  ASSERT_TRUE(read.ok()) << read.status().ToString();
+  EXPECT_TRUE(read->bodies.empty());
+}
+
+}  // namespace
+}  // namespace mocap::reconstruct
