@@ -465,13 +465,15 @@ HttpResponse LiveStation::Impl::Api(std::string_view path) {
     response.body = std::move(*body);
     return response;
   }
-  for (const char* file : {"take.c3d", "take.trc", "take.htr"}) {
+  for (const char* file : {"take.c3d", "take.trc", "take.htr", "rigidbodies.csv"}) {
     if (rest == std::string("files/") + file) {
       Result<std::string> body = ReadInputFile(dir / file, "take file");
       if (!body.ok()) return fail(404, body.status().message());
       response.content_type = "application/octet-stream";
       response.body = std::move(*body);
-      response.download_name = take_name + fs::path(file).extension().string();
+      response.download_name = fs::path(file).stem() == "take"
+                                   ? take_name + fs::path(file).extension().string()
+                                   : take_name + "_" + file;
       return response;
     }
   }

@@ -280,11 +280,24 @@ Result<std::string> LiveStation::Impl::Reconstruct(const std::string& take_name)
   if (job && job->state == "running")
     return FailedPreconditionError("reconstruct: a job is running");
   MOCAP_RETURN_IF_ERROR(ValidateTakeName(take_name));
-  if (!marker_set) return FailedPreconditionError("reconstruct: no marker set (--markerset)");
   const fs::path dir = options.sessions_dir / take_name;
   std::error_code error;
   if (!fs::is_regular_file(dir / "detections.bin", error)) {
     return NotFoundError("reconstruct: no take '" + take_name + "'");
+  }
+  // The performer where there is one (any scene of real cameras with a
+  // marker set; the simulator's performer scene), the rigid bodies the
+  // take was tracked with.
+  const bool bodies = fs::is_regular_file(dir / "rigidbodies.yaml", error);
+  bool performer = marker_set.has_value();
+  if (performer && options.simulator) {
+    const Result<std::string> summary = ReadInputFile(dir / "console.json", "take summary");
+    const json j = summary.ok() ? json::parse(*summary, nullptr, false) : json();
+    performer = !j.is_object() || j.value("scene", std::string("performer")) == "performer";
+  }
+  if (!performer && !bodies) {
+    return FailedPreconditionError(
+        "reconstruct: nothing to reconstruct (no marker set, no rigid bodies in the take)");
   }
   if (mode == Mode::kRecording && take == take_name) {
     return FailedPreconditionError("reconstruct: stop the recording first");
@@ -293,12 +306,27 @@ Result<std::string> LiveStation::Impl::Reconstruct(const std::string& take_name)
   next.kind = "reconstruct";
   next.take = take_name;
   // The take's own rig: what it was captured with.
-  next.steps.push_back(
-      {"reconstruct",
-       {"reconstruct", "--take", dir.string(), "--rig", (dir / "rig.yaml").string(), "--markerset",
-        options.markerset_file.string(), "-o", (dir / "take.htr").string(), "--c3d",
-        (dir / "take.c3d").string(), "--trc", (dir / "take.trc").string(), "--json"},
-       dir / "reconstruct.json"});
+  std::vector<std::string> arguments = {"reconstruct",
+                                        "--take",
+                                        dir.string(),
+                                        "--rig",
+                                        (dir / "rig.yaml").string(),
+                                        "--c3d",
+                                        (dir / "take.c3d").string(),
+                                        "--trc",
+                                        (dir / "take.trc").string(),
+                                        "--json"};
+  if (performer) {
+    for (const std::string& a : {std::string("--markerset"), options.markerset_file.string(),
+                                 std::string("-o"), (dir / "take.htr").string()}) {
+      arguments.push_back(a);
+    }
+  }
+  if (bodies) {
+    arguments.push_back("--poses");
+    arguments.push_back((dir / "rigidbodies.csv").string());
+  }
+  next.steps.push_back({"reconstruct", std::move(arguments), dir / "reconstruct.json"});
   return StartJob(std::move(next));
 }
 

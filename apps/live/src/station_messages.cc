@@ -79,7 +79,7 @@ nlohmann::json TakesJson(const fs::path& sessions_dir) {
       }
     }
     nlohmann::json files = nlohmann::json::array();
-    for (const char* file : {"take.c3d", "take.trc", "take.htr"}) {
+    for (const char* file : {"take.c3d", "take.trc", "take.htr", "rigidbodies.csv"}) {
       if (fs::is_regular_file(dir / file, error)) files.push_back(file);
     }
     take["reconstructed"] = fs::is_regular_file(dir / "take.c3d", error);
