@@ -6,6 +6,7 @@
 
 #include "cli_args.h"
 #include "mocap/core/asf_amc.h"
+#include "mocap/core/body_parts.h"
 #include "mocap/core/bvh.h"
 #include "mocap/core/text.h"
 
@@ -22,7 +23,24 @@ void AddMotionInputOptions(CLI::App* cmd, MotionInputOptions* in) {
       ->check(CLI::PositiveNumber);
 }
 
-Result<LoadedMotion> LoadMotionInput(const std::string& path, const MotionInputOptions& in) {
+namespace {
+
+// A skeleton named by another tool's convention: say which segments were
+// taken for the body parts, so a wrong match shows.
+Result<LoadedMotion> NoteBodyParts(const std::string& path, Result<LoadedMotion> loaded) {
+  if (!loaded.ok()) return loaded;
+  const Skeleton& skeleton = loaded->motion.skeleton();
+  const std::optional<BodyPartMap> map = DetectBodyPartMap(skeleton);
+  if (map && map->convention != SkeletonConvention::kCmuAsf &&
+      map->convention != SkeletonConvention::kCmuBvh) {
+    std::cerr << "mocap: note: " << path << ": body parts from its "
+              << SkeletonConventionName(map->convention)
+              << " segment names: " << DescribeBodyPartMap(skeleton, *map) << "\n";
+  }
+  return loaded;
+}
+
+Result<LoadedMotion> ReadMotionInput(const std::string& path, const MotionInputOptions& in) {
   namespace fs = std::filesystem;
   const std::string ext = text::ToLower(fs::path(path).extension().string());
   if (!in.bvh_unit.empty()) {
@@ -48,6 +66,12 @@ Result<LoadedMotion> LoadMotionInput(const std::string& path, const MotionInputO
   std::optional<fs::path> skeleton;
   if (!in.skeleton.empty()) skeleton = in.skeleton;
   return ReadMotionFile(path, skeleton);
+}
+
+}  // namespace
+
+Result<LoadedMotion> LoadMotionInput(const std::string& path, const MotionInputOptions& in) {
+  return NoteBodyParts(path, ReadMotionInput(path, in));
 }
 
 void PrintWarnings(const LoadedMotion& loaded) {

@@ -284,8 +284,80 @@ TEST(FindBodyPartSegmentTest, PartsGoThroughTheConventionAndNamesThroughTheSkele
   EXPECT_TRUE(FindBodyPartSegment(other, "pelvis").ok());
   const auto no_map = FindBodyPartSegment(other, "left_wrist");
   ASSERT_FALSE(no_map.ok());
-  EXPECT_NE(no_map.status().message().find("needs a skeleton with known segment names"),
-            std::string::npos);
+  // The message names the closest convention and the parts it lacks.
+  EXPECT_NE(no_map.status().message().find("no known body-part naming"), std::string::npos)
+      << no_map.status().message();
+  EXPECT_NE(no_map.status().message().find("left_wrist"), std::string::npos)
+      << no_map.status().message();
+}
+
+// A humanoid skeleton's segment names in a convention's spelling, parent
+// first: names[i] is the segment starting at the joint of part i.
+Skeleton HumanoidSkeleton(const std::vector<std::string>& names) {
+  // pelvis, chest, head, then left and right arm and leg, as BodyPart.
+  const std::vector<int> parent = {-1, 0, 1, 1, 3, 4, 0, 6, 7, 8, 1, 10, 11, 0, 13, 14, 15};
+  std::vector<std::pair<std::string, std::string>> bones;
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    bones.emplace_back(names[i], parent[i] < 0 ? "" : names[static_cast<std::size_t>(parent[i])]);
+  }
+  return BuildSkeleton(bones);
+}
+
+void ExpectAllParts(const std::vector<std::string>& names, SkeletonConvention convention) {
+  const Skeleton skeleton = HumanoidSkeleton(names);
+  const auto map = DetectBodyPartMap(skeleton);
+  ASSERT_TRUE(map.has_value()) << ExplainNoBodyPartMap(skeleton);
+  EXPECT_EQ(map->convention, convention) << SkeletonConventionName(map->convention);
+  for (int p = 0; p < kNumBodyParts; ++p) {
+    ASSERT_TRUE(map->Segment(static_cast<BodyPart>(p)).valid())
+        << BodyPartName(static_cast<BodyPart>(p));
+    EXPECT_EQ(skeleton.segment(map->Segment(static_cast<BodyPart>(p))).name,
+              names[static_cast<std::size_t>(p)])
+        << BodyPartName(static_cast<BodyPart>(p)) << ": " << DescribeBodyPartMap(skeleton, *map);
+  }
+}
+
+TEST(DetectBodyPartMapTest, Mixamo) {
+  ExpectAllParts(
+      {"mixamorig:Hips", "mixamorig:Spine2", "mixamorig:Head", "mixamorig:LeftArm",
+       "mixamorig:LeftForeArm", "mixamorig:LeftHand", "mixamorig:LeftUpLeg", "mixamorig:LeftLeg",
+       "mixamorig:LeftFoot", "mixamorig:LeftToeBase", "mixamorig:RightArm",
+       "mixamorig:RightForeArm", "mixamorig:RightHand", "mixamorig:RightUpLeg",
+       "mixamorig:RightLeg", "mixamorig:RightFoot", "mixamorig:RightToeBase"},
+      SkeletonConvention::kMixamo);
+}
+
+TEST(DetectBodyPartMapTest, Unreal) {
+  ExpectAllParts({"pelvis", "spine_03", "head", "upperarm_l", "lowerarm_l", "hand_l", "thigh_l",
+                  "calf_l", "foot_l", "ball_l", "upperarm_r", "lowerarm_r", "hand_r", "thigh_r",
+                  "calf_r", "foot_r", "ball_r"},
+                 SkeletonConvention::kUnreal);
+}
+
+TEST(DetectBodyPartMapTest, HumanoidSpellings) {
+  // Unity's humanoid names, and suffixed ones as the issue quotes them.
+  ExpectAllParts(
+      {"Hips", "Chest", "Head", "LeftUpperArm", "LeftLowerArm", "LeftHand", "LeftUpperLeg",
+       "LeftLowerLeg", "LeftFoot", "LeftToes", "RightUpperArm", "RightLowerArm", "RightHand",
+       "RightUpperLeg", "RightLowerLeg", "RightFoot", "RightToes"},
+      SkeletonConvention::kHumanoid);
+  ExpectAllParts({"Hips", "Chest", "Head", "UpperArm_L", "LowerArm_L", "Hand_L", "UpperLeg_L",
+                  "LowerLeg_L", "Foot_L", "Toes_L", "UpperArm_R", "LowerArm_R", "Hand_R",
+                  "UpperLeg_R", "LowerLeg_R", "Foot_R", "Toes_R"},
+                 SkeletonConvention::kHumanoid);
+}
+
+TEST(DetectBodyPartMapTest, ASideIsNeverTakenFromInsideAWord) {
+  // "Leg" and "Lowerleg" start with an L but are no left side; without their
+  // side letters the legs are not found and the map is refused with why.
+  const Skeleton skeleton =
+      HumanoidSkeleton({"Hips", "Chest", "Head", "UpperArm_L", "LowerArm_L", "Hand_L", "UpperLeg",
+                        "LowerLeg", "Foot", "Toes", "UpperArm_R", "LowerArm_R", "Hand_R",
+                        "UpperLegX", "LowerLegX", "FootX", "ToesX"});
+  EXPECT_FALSE(DetectBodyPartMap(skeleton).has_value());
+  const std::string why = ExplainNoBodyPartMap(skeleton);
+  EXPECT_NE(why.find("left_knee"), std::string::npos) << why;
+  EXPECT_NE(why.find("humanoid"), std::string::npos) << why;
 }
 
 }  // namespace

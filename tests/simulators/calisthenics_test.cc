@@ -156,8 +156,8 @@ TEST_F(RoutineTest, RepetitionDurationsVaryWithinTheConfiguredRange) {
   rep = 0;
   for (const ExerciseBlock& block : steady.blocks) {
     for (int k = 0; k < block.repetitions; ++k, ++rep) {
-      EXPECT_NEAR(routine->repetitions[rep].frames.size() / 50.0, ExerciseBasePeriodS(block.exercise),
-                  0.5 / 50.0);
+      EXPECT_NEAR(routine->repetitions[rep].frames.size() / 50.0,
+                  ExerciseBasePeriodS(block.exercise), 0.5 / 50.0);
     }
   }
 }
@@ -396,6 +396,99 @@ TEST(CalisthenicsTest, ExerciseNames) {
   EXPECT_EQ(ExerciseName(Exercise::kTrunkTwist), "trunk_twist");
   EXPECT_EQ(ExerciseName(Exercise::kSquat), "squat");
   EXPECT_EQ(ExerciseName(Exercise::kJumpingJack), "jumping_jack");
+}
+
+}  // namespace
+}  // namespace mocap::simulators
+
+#include "mocap/core/analysis/motion_library.h"
+
+namespace mocap::simulators {
+namespace {
+
+// The routine's skeleton (CMU BVH names) renamed to `rename`'s spelling,
+// the same samples: a motion from another tool.
+Motion Renamed(const Motion& motion, const std::map<std::string, std::string>& rename,
+               const std::string& prefix) {
+  Skeleton skeleton;
+  for (int s = 0; s < motion.skeleton().size(); ++s) {
+    Segment segment = motion.skeleton().segment(SegmentIndex(s));
+    const auto it = rename.find(segment.name);
+    segment.name = prefix + (it != rename.end() ? it->second : segment.name);
+    EXPECT_TRUE(skeleton.AddSegment(segment).ok());
+  }
+  Motion out(skeleton, motion.num_frames(), motion.frame_rate_hz());
+  out.set_up_axis(motion.up_axis());
+  for (int f = 0; f < motion.num_frames(); ++f) {
+    for (int s = 0; s < motion.skeleton().size(); ++s) {
+      out.set_parent_from_segment(FrameIndex(f), SegmentIndex(s),
+                                  motion.parent_from_segment(FrameIndex(f), SegmentIndex(s)));
+      out.set_present(FrameIndex(f), SegmentIndex(s),
+                      motion.present(FrameIndex(f), SegmentIndex(s)));
+    }
+  }
+  return out;
+}
+
+// The same performance under Mixamo's and a humanoid's names gives the
+// analysis core the same body-part trajectories as under CMU's.
+TEST(CalisthenicsRoutine, OtherSkeletonNamingsGiveTheSameTrajectories) {
+  RoutineOptions options;
+  options.blocks = {{Exercise::kSquat, 1}};
+  const Motion cmu = std::move(MakeCalisthenicsRoutine(options)).value().motion;
+  const std::map<std::string, std::string> mixamo = {{"Chest2", "Spine2"},
+                                                     {"LeftShoulder", "LeftArm"},
+                                                     {"LeftElbow", "LeftForeArm"},
+                                                     {"LeftWrist", "LeftHand"},
+                                                     {"LeftHip", "LeftUpLeg"},
+                                                     {"LeftKnee", "LeftLeg"},
+                                                     {"LeftAnkle", "LeftFoot"},
+                                                     {"LeftToe", "LeftToeBase"},
+                                                     {"RightShoulder", "RightArm"},
+                                                     {"RightElbow", "RightForeArm"},
+                                                     {"RightWrist", "RightHand"},
+                                                     {"RightHip", "RightUpLeg"},
+                                                     {"RightKnee", "RightLeg"},
+                                                     {"RightAnkle", "RightFoot"},
+                                                     {"RightToe", "RightToeBase"},
+                                                     {"Chest", "Spine"},
+                                                     {"Chest3", "Spine3"},
+                                                     {"LeftCollar", "LeftShoulder"},
+                                                     {"RightCollar", "RightShoulder"}};
+  const std::map<std::string, std::string> humanoid = {{"Chest2", "Chest"},
+                                                       {"Chest", "Spine"},
+                                                       {"LeftShoulder", "UpperArm_L"},
+                                                       {"LeftElbow", "LowerArm_L"},
+                                                       {"LeftWrist", "Hand_L"},
+                                                       {"LeftHip", "UpperLeg_L"},
+                                                       {"LeftKnee", "LowerLeg_L"},
+                                                       {"LeftAnkle", "Foot_L"},
+                                                       {"LeftToe", "Toes_L"},
+                                                       {"RightShoulder", "UpperArm_R"},
+                                                       {"RightElbow", "LowerArm_R"},
+                                                       {"RightWrist", "Hand_R"},
+                                                       {"RightHip", "UpperLeg_R"},
+                                                       {"RightKnee", "LowerLeg_R"},
+                                                       {"RightAnkle", "Foot_R"},
+                                                       {"RightToe", "Toes_R"}};
+  auto reference = analysis::ExtractTrajectories(cmu, "cmu", "cmu");
+  ASSERT_TRUE(reference.ok()) << reference.status();
+  for (const auto& [motion, convention] :
+       {std::pair{Renamed(cmu, mixamo, "mixamorig:"), SkeletonConvention::kMixamo},
+        std::pair{Renamed(cmu, humanoid, ""), SkeletonConvention::kHumanoid}}) {
+    const auto map = DetectBodyPartMap(motion.skeleton());
+    ASSERT_TRUE(map.has_value()) << ExplainNoBodyPartMap(motion.skeleton());
+    EXPECT_EQ(map->convention, convention) << DescribeBodyPartMap(motion.skeleton(), *map);
+    auto other = analysis::ExtractTrajectories(motion, "other", "other");
+    ASSERT_TRUE(other.ok()) << other.status();
+    for (BodyPart part : kPaperBodyParts) {
+      const auto& a = reference->parts[static_cast<std::size_t>(part)];
+      const auto& b = other->parts[static_cast<std::size_t>(part)];
+      ASSERT_EQ(a.rows(), b.rows()) << BodyPartName(part);
+      ASSERT_GT(a.rows(), 0) << BodyPartName(part);
+      EXPECT_LT((a - b).cwiseAbs().maxCoeff(), 1e-9) << BodyPartName(part);
+    }
+  }
 }
 
 }  // namespace

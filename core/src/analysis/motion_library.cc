@@ -28,8 +28,8 @@ Result<MotionTrajectories> ExtractTrajectories(const Motion& motion, std::string
                                                std::string source, TrajectoryFrame frame) {
   const auto map = DetectBodyPartMap(motion.skeleton());
   if (!map) {
-    return InvalidArgumentError(source +
-                                ": skeleton has no known body-part naming (CMU ASF or CMU BVH)");
+    return InvalidArgumentError(source + ": skeleton has " +
+                                ExplainNoBodyPartMap(motion.skeleton()));
   }
   MOCAP_ASSIGN_OR_RETURN(JointTrajectories joints, ComputeJointTrajectories(motion, frame));
   MotionTrajectories out;

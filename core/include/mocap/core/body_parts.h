@@ -50,10 +50,16 @@ std::string BodyPartNames();
 // the empty list. InvalidArgument naming the unknown part and the valid ones.
 Result<std::vector<BodyPart>> ParseBodyPartList(std::string_view list);
 
-// Skeleton naming conventions with a known part table.
+// Skeleton naming conventions with a known part table. The CMU names match
+// exactly; the others after normalisation: case, '_', '-', '.' and spaces
+// ignored, a namespace prefix ("mixamorig:") dropped, and the side written
+// as a prefix or suffix ("Left", "L": LeftUpperArm, UpperArm_L, upperarm_l).
 enum class SkeletonConvention {
-  kCmuAsf,  // CMU ASF/AMC (lhumerus, lradius, ...), also their HTR conversions
-  kCmuBvh,  // CMU BVH conversions (LeftShoulder, LeftElbow, ...)
+  kCmuAsf,    // CMU ASF/AMC (lhumerus, lradius, ...), also their HTR conversions
+  kCmuBvh,    // CMU BVH conversions (LeftShoulder, LeftElbow, ...); our solved HTR
+  kMixamo,    // Mixamo (mixamorig:LeftArm, LeftForeArm, LeftUpLeg, LeftLeg, ...)
+  kUnreal,    // Unreal Engine mannequin (upperarm_l, lowerarm_l, thigh_l, calf_l, ...)
+  kHumanoid,  // Unity humanoid and the like (Hips, LeftUpperArm, UpperArm_L, LowerLeg_R, ...)
 };
 std::string_view SkeletonConventionName(SkeletonConvention convention);
 
@@ -65,8 +71,15 @@ struct BodyPartMap {
 };
 
 // Picks the convention whose names match the skeleton (all eight paper parts
-// must be present). nullopt if none matches.
+// must be present), in the order above. nullopt if none matches.
 std::optional<BodyPartMap> DetectBodyPartMap(const Skeleton& skeleton);
+
+// Why no convention matched: for the convention that came closest, the paper
+// parts it found no segment for, and the names it looked for.
+std::string ExplainNoBodyPartMap(const Skeleton& skeleton);
+
+// "left_wrist=LeftHand, ..." for the parts a map found: what was matched.
+std::string DescribeBodyPartMap(const Skeleton& skeleton, const BodyPartMap& map);
 
 // The segment carrying `name`: a body part through the skeleton's naming
 // convention, else a segment of that name. NotFound saying which.
