@@ -10,40 +10,19 @@
 //      listed, Reconstruct, playback shows the markers.
 // Screenshots go to $MOCAP_SCREENSHOT_DIR (scripts/live-screenshots.sh puts
 // them in docs/images/), else to a temporary folder.
-import { existsSync, mkdtempSync, mkdirSync, writeFileSync } from 'node:fs';
-import { createRequire } from 'node:module';
-import { tmpdir } from 'node:os';
+import { writeFileSync } from 'node:fs';
 import path from 'node:path';
-import { fileURLToPath } from 'node:url';
-import { startLive, stopLive, waitFor, check, kSkip } from './harness.mjs';
+import {
+  startLive, stopLive, waitFor, check, kSkip, chromium, loadPuppeteer, launchBrowser, pageState,
+  clickWhenEnabled, screenshotDir,
+} from './harness.mjs';
 
-const here = path.dirname(fileURLToPath(import.meta.url));
-const liveDir = path.join(here, '..', '..', 'apps', 'live');
-const chromium = process.env.MOCAP_CHROMIUM || '/usr/bin/chromium';
 
-async function loadPuppeteer() {
-  if (!existsSync(chromium)) return null;
-  try {
-    const require = createRequire(path.join(liveDir, 'package.json'));
-    return (await import(require.resolve('puppeteer-core'))).default;
-  } catch {
-    return null;
-  }
-}
+const shots = screenshotDir();
 
-const shots = process.env.MOCAP_SCREENSHOT_DIR || mkdtempSync(path.join(tmpdir(), 'mocap-shots-'));
-mkdirSync(shots, { recursive: true });
+const state = pageState;
 
-async function state(page, expression) {
-  return page.evaluate(`(() => { const c = window.mocapConsole; return ${expression}; })()`);
-}
-
-async function click(page, selector) {
-  await waitFor(`${selector} enabled`, () =>
-    page.evaluate((s) => { const e = document.querySelector(s); return e && !e.disabled; }, selector));
-  // The element's own click: a toast over the button must not swallow it.
-  await page.$eval(selector, (e) => { e.scrollIntoView(); e.click(); });
-}
+const click = clickWhenEnabled;
 
 async function liveView(page, live) {
   await page.goto(live.url, { waitUntil: 'load' });
@@ -134,15 +113,7 @@ async function main() {
     process.exit(kSkip);
   }
   const live = await startLive(['--scene', 'performer']);
-  const browser = await puppeteer.launch({
-    executablePath: chromium,
-    headless: true,
-    userDataDir: mkdtempSync(path.join(tmpdir(), 'mocap-chromium-')),
-    args: ['--no-sandbox', '--disable-gpu', '--use-angle=swiftshader', '--enable-unsafe-swiftshader',
-      '--disable-background-networking', '--disable-component-update', '--disable-sync',
-      '--no-first-run', '--window-size=1600,1000'],
-    defaultViewport: { width: 1600, height: 1000 },
-  });
+  const browser = await launchBrowser(puppeteer);
   const pageErrors = [];
   try {
     const page = await browser.newPage();

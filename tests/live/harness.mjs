@@ -2,7 +2,8 @@
 // simulator with a fresh sessions folder, learn its address, stop it with
 // SIGINT and check that it ends cleanly.
 import { spawn } from 'node:child_process';
-import { mkdtempSync } from 'node:fs';
+import { existsSync, mkdirSync, mkdtempSync } from 'node:fs';
+import { createRequire } from 'node:module';
 import { tmpdir } from 'node:os';
 import path from 'node:path';
 
@@ -67,4 +68,54 @@ export async function waitFor(what, check, polls = 2400) {
 
 export function check(condition, message) {
   if (!condition) throw new Error('check failed: ' + message);
+}
+
+// The browser tests' shared parts: Debian's chromium driven by puppeteer-core
+// (from apps/live/node_modules), the page's state, its buttons.
+const liveDir = path.join(path.dirname(new URL(import.meta.url).pathname), '..', '..', 'apps', 'live');
+export const chromium = process.env.MOCAP_CHROMIUM || '/usr/bin/chromium';
+
+// puppeteer-core, or null (the test then skips) without chromium or it.
+export async function loadPuppeteer() {
+  if (!existsSync(chromium)) return null;
+  try {
+    const require = createRequire(path.join(liveDir, 'package.json'));
+    return (await import(require.resolve('puppeteer-core'))).default;
+  } catch {
+    return null;
+  }
+}
+
+// Headless chromium at 1600x1000 with software WebGL (no GPU on CI).
+export function launchBrowser(puppeteer) {
+  return puppeteer.launch({
+    executablePath: chromium,
+    headless: true,
+    userDataDir: mkdtempSync(path.join(tmpdir(), 'mocap-chromium-')),
+    args: ['--no-sandbox', '--disable-gpu', '--use-angle=swiftshader', '--enable-unsafe-swiftshader',
+      '--disable-background-networking', '--disable-component-update', '--disable-sync',
+      '--no-first-run', '--window-size=1600,1000'],
+    defaultViewport: { width: 1600, height: 1000 },
+  });
+}
+
+// An expression over the page's state (`c` is window.mocapConsole).
+export function pageState(page, expression) {
+  return page.evaluate(`(() => { const c = window.mocapConsole; return ${expression}; })()`);
+}
+
+// Clicks a button once it is enabled: the element's own click, so a toast
+// over the button does not swallow it.
+export async function clickWhenEnabled(page, selector) {
+  await waitFor(`${selector} enabled`, () =>
+    page.evaluate((s) => { const e = document.querySelector(s); return e && !e.disabled; }, selector));
+  await page.$eval(selector, (e) => { e.scrollIntoView(); e.click(); });
+}
+
+// Where screenshots go: $MOCAP_SCREENSHOT_DIR (scripts/live-screenshots.sh),
+// else a temporary folder.
+export function screenshotDir() {
+  const dir = process.env.MOCAP_SCREENSHOT_DIR || mkdtempSync(path.join(tmpdir(), 'mocap-shots-'));
+  mkdirSync(dir, { recursive: true });
+  return dir;
 }

@@ -12,44 +12,24 @@
 // enough for a machine under stress-ng. Screenshots go to
 // $MOCAP_SCREENSHOT_DIR (scripts/live-screenshots.sh: docs/images/), else to
 // a temporary folder.
-import { existsSync, mkdtempSync, mkdirSync, readFileSync } from 'node:fs';
-import { createRequire } from 'node:module';
-import { tmpdir } from 'node:os';
+import { existsSync, readFileSync } from 'node:fs';
 import path from 'node:path';
-import { fileURLToPath } from 'node:url';
-import { startLive, stopLive, waitFor, check, kSkip } from './harness.mjs';
+import {
+  startLive, stopLive, waitFor, check, kSkip, chromium, loadPuppeteer, launchBrowser, pageState,
+  clickWhenEnabled, screenshotDir,
+} from './harness.mjs';
 
-const here = path.dirname(fileURLToPath(import.meta.url));
-const liveDir = path.join(here, '..', '..', 'apps', 'live');
-const chromium = process.env.MOCAP_CHROMIUM || '/usr/bin/chromium';
 const DRONES = ['drone1', 'drone2', 'drone3'];
 const BODY = 'lframe_body';
 
-async function loadPuppeteer() {
-  if (!existsSync(chromium)) return null;
-  try {
-    const require = createRequire(path.join(liveDir, 'package.json'));
-    return (await import(require.resolve('puppeteer-core'))).default;
-  } catch {
-    return null;
-  }
-}
-
-const shots = process.env.MOCAP_SCREENSHOT_DIR || mkdtempSync(path.join(tmpdir(), 'mocap-shots-'));
-mkdirSync(shots, { recursive: true });
+const shots = screenshotDir();
 
 const started = Date.now();
 const elapsed = () => `${((Date.now() - started) / 1000).toFixed(1)} s`;
 
-async function state(page, expression) {
-  return page.evaluate(`(() => { const c = window.mocapConsole; return ${expression}; })()`);
-}
+const state = pageState;
 
-async function click(page, selector) {
-  await waitFor(`${selector} enabled`, () =>
-    page.evaluate((s) => { const e = document.querySelector(s); return e && !e.disabled; }, selector));
-  await page.$eval(selector, (e) => { e.scrollIntoView(); e.click(); });
-}
+const click = clickWhenEnabled;
 
 async function setInput(page, selector, value) {
   await page.$eval(selector, (e, v) => {
@@ -175,15 +155,7 @@ async function main() {
     process.exit(kSkip);
   }
   const live = await startLive(['--scene', 'props']);
-  const browser = await puppeteer.launch({
-    executablePath: chromium,
-    headless: true,
-    userDataDir: mkdtempSync(path.join(tmpdir(), 'mocap-chromium-')),
-    args: ['--no-sandbox', '--disable-gpu', '--use-angle=swiftshader', '--enable-unsafe-swiftshader',
-      '--disable-background-networking', '--disable-component-update', '--disable-sync',
-      '--no-first-run', '--window-size=1600,1000'],
-    defaultViewport: { width: 1600, height: 1000 },
-  });
+  const browser = await launchBrowser(puppeteer);
   const pageErrors = [];
   try {
     const page = await browser.newPage();

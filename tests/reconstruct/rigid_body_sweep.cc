@@ -24,32 +24,15 @@ struct Score {
 // Live (real-time filter) and offline (smoothed) accuracy of one flight.
 std::pair<Score, Score> Evaluate(const testing::PropsScene& scene,
                                  const RigidBodyTakeOptions& options) {
-  RigidBodyEvaluator live(scene.bodies), offline(scene.bodies);
-  const std::size_t n = scene.bodies.bodies.size();
-  std::vector<std::vector<std::optional<RigidTransform>>> truth(scene.frames.size());
-  std::vector<std::vector<int>> seen(scene.frames.size());
-  auto take = TrackRigidBodiesInTake(
-      scene.rig, scene.bodies, scene.frames, scene.times_s, 120.0, options,
-      [&](int row, double, std::span<const TrackedPoint> points,
-          std::span<const RigidBodyPose> poses) {
-        const auto r = static_cast<std::size_t>(row);
-        for (std::size_t b = 0; b < n; ++b) {
-          truth[r].push_back(scene.truth.PoseAt(scene.times_s[r], static_cast<int>(b)));
-        }
-        seen[r] = live.MarkersSeen(points, truth[r]);
-        live.Add(seen[r], poses, truth[r]);
-      });
-  if (!take.ok()) {
-    std::fprintf(stderr, "%s\n", take.status().ToString().c_str());
+  auto tracked = testing::TrackPropsScene(scene, options);
+  if (!tracked.ok()) {
+    std::fprintf(stderr, "%s\n", tracked.status().ToString().c_str());
     std::exit(1);
-  }
-  for (std::size_t r = 0; r < scene.frames.size(); ++r) {
-    offline.Add(seen[r], std::span(take->poses).subspan(r * n, n), truth[r]);
   }
   const auto score = [](const RigidBodyAccuracy& a) {
     return Score{a.position_rms_m * 1e3, a.orientation_rms_deg, a.TrackedShare(), a.identity_swaps};
   };
-  return {score(live.Overall()), score(offline.Overall())};
+  return {score(tracked->live), score(tracked->smoothed)};
 }
 
 Score Mean(const std::vector<Score>& scores) {

@@ -10,36 +10,12 @@
 namespace mocap::reconstruct {
 namespace {
 
-struct Tracked {
-  RigidBodyTake take;
-  RigidBodyAccuracy live;                 // the real-time filter's poses
-  RigidBodyAccuracy smoothed;             // the take's, smoothed offline
-  std::vector<RigidBodyAccuracy> bodies;  // smoothed, per body
-};
+using Tracked = testing::PropsTracking;
 
 Tracked TrackScene(const testing::PropsScene& scene, const RigidBodyTakeOptions& options = {}) {
-  RigidBodyEvaluator live(scene.bodies), offline(scene.bodies);
-  const std::size_t n = scene.bodies.bodies.size();
-  std::vector<std::vector<std::optional<RigidTransform>>> truth(scene.frames.size());
-  std::vector<std::vector<int>> seen(scene.frames.size());
-  auto take = TrackRigidBodiesInTake(
-      scene.rig, scene.bodies, scene.frames, scene.times_s, 120.0, options,
-      [&](int row, double, std::span<const TrackedPoint> points,
-          std::span<const RigidBodyPose> poses) {
-        const auto r = static_cast<std::size_t>(row);
-        for (std::size_t b = 0; b < n; ++b) {
-          truth[r].push_back(scene.truth.PoseAt(scene.times_s[r], static_cast<int>(b)));
-        }
-        seen[r] = live.MarkersSeen(points, truth[r]);
-        live.Add(seen[r], poses, truth[r]);
-      });
-  EXPECT_TRUE(take.ok()) << take.status().ToString();
-  for (std::size_t r = 0; r < scene.frames.size(); ++r) {
-    offline.Add(seen[r], std::span(take->poses).subspan(r * n, n), truth[r]);
-  }
-  Tracked out{std::move(*take), live.Overall(), offline.Overall(), {}};
-  for (std::size_t b = 0; b < n; ++b) out.bodies.push_back(offline.Body(static_cast<int>(b)));
-  return out;
+  auto tracked = testing::TrackPropsScene(scene, options);
+  EXPECT_TRUE(tracked.ok()) << tracked.status().ToString();
+  return std::move(*tracked);
 }
 
 const testing::PropsScene& Scene(std::uint32_t seed) {

@@ -73,4 +73,31 @@ Result<PropsScene> MakePropsScene(const PropsSceneOptions& options) {
   return scene;
 }
 
+Result<PropsTracking> TrackPropsScene(const PropsScene& scene,
+                                      const reconstruct::RigidBodyTakeOptions& options) {
+  reconstruct::RigidBodyEvaluator live(scene.bodies), offline(scene.bodies);
+  const std::size_t n = scene.bodies.bodies.size();
+  std::vector<std::vector<std::optional<RigidTransform>>> truth(scene.frames.size());
+  std::vector<std::vector<int>> seen(scene.frames.size());
+  MOCAP_ASSIGN_OR_RETURN(
+      reconstruct::RigidBodyTake take,
+      reconstruct::TrackRigidBodiesInTake(
+          scene.rig, scene.bodies, scene.frames, scene.times_s, 120.0, options,
+          [&](int row, double, std::span<const reconstruct::TrackedPoint> points,
+              std::span<const reconstruct::RigidBodyPose> poses) {
+            const auto r = static_cast<std::size_t>(row);
+            for (std::size_t b = 0; b < n; ++b) {
+              truth[r].push_back(scene.truth.PoseAt(scene.times_s[r], static_cast<int>(b)));
+            }
+            seen[r] = live.MarkersSeen(points, truth[r]);
+            live.Add(seen[r], poses, truth[r]);
+          }));
+  for (std::size_t r = 0; r < scene.frames.size(); ++r) {
+    offline.Add(seen[r], std::span(take.poses).subspan(r * n, n), truth[r]);
+  }
+  PropsTracking out{std::move(take), live.Overall(), offline.Overall(), {}};
+  for (std::size_t b = 0; b < n; ++b) out.bodies.push_back(offline.Body(static_cast<int>(b)));
+  return out;
+}
+
 }  // namespace mocap::testing

@@ -12,6 +12,7 @@
 #include "mocap/core/status.h"
 #include "mocap/reconstruct/marker_set.h"
 #include "mocap/reconstruct/rigid_body.h"
+#include "mocap/reconstruct/rigid_body_take.h"
 #include "mocap/simulators/rigid_props.h"
 #include "mocap/testing/performer_scene.h"
 
@@ -36,6 +37,17 @@ struct PropsScene {
 };
 
 Result<PropsScene> MakePropsScene(const PropsSceneOptions& options = {});
+
+// A scene's bodies tracked over the take and scored against its truth: the
+// real-time filter's poses (as each set came) and the take's smoothed ones,
+// overall and (smoothed) per body.
+struct PropsTracking {
+  reconstruct::RigidBodyTake take;
+  reconstruct::RigidBodyAccuracy live, smoothed;
+  std::vector<reconstruct::RigidBodyAccuracy> bodies;
+};
+Result<PropsTracking> TrackPropsScene(const PropsScene& scene,
+                                      const reconstruct::RigidBodyTakeOptions& options = {});
 
 reconstruct::RigidBodySet BodiesOfProps(const std::vector<simulators::RigidPropDefinition>& props);
 
